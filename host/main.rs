@@ -1,0 +1,54 @@
+//! The `hart` command line (DESIGN §9).
+
+mod info;
+mod scenes;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "hart", version, about = "Emulator of the HART hybrid ray-tracing architecture for animated scenes")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// List the GPU adapters, the one hart chooses, and the limits that matter.
+    Info(info::Args),
+    /// List the built-in scenes, or describe a scene file.
+    Scenes(scenes::Args),
+    /// Render an animated scene on the emulator (not there yet).
+    Render,
+    /// The paper's tables on the built-in scenes (not there yet).
+    Tables,
+    /// The time-against-error sweep (not there yet).
+    Bench,
+    /// The interactive demo (not there yet).
+    Demo,
+}
+
+/// Exit code 2: bad input or a request hart cannot serve; the message says which.
+pub fn usage_error(msg: impl std::fmt::Display) -> ExitCode {
+    eprintln!("hart: {msg}");
+    ExitCode::from(2)
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Info(a) => info::run(a),
+        Command::Scenes(a) => scenes::run(a),
+        Command::Render | Command::Tables | Command::Bench | Command::Demo => {
+            return usage_error("this subcommand is not implemented yet; see the README's table of subcommands")
+        }
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("hart: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,151 @@
+//! Adapter discovery and choice (hardware first, then software; `WGPU_ADAPTER_NAME` honoured)
+//! and a device created with the adapter's own limits, not wgpu's conservative defaults
+//! (lavapipe offers 32 KiB of workgroup storage where the default is 16 KiB).
+
+use std::fmt;
+
+#[derive(Debug, thiserror::Error)]
+pub enum GpuError {
+    #[error(
+        "no GPU adapter found{}. On Debian/Ubuntu install the software Vulkan driver: \
+         `apt-get install -y mesa-vulkan-drivers libvulkan1`",
+        match .name { Some(n) => format!(" matching WGPU_ADAPTER_NAME={n:?}"), None => String::new() }
+    )]
+    NoAdapter { name: Option<String> },
+    #[error("requesting a device from {adapter}: {source}")]
+    RequestDevice { adapter: String, source: wgpu::RequestDeviceError },
+    #[error("{what}: {message}")]
+    Validation { what: String, message: String },
+    #[error("reading back {what}: {message}")]
+    Readback { what: String, message: String },
+}
+
+/// What `hart info` prints about one adapter.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct AdapterSummary {
+    pub name: String,
+    pub backend: String,
+    pub driver: String,
+    pub driver_info: String,
+    pub device_type: String,
+    pub max_storage_buffer_binding_size: u64,
+    pub max_compute_workgroup_storage_size: u32,
+    pub max_compute_invocations_per_workgroup: u32,
+    pub timestamps: bool,
+}
+
+impl AdapterSummary {
+    pub fn of(adapter: &wgpu::Adapter) -> Self {
+        let info = adapter.get_info();
+        let l = adapter.limits();
+        AdapterSummary {
+            name: info.name,
+            backend: format!("{:?}", info.backend),
+            driver: info.driver,
+            driver_info: info.driver_info,
+            device_type: format!("{:?}", info.device_type),
+            max_storage_buffer_binding_size: l.max_storage_buffer_binding_size,
+            max_compute_workgroup_storage_size: l.max_compute_workgroup_storage_size,
+            max_compute_invocations_per_workgroup: l.max_compute_invocations_per_workgroup,
+            timestamps: adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY),
+        }
+    }
+
+    /// llvmpipe (lavapipe on Vulkan, or Mesa's GL): the software rasteriser with the loop cap.
+    pub fn is_llvmpipe(&self) -> bool {
+        self.name.to_lowercase().contains("llvmpipe")
+    }
+}
+
+impl fmt::Display for AdapterSummary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} ({}, {}, {} {})", self.name, self.backend, self.device_type, self.driver, self.driver_info)
+    }
+}
+
+/// Hardware before software: the order in which hart prefers adapters.
+fn rank(info: &wgpu::AdapterInfo) -> (u8, u8) {
+    use wgpu::{Backend, DeviceType};
+    let ty = match info.device_type {
+        DeviceType::DiscreteGpu => 0,
+        DeviceType::IntegratedGpu => 1,
+        DeviceType::VirtualGpu => 2,
+        DeviceType::Other => 3,
+        DeviceType::Cpu => 4,
+    };
+    let backend = match info.backend {
+        Backend::Vulkan => 0,
+        Backend::Metal => 1,
+        Backend::Dx12 => 2,
+        Backend::Gl => 3,
+        _ => 4,
+    };
+    (ty, backend)
+}
+
+fn instance() -> wgpu::Instance {
+    // WGPU_BACKEND (e.g. `vulkan`) narrows the backends; the default is all of them.
+    let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+    if std::env::var_os("WGPU_BACKEND").is_none() {
+        desc.backends = wgpu::Backends::all();
+    }
+    wgpu::Instance::new(desc)
+}
+
+/// All adapters, in hart's order of preference.
+pub fn enumerate() -> Vec<wgpu::Adapter> {
+    let mut all = pollster::block_on(instance().enumerate_adapters(wgpu::Backends::all()));
+    all.sort_by_key(|a| rank(&a.get_info()));
+    all
+}
+
+/// The adapter hart uses: the one named by `WGPU_ADAPTER_NAME` (a case-insensitive substring),
+/// else the best-ranked.
+pub fn choose(adapters: &[wgpu::Adapter]) -> Result<usize, GpuError> {
+    match std::env::var("WGPU_ADAPTER_NAME") {
+        Ok(name) if !name.is_empty() => {
+            let want = name.to_lowercase();
+            adapters
+                .iter()
+                .position(|a| a.get_info().name.to_lowercase().contains(&want))
+                .ok_or(GpuError::NoAdapter { name: Some(name) })
+        }
+        _ if adapters.is_empty() => Err(GpuError::NoAdapter { name: None }),
+        _ => Ok(0),
+    }
+}
+
+/// A device and queue on the chosen adapter.
+pub struct GpuContext {
+    pub adapter: wgpu::Adapter,
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub summary: AdapterSummary,
+}
+
+impl GpuContext {
+    /// Opens the adapter hart prefers (see [`choose`]).
+    pub fn new() -> Result<GpuContext, GpuError> {
+        let mut adapters = enumerate();
+        let i = choose(&adapters)?;
+        Self::open(adapters.swap_remove(i))
+    }
+
+    pub fn open(adapter: wgpu::Adapter) -> Result<GpuContext, GpuError> {
+        let summary = AdapterSummary::of(&adapter);
+        let mut features = wgpu::Features::empty();
+        if summary.timestamps {
+            features |= wgpu::Features::TIMESTAMP_QUERY;
+        }
+        let desc = wgpu::DeviceDescriptor {
+            label: Some("hart"),
+            required_features: features,
+            // Everything the adapter offers: workgroup storage and binding sizes matter here.
+            required_limits: adapter.limits(),
+            ..Default::default()
+        };
+        let (device, queue) = pollster::block_on(adapter.request_device(&desc))
+            .map_err(|source| GpuError::RequestDevice { adapter: summary.to_string(), source })?;
+        Ok(GpuContext { adapter, device, queue, summary })
+    }
+}

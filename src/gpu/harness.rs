@@ -1,0 +1,160 @@
+//! The kernel harness: compile a WGSL entry point (with override constants), bind storage
+//! buffers in order, dispatch, and read the writable ones back. Shader unit tests and the
+//! emulator's own passes use it, so a test exercises the same host code as a run.
+
+use super::{GpuContext, GpuError};
+use wgpu::util::DeviceExt;
+
+/// One buffer of a dispatch, bound at `@group(0) @binding(i)` for the i-th element.
+pub enum Binding<'a> {
+    /// `var<storage, read>`.
+    Read(&'a [u8]),
+    /// `var<storage, read_write>`, read back after the dispatch.
+    ReadWrite(&'a [u8]),
+    /// `var<uniform>`.
+    Uniform(&'a [u8]),
+}
+
+/// A compiled compute pipeline.
+pub struct Kernel {
+    pipeline: wgpu::ComputePipeline,
+    label: String,
+}
+
+impl Kernel {
+    /// Compiles `entry` of `source`. Validation errors come back as [`GpuError::Validation`]
+    /// with naga's message, not as a panic.
+    pub fn new(
+        ctx: &GpuContext,
+        label: &str,
+        source: &str,
+        entry: &str,
+        constants: &[(&str, f64)],
+    ) -> Result<Kernel, GpuError> {
+        // naga's own validation first: its message names the line, wgpu's error scope less so.
+        let module = naga::front::wgsl::parse_str(source)
+            .map_err(|e| GpuError::Validation { what: label.into(), message: e.emit_to_string(source) })?;
+        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
+            .validate(&module)
+            .map_err(|e| GpuError::Validation { what: label.into(), message: e.emit_to_string(source) })?;
+
+        let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let shader = ctx.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(label),
+            source: wgpu::ShaderSource::Wgsl(source.into()),
+        });
+        let pipeline = ctx.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(label),
+            layout: None,
+            module: &shader,
+            entry_point: Some(entry),
+            compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
+            cache: None,
+        });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Validation { what: label.into(), message: e.to_string() });
+        }
+        Ok(Kernel { pipeline, label: label.into() })
+    }
+
+    /// Dispatches `workgroups` and returns the contents of every `ReadWrite` binding, in order.
+    pub fn run(&self, ctx: &GpuContext, bindings: &[Binding], workgroups: [u32; 3]) -> Result<Vec<Vec<u8>>, GpuError> {
+        let dev = &ctx.device;
+        let buffers: Vec<(wgpu::Buffer, bool)> = bindings
+            .iter()
+            .map(|b| {
+                let (data, usage, rw) = match b {
+                    Binding::Read(d) => (*d, wgpu::BufferUsages::STORAGE, false),
+                    Binding::ReadWrite(d) => (*d, wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC, true),
+                    Binding::Uniform(d) => (*d, wgpu::BufferUsages::UNIFORM, false),
+                };
+                // Zero-length bindings are invalid: pad to one word.
+                let padded;
+                let contents = if data.len() < 4 {
+                    padded = [data, &[0u8; 4][..4 - data.len()]].concat();
+                    &padded[..]
+                } else {
+                    data
+                };
+                let buf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(&self.label),
+                    contents,
+                    usage,
+                });
+                (buf, rw)
+            })
+            .collect();
+        let layout = self.pipeline.get_bind_group_layout(0);
+        let entries: Vec<wgpu::BindGroupEntry> = buffers
+            .iter()
+            .enumerate()
+            .map(|(i, (b, _))| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
+            .collect();
+        let scope = dev.push_error_scope(wgpu::ErrorFilter::Validation);
+        let group = dev.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(&self.label),
+            layout: &layout,
+            entries: &entries,
+        });
+        let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(&self.label) });
+        {
+            let mut pass = enc
+                .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(&self.label), timestamp_writes: None });
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, &group, &[]);
+            pass.dispatch_workgroups(workgroups[0], workgroups[1], workgroups[2]);
+        }
+        let staging: Vec<(wgpu::Buffer, u64)> = buffers
+            .iter()
+            .filter(|(_, rw)| *rw)
+            .map(|(b, _)| {
+                let s = dev.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("readback"),
+                    size: b.size(),
+                    usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                });
+                enc.copy_buffer_to_buffer(b, 0, &s, 0, b.size());
+                (s, b.size())
+            })
+            .collect();
+        ctx.queue.submit([enc.finish()]);
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Validation { what: self.label.clone(), message: e.to_string() });
+        }
+        read_back(ctx, &self.label, &staging, bindings)
+    }
+}
+
+fn read_back(
+    ctx: &GpuContext,
+    label: &str,
+    staging: &[(wgpu::Buffer, u64)],
+    bindings: &[Binding],
+) -> Result<Vec<Vec<u8>>, GpuError> {
+    let err = |m: String| GpuError::Readback { what: label.to_string(), message: m };
+    let (tx, rx) = std::sync::mpsc::channel();
+    for (s, _) in staging {
+        let tx = tx.clone();
+        s.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+    }
+    ctx.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| err(e.to_string()))?;
+    drop(tx);
+    for r in rx.iter() {
+        r.map_err(|e| err(e.to_string()))?;
+    }
+    let lens = bindings.iter().filter_map(|b| match b {
+        Binding::ReadWrite(d) => Some(d.len()),
+        _ => None,
+    });
+    let mut out = Vec::with_capacity(staging.len());
+    for ((s, _), len) in staging.iter().zip(lens) {
+        let view = s.slice(..).get_mapped_range().map_err(|e| err(e.to_string()))?;
+        out.push(view[..len].to_vec());
+        drop(view);
+        s.unmap();
+    }
+    Ok(out)
+}

@@ -1,0 +1,160 @@
+//! The animated-scene model: meshes with key frames of identical topology, materials, a camera
+//! and one point light. Sampling the animation at a time gives, per mesh, the two key frames and
+//! the interpolation weight — exactly what the GTU consumes (paper §3.3).
+
+mod error;
+pub mod hash;
+pub mod procedural;
+pub mod rng;
+mod sample;
+pub mod spec;
+
+pub use error::SceneError;
+pub use sample::KeySample;
+
+use glam::Vec3;
+
+/// Surface description used by the Whitted shader.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Material {
+    /// Linear RGB base colour, each channel in [0, 1].
+    pub base_color: [f32; 3],
+    /// Specular reflectivity in [0, 1]: 0 is pure Lambert, 1 a perfect mirror.
+    #[serde(default)]
+    pub reflectivity: f32,
+}
+
+/// A triangle mesh with one or more key frames. All key frames share `indices`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mesh {
+    pub name: String,
+    pub indices: Vec<[u32; 3]>,
+    /// `key_frames[k][v]`: position of vertex `v` at key frame `k`.
+    pub key_frames: Vec<Vec<Vec3>>,
+    /// Time of each key frame in seconds, strictly increasing.
+    pub times: Vec<f32>,
+    /// Index into [`Scene::materials`].
+    pub material: usize,
+    /// A static mesh never moves; the GTU interpolates and refits it once.
+    pub is_static: bool,
+}
+
+impl Mesh {
+    /// A mesh with a single key frame at t = 0, marked static.
+    pub fn new_static(name: &str, indices: Vec<[u32; 3]>, positions: Vec<Vec3>, material: usize) -> Self {
+        Mesh {
+            name: name.to_string(),
+            indices,
+            key_frames: vec![positions],
+            times: vec![0.0],
+            material,
+            is_static: true,
+        }
+    }
+
+    pub fn vertex_count(&self) -> usize {
+        self.key_frames.first().map_or(0, Vec::len)
+    }
+
+    pub fn triangle_count(&self) -> usize {
+        self.indices.len()
+    }
+}
+
+/// One key of an animated camera.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CameraKey {
+    pub time: f32,
+    pub eye: [f32; 3],
+    pub target: [f32; 3],
+}
+
+/// A pinhole camera, optionally animated by linear interpolation of its keys.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Camera {
+    pub eye: [f32; 3],
+    pub target: [f32; 3],
+    #[serde(default = "default_up")]
+    pub up: [f32; 3],
+    /// Vertical field of view in degrees.
+    pub fov_y_deg: f32,
+    /// Keys with increasing times; empty for a static camera.
+    #[serde(default)]
+    pub keys: Vec<CameraKey>,
+}
+
+fn default_up() -> [f32; 3] {
+    [0.0, 1.0, 0.0]
+}
+
+/// The single point light of the paper's experiments.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PointLight {
+    pub position: [f32; 3],
+    #[serde(default = "one")]
+    pub intensity: f32,
+}
+
+fn one() -> f32 {
+    1.0
+}
+
+/// A complete animated scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scene {
+    /// The scene's name, or the path it was read from: error messages start with it.
+    pub name: String,
+    pub meshes: Vec<Mesh>,
+    pub materials: Vec<(String, Material)>,
+    pub camera: Camera,
+    pub light: Option<PointLight>,
+    /// Length of the animation in seconds.
+    pub duration_s: f32,
+}
+
+impl Scene {
+    pub fn triangle_count(&self) -> usize {
+        self.meshes.iter().map(Mesh::triangle_count).sum()
+    }
+
+    pub fn vertex_count(&self) -> usize {
+        self.meshes.iter().map(Mesh::vertex_count).sum()
+    }
+
+    /// The largest number of key frames of any mesh.
+    pub fn key_frame_count(&self) -> usize {
+        self.meshes.iter().map(|m| m.key_frames.len()).max().unwrap_or(0)
+    }
+
+    /// Camera (eye, target, up, fov) at time `t`.
+    pub fn camera_at(&self, t: f32) -> (Vec3, Vec3, Vec3, f32) {
+        let c = &self.camera;
+        let (eye, target) = sample::camera_keys(c, t);
+        (eye, target, Vec3::from(c.up), c.fov_y_deg)
+    }
+
+    /// Checks every rule of DESIGN §8 and names the mesh and the element that breaks one.
+    pub fn validate(&self) -> Result<(), SceneError> {
+        error::validate(self)
+    }
+
+    /// All triangles of all meshes at time `t`, as world-space vertex triples, in scene order
+    /// (mesh by mesh). This is the CPU snapshot the builder reads.
+    pub fn triangles_at(&self, t: f32) -> Vec<[Vec3; 3]> {
+        let mut out = Vec::with_capacity(self.triangle_count());
+        for mesh in &self.meshes {
+            let pos = mesh.positions_at(t);
+            out.extend(mesh.indices.iter().map(|&[a, b, c]| [pos[a as usize], pos[b as usize], pos[c as usize]]));
+        }
+        out
+    }
+
+    /// The material of every triangle, in the order of [`Scene::triangles_at`].
+    pub fn triangle_materials(&self) -> Vec<u32> {
+        let mut out = Vec::with_capacity(self.triangle_count());
+        for mesh in &self.meshes {
+            out.extend(std::iter::repeat_n(mesh.material as u32, mesh.indices.len()));
+        }
+        out
+    }
+}

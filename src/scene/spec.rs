@@ -1,0 +1,106 @@
+//! Scene descriptions (`scenes/<name>.toml`): generator, parameters, seed, timing, camera, light
+//! and materials. The four built-in descriptions are compiled into the binary, so `--scene cloth`
+//! works from any folder and resolves to the same bytes as `--scene scenes/cloth.toml`.
+
+use super::{procedural, Camera, Material, PointLight, Scene, SceneError};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// The built-in scenes, in the paper's order: (name, TOML text).
+pub const BUILTIN: [(&str, &str); 4] = [
+    ("cloth", include_str!("../../scenes/cloth.toml")),
+    ("fairy", include_str!("../../scenes/fairy.toml")),
+    ("dragon", include_str!("../../scenes/dragon.toml")),
+    ("lion", include_str!("../../scenes/lion.toml")),
+];
+
+/// The parsed form of a scene TOML file.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneSpec {
+    pub name: String,
+    /// Which procedural generator builds the geometry: `cloth`, `fairy` or `fracture`.
+    pub generator: String,
+    pub seed: u64,
+    /// Number of key frames (at least 2 for an animated scene).
+    pub key_frames: usize,
+    pub duration_s: f32,
+    /// Generator-specific parameters; each generator documents and defaults its own.
+    #[serde(default)]
+    pub params: toml::Table,
+    pub camera: Camera,
+    pub light: Option<PointLight>,
+    /// Materials by the role names the generator uses.
+    pub materials: BTreeMap<String, Material>,
+}
+
+impl SceneSpec {
+    pub fn parse(text: &str, origin: &str) -> Result<SceneSpec, SceneError> {
+        toml::from_str(text).map_err(|e| SceneError::Invalid { scene: origin.to_string(), what: e.to_string() })
+    }
+
+    /// Runs the generator and validates the result.
+    pub fn generate(&self) -> Result<Scene, SceneError> {
+        let err = |what: String| SceneError::Invalid { scene: self.name.clone(), what };
+        if self.key_frames == 0 || !(self.duration_s > 0.0) {
+            return Err(err(format!(
+                "key_frames ({}) must be at least 1 and duration_s ({}) positive",
+                self.key_frames, self.duration_s
+            )));
+        }
+        let materials: Vec<(String, Material)> = self.materials.iter().map(|(k, v)| (k.clone(), *v)).collect();
+        for (name, m) in &materials {
+            let ok = m.base_color.iter().all(|c| (0.0..=1.0).contains(c)) && (0.0..=1.0).contains(&m.reflectivity);
+            if !ok {
+                return Err(err(format!("material '{name}': colour and reflectivity must lie in [0, 1]")));
+            }
+        }
+        let ctx = procedural::Ctx { spec: self, materials: &materials };
+        let meshes = match self.generator.as_str() {
+            "cloth" => procedural::cloth::generate(&ctx)?,
+            "fairy" => procedural::fairy::generate(&ctx)?,
+            "fracture" => procedural::fracture::generate(&ctx)?,
+            other => return Err(err(format!("unknown generator '{other}' (cloth, fairy, fracture)"))),
+        };
+        let scene = Scene {
+            name: self.name.clone(),
+            meshes,
+            materials,
+            camera: self.camera.clone(),
+            light: self.light,
+            duration_s: self.duration_s,
+        };
+        scene.validate()?;
+        Ok(scene)
+    }
+}
+
+/// The names of the built-in scenes.
+pub fn builtin_names() -> impl Iterator<Item = &'static str> {
+    BUILTIN.iter().map(|(n, _)| *n)
+}
+
+/// Resolves `--scene`: a built-in name, or a path to a scene TOML file.
+pub fn resolve(arg: &str) -> Result<SceneSpec, SceneError> {
+    if let Some((name, text)) = BUILTIN.iter().find(|(n, _)| *n == arg) {
+        return SceneSpec::parse(text, name);
+    }
+    let path = Path::new(arg);
+    if path.extension().is_some_and(|e| e == "toml") {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| SceneError::Invalid { scene: arg.to_string(), what: format!("cannot read: {e}") })?;
+        return SceneSpec::parse(&text, arg);
+    }
+    Err(SceneError::Invalid {
+        scene: arg.to_string(),
+        what: format!(
+            "unknown scene: give one of {} or a path to a scene .toml file",
+            builtin_names().collect::<Vec<_>>().join(", ")
+        ),
+    })
+}
+
+/// Resolves and generates a scene in one step.
+pub fn load(arg: &str) -> Result<Scene, SceneError> {
+    resolve(arg)?.generate()
+}

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# The whole test suite, as CI runs it (.ci/run calls exactly this).
+# - Installs lavapipe (Mesa's software Vulkan) when no Vulkan driver is present and the machine
+#   is Debian/Ubuntu with root.
+# - Builds and runs every test once, in the release profile (the same target directory as
+#   `cargo run --release`), then checks formatting and clippy.
+# - With CI=true, GPU tests fail rather than skip when no adapter is found.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+have_vulkan() {
+    ls /usr/share/vulkan/icd.d/*.json /etc/vulkan/icd.d/*.json >/dev/null 2>&1 &&
+        { ldconfig -p 2>/dev/null | grep -q 'libvulkan\.so\.1'; }
+}
+
+if ! have_vulkan; then
+    if [ -f /etc/debian_version ] && [ "$(id -u)" = 0 ]; then
+        echo "test.sh: no Vulkan driver found; installing lavapipe (mesa-vulkan-drivers libvulkan1)"
+        apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq mesa-vulkan-drivers libvulkan1 >/dev/null
+    else
+        echo "test.sh: no Vulkan driver found and cannot install one here; GPU tests will skip (or fail under CI=true)" >&2
+    fi
+fi
+
+# A private shader cache: reproducible timings, no stale cache between runs.
+MESA_SHADER_CACHE_DIR="$(mktemp -d)"
+export MESA_SHADER_CACHE_DIR
+trap 'rm -rf "$MESA_SHADER_CACHE_DIR"' EXIT
+# Harmless window-system probing noise from Mesa otherwise.
+export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$MESA_SHADER_CACHE_DIR}"
+
+cargo test --release --locked
+cargo fmt --check
+cargo clippy --release --locked --all-targets -- -D warnings
+echo "test.sh: all tests passed"
