@@ -2,6 +2,7 @@
 
 mod info;
 mod scenes;
+mod tables;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -21,8 +22,8 @@ enum Command {
     Scenes(scenes::Args),
     /// Render an animated scene on the emulator (not there yet).
     Render,
-    /// The paper's tables on the built-in scenes (not there yet).
-    Tables,
+    /// The paper's tables on the built-in scenes: 1 (ray-primAABB scheme) and 8 (tree sizes).
+    Tables(tables::Args),
     /// The time-against-error sweep (not there yet).
     Bench,
     /// The interactive demo (not there yet).
@@ -40,7 +41,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Info(a) => info::run(a),
         Command::Scenes(a) => scenes::run(a),
-        Command::Render | Command::Tables | Command::Bench | Command::Demo => {
+        Command::Tables(a) => tables::run(a),
+        Command::Render | Command::Bench | Command::Demo => {
             return usage_error("this subcommand is not implemented yet; see the README's table of subcommands")
         }
     };

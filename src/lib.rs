@@ -7,5 +7,8 @@
 // `!(a < b)` is the idiom that also rejects NaN; validation relies on it.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod bvh;
+pub mod golden;
 pub mod gpu;
+pub mod records;
 pub mod scene;

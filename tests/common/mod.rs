@@ -17,3 +17,56 @@ pub fn gpu() -> Option<GpuContext> {
         }
     }
 }
+
+use glam::Vec3;
+use hart::bvh::{self, BuildParams, Bvh};
+use hart::golden::{gtu, raygen, Ray};
+use hart::records::{PrimAabb, TriAccel};
+use hart::scene::{rng::Rng, Scene};
+
+/// A scene frame ready for the T&I unit: the tree (refitted), its records, and the scene-order
+/// triangles it was made from.
+pub struct Frame {
+    pub bvh: Bvh,
+    pub prims: Vec<PrimAabb>,
+    pub accs: Vec<TriAccel>,
+    pub tris: Vec<[Vec3; 3]>,
+}
+
+impl Frame {
+    pub fn new(tris: Vec<[Vec3; 3]>, p: &BuildParams) -> Frame {
+        let mut bvh = bvh::build(&tris, p);
+        let (prims, accs) = gtu::update(&mut bvh, &tris);
+        Frame { bvh, prims, accs, tris }
+    }
+
+    pub fn of(scene: &Scene, t: f32, p: &BuildParams) -> Frame {
+        Frame::new(scene.triangles_at(t), p)
+    }
+
+    pub fn tree(&self) -> hart::golden::Tree<'_> {
+        hart::golden::Tree { nodes: &self.bvh.nodes, prims: &self.prims, tris: &self.accs }
+    }
+
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        (Vec3::from(self.bvh.nodes[0].min), Vec3::from(self.bvh.nodes[0].max))
+    }
+}
+
+/// Camera rays of a scene at time t, `w`×`h`.
+pub fn camera_rays(scene: &Scene, t: f32, w: u32, h: u32) -> Vec<Ray> {
+    let (eye, target, up, fov) = scene.camera_at(t);
+    raygen::Pinhole::new(eye, target, up, fov, w, h).rays()
+}
+
+/// Random rays: origins in the scene's bounds (enlarged by half), uniform directions.
+pub fn random_rays(lo: Vec3, hi: Vec3, n: usize, seed: u64) -> Vec<Ray> {
+    let mut rng = Rng::new(seed);
+    let (c, e) = ((lo + hi) * 0.5, (hi - lo) * 0.75);
+    (0..n)
+        .map(|_| {
+            let o = c + e * Vec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
+            Ray::new(o, rng.unit_vector(), 0.0, f32::INFINITY)
+        })
+        .collect()
+}

@@ -1,0 +1,247 @@
+//! `hart tables`: the paper's tables on the built-in scenes. Table 1 (the ray-primAABB scheme:
+//! tris per leaf, build time, TRV/IST steps per ray for KT:KI = 1, 2, 5, 10) and Fig. 8 (tree
+//! sizes, `--table 8`).
+
+use hart::bvh::{self, BuildParams, TreeReport};
+use hart::golden::{gtu, raygen::Pinhole, wavefront, TniConfig, Tree};
+use hart::scene::{self, Scene};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Which table: 1 (Table 1) or 8 (Fig. 8).
+    #[arg(long, default_value_t = 1)]
+    table: u32,
+    /// One scene (name or .toml); all four built-ins when left out.
+    #[arg(long)]
+    scene: Option<String>,
+    #[arg(long)]
+    json: bool,
+    /// Image size of the Table 1 frame.
+    #[arg(long, default_value_t = 480)]
+    width: u32,
+    #[arg(long, default_value_t = 300)]
+    height: u32,
+    /// Reflection depth of the Table 1 frame (the paper: 2).
+    #[arg(long, default_value_t = 2)]
+    depth: u32,
+    /// Short-stack entries.
+    #[arg(long, default_value_t = 8)]
+    stack: usize,
+    /// Builds timed per configuration (the median is reported).
+    #[arg(long, default_value_t = 5)]
+    builds: usize,
+}
+
+/// Table 1 of the paper: (scene, KT, avg tris per leaf, build ms, TRV steps, IST steps).
+const PAPER_TABLE1: [(&str, f64, f64, f64, f64, f64); 16] = [
+    ("cloth", 1.0, 1.75, 65.0, 33.46, 1.93),
+    ("cloth", 2.0, 2.84, 52.0, 33.00, 1.37),
+    ("cloth", 5.0, 7.45, 36.0, 34.87, 1.38),
+    ("cloth", 10.0, 14.49, 33.0, 40.04, 1.38),
+    ("fairy", 1.0, 2.06, 120.0, 64.99, 6.82),
+    ("fairy", 2.0, 3.17, 100.0, 63.73, 5.68),
+    ("fairy", 5.0, 7.35, 77.0, 66.40, 5.72),
+    ("fairy", 10.0, 14.50, 65.0, 78.90, 5.74),
+    ("dragon", 1.0, 1.72, 178.0, 51.63, 1.36),
+    ("dragon", 2.0, 2.80, 142.0, 51.31, 0.98),
+    ("dragon", 5.0, 6.47, 105.0, 52.63, 0.99),
+    ("dragon", 10.0, 12.24, 88.0, 57.04, 1.00),
+    ("lion", 1.0, 1.80, 474.0, 85.39, 11.68),
+    ("lion", 2.0, 2.82, 390.0, 84.97, 8.86),
+    ("lion", 5.0, 7.30, 287.0, 91.27, 8.90),
+    ("lion", 10.0, 14.40, 246.0, 108.17, 8.94),
+];
+
+pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+    if a.width == 0 || a.height == 0 || a.width > 16384 || a.height > 16384 {
+        return Ok(crate::usage_error(format!("resolution {}x{} out of range (1..=16384)", a.width, a.height)));
+    }
+    if a.stack > hart::golden::trail::MAX_STACK || a.builds == 0 {
+        return Ok(crate::usage_error("--stack must be 0..=16 and --builds at least 1"));
+    }
+    let names: Vec<String> = match &a.scene {
+        Some(s) => vec![s.clone()],
+        None => scene::spec::builtin_names().map(String::from).collect(),
+    };
+    let mut scenes = Vec::new();
+    for n in &names {
+        match scene::spec::load(n) {
+            Ok(s) => scenes.push(s),
+            Err(e) => return Ok(crate::usage_error(e)),
+        }
+    }
+    let rows = match a.table {
+        1 => table1(&a, &scenes),
+        8 => table8(&scenes),
+        4 | 6 | 7 => return Ok(crate::usage_error(format!("table {} needs the timing model, not there yet", a.table))),
+        t => return Ok(crate::usage_error(format!("no table {t}: choose 1 or 8"))),
+    };
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "table": a.table, "rows": rows }))?);
+    } else {
+        print_rows(a.table, &rows);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn progress(len: usize) -> ProgressBar {
+    let pb = ProgressBar::new(len as u64);
+    pb.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").unwrap());
+    pb
+}
+
+fn median_build_ms(tris: &[[glam::Vec3; 3]], p: &BuildParams, n: usize) -> (bvh::Bvh, f64) {
+    let mut times = Vec::with_capacity(n);
+    // One untimed build first: page faults and a cold cache are not the builder's speed.
+    let mut out = Some(bvh::build(tris, p));
+    for _ in 0..n {
+        let t0 = Instant::now();
+        out = Some(bvh::build(tris, p));
+        times.push(t0.elapsed().as_secs_f64() * 1e3);
+    }
+    times.sort_by(f64::total_cmp);
+    (out.unwrap(), times[times.len() / 2])
+}
+
+fn table1(a: &Args, scenes: &[Scene]) -> Vec<serde_json::Value> {
+    let mut rows = Vec::new();
+    let pb = progress(scenes.len() * 4);
+    for s in scenes {
+        let t = 0.5 * s.duration_s; // the middle frame, as in the paper
+        let tris = s.triangles_at(t);
+        let (eye, target, up, fov) = s.camera_at(t);
+        let cam = Pinhole::new(eye, target, up, fov, a.width, a.height);
+        let light = s.light.map(|l| glam::Vec3::from(l.position));
+        let mut base: Option<(f64, f64, f64, f64)> = None;
+        for kt in [1.0f32, 2.0, 5.0, 10.0] {
+            pb.set_message(format!("{} {kt}:1", s.name));
+            let mut p = BuildParams::ratio(kt);
+            // One thread, as in the paper; the 1.6M-triangle scene on all threads.
+            p.parallel = s.triangle_count() > 1_000_000;
+            let (mut tree, build_ms) = median_build_ms(&tris, &p, a.builds);
+            let rep = TreeReport::of(&tree, &p);
+            let (prims, accs) = gtu::update(&mut tree, &tris);
+            let view = Tree { nodes: &tree.nodes, prims: &prims, tris: &accs };
+            let cfg = TniConfig { stack_size: a.stack, prim_aabb: p.prim_aabb };
+            let st = wavefront::frame(&view, &cfg, &cam, light, a.depth, wavefront::Reflect::Forced).total();
+            let (trv, ist) = (st.trv_per_ray(), st.ist_per_ray());
+            let b = *base.get_or_insert((rep.avg_tris_per_leaf, build_ms, trv, ist));
+            let paper = PAPER_TABLE1.iter().find(|r| r.0 == s.name && r.1 == kt as f64);
+            let pbase = PAPER_TABLE1.iter().find(|r| r.0 == s.name && r.1 == 1.0);
+            let ratio = |x: f64, y: f64| x / y;
+            rows.push(serde_json::json!({
+                "scene": s.name,
+                "kt_ki": kt,
+                "prim_aabb": p.prim_aabb,
+                "avg_tris_per_leaf": rep.avg_tris_per_leaf,
+                "build_ms": build_ms,
+                "build_threads": if p.parallel { rayon::current_num_threads() } else { 1 },
+                "trv_steps_per_ray": trv,
+                "ist_steps_per_ray": ist,
+                "rays": st.rays,
+                "ratio_tris_per_leaf": ratio(rep.avg_tris_per_leaf, b.0),
+                "ratio_build_ms": ratio(build_ms, b.1),
+                "ratio_trv_steps": ratio(trv, b.2),
+                "ratio_ist_steps": ratio(ist, b.3),
+                "paper_avg_tris_per_leaf": paper.map(|r| r.2),
+                "paper_build_ms": paper.map(|r| r.3),
+                "paper_trv_steps_per_ray": paper.map(|r| r.4),
+                "paper_ist_steps_per_ray": paper.map(|r| r.5),
+                "paper_ratio_build_ms": paper.zip(pbase).map(|(r, b)| r.3 / b.3),
+                "paper_ratio_trv_steps": paper.zip(pbase).map(|(r, b)| r.4 / b.4),
+                "paper_ratio_ist_steps": paper.zip(pbase).map(|(r, b)| r.5 / b.5),
+            }));
+            pb.inc(1);
+        }
+    }
+    pb.finish_and_clear();
+    rows
+}
+
+fn table8(scenes: &[Scene]) -> Vec<serde_json::Value> {
+    let mut rows = Vec::new();
+    for s in scenes {
+        let tris = s.triangles_at(0.5 * s.duration_s);
+        for kt in [1.0f32, 5.0] {
+            let mut p = BuildParams::ratio(kt);
+            p.parallel = true;
+            let rep = TreeReport::of(&bvh::build(&tris, &p), &p);
+            rows.push(serde_json::json!({
+                "scene": s.name,
+                "kt_ki": kt,
+                "prim_aabb": p.prim_aabb,
+                "nodes": rep.nodes,
+                "leaves": rep.leaves,
+                "node_bytes": rep.node_bytes,
+                "prim_aabb_bytes": rep.prim_aabb_bytes,
+                "index_bytes": rep.index_bytes,
+                "tree_bytes": rep.tree_bytes,
+                "tree_mb": rep.tree_bytes as f64 / (1 << 20) as f64,
+            }));
+        }
+    }
+    rows
+}
+
+fn print_rows(table: u32, rows: &[serde_json::Value]) {
+    let f = |r: &serde_json::Value, k: &str| r[k].as_f64().unwrap_or(f64::NAN);
+    if table == 1 {
+        println!(
+            "{:<7} {:>6} {:>5} | {:>12} {:>16} {:>16} {:>14} | paper: {:>5} {:>11} {:>14} {:>12}",
+            "scene",
+            "KT:KI",
+            "prim",
+            "tris/leaf",
+            "build ms",
+            "TRV steps/ray",
+            "IST steps/ray",
+            "tris",
+            "build",
+            "TRV",
+            "IST"
+        );
+        for r in rows {
+            println!(
+                "{:<7} {:>6} {:>5} | {:>5.2} ({:>4.2}x) {:>7.1} ({:>4.2}x) {:>7.2} ({:>4.2}x) {:>6.2} ({:>4.2}x) | {:>12.2} {:>5.0} ({:>4.2}x) {:>6.2} ({:>4.2}x) {:>5.2} ({:>4.2}x)",
+                r["scene"].as_str().unwrap_or(""),
+                format!("{}:1", f(r, "kt_ki")),
+                if r["prim_aabb"].as_bool() == Some(true) { "on" } else { "off" },
+                f(r, "avg_tris_per_leaf"),
+                f(r, "ratio_tris_per_leaf"),
+                f(r, "build_ms"),
+                f(r, "ratio_build_ms"),
+                f(r, "trv_steps_per_ray"),
+                f(r, "ratio_trv_steps"),
+                f(r, "ist_steps_per_ray"),
+                f(r, "ratio_ist_steps"),
+                f(r, "paper_avg_tris_per_leaf"),
+                f(r, "paper_build_ms"),
+                f(r, "paper_ratio_build_ms"),
+                f(r, "paper_trv_steps_per_ray"),
+                f(r, "paper_ratio_trv_steps"),
+                f(r, "paper_ist_steps_per_ray"),
+                f(r, "paper_ratio_ist_steps"),
+            );
+        }
+    } else {
+        println!("{:<7} {:>6} {:>5} {:>10} {:>10} {:>10}", "scene", "KT:KI", "prim", "nodes", "tree MB", "vs 1:1");
+        let mut base = 0.0;
+        for r in rows {
+            if f(r, "kt_ki") == 1.0 {
+                base = f(r, "tree_mb");
+            }
+            println!(
+                "{:<7} {:>6} {:>5} {:>10} {:>10.2} {:>9.2}x",
+                r["scene"].as_str().unwrap_or(""),
+                format!("{}:1", f(r, "kt_ki")),
+                if r["prim_aabb"].as_bool() == Some(true) { "on" } else { "off" },
+                r["nodes"],
+                f(r, "tree_mb"),
+                f(r, "tree_mb") / base
+            );
+        }
+    }
+}

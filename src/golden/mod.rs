@@ -1,0 +1,16 @@
+//! The golden model: Rust twins of the hardware units, the specification the GPU kernels are
+//! tested against (DESIGN §1). Each computes with the same f32 operations in the same order as
+//! its kernel.
+
+pub mod gtu;
+pub mod ist;
+pub mod oracle;
+pub mod ray;
+pub mod raygen;
+pub mod reference;
+pub mod tni;
+pub mod trail;
+pub mod wavefront;
+
+pub use ray::{Hit, Ray, RayKind};
+pub use tni::{Fetch, FetchUnit, RayStats, TniConfig, Tree};

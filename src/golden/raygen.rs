@@ -1,0 +1,100 @@
+//! Ray generation, the golden twin of `shaders/raygen.wgsl` and of the secondary-ray part of
+//! `shaders/shade.wgsl`: pinhole primary rays, shadow rays to the point light and forced
+//! specular reflection rays, with a robust origin offset.
+
+use super::ray::Ray;
+use crate::records::{PrimAabb, TriAccel};
+use glam::Vec3;
+
+/// A pinhole camera ready for ray generation.
+#[derive(Clone, Copy, Debug)]
+pub struct Pinhole {
+    pub eye: Vec3,
+    /// Unit forward, and right and up scaled by the half extents of the image plane at
+    /// distance 1.
+    pub fwd: Vec3,
+    pub right: Vec3,
+    pub up: Vec3,
+    pub width: u32,
+    pub height: u32,
+}
+
+impl Pinhole {
+    pub fn new(eye: Vec3, target: Vec3, up: Vec3, fov_y_deg: f32, width: u32, height: u32) -> Self {
+        let fwd = (target - eye).normalize();
+        let right = fwd.cross(up).normalize();
+        let up = right.cross(fwd);
+        let tan = (fov_y_deg.to_radians() * 0.5).tan();
+        let aspect = width as f32 / height as f32;
+        Pinhole { eye, fwd, right: right * (tan * aspect), up: up * tan, width, height }
+    }
+
+    /// The primary ray through the centre of pixel (x, y); y = 0 is the top row.
+    pub fn ray(&self, x: u32, y: u32) -> Ray {
+        let px = (x as f32 + 0.5) / self.width as f32 * 2.0 - 1.0;
+        let py = 1.0 - (y as f32 + 0.5) / self.height as f32 * 2.0;
+        let d = (self.fwd + self.right * px + self.up * py).normalize();
+        Ray::new(self.eye, d, 0.0, f32::INFINITY)
+    }
+
+    /// All primary rays, row by row.
+    pub fn rays(&self) -> Vec<Ray> {
+        (0..self.height).flat_map(|y| (0..self.width).map(move |x| self.ray(x, y))).collect()
+    }
+}
+
+/// The unit geometric normal of a triangle from its Wald data: the plane equation
+/// `p[k] + n_u p[u] + n_v p[v] = n_d` has normal (1, n_u, n_v) in (k, u, v) order, so no vertex
+/// is fetched for shading.
+pub fn normal(p: &PrimAabb, a: &TriAccel) -> Vec3 {
+    let k = a.k() as usize;
+    let mut n = [0.0f32; 3];
+    n[k] = 1.0;
+    n[(k + 1) % 3] = p.n_u;
+    n[(k + 2) % 3] = p.n_v;
+    Vec3::from(n).normalize()
+}
+
+/// Moves a point off a surface along its normal by a few ulps of its own coordinates
+/// (Wächter and Binder, Ray Tracing Gems, ch. 6): robust at every scale, unlike a fixed
+/// epsilon. `n` must face the side the new ray leaves to.
+pub fn offset_origin(p: Vec3, n: Vec3) -> Vec3 {
+    const ORIGIN: f32 = 1.0 / 32.0;
+    const FLOAT_SCALE: f32 = 1.0 / 65536.0;
+    const INT_SCALE: f32 = 256.0;
+    let f = |p: f32, n: f32| {
+        let of = (INT_SCALE * n) as i32;
+        let pi = f32::from_bits((p.to_bits() as i32).wrapping_add(if p < 0.0 { -of } else { of }) as u32);
+        if p.abs() < ORIGIN {
+            p + FLOAT_SCALE * n
+        } else {
+            pi
+        }
+    };
+    Vec3::new(f(p.x, n.x), f(p.y, n.y), f(p.z, n.z))
+}
+
+/// The geometric normal turned towards the side the ray came from.
+pub fn facing(n: Vec3, dir: Vec3) -> Vec3 {
+    if n.dot(dir) > 0.0 {
+        -n
+    } else {
+        n
+    }
+}
+
+/// A shadow ray from `p` (with facing normal `n`) to the light, or `None` when the surface faces
+/// away from the light. The light is at `t = 1`.
+pub fn shadow_ray(p: Vec3, n: Vec3, light: Vec3) -> Option<Ray> {
+    if n.dot(light - p) <= 0.0 {
+        return None;
+    }
+    let o = offset_origin(p, n);
+    Some(Ray::new(o, light - o, 0.0, 1.0))
+}
+
+/// The mirror reflection of `dir` at `p` (facing normal `n`).
+pub fn reflection_ray(p: Vec3, n: Vec3, dir: Vec3) -> Ray {
+    let r = dir - n * (2.0 * dir.dot(n));
+    Ray::new(offset_origin(p, n), r.normalize(), 0.0, f32::INFINITY)
+}

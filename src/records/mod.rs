@@ -1,0 +1,18 @@
+//! The per-triangle records of DESIGN §3 and paper Fig. 3, computed by the GTU every frame in
+//! leaf order and uploaded to the T&I unit as-is. Together a `PrimAabb` and a `TriAccel` hold the
+//! triangle's AABB (24 B), Wald's precomputed triangle (9 words: 36 B, the projection axis packed
+//! into the index word) and the original triangle index: 64 B, one cache block.
+
+mod prim_aabb;
+mod tri_accel;
+
+pub use prim_aabb::PrimAabb;
+pub use tri_accel::{TriAccel, DEGENERATE_K};
+
+use glam::Vec3;
+
+/// Both records of one triangle. `id` is its index in scene order (for shading).
+pub fn records(v: [Vec3; 3], id: u32) -> (PrimAabb, TriAccel) {
+    let (nu, nv, acc) = TriAccel::wald(v, id);
+    (PrimAabb::of(v, nu, nv), acc)
+}
