@@ -5,7 +5,11 @@ use std::process::Command;
 
 fn hart(args: &[&str]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_hart")).args(args).output().expect("run hart");
-    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into(), String::from_utf8_lossy(&out.stderr).into())
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
 }
 
 fn json(args: &[&str]) -> Value {
@@ -65,7 +69,8 @@ fn table_1_reproduces_the_papers_trend_on_cloth() {
     let f = |r: &Value, k: &str| r[k].as_f64().unwrap_or_else(|| panic!("{k} missing"));
     let (base, five) = (&rows[0], &rows[2]);
     assert_eq!(f(five, "kt_ki"), 5.0);
-    for k in ["scene", "kt_ki", "prim_aabb", "avg_tris_per_leaf", "build_ms", "trv_steps_per_ray", "ist_steps_per_ray"] {
+    for k in ["scene", "kt_ki", "prim_aabb", "avg_tris_per_leaf", "build_ms", "trv_steps_per_ray", "ist_steps_per_ray"]
+    {
         assert!(!five[k].is_null(), "{k}");
     }
     assert!(f(five, "avg_tris_per_leaf") >= 3.0 * f(base, "avg_tris_per_leaf"));

@@ -80,14 +80,21 @@ fn slab(o: f32, inv: f32, lo: f32, hi: f32) -> (f32, f32) {
     }
 }
 
-/// The slab test. Returns the entry distance when the ray's interval `[tmin, tmax]` overlaps the
-/// box. Operation order is the kernel's (`shaders/common_ray.wgsl`).
+/// The slab test's entry and exit distances: the box is hit when `near <= far`. Operation order
+/// is the kernel's (`shaders/common_ray.wgsl`).
 #[inline]
-pub fn ray_box(o: [f32; 3], inv: [f32; 3], tmin: f32, tmax: f32, lo: [f32; 3], hi: [f32; 3]) -> Option<f32> {
+pub fn ray_box_interval(o: [f32; 3], inv: [f32; 3], tmin: f32, tmax: f32, lo: [f32; 3], hi: [f32; 3]) -> (f32, f32) {
     let (x0, x1) = slab(o[0], inv[0], lo[0], hi[0]);
     let (y0, y1) = slab(o[1], inv[1], lo[1], hi[1]);
     let (z0, z1) = slab(o[2], inv[2], lo[2], hi[2]);
     let near = x0.max(y0).max(z0).max(tmin);
     let far = (x1.min(y1).min(z1) * ROBUST_FAR).min(tmax);
+    (near, far)
+}
+
+/// The slab test: the entry distance when the ray's interval `[tmin, tmax]` overlaps the box.
+#[inline]
+pub fn ray_box(o: [f32; 3], inv: [f32; 3], tmin: f32, tmax: f32, lo: [f32; 3], hi: [f32; 3]) -> Option<f32> {
+    let (near, far) = ray_box_interval(o, inv, tmin, tmax, lo, hi);
     (near <= far).then_some(near)
 }

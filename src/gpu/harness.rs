@@ -13,6 +13,8 @@ pub enum Binding<'a> {
     ReadWrite(&'a [u8]),
     /// `var<uniform>`.
     Uniform(&'a [u8]),
+    /// A binding number this entry point does not use (auto layouts leave it out).
+    Unused,
 }
 
 /// A compiled compute pipeline.
@@ -60,13 +62,16 @@ impl Kernel {
     /// Dispatches `workgroups` and returns the contents of every `ReadWrite` binding, in order.
     pub fn run(&self, ctx: &GpuContext, bindings: &[Binding], workgroups: [u32; 3]) -> Result<Vec<Vec<u8>>, GpuError> {
         let dev = &ctx.device;
-        let buffers: Vec<(wgpu::Buffer, bool)> = bindings
+        let buffers: Vec<(u32, wgpu::Buffer, bool)> = bindings
             .iter()
-            .map(|b| {
+            .enumerate()
+            .filter(|(_, b)| !matches!(b, Binding::Unused))
+            .map(|(i, b)| {
                 let (data, usage, rw) = match b {
                     Binding::Read(d) => (*d, wgpu::BufferUsages::STORAGE, false),
                     Binding::ReadWrite(d) => (*d, wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC, true),
                     Binding::Uniform(d) => (*d, wgpu::BufferUsages::UNIFORM, false),
+                    Binding::Unused => unreachable!(),
                 };
                 // Zero-length bindings are invalid: pad to one word.
                 let padded;
@@ -81,14 +86,13 @@ impl Kernel {
                     contents,
                     usage,
                 });
-                (buf, rw)
+                (i as u32, buf, rw)
             })
             .collect();
         let layout = self.pipeline.get_bind_group_layout(0);
         let entries: Vec<wgpu::BindGroupEntry> = buffers
             .iter()
-            .enumerate()
-            .map(|(i, (b, _))| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
+            .map(|(i, b, _)| wgpu::BindGroupEntry { binding: *i, resource: b.as_entire_binding() })
             .collect();
         let scope = dev.push_error_scope(wgpu::ErrorFilter::Validation);
         let group = dev.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -106,8 +110,8 @@ impl Kernel {
         }
         let staging: Vec<(wgpu::Buffer, u64)> = buffers
             .iter()
-            .filter(|(_, rw)| *rw)
-            .map(|(b, _)| {
+            .filter(|(_, _, rw)| *rw)
+            .map(|(_, b, _)| {
                 let s = dev.create_buffer(&wgpu::BufferDescriptor {
                     label: Some("readback"),
                     size: b.size(),

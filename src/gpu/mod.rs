@@ -12,4 +12,18 @@ pub use harness::{Binding, Kernel};
 pub mod shaders {
     pub const CANARY: &str = include_str!("../../shaders/canary.wgsl");
     pub const SMOKE: &str = include_str!("../../shaders/smoke.wgsl");
+    pub const COMMON_RAY: &str = include_str!("../../shaders/common_ray.wgsl");
+    pub const COMMON_TRAIL: &str = include_str!("../../shaders/common_trail.wgsl");
+    pub const CACHE: &str = include_str!("../../shaders/cache.wgsl");
+    pub const TEST_UNITS: &str = include_str!("../../shaders/test_units.wgsl");
+
+    /// WGSL has no includes: a kernel's source is its shared parts followed by its own file.
+    pub fn compose(parts: &[&str]) -> String {
+        parts.join("\n")
+    }
+
+    /// The shader unit tests with everything they exercise.
+    pub fn test_units() -> String {
+        compose(&[COMMON_RAY, COMMON_TRAIL, CACHE, TEST_UNITS])
+    }
 }

@@ -1,0 +1,106 @@
+// Rays, the TRV unit's slab test and the IST unit's Wald test. Twin: src/golden/ray.rs and
+// src/golden/ist.rs, the same f32 operations in the same order.
+
+const MIN_DIR: f32 = 1e-30;
+// 1 + 4 ulp: `1 + 2γ₃` rounded up (Ize 2013), a conservative far distance.
+const ROBUST_FAR: f32 = 1.0000005;
+
+// +inf (a constant expression may not be infinite, so it is made at run time).
+fn inf() -> f32 {
+    return bitcast<f32>(0x7f800000u);
+}
+
+struct Ray {
+    origin: vec3<f32>,
+    tmin: f32,
+    dir: vec3<f32>,
+    tmax: f32,
+}
+
+// Scalar fields: a vec3 would be 16-byte aligned and break the 32-byte Rust layout.
+struct PrimAabb {
+    lo_x: f32,
+    lo_y: f32,
+    lo_z: f32,
+    hi_x: f32,
+    hi_y: f32,
+    hi_z: f32,
+    n_u: f32,
+    n_v: f32,
+}
+
+fn prim_lo(p: PrimAabb) -> vec3<f32> {
+    return vec3<f32>(p.lo_x, p.lo_y, p.lo_z);
+}
+
+fn prim_hi(p: PrimAabb) -> vec3<f32> {
+    return vec3<f32>(p.hi_x, p.hi_y, p.hi_z);
+}
+
+struct TriAccel {
+    n_d: f32,
+    b_nu: f32,
+    b_nv: f32,
+    b_d: f32,
+    c_nu: f32,
+    c_nv: f32,
+    c_d: f32,
+    id_k: u32,
+}
+
+// The RD unit: components under MIN_DIR become signed zeros, whose reciprocals are ±inf; the
+// slab test handles those axes by `par` without computing 0 · inf.
+fn ray_par(d: vec3<f32>) -> vec3<bool> {
+    return abs(d) < vec3<f32>(MIN_DIR);
+}
+
+fn ray_inv(d: vec3<f32>) -> vec3<f32> {
+    let z = bitcast<vec3<f32>>(bitcast<vec3<u32>>(d) & vec3<u32>(0x80000000u));
+    return vec3<f32>(1.0) / select(d, z, ray_par(d));
+}
+
+// Entry and exit distance of one axis.
+fn slab(o: f32, inv: f32, par: bool, lo: f32, hi: f32) -> vec2<f32> {
+    let t0 = (lo - o) * inv;
+    let t1 = (hi - o) * inv;
+    let inside = lo <= o && o <= hi;
+    let p = select(vec2<f32>(inf(), -inf()), vec2<f32>(-inf(), inf()), inside);
+    return select(vec2<f32>(min(t0, t1), max(t0, t1)), p, par);
+}
+
+// (near, far): the box is hit when near <= far.
+fn ray_box(o: vec3<f32>, inv: vec3<f32>, par: vec3<bool>, tmin: f32, tmax: f32, lo: vec3<f32>, hi: vec3<f32>) -> vec2<f32> {
+    let x = slab(o.x, inv.x, par.x, lo.x, hi.x);
+    let y = slab(o.y, inv.y, par.y, lo.y, hi.y);
+    let z = slab(o.z, inv.z, par.z, lo.z, hi.z);
+    let near = max(max(max(x.x, y.x), z.x), tmin);
+    let far = min(min(min(x.y, y.y), z.y) * ROBUST_FAR, tmax);
+    return vec2<f32>(near, far);
+}
+
+// Wald's test: (t, beta, gamma, 1) on a hit within (tmin, tmax), else w = 0.
+fn wald(o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax: f32, n_u: f32, n_v: f32, a: TriAccel) -> vec4<f32> {
+    let k = a.id_k >> 30u;
+    if (k == 3u) {
+        return vec4<f32>(0.0);
+    }
+    let u = (k + 1u) % 3u;
+    let v = (k + 2u) % 3u;
+    let denom = d[k] + n_u * d[u] + n_v * d[v];
+    let numer = a.n_d - o[k] - n_u * o[u] - n_v * o[v];
+    let t = numer / denom;
+    if (!(t > tmin && t < tmax)) {
+        return vec4<f32>(0.0);
+    }
+    let hu = o[u] + t * d[u];
+    let hv = o[v] + t * d[v];
+    let beta = hu * a.b_nu + hv * a.b_nv + a.b_d;
+    if (beta < 0.0) {
+        return vec4<f32>(0.0);
+    }
+    let gamma = hu * a.c_nu + hv * a.c_nv + a.c_d;
+    if (gamma < 0.0 || beta + gamma > 1.0) {
+        return vec4<f32>(0.0);
+    }
+    return vec4<f32>(t, beta, gamma, 1.0);
+}

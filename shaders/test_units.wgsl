@@ -1,0 +1,105 @@
+// Shader unit tests: each entry point runs one function of the kernels over an array of inputs
+// (tests/shader_units.rs compares the outputs with the Rust twins). Prepended on the host:
+// common_ray.wgsl, common_trail.wgsl, cache.wgsl.
+
+struct SlabCase {
+    ray: Ray,
+    lo: vec3<f32>,
+    pad0: f32,
+    hi: vec3<f32>,
+    pad1: f32,
+}
+
+struct WaldCase {
+    ray: Ray,
+    prim: PrimAabb,
+    acc: TriAccel,
+}
+
+@group(0) @binding(0) var<storage, read> slab_in: array<SlabCase>;
+@group(0) @binding(1) var<storage, read> wald_in: array<WaldCase>;
+@group(0) @binding(2) var<storage, read> words_in: array<u32>;
+@group(0) @binding(3) var<storage, read_write> out: array<u32>;
+@group(0) @binding(4) var<storage, read_write> cache_tags: array<u32>;
+
+@compute @workgroup_size(64)
+fn test_slab(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i >= arrayLength(&slab_in)) {
+        return;
+    }
+    let c = slab_in[i];
+    let d = c.ray.dir;
+    let nf = ray_box(c.ray.origin, ray_inv(d), ray_par(d), c.ray.tmin, c.ray.tmax, c.lo, c.hi);
+    out[3u * i] = bitcast<u32>(nf.x);
+    out[3u * i + 1u] = bitcast<u32>(nf.y);
+    out[3u * i + 2u] = select(0u, 1u, nf.x <= nf.y);
+}
+
+@compute @workgroup_size(64)
+fn test_wald(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i >= arrayLength(&wald_in)) {
+        return;
+    }
+    let c = wald_in[i];
+    let r = wald(c.ray.origin, c.ray.dir, c.ray.tmin, c.ray.tmax, c.prim.n_u, c.prim.n_v, c.acc);
+    out[4u * i] = bitcast<u32>(r.x);
+    out[4u * i + 1u] = bitcast<u32>(r.y);
+    out[4u * i + 2u] = bitcast<u32>(r.z);
+    out[4u * i + 3u] = bitcast<u32>(r.w);
+}
+
+// words_in: pairs (trail, depth).
+@compute @workgroup_size(64)
+fn test_trail(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (2u * i + 1u >= arrayLength(&words_in)) {
+        return;
+    }
+    let r = trail_pop(words_in[2u * i], words_in[2u * i + 1u]);
+    out[2u * i] = r.x;
+    out[2u * i + 1u] = r.y;
+}
+
+// words_in: per case 64 words: word 0 the capacity, then 63 operations — 0 is a pop, anything
+// else a push of (op, op * 3, op % 33). Output per case 64 words: each pop's link or
+// 0xffffffff when empty, each push's discard flag; the last word the final length.
+@compute @workgroup_size(64)
+fn test_stack(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (64u * i + 63u >= arrayLength(&words_in)) {
+        return;
+    }
+    var s: ShortStack;
+    s.top = 0u;
+    s.len = 0u;
+    let cap = words_in[64u * i];
+    for (var k = 1u; k < 64u; k = k + 1u) {
+        let op = words_in[64u * i + k];
+        if (op == 0u) {
+            var e = vec3<u32>(0u);
+            let ok = stack_pop(&s, cap, &e);
+            out[64u * i + k - 1u] = select(0xffffffffu, e.x, ok);
+        } else {
+            out[64u * i + k - 1u] = select(0u, 1u, stack_push(&s, cap, vec3<u32>(op, op * 3u, op % 33u)));
+        }
+    }
+    out[64u * i + 63u] = s.len;
+}
+
+// words_in: per case 128 words: sets, ways, then 126 block addresses. Each case has its own
+// tag region of 64 words (sets × ways <= 64). Output: one hit flag per access.
+@compute @workgroup_size(64)
+fn test_cache(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (128u * i + 127u >= arrayLength(&words_in)) {
+        return;
+    }
+    let sets = words_in[128u * i];
+    let ways = words_in[128u * i + 1u];
+    for (var k = 2u; k < 128u; k = k + 1u) {
+        let hit = cache_access(64u * i, sets, ways, words_in[128u * i + k]);
+        out[128u * i + k - 2u] = select(0u, 1u, hit);
+    }
+}
