@@ -24,7 +24,7 @@ struct ShortStack {
 }
 
 // Pushes; returns true when an entry was discarded (or, with cap 0, the pushed one).
-fn stack_push(s: ptr<function, ShortStack>, cap: u32, e: vec3<u32>) -> bool {
+fn stack_push(s: ptr<private, ShortStack>, cap: u32, e: vec3<u32>) -> bool {
     if (cap == 0u) {
         return true;
     }
@@ -38,7 +38,7 @@ fn stack_push(s: ptr<function, ShortStack>, cap: u32, e: vec3<u32>) -> bool {
 }
 
 // Pops into `out`; false when empty.
-fn stack_pop(s: ptr<function, ShortStack>, cap: u32, out: ptr<function, vec3<u32>>) -> bool {
+fn stack_pop(s: ptr<private, ShortStack>, cap: u32, out: ptr<function, vec3<u32>>) -> bool {
     if ((*s).len == 0u) {
         return false;
     }

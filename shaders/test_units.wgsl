@@ -65,27 +65,28 @@ fn test_trail(@builtin(global_invocation_id) gid: vec3<u32>) {
 // words_in: per case 64 words: word 0 the capacity, then 63 operations — 0 is a pop, anything
 // else a push of (op, op * 3, op % 33). Output per case 64 words: each pop's link or
 // 0xffffffff when empty, each push's discard flag; the last word the final length.
+var<private> stack: ShortStack;
+
 @compute @workgroup_size(64)
 fn test_stack(@builtin(global_invocation_id) gid: vec3<u32>) {
     let i = gid.x;
     if (64u * i + 63u >= arrayLength(&words_in)) {
         return;
     }
-    var s: ShortStack;
-    s.top = 0u;
-    s.len = 0u;
+    stack.top = 0u;
+    stack.len = 0u;
     let cap = words_in[64u * i];
     for (var k = 1u; k < 64u; k = k + 1u) {
         let op = words_in[64u * i + k];
         if (op == 0u) {
             var e = vec3<u32>(0u);
-            let ok = stack_pop(&s, cap, &e);
+            let ok = stack_pop(&stack, cap, &e);
             out[64u * i + k - 1u] = select(0xffffffffu, e.x, ok);
         } else {
-            out[64u * i + k - 1u] = select(0u, 1u, stack_push(&s, cap, vec3<u32>(op, op * 3u, op % 33u)));
+            out[64u * i + k - 1u] = select(0u, 1u, stack_push(&stack, cap, vec3<u32>(op, op * 3u, op % 33u)));
         }
     }
-    out[64u * i + 63u] = s.len;
+    out[64u * i + 63u] = stack.len;
 }
 
 // words_in: per case 128 words: sets, ways, then 126 block addresses. Each case has its own

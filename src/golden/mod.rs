@@ -11,6 +11,7 @@ pub mod raygen;
 pub mod reference;
 pub mod tni;
 pub mod trail;
+pub mod unit;
 pub mod wavefront;
 
 pub use ray::{Hit, Ray, RayKind};

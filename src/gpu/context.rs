@@ -16,6 +16,8 @@ pub enum GpuError {
     RequestDevice { adapter: String, source: wgpu::RequestDeviceError },
     #[error("{what}: {message}")]
     Validation { what: String, message: String },
+    #[error("{kernel}: a dispatch was cut short by the driver ({detail})")]
+    LoopCut { kernel: String, detail: String },
     #[error("reading back {what}: {message}")]
     Readback { what: String, message: String },
 }

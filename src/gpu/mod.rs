@@ -4,6 +4,7 @@
 pub mod canary;
 mod context;
 mod harness;
+pub mod tni;
 
 pub use context::{choose as choose_adapter, enumerate as enumerate_adapters, AdapterSummary, GpuContext, GpuError};
 pub use harness::{Binding, Kernel};
@@ -16,10 +17,16 @@ pub mod shaders {
     pub const COMMON_TRAIL: &str = include_str!("../../shaders/common_trail.wgsl");
     pub const CACHE: &str = include_str!("../../shaders/cache.wgsl");
     pub const TEST_UNITS: &str = include_str!("../../shaders/test_units.wgsl");
+    pub const TNI: &str = include_str!("../../shaders/tni.wgsl");
 
     /// WGSL has no includes: a kernel's source is its shared parts followed by its own file.
     pub fn compose(parts: &[&str]) -> String {
         parts.join("\n")
+    }
+
+    /// The T&I kernels.
+    pub fn tni() -> String {
+        compose(&[COMMON_RAY, COMMON_TRAIL, CACHE, TNI])
     }
 
     /// The shader unit tests with everything they exercise.

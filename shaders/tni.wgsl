@@ -1,0 +1,633 @@
+// The T&I unit (paper §3.4, Fig. 6; DESIGN §5-§7): RD, TRV and IST as persistent threads.
+// Twin: src/golden/tni.rs (the FSM, step for step) and src/golden/unit.rs (the emulated unit:
+// ray slots, lock-step rounds, caches). Prepended on the host: common_ray.wgsl,
+// common_trail.wgsl, cache.wgsl.
+//
+// Two entry points from one source:
+// - `trace_fast`: one ray slot per invocation, rays fetched dynamically from a global queue;
+//   no caches, no counters (unless COUNT).
+// - `trace_emulate`: a workgroup is one T&I unit of TRV_UNITS x SLOTS ray slots; every round
+//   each busy slot makes one pipeline pass, then the caches see the round's accesses in slot
+//   order; empty slots are refilled in slot order from the unit's own ray sequence (chunks of
+//   `chunk` rays dealt round-robin to the units). Counters are a function of the input only.
+//
+// Both keep every slot's state in `slots` between dispatches and stop within an iteration
+// budget, so llvmpipe's cap of 65,535 loop iterations per invocation is never reached; the
+// host re-dispatches until every ray is finished.
+//
+// The `override` settings below are specialised by the host, which rewrites each into a
+// `const` with the pipeline's value before compiling (naga 30's SPIR-V writer fails on some
+// uses of pipeline-overridable constants: "Expression is not cached").
+
+override STACK_SIZE: u32 = 8u;
+override PRIM_AABB: bool = true;
+// The ray type of this dispatch: shadow rays stop at the first hit and use SATO order.
+override SHADOW: bool = false;
+override COUNT: bool = false;
+// Loop iterations one invocation may run per dispatch, all loops together: every loop body
+// below adds to `iters`, and an iteration not counted is an iteration llvmpipe may cut.
+override BUDGET: u32 = 32768u;
+override TRV_UNITS: u32 = 16u;
+override SLOTS: u32 = 32u;
+override BANKS: u32 = 8u;
+override FAST_WG: u32 = 64u;
+
+const SATO: u32 = 0x80000000u;
+const ST_TRV: u32 = 0u;
+const ST_PRIM: u32 = 4u;
+const ST_IST: u32 = 5u;
+const ST_SHD: u32 = 6u;
+
+struct Node {
+    lo_x: f32,
+    lo_y: f32,
+    lo_z: f32,
+    hi_x: f32,
+    hi_y: f32,
+    hi_z: f32,
+    link: u32,
+    info: u32,
+}
+
+struct Params {
+    ray_count: u32,
+    units: u32,
+    chunk: u32,
+    reuse: u32,
+    l1_sets: u32,
+    l1_ways: u32,
+    l2_sets: u32,
+    l2_ways: u32,
+    ist_sets: u32,
+    ist_ways: u32,
+    block_shift: u32,
+    prim_base: u32,
+    tri_base: u32,
+    unit_words: u32,
+    // A floor for the margin a round keeps below the budget.
+    round_worst: u32,
+    // The emulate kernel's iteration budget (the host lowers it when a dispatch was cut).
+    budget: u32,
+}
+
+// Per-ray result: the hit and the counters of DESIGN §5.
+struct HitRecord {
+    t: f32,
+    prim: u32,
+    id: u32,
+    beta: f32,
+    gamma: f32,
+    trv: u32,
+    ist: u32,
+    restarts: u32,
+    node_fetches: u32,
+    prim_fetches: u32,
+    tri_fetches: u32,
+    discards: u32,
+}
+
+// Everything a ray slot holds; kept in `slots` between dispatches. `ray` is the ray index + 1
+// (0: the slot is empty).
+struct Slot {
+    ray: u32,
+    state: u32,
+    link: u32,
+    info: u32,
+    depth: u32,
+    trail: u32,
+    cursor: u32,
+    end: u32,
+    tmax: f32,
+    has_hit: u32,
+    hit_t: f32,
+    hit_prim: u32,
+    hit_id: u32,
+    hit_beta: f32,
+    hit_gamma: f32,
+    trv: u32,
+    ist: u32,
+    restarts: u32,
+    node_f: u32,
+    prim_f: u32,
+    tri_f: u32,
+    discards: u32,
+    last_block: u32,
+    pad: u32,
+    stk: ShortStack,
+}
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read> nodes: array<Node>;
+@group(0) @binding(2) var<storage, read> prims: array<PrimAabb>;
+@group(0) @binding(3) var<storage, read> tris: array<TriAccel>;
+@group(0) @binding(4) var<storage, read> rays: array<Ray>;
+@group(0) @binding(5) var<storage, read_write> hits: array<HitRecord>;
+@group(0) @binding(6) var<storage, read_write> slots: array<Slot>;
+// [0] fast queue head, [1] finished rays, [2] largest loop count of an invocation,
+// [3] unused, [4 + u] per T&I unit: next position in its ray sequence, then per unit three
+// guard words for the last dispatch: the largest and smallest number of rounds any of its
+// invocations ran, and how many invocations reached the end. The round loop is uniform, so
+// these show a driver that cut a loop short (llvmpipe's loop cap: on it a SIMD batch whose
+// lanes run different loops counts all of them, more than `iters` sees) or left a batch
+// behind at a barrier; the host then retries with a smaller budget.
+@group(0) @binding(7) var<storage, read_write> control: array<atomic<u32>>;
+@group(0) @binding(8) var<storage, read_write> cache_tags: array<u32>;
+// Per T&I unit, 16 words: see `C_*`.
+@group(0) @binding(9) var<storage, read_write> counters: array<atomic<u32>>;
+
+const C_L1_HIT: u32 = 0u;
+const C_L1_MISS: u32 = 1u;
+const C_REUSE: u32 = 2u;
+const C_L2_HIT: u32 = 3u;
+const C_L2_MISS: u32 = 4u;
+const C_L2_CONFLICT: u32 = 5u;
+const C_IST_HIT: u32 = 6u;
+const C_IST_MISS: u32 = 7u;
+const C_ROUNDS: u32 = 8u;
+
+var<private> s: Slot;
+// The slot's short stack, apart from `s` while tracing (naga 30's SPIR-V writer fails on a
+// pointer to a member as a call argument); saved into `s.stk` between dispatches.
+var<private> stk: ShortStack;
+var<private> ray: Ray;
+var<private> inv: vec3<f32>;
+var<private> par: vec3<bool>;
+// The accesses of the current step: (byte address, bytes); bytes 0 for none.
+var<private> trv_fetch: vec2<u32>;
+var<private> ist_fetch0: vec2<u32>;
+var<private> ist_fetch1: vec2<u32>;
+var<private> iters: u32;
+// The stack capacity as a run-time value (the stack functions take it as an argument).
+var<private> stack_cap: u32;
+
+// The state a leaf starts in: PRIM with primAABB tests, else straight to IST.
+fn leaf_state() -> u32 {
+    if (PRIM_AABB) {
+        return ST_PRIM;
+    }
+    return ST_IST;
+}
+
+fn node_lo(n: Node) -> vec3<f32> {
+    return vec3<f32>(n.lo_x, n.lo_y, n.lo_z);
+}
+
+fn node_hi(n: Node) -> vec3<f32> {
+    return vec3<f32>(n.hi_x, n.hi_y, n.hi_z);
+}
+
+fn enter(link: u32, info: u32, depth: u32) {
+    s.link = link;
+    s.info = info;
+    s.depth = depth;
+    let count = info & ~SATO;
+    if (count == 0u) {
+        s.state = ST_TRV;
+    } else {
+        s.cursor = link;
+        s.end = link + count;
+        s.state = leaf_state();
+    }
+}
+
+// The current node is finished: the stacked far child, a restart, or the end.
+fn pop_node() {
+    if (s.depth == 0u) {
+        s.state = ST_SHD;
+        return;
+    }
+    let r = trail_pop(s.trail, s.depth);
+    s.trail = r.x;
+    if (r.y == 0u) {
+        s.state = ST_SHD;
+        return;
+    }
+    var e = vec3<u32>(0u);
+    if (stack_pop(&stk, stack_cap, &e)) {
+        enter(e.x, e.y, e.z);
+    } else {
+        if (COUNT) {
+            s.restarts = s.restarts + 1u;
+        }
+        let root = nodes[0];
+        enter(root.link, root.info, 0u);
+    }
+}
+
+fn advance() {
+    s.cursor = s.cursor + 1u;
+    if (s.cursor == s.end) {
+        pop_node();
+    } else {
+        s.state = leaf_state();
+    }
+}
+
+// The RD unit: a new ray in this slot.
+fn start_ray(index: u32) {
+    ray = rays[index];
+    inv = ray_inv(ray.dir);
+    par = ray_par(ray.dir);
+    s = Slot();
+    stk = s.stk;
+    s.ray = index + 1u;
+    s.tmax = ray.tmax;
+    let root = nodes[0];
+    enter(root.link, root.info, 0u);
+}
+
+// Reloads a slot's ray after a dispatch boundary.
+fn resume_ray() {
+    ray = rays[s.ray - 1u];
+    inv = ray_inv(ray.dir);
+    par = ray_par(ray.dir);
+}
+
+// One pass through a pipeline (TRV: 2 TRV steps; PRIM: 1 TRV step; IST: 1 IST step).
+fn step() {
+    trv_fetch = vec2<u32>(0u);
+    ist_fetch0 = vec2<u32>(0u);
+    ist_fetch1 = vec2<u32>(0u);
+    switch s.state {
+        case 0u: {
+            let first = s.link;
+            trv_fetch = vec2<u32>(first * 32u, 64u);
+            if (COUNT) {
+                s.trv = s.trv + 2u;
+                s.node_f = s.node_f + 1u;
+            }
+            let l = nodes[first];
+            let r = nodes[first + 1u];
+            let hl = ray_box(ray.origin, inv, par, ray.tmin, s.tmax, node_lo(l), node_hi(l));
+            let hr = ray_box(ray.origin, inv, par, ray.tmin, s.tmax, node_lo(r), node_hi(r));
+            let d = s.depth + 1u;
+            let bl = hl.x <= hl.y;
+            let br = hr.x <= hr.y;
+            if (bl && br) {
+                var right_first = hr.x < hl.x;
+                if (SHADOW) {
+                    right_first = (s.info & SATO) != 0u;
+                }
+                var a = l;
+                var b = r;
+                if (right_first) {
+                    a = r;
+                    b = l;
+                }
+                if ((s.trail & trail_bit(d)) != 0u) {
+                    enter(b.link, b.info, d);
+                } else {
+                    let discarded = stack_push(&stk, stack_cap, vec3<u32>(b.link, b.info, d));
+                    if (discarded && COUNT) {
+                        s.discards = s.discards + 1u;
+                    }
+                    enter(a.link, a.info, d);
+                }
+            } else if (bl) {
+                s.trail = s.trail | trail_bit(d);
+                enter(l.link, l.info, d);
+            } else if (br) {
+                s.trail = s.trail | trail_bit(d);
+                enter(r.link, r.info, d);
+            } else {
+                pop_node();
+            }
+        }
+        case 4u: {
+            let i = s.cursor;
+            trv_fetch = vec2<u32>(params.prim_base + i * 32u, 32u);
+            if (COUNT) {
+                s.trv = s.trv + 1u;
+                s.prim_f = s.prim_f + 1u;
+            }
+            let p = prims[i];
+            let h = ray_box(ray.origin, inv, par, ray.tmin, s.tmax, prim_lo(p), prim_hi(p));
+            if (h.x <= h.y) {
+                s.state = ST_IST;
+            } else {
+                advance();
+            }
+        }
+        case 5u: {
+            let i = s.cursor;
+            if (!PRIM_AABB) {
+                ist_fetch1 = vec2<u32>(params.prim_base + i * 32u + 24u, 8u);
+            }
+            ist_fetch0 = vec2<u32>(params.tri_base + i * 32u, 32u);
+            if (COUNT) {
+                s.ist = s.ist + 1u;
+                s.tri_f = s.tri_f + 1u;
+            }
+            let p = prims[i];
+            let a = tris[i];
+            let w = wald(ray.origin, ray.dir, ray.tmin, s.tmax, p.n_u, p.n_v, a);
+            if (w.w == 1.0) {
+                s.has_hit = 1u;
+                s.hit_t = w.x;
+                s.hit_prim = i;
+                s.hit_id = a.id_k & 0x3fffffffu;
+                s.hit_beta = w.y;
+                s.hit_gamma = w.z;
+                s.tmax = w.x;
+                if (SHADOW) {
+                    s.state = ST_SHD;
+                    return;
+                }
+            }
+            advance();
+        }
+        default: {}
+    }
+}
+
+// SHD: the ray goes to the shaders.
+fn finish_ray() {
+    var h: HitRecord;
+    h.t = select(-1.0, s.hit_t, s.has_hit == 1u);
+    h.prim = select(0xffffffffu, s.hit_prim, s.has_hit == 1u);
+    h.id = select(0xffffffffu, s.hit_id, s.has_hit == 1u);
+    h.beta = s.hit_beta;
+    h.gamma = s.hit_gamma;
+    h.trv = s.trv;
+    h.ist = s.ist;
+    h.restarts = s.restarts;
+    h.node_fetches = s.node_f;
+    h.prim_fetches = s.prim_f;
+    h.tri_fetches = s.tri_f;
+    h.discards = s.discards;
+    hits[s.ray - 1u] = h;
+    atomicAdd(&control[1], 1u);
+    s.ray = 0u;
+}
+
+@compute @workgroup_size(FAST_WG)
+fn trace_fast(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let slot = gid.x;
+    stack_cap = STACK_SIZE;
+    s = slots[slot];
+    stk = s.stk;
+    if (s.ray != 0u) {
+        resume_ray();
+    }
+    iters = 0u;
+    loop {
+        if (iters >= BUDGET) {
+            break;
+        }
+        iters = iters + 1u;
+        if (s.ray == 0u) {
+            let r = atomicAdd(&control[0], 1u);
+            if (r >= params.ray_count) {
+                break;
+            }
+            start_ray(r);
+        }
+        step();
+        if (s.state == ST_SHD) {
+            finish_ray();
+        }
+    }
+    s.stk = stk;
+    slots[slot] = s;
+    atomicMax(&control[2], iters);
+}
+
+// ---- The emulated T&I unit ----------------------------------------------------------------
+
+// At most 512 ray slots per T&I unit (the paper's 16 x 32): what fits lavapipe's 32 KiB of
+// workgroup storage with the request arrays below.
+const MAX_WG: u32 = 512u;
+var<workgroup> scan_buf: array<u32, MAX_WG>;
+// Per slot: its reuse block, and up to two L2 requests (block + 1, 0 for none) this round.
+var<workgroup> last_block: array<u32, MAX_WG>;
+var<workgroup> trv_req: array<vec2<u32>, MAX_WG>;
+var<workgroup> ist_req: array<vec4<u32>, MAX_WG>;
+var<workgroup> l2_req: array<vec2<u32>, MAX_WG>;
+var<workgroup> wg_count: array<atomic<u32>, 16>;
+var<workgroup> wg_iters: atomic<u32>;
+var<workgroup> wg_round_max: atomic<u32>;
+var<workgroup> wg_busy: atomic<u32>;
+var<workgroup> wg_flag: u32;
+var<workgroup> wg_stop: u32;
+
+// Inclusive prefix sum of `v` over the workgroup's invocations (Hillis-Steele): defines an
+// order-independent rank for refilling slots. Call in uniform control flow.
+fn scan_inclusive(lid: u32, v: u32) -> u32 {
+    let n = TRV_UNITS * SLOTS;
+    scan_buf[lid] = v;
+    for (var off = 1u; off < n; off = off * 2u) {
+        iters = iters + 1u;
+        workgroupBarrier();
+        var x = scan_buf[lid];
+        if (lid >= off) {
+            x = x + scan_buf[lid - off];
+        }
+        workgroupBarrier();
+        scan_buf[lid] = x;
+    }
+    workgroupBarrier();
+    return scan_buf[lid];
+}
+
+// The j-th ray of unit u: chunks of `chunk` rays, dealt round-robin.
+fn unit_ray(u: u32, j: u32) -> u32 {
+    let c = u + (j / params.chunk) * params.units;
+    return c * params.chunk + j % params.chunk;
+}
+
+fn access(base: u32, sets: u32, ways: u32, block: u32) -> bool {
+    iters = iters + 2u * ways;
+    return cache_access(base, sets, ways, block);
+}
+
+@compute @workgroup_size(TRV_UNITS * SLOTS)
+fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3<u32>) {
+    let unit = wid.x;
+    let n = TRV_UNITS * SLOTS;
+    let slot = unit * n + lid;
+    stack_cap = STACK_SIZE;
+    s = slots[slot];
+    stk = s.stk;
+    if (s.ray != 0u) {
+        resume_ray();
+    }
+    last_block[lid] = s.last_block;
+    if (lid < 16u) {
+        atomicStore(&wg_count[lid], 0u);
+    }
+    if (lid == 0u) {
+        atomicStore(&wg_iters, 0u);
+    }
+    workgroupBarrier();
+    iters = 0u;
+    // Tag regions of this unit: TRV L1 per TRV unit, then the IST L1, then the L2.
+    let l1_words = params.l1_sets * params.l1_ways;
+    let ist_base = unit * params.unit_words + TRV_UNITS * l1_words;
+    let l2_base = ist_base + params.ist_sets * params.ist_ways;
+    let shift = params.block_shift;
+    var cursor = atomicLoad(&control[4u + unit]);
+    var rounds = 0u;
+    loop {
+        let round_start = iters;
+        iters = iters + 1u;
+        // Refill empty slots in slot order.
+        let empty = select(0u, 1u, s.ray == 0u);
+        let rank = scan_inclusive(lid, empty);
+        let total = scan_buf[n - 1u];
+        if (empty == 1u) {
+            let r = unit_ray(unit, cursor + rank - 1u);
+            if (r < params.ray_count) {
+                start_ray(r);
+                last_block[lid] = 0xffffffffu;
+            }
+        }
+        cursor = cursor + total;
+        if (lid == 0u) {
+            atomicStore(&wg_busy, 0u);
+        }
+        workgroupBarrier();
+        if (s.ray != 0u) {
+            atomicAdd(&wg_busy, 1u);
+        }
+        workgroupBarrier();
+        if (lid == 0u) {
+            wg_flag = atomicLoad(&wg_busy);
+        }
+        if (workgroupUniformLoad(&wg_flag) == 0u) {
+            break;
+        }
+
+        // Every busy slot makes one pipeline pass.
+        trv_req[lid] = vec2<u32>(0u);
+        ist_req[lid] = vec4<u32>(0u);
+        l2_req[lid] = vec2<u32>(0u);
+        if (s.ray != 0u) {
+            step();
+            trv_req[lid] = trv_fetch;
+            ist_req[lid] = vec4<u32>(ist_fetch0, ist_fetch1);
+        }
+        workgroupBarrier();
+
+        // TRV L1, one per TRV unit: its slots' accesses in slot order, with cache-data reuse.
+        if (lid < TRV_UNITS) {
+            let l1_base = unit * params.unit_words + lid * l1_words;
+            for (var j = 0u; j < SLOTS; j = j + 1u) {
+                iters = iters + 1u;
+                let k = lid * SLOTS + j;
+                let f = trv_req[k];
+                if (f.y == 0u) {
+                    continue;
+                }
+                let b0 = f.x >> shift;
+                let b1 = (f.x + f.y - 1u) >> shift;
+                var req = vec2<u32>(0u);
+                for (var b = b0; b <= b1; b = b + 1u) {
+                    iters = iters + 1u;
+                    if (params.reuse != 0u && b == last_block[k]) {
+                        atomicAdd(&wg_count[C_REUSE], 1u);
+                        atomicAdd(&wg_count[C_L1_HIT], 1u);
+                    } else if (access(l1_base, params.l1_sets, params.l1_ways, b)) {
+                        atomicAdd(&wg_count[C_L1_HIT], 1u);
+                    } else {
+                        atomicAdd(&wg_count[C_L1_MISS], 1u);
+                        if (b == b0) {
+                            req.x = b + 1u;
+                        } else {
+                            req.y = b + 1u;
+                        }
+                    }
+                }
+                last_block[k] = b1;
+                l2_req[k] = req;
+            }
+        }
+        // IST L1: the IST's accesses in slot order.
+        if (lid == TRV_UNITS) {
+            for (var k = 0u; k < n; k = k + 1u) {
+                iters = iters + 1u;
+                let f = ist_req[k];
+                for (var e = 0u; e < 2u; e = e + 1u) {
+                    iters = iters + 1u;
+                    let a = select(f.zw, f.xy, e == 0u);
+                    if (a.y == 0u) {
+                        continue;
+                    }
+                    let b0 = a.x >> shift;
+                    let b1 = (a.x + a.y - 1u) >> shift;
+                    for (var b = b0; b <= b1; b = b + 1u) {
+                        iters = iters + 1u;
+                        if (access(ist_base, params.ist_sets, params.ist_ways, b)) {
+                            atomicAdd(&wg_count[C_IST_HIT], 1u);
+                        } else {
+                            atomicAdd(&wg_count[C_IST_MISS], 1u);
+                        }
+                    }
+                }
+            }
+        }
+        workgroupBarrier();
+
+        // TRV L2: each bank (sets modulo BANKS) sees its requests in slot order; a bank that
+        // gets more than one request in a round has conflicts.
+        if (lid < BANKS) {
+            var seen = 0u;
+            for (var k = 0u; k < n; k = k + 1u) {
+                iters = iters + 1u;
+                let q = l2_req[k];
+                for (var e = 0u; e < 2u; e = e + 1u) {
+                    iters = iters + 1u;
+                    let b1 = select(q.y, q.x, e == 0u);
+                    if (b1 == 0u || ((b1 - 1u) % params.l2_sets) % BANKS != lid) {
+                        continue;
+                    }
+                    seen = seen + 1u;
+                    if (access(l2_base, params.l2_sets, params.l2_ways, b1 - 1u)) {
+                        atomicAdd(&wg_count[C_L2_HIT], 1u);
+                    } else {
+                        atomicAdd(&wg_count[C_L2_MISS], 1u);
+                    }
+                }
+            }
+            if (seen > 1u) {
+                atomicAdd(&wg_count[C_L2_CONFLICT], seen - 1u);
+            }
+        }
+        if (lid == 0u) {
+            atomicAdd(&wg_count[C_ROUNDS], 1u);
+        }
+
+        if (s.ray != 0u && s.state == ST_SHD) {
+            finish_ray();
+        }
+
+        // Stop before a round is likely to run past the budget: twice the longest round so far,
+        // plus the worst case of `round_worst`'s bound scaled down (the host detects and retries
+        // a dispatch that was cut anyway).
+        atomicMax(&wg_iters, iters);
+        atomicMax(&wg_round_max, iters - round_start);
+        workgroupBarrier();
+        rounds = rounds + 1u;
+        if (lid == 0u) {
+            let margin = max(2u * atomicLoad(&wg_round_max), params.round_worst);
+            wg_stop = select(0u, 1u, atomicLoad(&wg_iters) + margin > params.budget);
+        }
+        if (workgroupUniformLoad(&wg_stop) != 0u) {
+            break;
+        }
+    }
+    s.last_block = last_block[lid];
+    s.stk = stk;
+    slots[slot] = s;
+    if (lid == 0u) {
+        atomicStore(&control[4u + unit], cursor);
+    }
+    let guard = 4u + params.units + 3u * unit;
+    atomicMax(&control[guard], rounds);
+    atomicMin(&control[guard + 1u], rounds);
+    atomicAdd(&control[guard + 2u], 1u);
+    if (lid < 16u) {
+        atomicAdd(&counters[unit * 16u + lid], atomicLoad(&wg_count[lid]));
+    }
+
+    atomicMax(&control[2], iters);
+}

@@ -1,0 +1,275 @@
+//! The emulated T&I unit, the twin of `trace_emulate` in `shaders/tni.wgsl`: T&I units of
+//! `trv_units × slots` ray slots, each ray a fixed function of its index away from its unit and
+//! slot; lock-step rounds in which every busy slot makes one pipeline pass; then the caches see
+//! the round's accesses in a defined order — each TRV unit's L1 its slots in order (with
+//! cache-data reuse), the IST L1 all slots in order, each L2 bank its requests in slot order —
+//! and empty slots are refilled in slot order. Hit rates are therefore a function of the input
+//! alone, equal on every adapter and every run.
+
+use super::cache::{Cache, CacheConfig, CacheStats};
+use super::ray::{Hit, Ray, RayKind};
+use super::tni::{Fetch, FetchSink, FetchUnit, RayState, RayStats, TniConfig, Tree};
+use rayon::prelude::*;
+
+/// The hardware configuration of the emulated units (paper §4.2 by default).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct UnitConfig {
+    /// T&I units (GPU workgroups).
+    pub units: u32,
+    pub trv_units: u32,
+    /// Ray slots per TRV unit.
+    pub slots: u32,
+    /// Rays per chunk dealt round-robin to the units.
+    pub chunk: u32,
+    pub trv_l1: CacheConfig,
+    pub trv_l2: CacheConfig,
+    pub ist_l1: CacheConfig,
+    pub l2_banks: u32,
+    /// The cache-data reuse scheme of §3.5.
+    pub reuse: bool,
+}
+
+impl Default for UnitConfig {
+    fn default() -> Self {
+        UnitConfig {
+            units: 6,
+            trv_units: 16,
+            slots: 32,
+            chunk: 64,
+            trv_l1: CacheConfig::TRV_L1,
+            trv_l2: CacheConfig::TRV_L2,
+            ist_l1: CacheConfig::IST_L1,
+            l2_banks: 8,
+            reuse: true,
+        }
+    }
+}
+
+impl UnitConfig {
+    pub fn validate(&self) -> Result<(), String> {
+        for (c, w) in [(&self.trv_l1, "TRV L1"), (&self.trv_l2, "TRV L2"), (&self.ist_l1, "IST L1")] {
+            c.validate(w)?;
+        }
+        if self.trv_l1.block_bytes != self.trv_l2.block_bytes || self.trv_l1.block_bytes != self.ist_l1.block_bytes {
+            return Err("all caches must share one block size".into());
+        }
+        let n = self.trv_units * self.slots;
+        if self.units == 0 || n == 0 || n > 512 || self.chunk == 0 || self.l2_banks == 0 {
+            return Err(format!("{} TRV units x {} slots: 1..=512 slots per T&I unit", self.trv_units, self.slots));
+        }
+        Ok(())
+    }
+
+    pub fn slots_per_unit(&self) -> u32 {
+        self.trv_units * self.slots
+    }
+
+    /// The j-th ray of unit u, or `None` past the end.
+    pub fn unit_ray(&self, u: u32, j: u32, count: u32) -> Option<u32> {
+        let c = u + (j / self.chunk) * self.units;
+        let r = c * self.chunk + j % self.chunk;
+        (r < count).then_some(r)
+    }
+}
+
+/// Where each buffer starts in the one address space the caches see.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct AddressLayout {
+    pub prim_base: u32,
+    pub tri_base: u32,
+}
+
+impl AddressLayout {
+    pub fn new(nodes: usize, prims: usize) -> Self {
+        let up = |x: usize| x.div_ceil(4096) * 4096;
+        let prim_base = up(nodes * 32);
+        AddressLayout { prim_base: prim_base as u32, tri_base: (prim_base + up(prims * 32)) as u32 }
+    }
+
+    pub fn of(tree: &Tree) -> Self {
+        Self::new(tree.nodes.len(), tree.prims.len())
+    }
+
+    pub fn global(&self, f: &Fetch) -> (u32, u32) {
+        let base = match f.unit {
+            FetchUnit::TrvNode => 0,
+            FetchUnit::TrvPrimAabb | FetchUnit::IstPrimAabb => self.prim_base,
+            FetchUnit::IstTriAccel => self.tri_base,
+        };
+        (base + f.addr, f.bytes)
+    }
+}
+
+/// Cache counters of the emulated units, summed over units.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct UnitReport {
+    pub trv_l1: CacheStats,
+    /// L1 hits that were cache-data reuse (included in `trv_l1.hits`).
+    pub reuse_hits: u64,
+    pub trv_l2: CacheStats,
+    pub l2_conflicts: u64,
+    pub ist_l1: CacheStats,
+    pub rounds: u64,
+}
+
+impl UnitReport {
+    pub fn add(&mut self, o: &UnitReport) {
+        let add = |a: &mut CacheStats, b: &CacheStats| {
+            a.hits += b.hits;
+            a.misses += b.misses;
+        };
+        add(&mut self.trv_l1, &o.trv_l1);
+        add(&mut self.trv_l2, &o.trv_l2);
+        add(&mut self.ist_l1, &o.ist_l1);
+        self.reuse_hits += o.reuse_hits;
+        self.l2_conflicts += o.l2_conflicts;
+        self.rounds += o.rounds;
+    }
+
+    /// Bytes fetched from memory: L2 and IST L1 misses, one block each.
+    pub fn memory_bytes(&self, block_bytes: u32) -> u64 {
+        (self.trv_l2.misses + self.ist_l1.misses) * block_bytes as u64
+    }
+}
+
+/// The accesses of one step, split by unit.
+#[derive(Default)]
+struct StepFetches {
+    trv: Option<(u32, u32)>,
+    ist: [Option<(u32, u32)>; 2],
+    layout: Option<AddressLayout>,
+}
+
+impl FetchSink for StepFetches {
+    fn fetch(&mut self, f: Fetch) {
+        let g = self.layout.unwrap().global(&f);
+        match f.unit {
+            FetchUnit::TrvNode | FetchUnit::TrvPrimAabb => self.trv = Some(g),
+            FetchUnit::IstTriAccel => self.ist[0] = Some(g),
+            FetchUnit::IstPrimAabb => self.ist[1] = Some(g),
+        }
+    }
+}
+
+fn blocks((addr, bytes): (u32, u32), shift: u32) -> std::ops::RangeInclusive<u32> {
+    (addr >> shift)..=((addr + bytes - 1) >> shift)
+}
+
+/// Traces `rays` on the emulated units. Returns each ray's hit and counters and the caches'.
+pub fn emulate(
+    rays: &[Ray],
+    kind: RayKind,
+    tree: &Tree,
+    cfg: &TniConfig,
+    ucfg: &UnitConfig,
+) -> (Vec<(Option<Hit>, RayStats)>, UnitReport) {
+    let layout = AddressLayout::of(tree);
+    let per_unit: Vec<(Vec<(u32, Option<Hit>, RayStats)>, UnitReport)> =
+        (0..ucfg.units).into_par_iter().map(|u| run_unit(u, rays, kind, tree, cfg, ucfg, layout)).collect();
+    let mut out = vec![(None, RayStats::default()); rays.len()];
+    let mut rep = UnitReport::default();
+    for (results, r) in per_unit {
+        for (i, h, s) in results {
+            out[i as usize] = (h, s);
+        }
+        rep.add(&r);
+    }
+    (out, rep)
+}
+
+fn run_unit(
+    u: u32,
+    rays: &[Ray],
+    kind: RayKind,
+    tree: &Tree,
+    cfg: &TniConfig,
+    ucfg: &UnitConfig,
+    layout: AddressLayout,
+) -> (Vec<(u32, Option<Hit>, RayStats)>, UnitReport) {
+    let n = ucfg.slots_per_unit() as usize;
+    let shift = ucfg.trv_l1.block_bytes.trailing_zeros();
+    let mut slots: Vec<Option<(u32, RayState)>> = vec![None; n];
+    let mut last_block = vec![u32::MAX; n];
+    let mut l1: Vec<Cache> = (0..ucfg.trv_units).map(|_| Cache::new(&ucfg.trv_l1)).collect();
+    let mut ist = Cache::new(&ucfg.ist_l1);
+    let mut l2 = Cache::new(&ucfg.trv_l2);
+    let mut rep = UnitReport::default();
+    let mut out = Vec::new();
+    let mut cursor = 0u32;
+    let count = rays.len() as u32;
+    loop {
+        let mut rank = 0;
+        for k in 0..n {
+            if slots[k].is_none() {
+                if let Some(r) = ucfg.unit_ray(u, cursor + rank, count) {
+                    slots[k] = Some((r, RayState::new(rays[r as usize], kind, tree, cfg)));
+                    last_block[k] = u32::MAX;
+                }
+                rank += 1;
+            }
+        }
+        cursor += rank;
+        if slots.iter().all(Option::is_none) {
+            break;
+        }
+        let fetches: Vec<StepFetches> = slots
+            .iter_mut()
+            .map(|s| {
+                let mut f = StepFetches { layout: Some(layout), ..Default::default() };
+                if let Some((_, st)) = s {
+                    st.step(tree, &mut f);
+                }
+                f
+            })
+            .collect();
+        let mut l2_req = vec![[None::<u32>; 2]; n];
+        for (t, cache) in l1.iter_mut().enumerate() {
+            for j in 0..ucfg.slots as usize {
+                let k = t * ucfg.slots as usize + j;
+                let Some(f) = fetches[k].trv else { continue };
+                let bs = blocks(f, shift);
+                let (b0, b1) = (*bs.start(), *bs.end());
+                for b in bs {
+                    if ucfg.reuse && b == last_block[k] {
+                        rep.reuse_hits += 1;
+                        rep.trv_l1.record(true);
+                    } else if cache.access(b) {
+                        rep.trv_l1.record(true);
+                    } else {
+                        rep.trv_l1.record(false);
+                        l2_req[k][(b != b0) as usize] = Some(b);
+                    }
+                }
+                last_block[k] = b1;
+            }
+        }
+        for f in &fetches {
+            for a in f.ist.iter().flatten() {
+                for b in blocks(*a, shift) {
+                    rep.ist_l1.record(ist.access(b));
+                }
+            }
+        }
+        for bank in 0..ucfg.l2_banks {
+            let mut seen = 0;
+            for req in &l2_req {
+                for &b in req.iter().flatten() {
+                    if (b % l2.sets) % ucfg.l2_banks != bank {
+                        continue;
+                    }
+                    seen += 1;
+                    rep.trv_l2.record(l2.access(b));
+                }
+            }
+            rep.l2_conflicts += seen.max(1) - 1;
+        }
+        rep.rounds += 1;
+        for s in slots.iter_mut() {
+            if s.as_ref().is_some_and(|(_, st)| st.done()) {
+                let (r, st) = s.take().unwrap();
+                out.push((r, st.hit, st.stats));
+            }
+        }
+    }
+    (out, rep)
+}

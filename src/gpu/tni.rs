@@ -1,0 +1,529 @@
+//! The T&I unit on the GPU: the host side of `shaders/tni.wgsl`. Uploads a frame's tree and
+//! records as-is (DESIGN §3), traces waves of rays of one type with the `fast` or `emulate`
+//! kernel, and re-dispatches within the iteration budget until every ray is finished.
+
+use super::{canary, shaders, GpuContext, GpuError};
+use crate::golden::ray::{Hit, Ray, RayKind};
+use crate::golden::tni::{RayStats, TniConfig, Tree};
+use crate::golden::unit::{AddressLayout, UnitConfig, UnitReport};
+use std::collections::HashMap;
+use wgpu::util::DeviceExt;
+
+/// Which kernel traces.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, clap::ValueEnum)]
+pub enum KernelKind {
+    /// No caches, no counters, rays fetched dynamically: for speed.
+    Fast,
+    /// Emulated T&I units with caches and counters, deterministic.
+    Emulate,
+}
+
+/// Per-ray result as the kernel writes it (`HitRecord` in tni.wgsl), 48 bytes.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct HitRecord {
+    pub t: f32,
+    pub prim: u32,
+    pub id: u32,
+    pub beta: f32,
+    pub gamma: f32,
+    pub trv: u32,
+    pub ist: u32,
+    pub restarts: u32,
+    pub node_fetches: u32,
+    pub prim_fetches: u32,
+    pub tri_fetches: u32,
+    pub discards: u32,
+}
+
+const _: () = assert!(std::mem::size_of::<HitRecord>() == 48);
+
+impl HitRecord {
+    pub fn hit(&self) -> Option<Hit> {
+        (self.prim != u32::MAX).then_some(Hit {
+            t: self.t,
+            prim: self.prim,
+            id: self.id,
+            beta: self.beta,
+            gamma: self.gamma,
+        })
+    }
+
+    pub fn stats(&self) -> RayStats {
+        RayStats {
+            trv_steps: self.trv,
+            ist_steps: self.ist,
+            node_fetches: self.node_fetches,
+            prim_fetches: self.prim_fetches,
+            tri_fetches: self.tri_fetches,
+            restarts: self.restarts,
+            discards: self.discards,
+        }
+    }
+}
+
+/// `Params` in tni.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct Params {
+    ray_count: u32,
+    units: u32,
+    chunk: u32,
+    reuse: u32,
+    l1_sets: u32,
+    l1_ways: u32,
+    l2_sets: u32,
+    l2_ways: u32,
+    ist_sets: u32,
+    ist_ways: u32,
+    block_shift: u32,
+    prim_base: u32,
+    tri_base: u32,
+    unit_words: u32,
+    round_worst: u32,
+    budget: u32,
+}
+
+/// Bytes per slot state: `Slot` in tni.wgsl is 368 bytes; keep headroom.
+const SLOT_BYTES: u64 = 512;
+/// Invocations of the fast kernel (its ray slots).
+const FAST_WG: u32 = 64;
+/// Iteration budgets per invocation and dispatch, under llvmpipe's cap.
+const FAST_BUDGET: u32 = canary::DEFAULT_BUDGET;
+/// The emulate kernel's budget as its own `iters` counts: well under the cap, since llvmpipe
+/// counts more than an invocation's own loops (measured on Mesa 22.3: dispatches of about
+/// 16,000 counted iterations already lose a SIMD batch). A cut dispatch is detected and the
+/// wave retried with half the budget, down to the minimum.
+const EMULATE_BUDGET: u32 = 12_000;
+const MIN_EMULATE_BUDGET: u32 = 1_000;
+
+/// A frame's tree on the GPU.
+pub struct GpuTree {
+    nodes: wgpu::Buffer,
+    prims: wgpu::Buffer,
+    tris: wgpu::Buffer,
+    layout: AddressLayout,
+    pub bytes: u64,
+}
+
+/// The result of tracing one wave.
+pub struct TraceOutput {
+    pub records: Vec<HitRecord>,
+    /// Summed cache counters (emulate only).
+    pub caches: Option<UnitReport>,
+    pub dispatches: u32,
+    /// The largest loop count of any invocation in any dispatch (the canary's input).
+    pub max_iterations: u32,
+    /// Time of the dispatches alone, in ms (without upload and readback).
+    pub gpu_ms: f64,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+struct PipelineKey {
+    kernel: KernelKind,
+    shadow: bool,
+    stack: u32,
+    prim_aabb: bool,
+    count: bool,
+    trv_units: u32,
+    slots: u32,
+    banks: u32,
+}
+
+/// The T&I unit: pipelines (one per setting, made on first use) and the bind group layout.
+pub struct Tni {
+    layout: wgpu::BindGroupLayout,
+    pipeline_layout: wgpu::PipelineLayout,
+    pipelines: HashMap<PipelineKey, wgpu::ComputePipeline>,
+}
+
+/// Rewrites every `override NAME: T = default;` of `src` into `const NAME: T = value;` with the
+/// given values; the others keep their defaults. Fails on a name the source does not declare.
+pub fn specialise(src: &str, values: &[(&str, String)]) -> Result<String, GpuError> {
+    let mut out = String::with_capacity(src.len());
+    let mut used = vec![false; values.len()];
+    for line in src.lines() {
+        if let Some(rest) = line.strip_prefix("override ") {
+            let name = rest.split(':').next().unwrap_or("").trim();
+            let ty_default: Vec<&str> = rest.splitn(2, ':').nth(1).unwrap_or("").splitn(2, '=').collect();
+            let ty = ty_default[0].trim();
+            let value = match values.iter().position(|(n, _)| *n == name) {
+                Some(i) => {
+                    used[i] = true;
+                    values[i].1.clone()
+                }
+                None => ty_default.get(1).map(|d| d.trim().trim_end_matches(';').to_string()).unwrap_or_default(),
+            };
+            out.push_str(&format!("const {name}: {ty} = {value};\n"));
+        } else {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    if let Some(i) = used.iter().position(|u| !u) {
+        return Err(GpuError::Validation {
+            what: "tni.wgsl".into(),
+            message: format!("no override named {}", values[i].0),
+        });
+    }
+    Ok(out)
+}
+
+fn validate_wgsl(what: &str, src: &str) -> Result<(), GpuError> {
+    let module = naga::front::wgsl::parse_str(src)
+        .map_err(|e| GpuError::Validation { what: what.into(), message: e.emit_to_string(src) })?;
+    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
+        .validate(&module)
+        .map_err(|e| GpuError::Validation { what: what.into(), message: e.emit_to_string(src) })?;
+    Ok(())
+}
+
+fn storage(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+impl Tni {
+    pub fn new(ctx: &GpuContext) -> Result<Tni, GpuError> {
+        // naga first, for a message that names the line.
+        validate_wgsl("tni.wgsl", &shaders::tni())?;
+        let dev = &ctx.device;
+        let mut entries = vec![wgpu::BindGroupLayoutEntry {
+            binding: 0,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        }];
+        entries.extend((1..=4).map(|b| storage(b, true)));
+        entries.extend((5..=9).map(|b| storage(b, false)));
+        let layout =
+            dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("tni"), entries: &entries });
+        let pipeline_layout = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("tni"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        Ok(Tni { layout, pipeline_layout, pipelines: HashMap::new() })
+    }
+
+    fn pipeline(&mut self, ctx: &GpuContext, key: PipelineKey) -> Result<&wgpu::ComputePipeline, GpuError> {
+        if !self.pipelines.contains_key(&key) {
+            let u = |x: u32| format!("{x}u");
+            let values = [
+                ("STACK_SIZE", u(key.stack)),
+                ("PRIM_AABB", key.prim_aabb.to_string()),
+                ("SHADOW", key.shadow.to_string()),
+                ("COUNT", key.count.to_string()),
+                ("BUDGET", u(if key.kernel == KernelKind::Fast { FAST_BUDGET } else { EMULATE_BUDGET })),
+                ("TRV_UNITS", u(key.trv_units)),
+                ("SLOTS", u(key.slots)),
+                ("BANKS", u(key.banks)),
+                ("FAST_WG", u(FAST_WG)),
+            ];
+            let src = specialise(&shaders::tni(), &values)?;
+            validate_wgsl("tni.wgsl (specialised)", &src)?;
+            let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
+            let module = ctx.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("tni"),
+                source: wgpu::ShaderSource::Wgsl(src.into()),
+            });
+            let p = ctx.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some("tni"),
+                layout: Some(&self.pipeline_layout),
+                module: &module,
+                entry_point: Some(match key.kernel {
+                    KernelKind::Fast => "trace_fast",
+                    KernelKind::Emulate => "trace_emulate",
+                }),
+                compilation_options: Default::default(),
+                cache: None,
+            });
+            if let Some(e) = pollster::block_on(scope.pop()) {
+                return Err(GpuError::Validation { what: "tni pipeline".into(), message: e.to_string() });
+            }
+            self.pipelines.insert(key, p);
+        }
+        Ok(&self.pipelines[&key])
+    }
+
+    /// Uploads a frame's tree and records. Buffers over the adapter's binding limit are an error.
+    pub fn upload(&self, ctx: &GpuContext, tree: &Tree) -> Result<GpuTree, GpuError> {
+        let limit = ctx.summary.max_storage_buffer_binding_size;
+        let mk = |what: &str, data: &[u8]| -> Result<wgpu::Buffer, GpuError> {
+            if data.len() as u64 > limit {
+                return Err(GpuError::Validation {
+                    what: what.into(),
+                    message: format!(
+                        "{} MiB exceeds the adapter's storage binding limit of {} MiB",
+                        data.len() >> 20,
+                        limit >> 20
+                    ),
+                });
+            }
+            Ok(ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(what),
+                contents: data,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            }))
+        };
+        let (n, p, t) =
+            (bytemuck::cast_slice(tree.nodes), bytemuck::cast_slice(tree.prims), bytemuck::cast_slice(tree.tris));
+        Ok(GpuTree {
+            nodes: mk("nodes", n)?,
+            prims: mk("primAABBs", p)?,
+            tris: mk("triAccels", t)?,
+            layout: AddressLayout::of(tree),
+            bytes: (n.len() + p.len() + t.len()) as u64,
+        })
+    }
+
+    /// Traces one wave of rays of one kind to the end. If the driver cuts an emulate dispatch
+    /// short, the wave is traced again from the start with half the iteration budget.
+    #[allow(clippy::too_many_arguments)]
+    pub fn trace(
+        &mut self,
+        ctx: &GpuContext,
+        tree: &GpuTree,
+        rays: &[Ray],
+        kind: RayKind,
+        cfg: &TniConfig,
+        kernel: KernelKind,
+        unit: &UnitConfig,
+        count: bool,
+    ) -> Result<TraceOutput, GpuError> {
+        let mut budget = EMULATE_BUDGET;
+        loop {
+            match self.trace_with_budget(ctx, tree, rays, kind, cfg, kernel, unit, count, budget) {
+                Err(GpuError::LoopCut { .. }) if budget > 2 * MIN_EMULATE_BUDGET => budget /= 2,
+                r => return r,
+            }
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn trace_with_budget(
+        &mut self,
+        ctx: &GpuContext,
+        tree: &GpuTree,
+        rays: &[Ray],
+        kind: RayKind,
+        cfg: &TniConfig,
+        kernel: KernelKind,
+        unit: &UnitConfig,
+        count: bool,
+        budget: u32,
+    ) -> Result<TraceOutput, GpuError> {
+        unit.validate().map_err(|m| GpuError::Validation { what: "unit configuration".into(), message: m })?;
+        let dev = &ctx.device;
+        let n = rays.len().max(1);
+        let emulate = kernel == KernelKind::Emulate;
+        let l1_words = unit.trv_l1.tag_words();
+        let unit_words = unit.trv_units * l1_words + unit.ist_l1.tag_words() + unit.trv_l2.tag_words();
+        let slots_per_unit = unit.slots_per_unit();
+        let worst = {
+            // Loop iterations one invocation can spend in a round at worst, counted as
+            // trace_emulate counts them: the round itself, the scan, and for the invocations
+            // that play a TRV L1 and an L2 bank, or the IST L1, their loops over the slots
+            // (two accesses per slot at most, `2 × ways` per cache access).
+            let scan = 32 - slots_per_unit.leading_zeros();
+            let l1 = unit.slots * (1 + 2 * (1 + 2 * unit.trv_l1.ways));
+            let l2 = slots_per_unit * (1 + 2 * (1 + 2 * unit.trv_l2.ways));
+            let ist = slots_per_unit * (1 + 2 * (1 + 2 * (1 + 2 * unit.ist_l1.ways)));
+            1 + scan + (l1 + l2).max(ist)
+        };
+
+        let params = Params {
+            ray_count: rays.len() as u32,
+            units: unit.units,
+            chunk: unit.chunk,
+            reuse: unit.reuse as u32,
+            l1_sets: unit.trv_l1.sets(),
+            l1_ways: unit.trv_l1.ways,
+            l2_sets: unit.trv_l2.sets(),
+            l2_ways: unit.trv_l2.ways,
+            ist_sets: unit.ist_l1.sets(),
+            ist_ways: unit.ist_l1.ways,
+            block_shift: unit.trv_l1.block_bytes.trailing_zeros(),
+            prim_base: tree.layout.prim_base,
+            tri_base: tree.layout.tri_base,
+            unit_words,
+            // Typical rounds take a small part of the worst case: a quarter as the floor.
+            round_worst: worst / 4,
+            budget,
+        };
+        let key = PipelineKey {
+            kernel,
+            shadow: kind == RayKind::Shadow,
+            stack: cfg.stack_size as u32,
+            prim_aabb: cfg.prim_aabb,
+            count: count || emulate,
+            trv_units: unit.trv_units,
+            slots: unit.slots,
+            banks: unit.l2_banks,
+        };
+        // Fast: enough slots to keep every core busy, not more than the rays.
+        let fast_groups = (n as u32).div_ceil(FAST_WG).min(256);
+        let slot_count = if emulate { unit.units * slots_per_unit } else { fast_groups * FAST_WG };
+        let zeroed = |what: &str, bytes: u64, extra: wgpu::BufferUsages| {
+            dev.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(what),
+                size: bytes.max(16),
+                usage: wgpu::BufferUsages::STORAGE | extra,
+                mapped_at_creation: false,
+            })
+        };
+        let uniform = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("tni params"),
+            contents: bytemuck::bytes_of(&params),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let ray_buf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("rays"),
+            contents: if rays.is_empty() { &[0u8; 32] } else { bytemuck::cast_slice(rays) },
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+        let hit_bytes = n as u64 * 48;
+        let hits = zeroed("hits", hit_bytes, wgpu::BufferUsages::COPY_SRC);
+        let slots = zeroed("slots", slot_count as u64 * SLOT_BYTES, wgpu::BufferUsages::empty());
+        let control_words = 4 + 4 * unit.units as u64;
+        let control = zeroed("control", control_words * 4, wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST);
+        let guards = |u: u32| 4 + unit.units + 3 * u;
+        let reset_guards = || {
+            let init: Vec<u32> = (0..unit.units).flat_map(|_| [0, u32::MAX, 0]).collect();
+            ctx.queue.write_buffer(&control, guards(0) as u64 * 4, bytemuck::cast_slice(&init));
+        };
+        let tags = zeroed(
+            "cache tags",
+            if emulate { unit.units as u64 * unit_words as u64 * 4 } else { 16 },
+            wgpu::BufferUsages::empty(),
+        );
+        let counters = zeroed("cache counters", unit.units as u64 * 16 * 4, wgpu::BufferUsages::COPY_SRC);
+        let bufs =
+            [&uniform, &tree.nodes, &tree.prims, &tree.tris, &ray_buf, &hits, &slots, &control, &tags, &counters];
+        let entries: Vec<wgpu::BindGroupEntry> = bufs
+            .iter()
+            .enumerate()
+            .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
+            .collect();
+        let group = dev.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("tni"),
+            layout: &self.layout,
+            entries: &entries,
+        });
+        let pipeline = self.pipeline(ctx, key)?.clone();
+        let groups = if emulate { unit.units } else { fast_groups };
+
+        let t0 = std::time::Instant::now();
+        let mut dispatches = 0u32;
+        let mut batch = 1u32;
+        let control_now = loop {
+            if emulate {
+                // One dispatch per check: the guard words describe the last dispatch.
+                batch = 1;
+                reset_guards();
+            }
+            let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("tni") });
+            for _ in 0..batch {
+                let mut pass =
+                    enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("tni"), timestamp_writes: None });
+                pass.set_pipeline(&pipeline);
+                pass.set_bind_group(0, &group, &[]);
+                pass.dispatch_workgroups(groups, 1, 1);
+            }
+            dispatches += batch;
+            ctx.queue.submit([enc.finish()]);
+            let c: Vec<u32> = read(ctx, &control, control_words * 4)?;
+            if emulate {
+                for u in 0..unit.units {
+                    let g = guards(u) as usize;
+                    let (hi, lo, ended) = (c[g], c[g + 1], c[g + 2]);
+                    if hi != lo || ended != slots_per_unit {
+                        return Err(GpuError::LoopCut {
+                            kernel: "tni (emulate)".into(),
+                            detail: format!(
+                                "T&I unit {u}: {ended} of {slots_per_unit} invocations ended the dispatch, after {lo} to \
+                                 {hi} rounds, with a budget of {budget} iterations"
+                            ),
+                        });
+                    }
+                }
+            }
+            if std::env::var_os("HART_DEBUG_TNI").is_some() && dispatches < 40 {
+                let k: Vec<u32> = read(ctx, &counters, unit.units as u64 * 64)?;
+                eprintln!("dispatch {dispatches}: control {c:?} counters {:?}", &k[..16]);
+            }
+            if c[1] as usize >= rays.len() || rays.is_empty() {
+                break c;
+            }
+            if dispatches > 100_000 {
+                return Err(GpuError::Validation {
+                    what: "tni".into(),
+                    message: format!("{} of {} rays finished after {dispatches} dispatches", c[1], rays.len()),
+                });
+            }
+            batch = (batch * 2).min(16);
+        };
+        let gpu_ms = t0.elapsed().as_secs_f64() * 1e3;
+        canary::check_budget("tni", control_now[2], if emulate { budget } else { FAST_BUDGET })?;
+        let records: Vec<HitRecord> = read(ctx, &hits, rays.len() as u64 * 48)?;
+        let caches = if emulate {
+            let c: Vec<u32> = read(ctx, &counters, unit.units as u64 * 64)?;
+            let mut r = UnitReport::default();
+            for u in c.chunks_exact(16) {
+                r.trv_l1.hits += u[0] as u64;
+                r.trv_l1.misses += u[1] as u64;
+                r.reuse_hits += u[2] as u64;
+                r.trv_l2.hits += u[3] as u64;
+                r.trv_l2.misses += u[4] as u64;
+                r.l2_conflicts += u[5] as u64;
+                r.ist_l1.hits += u[6] as u64;
+                r.ist_l1.misses += u[7] as u64;
+                r.rounds += u[8] as u64;
+            }
+            Some(r)
+        } else {
+            None
+        };
+        Ok(TraceOutput { records, caches, dispatches, max_iterations: control_now[2], gpu_ms })
+    }
+}
+
+fn read<T: bytemuck::Pod>(ctx: &GpuContext, buf: &wgpu::Buffer, bytes: u64) -> Result<Vec<T>, GpuError> {
+    if bytes == 0 {
+        return Ok(Vec::new());
+    }
+    let dev = &ctx.device;
+    let staging = dev.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("readback"),
+        size: bytes,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
+    enc.copy_buffer_to_buffer(buf, 0, &staging, 0, bytes);
+    ctx.queue.submit([enc.finish()]);
+    let (tx, rx) = std::sync::mpsc::channel();
+    staging.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+        let _ = tx.send(r);
+    });
+    let err = |m: String| GpuError::Readback { what: "tni".into(), message: m };
+    dev.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| err(e.to_string()))?;
+    rx.recv().map_err(|e| err(e.to_string()))?.map_err(|e| err(e.to_string()))?;
+    let view = staging.slice(..).get_mapped_range().map_err(|e| err(e.to_string()))?;
+    let v = bytemuck::cast_slice(&view).to_vec();
+    drop(view);
+    staging.unmap();
+    Ok(v)
+}
