@@ -31,6 +31,7 @@ override TRV_UNITS: u32 = 16u;
 override SLOTS: u32 = 32u;
 override BANKS: u32 = 8u;
 override FAST_WG: u32 = 64u;
+override FAST_BATCH: u32 = 16u;
 
 const SATO: u32 = 0x80000000u;
 const ST_TRV: u32 = 0u;
@@ -112,22 +113,30 @@ struct Slot {
     tri_f: u32,
     discards: u32,
     last_block: u32,
-    pad: u32,
+    // Fast kernel: the rest of this slot's batch of rays, [next, end).
+    next: u32,
+    end_batch: u32,
+    pad0: u32,
+    pad1: u32,
+    pad2: u32,
     stk: ShortStack,
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read> nodes: array<Node>;
-@group(0) @binding(2) var<storage, read> prims: array<PrimAabb>;
-@group(0) @binding(3) var<storage, read> tris: array<TriAccel>;
+// Nodes, primAABBs and triAccels as pairs of vec4 (the same 32 bytes as `Node`, `PrimAabb` and `TriAccel`): two
+// 16-byte loads per record instead of eight scalar ones — llvmpipe gathers per component.
+@group(0) @binding(1) var<storage, read> nodes: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> prims: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> tris: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read> rays: array<Ray>;
 @group(0) @binding(5) var<storage, read_write> hits: array<HitRecord>;
 @group(0) @binding(6) var<storage, read_write> slots: array<Slot>;
 // [0] fast queue head, [1] finished rays, [2] largest loop count of an invocation,
 // [3] unused, [4 + u] per T&I unit: next position in its ray sequence, then per unit three
-// guard words for the last dispatch: the largest and smallest number of rounds any of its
-// invocations ran, and how many invocations reached the end. The round loop is uniform, so
-// these show a driver that cut a loop short (llvmpipe's loop cap: on it a SIMD batch whose
+// guard words summed over dispatches: the rounds all its invocations ran, the rounds its
+// first invocation ran times the invocations, and how many invocations reached the end. The
+// round loop is uniform, so the first two differ, or the third falls short of the dispatches
+// times the invocations, only for a driver that cut a loop short (llvmpipe's loop cap: on it a SIMD batch whose
 // lanes run different loops counts all of them, more than `iters` sees) or left a batch
 // behind at a barrier; the host then retries with a smaller budget.
 @group(0) @binding(7) var<storage, read_write> control: array<atomic<u32>>;
@@ -157,6 +166,18 @@ var<private> trv_fetch: vec2<u32>;
 var<private> ist_fetch0: vec2<u32>;
 var<private> ist_fetch1: vec2<u32>;
 var<private> iters: u32;
+// This invocation's cache counters in this dispatch (see C_*).
+var<private> c_l1_hit: u32;
+var<private> c_l1_miss: u32;
+var<private> c_reuse: u32;
+var<private> c_l2_hit: u32;
+var<private> c_l2_miss: u32;
+var<private> c_l2_conflict: u32;
+var<private> c_ist_hit: u32;
+var<private> c_ist_miss: u32;
+var<private> c_rounds: u32;
+// Rays this invocation finished in this dispatch (added to control[1] once, at the end).
+var<private> finished: u32;
 // The stack capacity as a run-time value (the stack functions take it as an argument).
 var<private> stack_cap: u32;
 
@@ -166,6 +187,24 @@ fn leaf_state() -> u32 {
         return ST_PRIM;
     }
     return ST_IST;
+}
+
+fn load_node(i: u32) -> Node {
+    let a = nodes[2u * i];
+    let b = nodes[2u * i + 1u];
+    return Node(a.x, a.y, a.z, a.w, b.x, b.y, bitcast<u32>(b.z), bitcast<u32>(b.w));
+}
+
+fn load_prim(i: u32) -> PrimAabb {
+    let a = prims[2u * i];
+    let b = prims[2u * i + 1u];
+    return PrimAabb(a.x, a.y, a.z, a.w, b.x, b.y, b.z, b.w);
+}
+
+fn load_tri(i: u32) -> TriAccel {
+    let a = tris[2u * i];
+    let b = tris[2u * i + 1u];
+    return TriAccel(a.x, a.y, a.z, a.w, b.x, b.y, b.z, bitcast<u32>(b.w));
 }
 
 fn node_lo(n: Node) -> vec3<f32> {
@@ -209,7 +248,7 @@ fn pop_node() {
         if (COUNT) {
             s.restarts = s.restarts + 1u;
         }
-        let root = nodes[0];
+        let root = load_node(0u);
         enter(root.link, root.info, 0u);
     }
 }
@@ -223,16 +262,28 @@ fn advance() {
     }
 }
 
-// The RD unit: a new ray in this slot.
+// The RD unit: a new ray in this slot. Fields are reset one by one: zeroing the whole slot,
+// stack included, costs more than tracing a ray that misses.
 fn start_ray(index: u32) {
     ray = rays[index];
     inv = ray_inv(ray.dir);
     par = ray_par(ray.dir);
-    s = Slot();
-    stk = s.stk;
     s.ray = index + 1u;
+    s.trail = 0u;
     s.tmax = ray.tmax;
-    let root = nodes[0];
+    s.has_hit = 0u;
+    s.hit_beta = 0.0;
+    s.hit_gamma = 0.0;
+    s.trv = 0u;
+    s.ist = 0u;
+    s.restarts = 0u;
+    s.node_f = 0u;
+    s.prim_f = 0u;
+    s.tri_f = 0u;
+    s.discards = 0u;
+    stk.top = 0u;
+    stk.len = 0u;
+    let root = load_node(0u);
     enter(root.link, root.info, 0u);
 }
 
@@ -243,100 +294,130 @@ fn resume_ray() {
     par = ray_par(ray.dir);
 }
 
-// One pass through a pipeline (TRV: 2 TRV steps; PRIM: 1 TRV step; IST: 1 IST step).
+// TRV (with LCHD, RCHD, TRV_POST): visit an inner node. 2 TRV steps.
+fn step_trv() {
+        let first = s.link;
+        trv_fetch = vec2<u32>(first * 32u, 64u);
+        if (COUNT) {
+            s.trv = s.trv + 2u;
+            s.node_f = s.node_f + 1u;
+        }
+        let l = load_node(first);
+        let r = load_node(first + 1u);
+        let hl = ray_box(ray.origin, inv, par, ray.tmin, s.tmax, node_lo(l), node_hi(l));
+        let hr = ray_box(ray.origin, inv, par, ray.tmin, s.tmax, node_lo(r), node_hi(r));
+        let d = s.depth + 1u;
+        let bl = hl.x <= hl.y;
+        let br = hr.x <= hr.y;
+        if (bl && br) {
+            var right_first = hr.x < hl.x;
+            if (SHADOW) {
+                right_first = (s.info & SATO) != 0u;
+            }
+            var a = l;
+            var b = r;
+            if (right_first) {
+                a = r;
+                b = l;
+            }
+            if ((s.trail & trail_bit(d)) != 0u) {
+                enter(b.link, b.info, d);
+            } else {
+                let discarded = stack_push(&stk, stack_cap, vec3<u32>(b.link, b.info, d));
+                if (discarded && COUNT) {
+                    s.discards = s.discards + 1u;
+                }
+                enter(a.link, a.info, d);
+            }
+        } else if (bl) {
+            s.trail = s.trail | trail_bit(d);
+            enter(l.link, l.info, d);
+        } else if (br) {
+            s.trail = s.trail | trail_bit(d);
+            enter(r.link, r.info, d);
+        } else {
+            pop_node();
+        }
+}
+
+// PRIM: one ray-primAABB test. 1 TRV step.
+fn step_prim() {
+        let i = s.cursor;
+        trv_fetch = vec2<u32>(params.prim_base + i * 32u, 32u);
+        if (COUNT) {
+            s.trv = s.trv + 1u;
+            s.prim_f = s.prim_f + 1u;
+        }
+        let p = load_prim(i);
+        let h = ray_box(ray.origin, inv, par, ray.tmin, s.tmax, prim_lo(p), prim_hi(p));
+        if (h.x <= h.y) {
+            s.state = ST_IST;
+        } else {
+            advance();
+        }
+}
+
+// IST: one Wald test. 1 IST step.
+fn step_ist() {
+        let i = s.cursor;
+        if (!PRIM_AABB) {
+            ist_fetch1 = vec2<u32>(params.prim_base + i * 32u + 24u, 8u);
+        }
+        ist_fetch0 = vec2<u32>(params.tri_base + i * 32u, 32u);
+        if (COUNT) {
+            s.ist = s.ist + 1u;
+            s.tri_f = s.tri_f + 1u;
+        }
+        let p = load_prim(i);
+        let a = load_tri(i);
+        let w = wald(ray.origin, ray.dir, ray.tmin, s.tmax, p.n_u, p.n_v, a);
+        if (w.w == 1.0) {
+            s.has_hit = 1u;
+            s.hit_t = w.x;
+            s.hit_prim = i;
+            s.hit_id = a.id_k & 0x3fffffffu;
+            s.hit_beta = w.y;
+            s.hit_gamma = w.z;
+            s.tmax = w.x;
+            if (SHADOW) {
+                s.state = ST_SHD;
+                return;
+            }
+        }
+        advance();
+}
+
+// One pass through one pipeline: what a round of the emulated unit does for a slot.
 fn step() {
     trv_fetch = vec2<u32>(0u);
     ist_fetch0 = vec2<u32>(0u);
     ist_fetch1 = vec2<u32>(0u);
     switch s.state {
         case 0u: {
-            let first = s.link;
-            trv_fetch = vec2<u32>(first * 32u, 64u);
-            if (COUNT) {
-                s.trv = s.trv + 2u;
-                s.node_f = s.node_f + 1u;
-            }
-            let l = nodes[first];
-            let r = nodes[first + 1u];
-            let hl = ray_box(ray.origin, inv, par, ray.tmin, s.tmax, node_lo(l), node_hi(l));
-            let hr = ray_box(ray.origin, inv, par, ray.tmin, s.tmax, node_lo(r), node_hi(r));
-            let d = s.depth + 1u;
-            let bl = hl.x <= hl.y;
-            let br = hr.x <= hr.y;
-            if (bl && br) {
-                var right_first = hr.x < hl.x;
-                if (SHADOW) {
-                    right_first = (s.info & SATO) != 0u;
-                }
-                var a = l;
-                var b = r;
-                if (right_first) {
-                    a = r;
-                    b = l;
-                }
-                if ((s.trail & trail_bit(d)) != 0u) {
-                    enter(b.link, b.info, d);
-                } else {
-                    let discarded = stack_push(&stk, stack_cap, vec3<u32>(b.link, b.info, d));
-                    if (discarded && COUNT) {
-                        s.discards = s.discards + 1u;
-                    }
-                    enter(a.link, a.info, d);
-                }
-            } else if (bl) {
-                s.trail = s.trail | trail_bit(d);
-                enter(l.link, l.info, d);
-            } else if (br) {
-                s.trail = s.trail | trail_bit(d);
-                enter(r.link, r.info, d);
-            } else {
-                pop_node();
-            }
+            step_trv();
         }
         case 4u: {
-            let i = s.cursor;
-            trv_fetch = vec2<u32>(params.prim_base + i * 32u, 32u);
-            if (COUNT) {
-                s.trv = s.trv + 1u;
-                s.prim_f = s.prim_f + 1u;
-            }
-            let p = prims[i];
-            let h = ray_box(ray.origin, inv, par, ray.tmin, s.tmax, prim_lo(p), prim_hi(p));
-            if (h.x <= h.y) {
-                s.state = ST_IST;
-            } else {
-                advance();
-            }
+            step_prim();
         }
         case 5u: {
-            let i = s.cursor;
-            if (!PRIM_AABB) {
-                ist_fetch1 = vec2<u32>(params.prim_base + i * 32u + 24u, 8u);
-            }
-            ist_fetch0 = vec2<u32>(params.tri_base + i * 32u, 32u);
-            if (COUNT) {
-                s.ist = s.ist + 1u;
-                s.tri_f = s.tri_f + 1u;
-            }
-            let p = prims[i];
-            let a = tris[i];
-            let w = wald(ray.origin, ray.dir, ray.tmin, s.tmax, p.n_u, p.n_v, a);
-            if (w.w == 1.0) {
-                s.has_hit = 1u;
-                s.hit_t = w.x;
-                s.hit_prim = i;
-                s.hit_id = a.id_k & 0x3fffffffu;
-                s.hit_beta = w.y;
-                s.hit_gamma = w.z;
-                s.tmax = w.x;
-                if (SHADOW) {
-                    s.state = ST_SHD;
-                    return;
-                }
-            }
-            advance();
+            step_ist();
         }
         default: {}
+    }
+}
+
+// The fast kernel's iteration: TRV, then PRIM, then IST, each if the ray is in that state, so
+// a ray makes up to three passes per iteration and SIMD lanes in different states share one
+// iteration instead of taking turns.
+fn step_fast() {
+    if (s.state == ST_TRV) {
+        step_trv();
+    }
+    if (s.state == ST_PRIM) {
+        step_prim();
+    }
+    if (s.state == ST_IST) {
+        step_ist();
     }
 }
 
@@ -356,7 +437,7 @@ fn finish_ray() {
     h.tri_fetches = s.tri_f;
     h.discards = s.discards;
     hits[s.ray - 1u] = h;
-    atomicAdd(&control[1], 1u);
+    finished = finished + 1u;
     s.ray = 0u;
 }
 
@@ -370,25 +451,38 @@ fn trace_fast(@builtin(global_invocation_id) gid: vec3<u32>) {
         resume_ray();
     }
     iters = 0u;
+    finished = 0u;
     loop {
         if (iters >= BUDGET) {
             break;
         }
         iters = iters + 1u;
         if (s.ray == 0u) {
-            let r = atomicAdd(&control[0], 1u);
-            if (r >= params.ray_count) {
+            // Dynamic ray fetching, a batch of FAST_BATCH rays per atomic: one contended
+            // atomic per ray costs more than tracing a ray that misses everything.
+            var next = s.next;
+            var end = s.end_batch;
+            if (next >= end) {
+                next = atomicAdd(&control[0], FAST_BATCH);
+                end = min(next + FAST_BATCH, params.ray_count);
+            }
+            if (next >= params.ray_count) {
+                s.next = next;
+                s.end_batch = end;
                 break;
             }
-            start_ray(r);
+            start_ray(next);
+            s.next = next + 1u;
+            s.end_batch = end;
         }
-        step();
+        step_fast();
         if (s.state == ST_SHD) {
             finish_ray();
         }
     }
     s.stk = stk;
     slots[slot] = s;
+    atomicAdd(&control[1], finished);
     atomicMax(&control[2], iters);
 }
 
@@ -397,37 +491,21 @@ fn trace_fast(@builtin(global_invocation_id) gid: vec3<u32>) {
 // At most 512 ray slots per T&I unit (the paper's 16 x 32): what fits lavapipe's 32 KiB of
 // workgroup storage with the request arrays below.
 const MAX_WG: u32 = 512u;
-var<workgroup> scan_buf: array<u32, MAX_WG>;
-// Per slot: its reuse block, and up to two L2 requests (block + 1, 0 for none) this round.
+var<workgroup> slot_empty: array<u32, MAX_WG>;
+var<workgroup> assign: array<u32, MAX_WG>;
+var<workgroup> wg_cursor: u32;
+// Per slot: its reuse block and this round's fetches.
 var<workgroup> last_block: array<u32, MAX_WG>;
 var<workgroup> trv_req: array<vec2<u32>, MAX_WG>;
 var<workgroup> ist_req: array<vec4<u32>, MAX_WG>;
-var<workgroup> l2_req: array<vec2<u32>, MAX_WG>;
-var<workgroup> wg_count: array<atomic<u32>, 16>;
+// Per TRV unit, in slot order: its L2 requests (blocks) and its IST accesses (address, bytes).
+var<workgroup> l2_list: array<u32, 1024>;
+var<workgroup> ist_list: array<vec2<u32>, 1024>;
+var<workgroup> list_len: array<vec2<u32>, 64>;
 var<workgroup> wg_iters: atomic<u32>;
 var<workgroup> wg_round_max: atomic<u32>;
-var<workgroup> wg_busy: atomic<u32>;
 var<workgroup> wg_flag: u32;
 var<workgroup> wg_stop: u32;
-
-// Inclusive prefix sum of `v` over the workgroup's invocations (Hillis-Steele): defines an
-// order-independent rank for refilling slots. Call in uniform control flow.
-fn scan_inclusive(lid: u32, v: u32) -> u32 {
-    let n = TRV_UNITS * SLOTS;
-    scan_buf[lid] = v;
-    for (var off = 1u; off < n; off = off * 2u) {
-        iters = iters + 1u;
-        workgroupBarrier();
-        var x = scan_buf[lid];
-        if (lid >= off) {
-            x = x + scan_buf[lid - off];
-        }
-        workgroupBarrier();
-        scan_buf[lid] = x;
-    }
-    workgroupBarrier();
-    return scan_buf[lid];
-}
 
 // The j-th ray of unit u: chunks of `chunk` rays, dealt round-robin.
 fn unit_ray(u: u32, j: u32) -> u32 {
@@ -452,9 +530,7 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
         resume_ray();
     }
     last_block[lid] = s.last_block;
-    if (lid < 16u) {
-        atomicStore(&wg_count[lid], 0u);
-    }
+    finished = 0u;
     if (lid == 0u) {
         atomicStore(&wg_iters, 0u);
     }
@@ -470,37 +546,43 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     loop {
         let round_start = iters;
         iters = iters + 1u;
-        // Refill empty slots in slot order.
-        let empty = select(0u, 1u, s.ray == 0u);
-        let rank = scan_inclusive(lid, empty);
-        let total = scan_buf[n - 1u];
-        if (empty == 1u) {
-            let r = unit_ray(unit, cursor + rank - 1u);
-            if (r < params.ray_count) {
-                start_ray(r);
-                last_block[lid] = 0xffffffffu;
+        // Refill: one invocation deals the unit's next rays to the empty slots in slot order
+        // (a serial pass costs less on llvmpipe than the barriers of a parallel prefix sum).
+        slot_empty[lid] = select(0u, 1u, s.ray == 0u);
+        workgroupBarrier();
+        if (lid == 0u) {
+            var rank = 0u;
+            var busy = 0u;
+            for (var k = 0u; k < n; k = k + 1u) {
+                iters = iters + 1u;
+                var a = 0u;
+                if (slot_empty[k] == 1u) {
+                    let r = unit_ray(unit, cursor + rank);
+                    rank = rank + 1u;
+                    if (r < params.ray_count) {
+                        a = r + 1u;
+                        busy = busy + 1u;
+                    }
+                } else {
+                    busy = busy + 1u;
+                }
+                assign[k] = a;
             }
-        }
-        cursor = cursor + total;
-        if (lid == 0u) {
-            atomicStore(&wg_busy, 0u);
-        }
-        workgroupBarrier();
-        if (s.ray != 0u) {
-            atomicAdd(&wg_busy, 1u);
-        }
-        workgroupBarrier();
-        if (lid == 0u) {
-            wg_flag = atomicLoad(&wg_busy);
+            wg_cursor = cursor + rank;
+            wg_flag = busy;
         }
         if (workgroupUniformLoad(&wg_flag) == 0u) {
             break;
+        }
+        cursor = wg_cursor;
+        if (assign[lid] != 0u) {
+            start_ray(assign[lid] - 1u);
+            last_block[lid] = 0xffffffffu;
         }
 
         // Every busy slot makes one pipeline pass.
         trv_req[lid] = vec2<u32>(0u);
         ist_req[lid] = vec4<u32>(0u);
-        l2_req[lid] = vec2<u32>(0u);
         if (s.ray != 0u) {
             step();
             trv_req[lid] = trv_fetch;
@@ -509,91 +591,98 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
         workgroupBarrier();
 
         // TRV L1, one per TRV unit: its slots' accesses in slot order, with cache-data reuse.
+        // The same invocation lists its slots' L2 requests and IST accesses in slot order, so
+        // that the L2 banks and the IST L1 below walk lists rather than every slot.
         if (lid < TRV_UNITS) {
             let l1_base = unit * params.unit_words + lid * l1_words;
+            var nl2 = 0u;
+            var nist = 0u;
             for (var j = 0u; j < SLOTS; j = j + 1u) {
                 iters = iters + 1u;
                 let k = lid * SLOTS + j;
+                let q = ist_req[k];
+                if (q.y != 0u) {
+                    ist_list[2u * lid * SLOTS + nist] = q.xy;
+                    nist = nist + 1u;
+                }
+                if (q.w != 0u) {
+                    ist_list[2u * lid * SLOTS + nist] = q.zw;
+                    nist = nist + 1u;
+                }
                 let f = trv_req[k];
                 if (f.y == 0u) {
                     continue;
                 }
                 let b0 = f.x >> shift;
                 let b1 = (f.x + f.y - 1u) >> shift;
-                var req = vec2<u32>(0u);
                 for (var b = b0; b <= b1; b = b + 1u) {
                     iters = iters + 1u;
                     if (params.reuse != 0u && b == last_block[k]) {
-                        atomicAdd(&wg_count[C_REUSE], 1u);
-                        atomicAdd(&wg_count[C_L1_HIT], 1u);
+                        c_reuse = c_reuse + 1u;
+                        c_l1_hit = c_l1_hit + 1u;
                     } else if (access(l1_base, params.l1_sets, params.l1_ways, b)) {
-                        atomicAdd(&wg_count[C_L1_HIT], 1u);
+                        c_l1_hit = c_l1_hit + 1u;
                     } else {
-                        atomicAdd(&wg_count[C_L1_MISS], 1u);
-                        if (b == b0) {
-                            req.x = b + 1u;
-                        } else {
-                            req.y = b + 1u;
-                        }
+                        c_l1_miss = c_l1_miss + 1u;
+                        l2_list[2u * lid * SLOTS + nl2] = b;
+                        nl2 = nl2 + 1u;
                     }
                 }
                 last_block[k] = b1;
-                l2_req[k] = req;
             }
+            list_len[lid] = vec2<u32>(nl2, nist);
         }
-        // IST L1: the IST's accesses in slot order.
+        workgroupBarrier();
+
+        // IST L1: the IST's accesses, TRV unit by TRV unit, i.e. in slot order.
         if (lid == TRV_UNITS) {
-            for (var k = 0u; k < n; k = k + 1u) {
+            for (var t = 0u; t < TRV_UNITS; t = t + 1u) {
                 iters = iters + 1u;
-                let f = ist_req[k];
-                for (var e = 0u; e < 2u; e = e + 1u) {
+                let m = list_len[t].y;
+                for (var i = 0u; i < m; i = i + 1u) {
                     iters = iters + 1u;
-                    let a = select(f.zw, f.xy, e == 0u);
-                    if (a.y == 0u) {
-                        continue;
-                    }
+                    let a = ist_list[2u * t * SLOTS + i];
                     let b0 = a.x >> shift;
                     let b1 = (a.x + a.y - 1u) >> shift;
                     for (var b = b0; b <= b1; b = b + 1u) {
                         iters = iters + 1u;
                         if (access(ist_base, params.ist_sets, params.ist_ways, b)) {
-                            atomicAdd(&wg_count[C_IST_HIT], 1u);
+                            c_ist_hit = c_ist_hit + 1u;
                         } else {
-                            atomicAdd(&wg_count[C_IST_MISS], 1u);
+                            c_ist_miss = c_ist_miss + 1u;
                         }
                     }
                 }
             }
         }
-        workgroupBarrier();
 
         // TRV L2: each bank (sets modulo BANKS) sees its requests in slot order; a bank that
         // gets more than one request in a round has conflicts.
         if (lid < BANKS) {
             var seen = 0u;
-            for (var k = 0u; k < n; k = k + 1u) {
+            for (var t = 0u; t < TRV_UNITS; t = t + 1u) {
                 iters = iters + 1u;
-                let q = l2_req[k];
-                for (var e = 0u; e < 2u; e = e + 1u) {
+                let m = list_len[t].x;
+                for (var i = 0u; i < m; i = i + 1u) {
                     iters = iters + 1u;
-                    let b1 = select(q.y, q.x, e == 0u);
-                    if (b1 == 0u || ((b1 - 1u) % params.l2_sets) % BANKS != lid) {
+                    let b = l2_list[2u * t * SLOTS + i];
+                    if ((b % params.l2_sets) % BANKS != lid) {
                         continue;
                     }
                     seen = seen + 1u;
-                    if (access(l2_base, params.l2_sets, params.l2_ways, b1 - 1u)) {
-                        atomicAdd(&wg_count[C_L2_HIT], 1u);
+                    if (access(l2_base, params.l2_sets, params.l2_ways, b)) {
+                        c_l2_hit = c_l2_hit + 1u;
                     } else {
-                        atomicAdd(&wg_count[C_L2_MISS], 1u);
+                        c_l2_miss = c_l2_miss + 1u;
                     }
                 }
             }
             if (seen > 1u) {
-                atomicAdd(&wg_count[C_L2_CONFLICT], seen - 1u);
+                c_l2_conflict = c_l2_conflict + seen - 1u;
             }
         }
         if (lid == 0u) {
-            atomicAdd(&wg_count[C_ROUNDS], 1u);
+            c_rounds = c_rounds + 1u;
         }
 
         if (s.ray != 0u && s.state == ST_SHD) {
@@ -621,12 +710,20 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     if (lid == 0u) {
         atomicStore(&control[4u + unit], cursor);
     }
+    atomicAdd(&control[1], finished);
     let guard = 4u + params.units + 3u * unit;
-    atomicMax(&control[guard], rounds);
-    atomicMin(&control[guard + 1u], rounds);
+    atomicAdd(&control[guard], rounds);
+    if (lid == 0u) {
+        atomicAdd(&control[guard + 1u], rounds * n);
+    }
     atomicAdd(&control[guard + 2u], 1u);
-    if (lid < 16u) {
-        atomicAdd(&counters[unit * 16u + lid], atomicLoad(&wg_count[lid]));
+    // Each invocation's own counts, added once: order-independent sums, so deterministic.
+    let cb = unit * 16u;
+    let own = array<u32, 9>(c_l1_hit, c_l1_miss, c_reuse, c_l2_hit, c_l2_miss, c_l2_conflict, c_ist_hit, c_ist_miss, c_rounds);
+    for (var i = 0u; i < 9u; i = i + 1u) {
+        if (own[i] != 0u) {
+            atomicAdd(&counters[cb + i], own[i]);
+        }
     }
 
     atomicMax(&control[2], iters);

@@ -89,12 +89,13 @@ const SLOT_BYTES: u64 = 512;
 /// Invocations of the fast kernel (its ray slots).
 const FAST_WG: u32 = 64;
 /// Iteration budgets per invocation and dispatch, under llvmpipe's cap.
-const FAST_BUDGET: u32 = canary::DEFAULT_BUDGET;
-/// The emulate kernel's budget as its own `iters` counts: well under the cap, since llvmpipe
-/// counts more than an invocation's own loops (measured on Mesa 22.3: dispatches of about
-/// 16,000 counted iterations already lose a SIMD batch). A cut dispatch is detected and the
-/// wave retried with half the budget, down to the minimum.
-const EMULATE_BUDGET: u32 = 12_000;
+const FAST_BUDGET: u32 = 60_000;
+/// The emulate kernel's budget as its own `iters` counts. On Mesa 22.3's llvmpipe a dispatch
+/// was cut (a SIMD batch lost) at about 16,000 counted iterations with an earlier structure of
+/// this kernel and at about 40,000 with the present one, so llvmpipe counts more than the
+/// loops an invocation runs itself; 24,000 keeps a margin. A cut dispatch is detected (the
+/// guard words) and the wave traced again with half the budget, down to the minimum.
+const EMULATE_BUDGET: u32 = 24_000;
 const MIN_EMULATE_BUDGET: u32 = 1_000;
 
 /// A frame's tree on the GPU.
@@ -337,10 +338,10 @@ impl Tni {
             // trace_emulate counts them: the round itself, the scan, and for the invocations
             // that play a TRV L1 and an L2 bank, or the IST L1, their loops over the slots
             // (two accesses per slot at most, `2 × ways` per cache access).
-            let scan = 32 - slots_per_unit.leading_zeros();
+            let scan = unit.trv_units + 2 * unit.slots; // refill: prefix and ranking
             let l1 = unit.slots * (1 + 2 * (1 + 2 * unit.trv_l1.ways));
-            let l2 = slots_per_unit * (1 + 2 * (1 + 2 * unit.trv_l2.ways));
-            let ist = slots_per_unit * (1 + 2 * (1 + 2 * (1 + 2 * unit.ist_l1.ways)));
+            let l2 = unit.trv_units + 2 * slots_per_unit * (1 + 2 * unit.trv_l2.ways);
+            let ist = unit.trv_units + 2 * slots_per_unit * (1 + 2 * (1 + 2 * unit.ist_l1.ways));
             1 + scan + (l1 + l2).max(ist)
         };
 
@@ -400,10 +401,7 @@ impl Tni {
         let control_words = 4 + 4 * unit.units as u64;
         let control = zeroed("control", control_words * 4, wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST);
         let guards = |u: u32| 4 + unit.units + 3 * u;
-        let reset_guards = || {
-            let init: Vec<u32> = (0..unit.units).flat_map(|_| [0, u32::MAX, 0]).collect();
-            ctx.queue.write_buffer(&control, guards(0) as u64 * 4, bytemuck::cast_slice(&init));
-        };
+
         let tags = zeroed(
             "cache tags",
             if emulate { unit.units as u64 * unit_words as u64 * 4 } else { 16 },
@@ -429,11 +427,6 @@ impl Tni {
         let mut dispatches = 0u32;
         let mut batch = 1u32;
         let control_now = loop {
-            if emulate {
-                // One dispatch per check: the guard words describe the last dispatch.
-                batch = 1;
-                reset_guards();
-            }
             let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("tni") });
             for _ in 0..batch {
                 let mut pass =
@@ -448,21 +441,18 @@ impl Tni {
             if emulate {
                 for u in 0..unit.units {
                     let g = guards(u) as usize;
-                    let (hi, lo, ended) = (c[g], c[g + 1], c[g + 2]);
-                    if hi != lo || ended != slots_per_unit {
+                    let (all, first, ended) = (c[g], c[g + 1], c[g + 2]);
+                    if all != first || ended != dispatches * slots_per_unit {
                         return Err(GpuError::LoopCut {
                             kernel: "tni (emulate)".into(),
                             detail: format!(
-                                "T&I unit {u}: {ended} of {slots_per_unit} invocations ended the dispatch, after {lo} to \
-                                 {hi} rounds, with a budget of {budget} iterations"
+                                "T&I unit {u}: {ended} of {} invocation ends over {dispatches} dispatches, {all} rounds \
+                                 run against {first} expected, with a budget of {budget} iterations",
+                                dispatches * slots_per_unit
                             ),
                         });
                     }
                 }
-            }
-            if std::env::var_os("HART_DEBUG_TNI").is_some() && dispatches < 40 {
-                let k: Vec<u32> = read(ctx, &counters, unit.units as u64 * 64)?;
-                eprintln!("dispatch {dispatches}: control {c:?} counters {:?}", &k[..16]);
             }
             if c[1] as usize >= rays.len() || rays.is_empty() {
                 break c;
