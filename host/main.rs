@@ -1,5 +1,6 @@
 //! The `hart` command line (DESIGN §9).
 
+mod bench;
 mod info;
 mod scenes;
 mod tables;
@@ -24,8 +25,8 @@ enum Command {
     Render,
     /// The paper's tables on the built-in scenes: 1 (ray-primAABB scheme) and 8 (tree sizes).
     Tables(tables::Args),
-    /// The time-against-error sweep (not there yet).
-    Bench,
+    /// Benchmarks: `--trace` for traversal throughput per kernel, scene and ray type.
+    Bench(bench::Args),
     /// The interactive demo (not there yet).
     Demo,
 }
@@ -42,7 +43,8 @@ fn main() -> ExitCode {
         Command::Info(a) => info::run(a),
         Command::Scenes(a) => scenes::run(a),
         Command::Tables(a) => tables::run(a),
-        Command::Render | Command::Bench | Command::Demo => {
+        Command::Bench(a) => bench::run(a),
+        Command::Render | Command::Demo => {
             return usage_error("this subcommand is not implemented yet; see the README's table of subcommands")
         }
     };

@@ -77,3 +77,26 @@ fn table_1_reproduces_the_papers_trend_on_cloth() {
     assert!(f(five, "ist_steps_per_ray") <= 0.85 * f(base, "ist_steps_per_ray"));
     assert!(f(five, "trv_steps_per_ray") <= 1.15 * f(base, "trv_steps_per_ray"));
 }
+
+#[test]
+fn bench_trace_json_has_every_kernel_and_ray_type() {
+    if std::env::var("CI").is_err() && hart::gpu::GpuContext::new().is_err() {
+        eprintln!("skipping: no GPU adapter");
+        return;
+    }
+    let v = json(&["bench", "--trace", "--scene", "cloth", "--json", "--width", "64", "--height", "40"]);
+    assert!(v["adapter"].as_str().is_some_and(|a| !a.is_empty()));
+    let rows = v["rows"].as_array().unwrap();
+    for ray_type in ["primary", "shadow", "reflection"] {
+        for kernel in ["fast", "emulate", "golden"] {
+            let r = rows
+                .iter()
+                .find(|r| r["ray_type"] == ray_type && r["kernel"] == kernel)
+                .unwrap_or_else(|| panic!("no {ray_type}/{kernel} row"));
+            assert_eq!(r["scene"], "cloth");
+            assert!(r["mrays_per_s"].as_f64().unwrap() > 0.0);
+        }
+    }
+    let (code, _, err) = hart(&["bench"]);
+    assert_eq!(code, 2, "{err}");
+}

@@ -31,6 +31,10 @@ trap 'rm -rf "$MESA_SHADER_CACHE_DIR"' EXIT
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$MESA_SHADER_CACHE_DIR}"
 
 cargo test --release --locked
+# Emulated-unit counters must not depend on how many threads llvmpipe runs.
+if [ -e /usr/share/vulkan/icd.d/lvp_icd.x86_64.json ] || [ -n "${CI:-}" ]; then
+    LP_NUM_THREADS=1 cargo test --release --locked --test gpu_tni
+fi
 cargo fmt --check
 cargo clippy --release --locked --all-targets -- -D warnings
 echo "test.sh: all tests passed"

@@ -155,6 +155,9 @@ fn blocks((addr, bytes): (u32, u32), shift: u32) -> std::ops::RangeInclusive<u32
     (addr >> shift)..=((addr + bytes - 1) >> shift)
 }
 
+/// A finished ray: its index, hit and counters.
+type RayResult = (u32, Option<Hit>, RayStats);
+
 /// Traces `rays` on the emulated units. Returns each ray's hit and counters and the caches'.
 pub fn emulate(
     rays: &[Ray],
@@ -164,7 +167,7 @@ pub fn emulate(
     ucfg: &UnitConfig,
 ) -> (Vec<(Option<Hit>, RayStats)>, UnitReport) {
     let layout = AddressLayout::of(tree);
-    let per_unit: Vec<(Vec<(u32, Option<Hit>, RayStats)>, UnitReport)> =
+    let per_unit: Vec<(Vec<RayResult>, UnitReport)> =
         (0..ucfg.units).into_par_iter().map(|u| run_unit(u, rays, kind, tree, cfg, ucfg, layout)).collect();
     let mut out = vec![(None, RayStats::default()); rays.len()];
     let mut rep = UnitReport::default();
@@ -185,7 +188,7 @@ fn run_unit(
     cfg: &TniConfig,
     ucfg: &UnitConfig,
     layout: AddressLayout,
-) -> (Vec<(u32, Option<Hit>, RayStats)>, UnitReport) {
+) -> (Vec<RayResult>, UnitReport) {
     let n = ucfg.slots_per_unit() as usize;
     let shift = ucfg.trv_l1.block_bytes.trailing_zeros();
     let mut slots: Vec<Option<(u32, RayState)>> = vec![None; n];

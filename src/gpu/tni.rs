@@ -145,15 +145,16 @@ pub fn specialise(src: &str, values: &[(&str, String)]) -> Result<String, GpuErr
     let mut used = vec![false; values.len()];
     for line in src.lines() {
         if let Some(rest) = line.strip_prefix("override ") {
-            let name = rest.split(':').next().unwrap_or("").trim();
-            let ty_default: Vec<&str> = rest.splitn(2, ':').nth(1).unwrap_or("").splitn(2, '=').collect();
-            let ty = ty_default[0].trim();
+            let (name, decl) = rest.split_once(':').unwrap_or((rest, ""));
+            let name = name.trim();
+            let (ty, default) = decl.split_once('=').unwrap_or((decl, ""));
+            let ty = ty.trim();
             let value = match values.iter().position(|(n, _)| *n == name) {
                 Some(i) => {
                     used[i] = true;
                     values[i].1.clone()
                 }
-                None => ty_default.get(1).map(|d| d.trim().trim_end_matches(';').to_string()).unwrap_or_default(),
+                None => default.trim().trim_end_matches(';').to_string(),
             };
             out.push_str(&format!("const {name}: {ty} = {value};\n"));
         } else {

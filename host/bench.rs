@@ -1,0 +1,149 @@
+//! `hart bench --trace`: traversal throughput (Mrays/s) of the `fast` and `emulate` kernels and
+//! of the golden model on all threads, per scene and ray type, in one run on one adapter.
+
+use hart::bvh::{build, BuildParams};
+use hart::golden::{gtu, raygen, unit::UnitConfig, wavefront, Ray, RayKind, TniConfig, Tree};
+use hart::gpu::tni::{KernelKind, Tni};
+use hart::gpu::GpuContext;
+use hart::scene;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Trace throughput (the only benchmark so far; the time-against-error sweep is to come).
+    #[arg(long)]
+    trace: bool,
+    /// One scene (name or .toml); all four built-ins when left out.
+    #[arg(long)]
+    scene: Option<String>,
+    #[arg(long)]
+    json: bool,
+    #[arg(long, default_value_t = 1920)]
+    width: u32,
+    #[arg(long, default_value_t = 1200)]
+    height: u32,
+    #[arg(long, default_value_t = 8)]
+    stack: usize,
+    /// Emulated T&I units (GPU workgroups of the emulate kernel).
+    #[arg(long, default_value_t = 6)]
+    units: u32,
+}
+
+pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+    if !a.trace {
+        return Ok(crate::usage_error(
+            "only `hart bench --trace` exists so far (the time-against-error sweep is not there yet)",
+        ));
+    }
+    if a.width == 0 || a.height == 0 || a.width > 8192 || a.height > 8192 || a.stack > 16 {
+        return Ok(crate::usage_error("resolution must be 1..=8192 and --stack 0..=16"));
+    }
+    let names: Vec<String> = match &a.scene {
+        Some(s) => vec![s.clone()],
+        None => scene::spec::builtin_names().map(String::from).collect(),
+    };
+    let ctx = GpuContext::new()?;
+    let mut tni = Tni::new(&ctx)?;
+    let ucfg = UnitConfig { units: a.units, ..Default::default() };
+    let cfg = TniConfig { stack_size: a.stack, prim_aabb: true };
+    let mut rows = Vec::new();
+    let pb = ProgressBar::new((names.len() * 9) as u64);
+    pb.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").unwrap());
+    for name in &names {
+        let s = match scene::spec::load(name) {
+            Ok(s) => s,
+            Err(e) => return Ok(crate::usage_error(e)),
+        };
+        let t = 0.5 * s.duration_s;
+        let tris = s.triangles_at(t);
+        let mut bvh = build(&tris, &BuildParams { parallel: true, ..BuildParams::default() });
+        let (prims, accs) = gtu::update(&mut bvh, &tris);
+        let tree = Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs };
+        let gtree = tni.upload(&ctx, &tree)?;
+        let (eye, target, up, fov) = s.camera_at(t);
+        let primary = raygen::Pinhole::new(eye, target, up, fov, a.width, a.height).rays();
+        let (shadow, reflection) = secondary(&primary, &tree, &cfg, s.light.map(|l| glam::Vec3::from(l.position)));
+        for (ray_type, kind, rays) in [
+            ("primary", RayKind::Closest, &primary),
+            ("shadow", RayKind::Shadow, &shadow),
+            ("reflection", RayKind::Closest, &reflection),
+        ] {
+            if rays.is_empty() {
+                pb.inc(3);
+                continue;
+            }
+            for kernel in ["fast", "emulate", "golden"] {
+                pb.set_message(format!("{} {ray_type} {kernel}", s.name));
+                let (ms, e2e_ms) = if kernel == "golden" {
+                    let t0 = Instant::now();
+                    let _ = wavefront::trace_wave(rays, kind, &tree, &cfg);
+                    let ms = t0.elapsed().as_secs_f64() * 1e3;
+                    (ms, ms)
+                } else {
+                    let k = if kernel == "fast" { KernelKind::Fast } else { KernelKind::Emulate };
+                    // Warm-up on a few rays: compiles the pipeline.
+                    tni.trace(&ctx, &gtree, &rays[..rays.len().min(4096)], kind, &cfg, k, &ucfg, false)?;
+                    let t0 = Instant::now();
+                    let out = tni.trace(&ctx, &gtree, rays, kind, &cfg, k, &ucfg, false)?;
+                    (out.gpu_ms, t0.elapsed().as_secs_f64() * 1e3)
+                };
+                rows.push(serde_json::json!({
+                    "scene": s.name,
+                    "ray_type": ray_type,
+                    "kernel": kernel,
+                    "rays": rays.len(),
+                    "ms": ms,
+                    "mrays_per_s": rays.len() as f64 / ms / 1e3,
+                    "end_to_end_ms": e2e_ms,
+                    "mrays_per_s_end_to_end": rays.len() as f64 / e2e_ms / 1e3,
+                }));
+                pb.inc(1);
+            }
+        }
+    }
+    pb.finish_and_clear();
+    if a.json {
+        let v = serde_json::json!({ "adapter": ctx.summary.to_string(), "width": a.width, "height": a.height, "stack": a.stack, "rows": rows });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!("adapter: {}", ctx.summary);
+        println!(
+            "{:<7} {:<10} {:<8} {:>9} {:>10} {:>12} {:>16}",
+            "scene", "rays", "kernel", "rays", "ms", "Mrays/s", "end-to-end Mr/s"
+        );
+        for r in &rows {
+            println!(
+                "{:<7} {:<10} {:<8} {:>9} {:>10.1} {:>12.2} {:>16.2}",
+                r["scene"].as_str().unwrap_or(""),
+                r["ray_type"].as_str().unwrap_or(""),
+                r["kernel"].as_str().unwrap_or(""),
+                r["rays"].as_u64().unwrap_or(0),
+                r["ms"].as_f64().unwrap_or(0.0),
+                r["mrays_per_s"].as_f64().unwrap_or(0.0),
+                r["mrays_per_s_end_to_end"].as_f64().unwrap_or(0.0),
+            );
+        }
+        println!(
+            "Mrays/s: the kernel's dispatches until every ray is done; end-to-end adds ray upload and hit readback."
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Shadow and forced reflection rays from the primary hits.
+fn secondary(primary: &[Ray], tree: &Tree, cfg: &TniConfig, light: Option<glam::Vec3>) -> (Vec<Ray>, Vec<Ray>) {
+    let hits = wavefront::trace_wave(primary, RayKind::Closest, tree, cfg);
+    let (mut shadow, mut refl) = (Vec::new(), Vec::new());
+    for (r, (h, _)) in primary.iter().zip(&hits) {
+        let Some(h) = h else { continue };
+        let p = r.o() + r.d() * h.t;
+        let n = raygen::facing(raygen::normal(&tree.prims[h.prim as usize], &tree.tris[h.prim as usize]), r.d());
+        if let Some(l) = light {
+            shadow.extend(raygen::shadow_ray(p, n, l));
+        }
+        refl.push(raygen::reflection_ray(p, n, r.d()));
+    }
+    (shadow, refl)
+}

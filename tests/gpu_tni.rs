@@ -1,0 +1,156 @@
+//! The T&I unit on the GPU against the golden model, on every built-in scene (reduced image
+//! sizes), stack sizes 0, 1, 2 and 8, and primary, shadow and reflection rays:
+//! - `emulate` gives each ray the golden model's triangle, t and TRV/IST step counts;
+//! - `fast` gives the same hits;
+//! - the emulated caches' hits and misses equal those of the CPU twin of the unit fed with the
+//!   golden model's address trace in the same order.
+//!
+//! t may differ from the golden model's within the division's ulp bound (WGSL allows 2.5 ulp),
+//! and where such a difference changes the traversal the ray is counted; such rays must stay
+//! under 0.1% (on lavapipe there are none at these sizes).
+
+mod common;
+
+use common::{camera_rays, Frame};
+use glam::Vec3;
+use hart::bvh::BuildParams;
+use hart::golden::{raygen, tni, unit, Hit, Ray, RayKind, RayStats, TniConfig};
+use hart::gpu::tni::{KernelKind, Tni};
+use hart::scene;
+
+const T_ULPS: u32 = 4;
+
+fn ulps(a: f32, b: f32) -> u32 {
+    (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs() as u32
+}
+
+/// Primary rays, and shadow and reflection rays from their hits.
+fn waves(s: &scene::Scene, f: &Frame, t: f32) -> Vec<(&'static str, RayKind, Vec<Ray>)> {
+    let primary = camera_rays(s, t, 96, 60);
+    let light = Vec3::from(s.light.unwrap().position);
+    let (mut shadow, mut refl) = (Vec::new(), Vec::new());
+    for r in &primary {
+        if let (Some(h), _) = tni::trace(*r, RayKind::Closest, &f.tree(), &TniConfig::default(), &mut ()) {
+            let p = r.o() + r.d() * h.t;
+            let n = raygen::facing(raygen::normal(&f.prims[h.prim as usize], &f.accs[h.prim as usize]), r.d());
+            shadow.extend(raygen::shadow_ray(p, n, light));
+            refl.push(raygen::reflection_ray(p, n, r.d()));
+        }
+    }
+    vec![
+        ("primary", RayKind::Closest, primary),
+        ("shadow", RayKind::Shadow, shadow),
+        ("reflection", RayKind::Closest, refl),
+    ]
+}
+
+fn same_hit(g: Option<Hit>, w: Option<Hit>) -> bool {
+    match (g, w) {
+        (None, None) => true,
+        (Some(a), Some(b)) => a.id == b.id && ulps(a.t, b.t) <= T_ULPS,
+        _ => false,
+    }
+}
+
+#[test]
+fn gpu_tni_equals_the_golden_model() {
+    let Some(ctx) = common::gpu() else { return };
+    let mut tni_gpu = Tni::new(&ctx).unwrap();
+    let ucfg = unit::UnitConfig { units: 3, ..Default::default() };
+    let (mut rays_total, mut diverged_total) = (0usize, 0usize);
+    for name in scene::spec::builtin_names() {
+        let s = scene::spec::load(name).unwrap();
+        let t = 0.5 * s.duration_s;
+        let f = Frame::of(&s, t, &BuildParams { parallel: true, ..BuildParams::default() });
+        let tree = f.tree();
+        let gtree = tni_gpu.upload(&ctx, &tree).unwrap();
+        for (wave, kind, rays) in waves(&s, &f, t) {
+            for stack_size in [0, 1, 2, 8] {
+                let cfg = TniConfig { stack_size, prim_aabb: true };
+                let golden: Vec<(Option<Hit>, RayStats)> =
+                    rays.iter().map(|r| tni::trace(*r, kind, &tree, &cfg, &mut ())).collect();
+                let em = tni_gpu.trace(&ctx, &gtree, &rays, kind, &cfg, KernelKind::Emulate, &ucfg, true).unwrap();
+                let fast = tni_gpu.trace(&ctx, &gtree, &rays, kind, &cfg, KernelKind::Fast, &ucfg, false).unwrap();
+                let mut diverged = 0;
+                for (i, (want, stats)) in golden.iter().enumerate() {
+                    let (g, gs) = (em.records[i].hit(), em.records[i].stats());
+                    let ok_hit = match kind {
+                        RayKind::Closest => same_hit(g, *want),
+                        RayKind::Shadow => g.is_some() == want.is_some(),
+                    };
+                    if !ok_hit || gs != *stats {
+                        // Allowed only as the consequence of a t within the ulp bound.
+                        diverged += 1;
+                        assert!(
+                            g.zip(*want).is_some_and(|(a, b)| ulps(a.t, b.t) <= T_ULPS) || ok_hit,
+                            "{name} {wave} stack {stack_size}: ray {i}: emulate {g:?} {gs:?} vs golden {want:?} {stats:?}"
+                        );
+                    }
+                    let fh = fast.records[i].hit();
+                    let ok_fast = match kind {
+                        RayKind::Closest => same_hit(fh, *want),
+                        RayKind::Shadow => fh.is_some() == want.is_some(),
+                    };
+                    assert!(
+                        ok_fast || same_hit(fh, g),
+                        "{name} {wave} stack {stack_size}: ray {i}: fast {fh:?} vs golden {want:?}"
+                    );
+                }
+                rays_total += rays.len();
+                diverged_total += diverged;
+                // The caches: the CPU twin of the unit on the golden model's traces.
+                let (_, twin) = unit::emulate(&rays, kind, &tree, &cfg, &ucfg);
+                let caches = em.caches.unwrap();
+                if diverged == 0 {
+                    assert_eq!(caches, twin, "{name} {wave} stack {stack_size}: cache counters differ from the twin");
+                }
+                assert!(caches.trv_l1.accesses() > 0 && caches.rounds > 0);
+            }
+        }
+    }
+    eprintln!("{diverged_total} of {rays_total} rays diverged within the ulp bound");
+    assert!(diverged_total * 1000 <= rays_total, "{diverged_total} of {rays_total} rays diverged");
+}
+
+#[test]
+fn counters_are_deterministic_across_runs() {
+    let Some(ctx) = common::gpu() else { return };
+    let s = scene::spec::load("dragon").unwrap();
+    let f = Frame::of(&s, 1.0, &BuildParams::default());
+    let rays = camera_rays(&s, 1.0, 64, 40);
+    let mut g = Tni::new(&ctx).unwrap();
+    let gt = g.upload(&ctx, &f.tree()).unwrap();
+    let ucfg = unit::UnitConfig::default();
+    let cfg = TniConfig::default();
+    let a = g.trace(&ctx, &gt, &rays, RayKind::Closest, &cfg, KernelKind::Emulate, &ucfg, true).unwrap();
+    let b = g.trace(&ctx, &gt, &rays, RayKind::Closest, &cfg, KernelKind::Emulate, &ucfg, true).unwrap();
+    assert_eq!(a.records, b.records);
+    assert_eq!(a.caches, b.caches);
+    // Without cache-data reuse the L1 hit rate drops, and every reuse hit disappears.
+    let no_reuse = unit::UnitConfig { reuse: false, ..ucfg };
+    let c = g.trace(&ctx, &gt, &rays, RayKind::Closest, &cfg, KernelKind::Emulate, &no_reuse, true).unwrap();
+    let (with, without) = (a.caches.unwrap(), c.caches.unwrap());
+    assert_eq!(without.reuse_hits, 0);
+    assert!(with.reuse_hits > 0 && with.trv_l1.hit_rate() > without.trv_l1.hit_rate());
+    assert_eq!(with.trv_l1.accesses(), without.trv_l1.accesses());
+}
+
+#[test]
+fn bad_unit_configurations_are_errors() {
+    let Some(ctx) = common::gpu() else { return };
+    let s = scene::spec::load("cloth").unwrap();
+    let f = Frame::of(&s, 1.0, &BuildParams::default());
+    let mut g = Tni::new(&ctx).unwrap();
+    let gt = g.upload(&ctx, &f.tree()).unwrap();
+    let rays = camera_rays(&s, 1.0, 8, 8);
+    for bad in [
+        unit::UnitConfig { slots: 64, ..Default::default() }, // 1024 slots
+        unit::UnitConfig {
+            trv_l1: hart::golden::cache::CacheConfig { block_bytes: 48, ..hart::golden::cache::CacheConfig::TRV_L1 },
+            ..Default::default()
+        },
+    ] {
+        let e = g.trace(&ctx, &gt, &rays, RayKind::Closest, &TniConfig::default(), KernelKind::Emulate, &bad, true);
+        assert!(e.is_err());
+    }
+}
