@@ -119,7 +119,6 @@ struct Slot {
     pad0: u32,
     pad1: u32,
     pad2: u32,
-    stk: ShortStack,
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
@@ -143,6 +142,9 @@ struct Slot {
 @group(0) @binding(8) var<storage, read_write> cache_tags: array<u32>;
 // Per T&I unit, 16 words: see `C_*`.
 @group(0) @binding(9) var<storage, read_write> counters: array<atomic<u32>>;
+// Each slot's short stack, kept apart from `slots` so that the slot state is a small struct of
+// scalars the compiler can keep in registers.
+@group(0) @binding(10) var<storage, read_write> stacks: array<ShortStack>;
 
 const C_L1_HIT: u32 = 0u;
 const C_L1_MISS: u32 = 1u;
@@ -155,8 +157,8 @@ const C_IST_MISS: u32 = 7u;
 const C_ROUNDS: u32 = 8u;
 
 var<private> s: Slot;
-// The slot's short stack, apart from `s` while tracing (naga 30's SPIR-V writer fails on a
-// pointer to a member as a call argument); saved into `s.stk` between dispatches.
+// The slot's short stack (in `stacks` between dispatches). A variable of its own: naga 30's
+// SPIR-V writer fails on a pointer to a struct member as a call argument.
 var<private> stk: ShortStack;
 var<private> ray: Ray;
 var<private> inv: vec3<f32>;
@@ -446,7 +448,7 @@ fn trace_fast(@builtin(global_invocation_id) gid: vec3<u32>) {
     let slot = gid.x;
     stack_cap = STACK_SIZE;
     s = slots[slot];
-    stk = s.stk;
+    stk = stacks[slot];
     if (s.ray != 0u) {
         resume_ray();
     }
@@ -480,7 +482,7 @@ fn trace_fast(@builtin(global_invocation_id) gid: vec3<u32>) {
             finish_ray();
         }
     }
-    s.stk = stk;
+    stacks[slot] = stk;
     slots[slot] = s;
     atomicAdd(&control[1], finished);
     atomicMax(&control[2], iters);
@@ -525,7 +527,7 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     let slot = unit * n + lid;
     stack_cap = STACK_SIZE;
     s = slots[slot];
-    stk = s.stk;
+    stk = stacks[slot];
     if (s.ray != 0u) {
         resume_ray();
     }
@@ -705,7 +707,7 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
         }
     }
     s.last_block = last_block[lid];
-    s.stk = stk;
+    stacks[slot] = stk;
     slots[slot] = s;
     if (lid == 0u) {
         atomicStore(&control[4u + unit], cursor);

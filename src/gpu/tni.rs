@@ -84,8 +84,10 @@ struct Params {
     budget: u32,
 }
 
-/// Bytes per slot state: `Slot` in tni.wgsl is 368 bytes; keep headroom.
-const SLOT_BYTES: u64 = 512;
+/// Bytes per slot state (`Slot` in tni.wgsl, 112 bytes) and per short stack (`ShortStack`,
+/// 272 bytes), with headroom.
+const SLOT_BYTES: u64 = 128;
+const STACK_BYTES: u64 = 288;
 /// Invocations of the fast kernel (its ray slots).
 const FAST_WG: u32 = 64;
 /// Iteration budgets per invocation and dispatch, under llvmpipe's cap.
@@ -209,7 +211,7 @@ impl Tni {
             count: None,
         }];
         entries.extend((1..=4).map(|b| storage(b, true)));
-        entries.extend((5..=9).map(|b| storage(b, false)));
+        entries.extend((5..=10).map(|b| storage(b, false)));
         let layout =
             dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("tni"), entries: &entries });
         let pipeline_layout = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -399,6 +401,7 @@ impl Tni {
         let hit_bytes = n as u64 * 48;
         let hits = zeroed("hits", hit_bytes, wgpu::BufferUsages::COPY_SRC);
         let slots = zeroed("slots", slot_count as u64 * SLOT_BYTES, wgpu::BufferUsages::empty());
+        let stacks = zeroed("stacks", slot_count as u64 * STACK_BYTES, wgpu::BufferUsages::empty());
         let control_words = 4 + 4 * unit.units as u64;
         let control = zeroed("control", control_words * 4, wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST);
         let guards = |u: u32| 4 + unit.units + 3 * u;
@@ -409,8 +412,19 @@ impl Tni {
             wgpu::BufferUsages::empty(),
         );
         let counters = zeroed("cache counters", unit.units as u64 * 16 * 4, wgpu::BufferUsages::COPY_SRC);
-        let bufs =
-            [&uniform, &tree.nodes, &tree.prims, &tree.tris, &ray_buf, &hits, &slots, &control, &tags, &counters];
+        let bufs = [
+            &uniform,
+            &tree.nodes,
+            &tree.prims,
+            &tree.tris,
+            &ray_buf,
+            &hits,
+            &slots,
+            &control,
+            &tags,
+            &counters,
+            &stacks,
+        ];
         let entries: Vec<wgpu::BindGroupEntry> = bufs
             .iter()
             .enumerate()
