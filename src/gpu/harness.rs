@@ -17,6 +17,16 @@ pub enum Binding<'a> {
     Unused,
 }
 
+/// naga's own validation: its message names the line, wgpu's error scope less so.
+pub fn validate_wgsl(what: &str, src: &str) -> Result<(), GpuError> {
+    let module = naga::front::wgsl::parse_str(src)
+        .map_err(|e| GpuError::Validation { what: what.into(), message: e.emit_to_string(src) })?;
+    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
+        .validate(&module)
+        .map_err(|e| GpuError::Validation { what: what.into(), message: e.emit_to_string(src) })?;
+    Ok(())
+}
+
 /// A compiled compute pipeline.
 pub struct Kernel {
     pipeline: wgpu::ComputePipeline,
@@ -33,12 +43,7 @@ impl Kernel {
         entry: &str,
         constants: &[(&str, f64)],
     ) -> Result<Kernel, GpuError> {
-        // naga's own validation first: its message names the line, wgpu's error scope less so.
-        let module = naga::front::wgsl::parse_str(source)
-            .map_err(|e| GpuError::Validation { what: label.into(), message: e.emit_to_string(source) })?;
-        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
-            .validate(&module)
-            .map_err(|e| GpuError::Validation { what: label.into(), message: e.emit_to_string(source) })?;
+        validate_wgsl(label, source)?;
 
         let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let shader = ctx.device.create_shader_module(wgpu::ShaderModuleDescriptor {

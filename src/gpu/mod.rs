@@ -7,7 +7,7 @@ mod harness;
 pub mod tni;
 
 pub use context::{choose as choose_adapter, enumerate as enumerate_adapters, AdapterSummary, GpuContext, GpuError};
-pub use harness::{Binding, Kernel};
+pub use harness::{validate_wgsl, Binding, Kernel};
 
 /// WGSL sources, compiled into the binary so it runs from any folder.
 pub mod shaders {

@@ -2,7 +2,7 @@
 //! records as-is (DESIGN §3), traces waves of rays of one type with the `fast` or `emulate`
 //! kernel, and re-dispatches within the iteration budget until every ray is finished.
 
-use super::{canary, shaders, GpuContext, GpuError};
+use super::{canary, shaders, validate_wgsl, GpuContext, GpuError};
 use crate::golden::ray::{Hit, Ray, RayKind};
 use crate::golden::tni::{RayStats, TniConfig, Tree};
 use crate::golden::unit::{AddressLayout, UnitConfig, UnitReport};
@@ -100,6 +100,18 @@ const FAST_BUDGET: u32 = 60_000;
 const EMULATE_BUDGET: u32 = 24_000;
 const MIN_EMULATE_BUDGET: u32 = 1_000;
 
+/// What one `trace` call traces, and how.
+#[derive(Clone, Copy)]
+struct Wave<'a> {
+    tree: &'a GpuTree,
+    rays: &'a [Ray],
+    kind: RayKind,
+    cfg: &'a TniConfig,
+    kernel: KernelKind,
+    unit: &'a UnitConfig,
+    count: bool,
+}
+
 /// A frame's tree on the GPU.
 pub struct GpuTree {
     nodes: wgpu::Buffer,
@@ -171,15 +183,6 @@ pub fn specialise(src: &str, values: &[(&str, String)]) -> Result<String, GpuErr
         });
     }
     Ok(out)
-}
-
-fn validate_wgsl(what: &str, src: &str) -> Result<(), GpuError> {
-    let module = naga::front::wgsl::parse_str(src)
-        .map_err(|e| GpuError::Validation { what: what.into(), message: e.emit_to_string(src) })?;
-    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
-        .validate(&module)
-        .map_err(|e| GpuError::Validation { what: what.into(), message: e.emit_to_string(src) })?;
-    Ok(())
 }
 
 fn storage(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
@@ -309,26 +312,16 @@ impl Tni {
     ) -> Result<TraceOutput, GpuError> {
         let mut budget = EMULATE_BUDGET;
         loop {
-            match self.trace_with_budget(ctx, tree, rays, kind, cfg, kernel, unit, count, budget) {
+            let wave = Wave { tree, rays, kind, cfg, kernel, unit, count };
+            match self.trace_with_budget(ctx, &wave, budget) {
                 Err(GpuError::LoopCut { .. }) if budget > 2 * MIN_EMULATE_BUDGET => budget /= 2,
                 r => return r,
             }
         }
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn trace_with_budget(
-        &mut self,
-        ctx: &GpuContext,
-        tree: &GpuTree,
-        rays: &[Ray],
-        kind: RayKind,
-        cfg: &TniConfig,
-        kernel: KernelKind,
-        unit: &UnitConfig,
-        count: bool,
-        budget: u32,
-    ) -> Result<TraceOutput, GpuError> {
+    fn trace_with_budget(&mut self, ctx: &GpuContext, w: &Wave, budget: u32) -> Result<TraceOutput, GpuError> {
+        let Wave { tree, rays, kind, cfg, kernel, unit, count } = *w;
         unit.validate().map_err(|m| GpuError::Validation { what: "unit configuration".into(), message: m })?;
         let dev = &ctx.device;
         let n = rays.len().max(1);
