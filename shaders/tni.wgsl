@@ -31,6 +31,15 @@ override TRV_UNITS: u32 = 16u;
 override SLOTS: u32 = 32u;
 override BANKS: u32 = 8u;
 override FAST_WG: u32 = 64u;
+// The cache geometry (sets, ways, block size as a shift), constants of the pipeline so that the
+// tag loops unroll and the set index is a mask.
+override L1_SETS: u32 = 128u;
+override L1_WAYS: u32 = 2u;
+override L2_SETS: u32 = 2048u;
+override L2_WAYS: u32 = 4u;
+override IST_SETS: u32 = 1024u;
+override IST_WAYS: u32 = 2u;
+override BLOCK_SHIFT: u32 = 6u;
 override FAST_BATCH: u32 = 16u;
 
 const SATO: u32 = 0x80000000u;
@@ -55,13 +64,6 @@ struct Params {
     units: u32,
     chunk: u32,
     reuse: u32,
-    l1_sets: u32,
-    l1_ways: u32,
-    l2_sets: u32,
-    l2_ways: u32,
-    ist_sets: u32,
-    ist_ways: u32,
-    block_shift: u32,
     prim_base: u32,
     tri_base: u32,
     unit_words: u32,
@@ -69,6 +71,8 @@ struct Params {
     round_worst: u32,
     // The emulate kernel's iteration budget (the host lowers it when a dispatch was cut).
     budget: u32,
+    pad0: u32,
+    pad1: u32,
 }
 
 // Per-ray result: the hit and the counters of DESIGN §5.
@@ -539,10 +543,10 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     workgroupBarrier();
     iters = 0u;
     // Tag regions of this unit: TRV L1 per TRV unit, then the IST L1, then the L2.
-    let l1_words = params.l1_sets * params.l1_ways;
+    let l1_words = L1_SETS * L1_WAYS;
     let ist_base = unit * params.unit_words + TRV_UNITS * l1_words;
-    let l2_base = ist_base + params.ist_sets * params.ist_ways;
-    let shift = params.block_shift;
+    let l2_base = ist_base + IST_SETS * IST_WAYS;
+    let shift = BLOCK_SHIFT;
     var cursor = atomicLoad(&control[4u + unit]);
     var rounds = 0u;
     loop {
@@ -622,7 +626,7 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
                     if (params.reuse != 0u && b == last_block[k]) {
                         c_reuse = c_reuse + 1u;
                         c_l1_hit = c_l1_hit + 1u;
-                    } else if (access(l1_base, params.l1_sets, params.l1_ways, b)) {
+                    } else if (access(l1_base, L1_SETS, L1_WAYS, b)) {
                         c_l1_hit = c_l1_hit + 1u;
                     } else {
                         c_l1_miss = c_l1_miss + 1u;
@@ -648,7 +652,7 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
                     let b1 = (a.x + a.y - 1u) >> shift;
                     for (var b = b0; b <= b1; b = b + 1u) {
                         iters = iters + 1u;
-                        if (access(ist_base, params.ist_sets, params.ist_ways, b)) {
+                        if (access(ist_base, IST_SETS, IST_WAYS, b)) {
                             c_ist_hit = c_ist_hit + 1u;
                         } else {
                             c_ist_miss = c_ist_miss + 1u;
@@ -668,11 +672,11 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
                 for (var i = 0u; i < m; i = i + 1u) {
                     iters = iters + 1u;
                     let b = l2_list[2u * t * SLOTS + i];
-                    if ((b % params.l2_sets) % BANKS != lid) {
+                    if ((b % L2_SETS) % BANKS != lid) {
                         continue;
                     }
                     seen = seen + 1u;
-                    if (access(l2_base, params.l2_sets, params.l2_ways, b)) {
+                    if (access(l2_base, L2_SETS, L2_WAYS, b)) {
                         c_l2_hit = c_l2_hit + 1u;
                     } else {
                         c_l2_miss = c_l2_miss + 1u;

@@ -70,18 +70,12 @@ struct Params {
     units: u32,
     chunk: u32,
     reuse: u32,
-    l1_sets: u32,
-    l1_ways: u32,
-    l2_sets: u32,
-    l2_ways: u32,
-    ist_sets: u32,
-    ist_ways: u32,
-    block_shift: u32,
     prim_base: u32,
     tri_base: u32,
     unit_words: u32,
     round_worst: u32,
     budget: u32,
+    pad: [u32; 2],
 }
 
 /// Bytes per slot state (`Slot` in tni.wgsl, 112 bytes) and per short stack (`ShortStack`,
@@ -143,6 +137,9 @@ struct PipelineKey {
     trv_units: u32,
     slots: u32,
     banks: u32,
+    /// (sets, ways) of the TRV L1, TRV L2 and IST L1, and the block shift.
+    caches: [(u32, u32); 3],
+    block_shift: u32,
 }
 
 /// The T&I unit: pipelines (one per setting, made on first use) and the bind group layout.
@@ -238,6 +235,13 @@ impl Tni {
                 ("SLOTS", u(key.slots)),
                 ("BANKS", u(key.banks)),
                 ("FAST_WG", u(FAST_WG)),
+                ("L1_SETS", u(key.caches[0].0)),
+                ("L1_WAYS", u(key.caches[0].1)),
+                ("L2_SETS", u(key.caches[1].0)),
+                ("L2_WAYS", u(key.caches[1].1)),
+                ("IST_SETS", u(key.caches[2].0)),
+                ("IST_WAYS", u(key.caches[2].1)),
+                ("BLOCK_SHIFT", u(key.block_shift)),
             ];
             let src = specialise(&shaders::tni(), &values)?;
             validate_wgsl("tni.wgsl (specialised)", &src)?;
@@ -346,19 +350,13 @@ impl Tni {
             units: unit.units,
             chunk: unit.chunk,
             reuse: unit.reuse as u32,
-            l1_sets: unit.trv_l1.sets(),
-            l1_ways: unit.trv_l1.ways,
-            l2_sets: unit.trv_l2.sets(),
-            l2_ways: unit.trv_l2.ways,
-            ist_sets: unit.ist_l1.sets(),
-            ist_ways: unit.ist_l1.ways,
-            block_shift: unit.trv_l1.block_bytes.trailing_zeros(),
             prim_base: tree.layout.prim_base,
             tri_base: tree.layout.tri_base,
             unit_words,
             // Typical rounds take a small part of the worst case: a quarter as the floor.
             round_worst: worst / 4,
             budget,
+            pad: [0; 2],
         };
         let key = PipelineKey {
             kernel,
@@ -369,6 +367,8 @@ impl Tni {
             trv_units: unit.trv_units,
             slots: unit.slots,
             banks: unit.l2_banks,
+            caches: [unit.trv_l1, unit.trv_l2, unit.ist_l1].map(|c| (c.sets(), c.ways)),
+            block_shift: unit.trv_l1.block_bytes.trailing_zeros(),
         };
         // Fast: enough slots to keep every core busy, not more than the rays.
         let fast_groups = (n as u32).div_ceil(FAST_WG).min(256);
