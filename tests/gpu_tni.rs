@@ -154,3 +154,33 @@ fn bad_unit_configurations_are_errors() {
         assert!(e.is_err());
     }
 }
+
+/// The loop-cap canary on both kernels: with a budget over llvmpipe's cap, `fast` reports a loop
+/// count at the cap and `emulate` reports a cut dispatch — an error, never a wrong answer. (On
+/// an adapter without the cap both must simply succeed.)
+#[test]
+fn a_budget_over_the_loop_cap_is_caught_on_every_kernel() {
+    let Some(ctx) = common::gpu() else { return };
+    let s = scene::spec::load("cloth").unwrap();
+    let f = Frame::of(&s, 1.0, &BuildParams::default());
+    let rays = camera_rays(&s, 1.0, 960, 600);
+    let mut g = Tni::new(&ctx).unwrap();
+    let gt = g.upload(&ctx, &f.tree()).unwrap();
+    let ucfg = unit::UnitConfig { units: 1, ..Default::default() };
+    let cfg = TniConfig::default();
+    g.limits = hart::gpu::tni::Limits { fast_budget: 1_000_000, emulate_budget: 1_000_000, retry: false };
+    let fast = g.trace(&ctx, &gt, &rays, RayKind::Closest, &cfg, KernelKind::Fast, &ucfg, false);
+    let em = g.trace(&ctx, &gt, &rays, RayKind::Closest, &cfg, KernelKind::Emulate, &ucfg, true);
+    if ctx.summary.is_llvmpipe() {
+        let e = fast.err().expect("fast: a loop past the cap went unnoticed");
+        assert!(e.to_string().contains("65535"), "{e}");
+        let e = em.err().expect("emulate: a cut dispatch went unnoticed");
+        assert!(matches!(e, hart::gpu::GpuError::LoopCut { .. }), "{e}");
+    } else {
+        assert!(fast.is_ok() && em.is_ok());
+    }
+    // With the default limits both succeed, and the retry path is exercised by a budget that is
+    // too large but retried.
+    g.limits = hart::gpu::tni::Limits { emulate_budget: 200_000, ..Default::default() };
+    assert!(g.trace(&ctx, &gt, &rays, RayKind::Closest, &cfg, KernelKind::Emulate, &ucfg, true).is_ok());
+}

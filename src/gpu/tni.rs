@@ -85,14 +85,29 @@ const STACK_BYTES: u64 = 288;
 /// Invocations of the fast kernel (its ray slots).
 const FAST_WG: u32 = 64;
 /// Iteration budgets per invocation and dispatch, under llvmpipe's cap.
-const FAST_BUDGET: u32 = 60_000;
+pub const FAST_BUDGET: u32 = 60_000;
 /// The emulate kernel's budget as its own `iters` counts. On Mesa 22.3's llvmpipe a dispatch
 /// was cut (a SIMD batch lost) at about 16,000 counted iterations with an earlier structure of
 /// this kernel and at about 40,000 with the present one, so llvmpipe counts more than the
 /// loops an invocation runs itself; 24,000 keeps a margin. A cut dispatch is detected (the
 /// guard words) and the wave traced again with half the budget, down to the minimum.
-const EMULATE_BUDGET: u32 = 24_000;
+pub const EMULATE_BUDGET: u32 = 24_000;
 const MIN_EMULATE_BUDGET: u32 = 1_000;
+
+/// The iteration budgets the kernels run under, and whether a cut emulate dispatch is retried.
+/// Only tests change them: to show that a budget over llvmpipe's cap is caught, not ignored.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Limits {
+    pub fast_budget: u32,
+    pub emulate_budget: u32,
+    pub retry: bool,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits { fast_budget: FAST_BUDGET, emulate_budget: EMULATE_BUDGET, retry: true }
+    }
+}
 
 /// What one `trace` call traces, and how.
 #[derive(Clone, Copy)]
@@ -140,10 +155,12 @@ struct PipelineKey {
     /// (sets, ways) of the TRV L1, TRV L2 and IST L1, and the block shift.
     caches: [(u32, u32); 3],
     block_shift: u32,
+    fast_budget: u32,
 }
 
 /// The T&I unit: pipelines (one per setting, made on first use) and the bind group layout.
 pub struct Tni {
+    pub limits: Limits,
     layout: wgpu::BindGroupLayout,
     pipeline_layout: wgpu::PipelineLayout,
     pipelines: HashMap<PipelineKey, wgpu::ComputePipeline>,
@@ -219,7 +236,7 @@ impl Tni {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        Ok(Tni { layout, pipeline_layout, pipelines: HashMap::new() })
+        Ok(Tni { limits: Limits::default(), layout, pipeline_layout, pipelines: HashMap::new() })
     }
 
     fn pipeline(&mut self, ctx: &GpuContext, key: PipelineKey) -> Result<&wgpu::ComputePipeline, GpuError> {
@@ -230,7 +247,7 @@ impl Tni {
                 ("PRIM_AABB", key.prim_aabb.to_string()),
                 ("SHADOW", key.shadow.to_string()),
                 ("COUNT", key.count.to_string()),
-                ("BUDGET", u(if key.kernel == KernelKind::Fast { FAST_BUDGET } else { EMULATE_BUDGET })),
+                ("BUDGET", u(key.fast_budget)),
                 ("TRV_UNITS", u(key.trv_units)),
                 ("SLOTS", u(key.slots)),
                 ("BANKS", u(key.banks)),
@@ -314,11 +331,11 @@ impl Tni {
         unit: &UnitConfig,
         count: bool,
     ) -> Result<TraceOutput, GpuError> {
-        let mut budget = EMULATE_BUDGET;
+        let mut budget = self.limits.emulate_budget;
         loop {
             let wave = Wave { tree, rays, kind, cfg, kernel, unit, count };
             match self.trace_with_budget(ctx, &wave, budget) {
-                Err(GpuError::LoopCut { .. }) if budget > 2 * MIN_EMULATE_BUDGET => budget /= 2,
+                Err(GpuError::LoopCut { .. }) if self.limits.retry && budget > 2 * MIN_EMULATE_BUDGET => budget /= 2,
                 r => return r,
             }
         }
@@ -369,6 +386,7 @@ impl Tni {
             banks: unit.l2_banks,
             caches: [unit.trv_l1, unit.trv_l2, unit.ist_l1].map(|c| (c.sets(), c.ways)),
             block_shift: unit.trv_l1.block_bytes.trailing_zeros(),
+            fast_budget: self.limits.fast_budget,
         };
         // Fast: enough slots to keep every core busy, not more than the rays.
         let fast_groups = (n as u32).div_ceil(FAST_WG).min(256);
@@ -474,7 +492,7 @@ impl Tni {
             batch = (batch * 2).min(16);
         };
         let gpu_ms = t0.elapsed().as_secs_f64() * 1e3;
-        canary::check_budget("tni", control_now[2], if emulate { budget } else { FAST_BUDGET })?;
+        canary::check_budget("tni", control_now[2], if emulate { budget } else { self.limits.fast_budget })?;
         let records: Vec<HitRecord> = read(ctx, &hits, rays.len() as u64 * 48)?;
         let caches = if emulate {
             let c: Vec<u32> = read(ctx, &counters, unit.units as u64 * 64)?;
