@@ -113,16 +113,39 @@ fn area(lo: Vec3A, hi: Vec3A) -> f32 {
     d.x * d.y + d.y * d.z + d.z * d.x
 }
 
-/// A node of the build tree, before the breadth-first layout.
+/// A node of the build tree, before the breadth-first layout: 32 bytes, so that the arena
+/// (2n − 1 slots) stays small.
 #[derive(Clone, Copy)]
 struct TmpNode {
-    min: Vec3A,
-    max: Vec3A,
-    /// Leaf: first primitive; inner: index of the left child in the same arena.
+    min: [f32; 3],
+    max: [f32; 3],
+    /// Leaf: first primitive; inner: arena slot of the left child.
     a: u32,
-    /// Leaf: count; inner: index of the right child; `inner` tells which.
+    /// Leaf: count; inner: arena slot of the right child with `INNER` set.
     b: u32,
-    inner: bool,
+}
+
+const INNER: u32 = 1 << 31;
+
+impl TmpNode {
+    const UNUSED: TmpNode = TmpNode { min: [0.0; 3], max: [0.0; 3], a: 0, b: 0 };
+
+    fn leaf(lo: Vec3A, hi: Vec3A, first: u32, count: u32) -> Self {
+        TmpNode { min: Vec3::from(lo).to_array(), max: Vec3::from(hi).to_array(), a: first, b: count }
+    }
+
+    fn inner(lo: Vec3A, hi: Vec3A, left: u32, right: u32) -> Self {
+        TmpNode { min: Vec3::from(lo).to_array(), max: Vec3::from(hi).to_array(), a: left, b: right | INNER }
+    }
+
+    fn is_inner(&self) -> bool {
+        self.b & INNER != 0
+    }
+
+    /// Count (leaf) or right child (inner).
+    fn second(&self) -> u32 {
+        self.b & !INNER
+    }
 }
 
 struct Ctx<'a> {
@@ -156,30 +179,35 @@ pub fn build(tris: &[[Vec3; 3]], p: &BuildParams) -> Bvh {
         tris.iter().enumerate().map(make).collect()
     };
     let ctx = Ctx { p };
-    let mut arena = Vec::with_capacity(2 * tris.len() / (p.kt.max(1.0) as usize).max(1));
+    // A subtree over n primitives has at most 2n − 1 nodes: each subtree owns that many arena
+    // slots, its root first, then its left subtree's slots, then its right's. Disjoint regions
+    // let the two halves be built concurrently in place, and slot numbers do not depend on
+    // which thread built what.
+    let mut arena = vec![TmpNode::UNUSED; 2 * tris.len() - 1];
     let bounds = ctx.bounds(&refs);
-    ctx.subtree(&mut refs, 0, 0, &mut arena, bounds, &mut Scratch::new(p.bins));
+    ctx.subtree(&mut refs, 0, 0, &mut arena, 0, bounds, &mut Scratch::new(p.bins));
     layout(&arena, refs.iter().map(PrimRef::id).collect())
 }
 
 impl Ctx<'_> {
-    /// Builds the subtree over `refs` (which start at primitive `offset`) into `out`; returns its
-    /// root's index in `out`.
+    /// Builds the subtree over `refs` (which start at primitive `offset`) into `out`, its
+    /// region of the arena (2n − 1 slots, the first of which is arena slot `base`).
+    #[allow(clippy::too_many_arguments)]
     fn subtree(
         &self,
         refs: &mut [PrimRef],
         offset: u32,
         depth: u32,
-        out: &mut Vec<TmpNode>,
+        out: &mut [TmpNode],
+        base: u32,
         bounds: Bounds,
         scratch: &mut Scratch,
-    ) -> u32 {
+    ) {
         let n = refs.len();
         let Bounds(bmin, bmax, cmin, cmax) = bounds;
-        let me = out.len() as u32;
-        out.push(TmpNode { min: bmin, max: bmax, a: offset, b: n as u32, inner: false });
+        out[0] = TmpNode::leaf(bmin, bmax, offset, n as u32);
         let split = self.choose_split(refs, depth, &bounds, scratch);
-        let Some(mid) = split else { return me };
+        let Some(mid) = split else { return };
         let (mid, lb, rb) = match mid {
             Split::Bin { axis, pos } => {
                 let k = self.bins_for(n);
@@ -206,36 +234,19 @@ impl Ctx<'_> {
             }
         };
         let (lr, rr) = refs.split_at_mut(mid);
-        let (l, r) = if self.p.parallel && n > 16_384 {
-            let ((mut la, l), (ra, r)) = rayon::join(
-                || {
-                    let mut a = Vec::new();
-                    let l = self.subtree(lr, offset, depth + 1, &mut a, lb, &mut Scratch::new(self.p.bins));
-                    (a, l)
-                },
-                || {
-                    let mut a = Vec::new();
-                    let r =
-                        self.subtree(rr, offset + mid as u32, depth + 1, &mut a, rb, &mut Scratch::new(self.p.bins));
-                    (a, r)
-                },
+        let (lout, rout) = out[1..].split_at_mut(2 * mid - 1);
+        let (l, r) = (base + 1, base + 2 * mid as u32);
+        let roff = offset + mid as u32;
+        if self.p.parallel && n > 16_384 {
+            rayon::join(
+                || self.subtree(lr, offset, depth + 1, lout, l, lb, &mut Scratch::new(self.p.bins)),
+                || self.subtree(rr, roff, depth + 1, rout, r, rb, &mut Scratch::new(self.p.bins)),
             );
-            // Append both arenas in order: the same node sequence as the sequential build.
-            let base = out.len() as u32;
-            shift(&mut la, base);
-            let rbase = base + la.len() as u32;
-            out.append(&mut la);
-            let mut ra = ra;
-            shift(&mut ra, rbase);
-            out.append(&mut ra);
-            (base + l, rbase + r)
         } else {
-            let l = self.subtree(lr, offset, depth + 1, out, lb, scratch);
-            let r = self.subtree(rr, offset + mid as u32, depth + 1, out, rb, scratch);
-            (l, r)
-        };
-        out[me as usize] = TmpNode { min: bmin, max: bmax, a: l, b: r, inner: true };
-        me
+            self.subtree(lr, offset, depth + 1, lout, l, lb, scratch);
+            self.subtree(rr, roff, depth + 1, rout, r, rb, scratch);
+        }
+        out[0] = TmpNode::inner(bmin, bmax, l, r);
     }
 
     /// Bins for a node of `n` primitives: the configured count, but no more than `n` — more bins
@@ -407,24 +418,17 @@ fn partition(refs: &mut [PrimRef], left: impl Fn(Vec3A) -> bool) -> (usize, Boun
     }
 }
 
-fn shift(nodes: &mut [TmpNode], by: u32) {
-    for n in nodes.iter_mut().filter(|n| n.inner) {
-        n.a += by;
-        n.b += by;
-    }
-}
-
 fn to_node(t: &TmpNode) -> Node {
-    Node { min: Vec3::from(t.min).to_array(), max: Vec3::from(t.max).to_array(), link: 0, meta: 0 }
+    Node { min: t.min, max: t.max, link: 0, meta: 0 }
 }
 
 /// The breadth-first layout: root at 0, padding at 1, sibling pairs from 2 on, 64 B aligned.
 fn layout(arena: &[TmpNode], perm: Vec<u32>) -> Bvh {
     let root = &arena[0];
-    if !root.inner {
+    if !root.is_inner() {
         let mut n = to_node(root);
         n.link = 0;
-        n.meta = root.b;
+        n.meta = root.second();
         return Bvh { nodes: vec![n], perm, levels: std::iter::once(0..1).collect() };
     }
     let mut nodes = vec![to_node(root), Node::default()];
@@ -436,19 +440,19 @@ fn layout(arena: &[TmpNode], perm: Vec<u32>) -> Bvh {
         let start = nodes.len() as u32;
         for &(a, o) in &level {
             let t = &arena[a as usize];
-            if !t.inner {
+            if !t.is_inner() {
                 nodes[o as usize].link = t.a;
-                nodes[o as usize].meta = t.b;
+                nodes[o as usize].meta = t.second();
                 continue;
             }
             let first = nodes.len() as u32;
-            let (l, r) = (to_node(&arena[t.a as usize]), to_node(&arena[t.b as usize]));
+            let (l, r) = (to_node(&arena[t.a as usize]), to_node(&arena[t.second() as usize]));
             nodes[o as usize].link = first;
             nodes[o as usize].meta = sato_bit(&l, &r);
             nodes.push(l);
             nodes.push(r);
             next.push((t.a, first));
-            next.push((t.b, first + 1));
+            next.push((t.second(), first + 1));
         }
         if !next.is_empty() {
             levels.push(start..nodes.len() as u32);
