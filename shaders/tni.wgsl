@@ -393,22 +393,20 @@ fn step_ist() {
         advance();
 }
 
-// One pass through one pipeline: what a round of the emulated unit does for a slot.
+// What a round of the emulated unit does for a slot: one pass through the TRV pipeline (a TRV
+// or PRIM step), then one through the IST pipeline if the ray is, or has just become, in IST —
+// the two pipelines work concurrently, as in the hardware.
 fn step() {
     trv_fetch = vec2<u32>(0u);
     ist_fetch0 = vec2<u32>(0u);
     ist_fetch1 = vec2<u32>(0u);
-    switch s.state {
-        case 0u: {
-            step_trv();
-        }
-        case 4u: {
-            step_prim();
-        }
-        case 5u: {
-            step_ist();
-        }
-        default: {}
+    if (s.state == ST_TRV) {
+        step_trv();
+    } else if (s.state == ST_PRIM) {
+        step_prim();
+    }
+    if (s.state == ST_IST) {
+        step_ist();
     }
 }
 
@@ -559,15 +557,24 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
         if (lid == 0u) {
             var rank = 0u;
             var busy = 0u;
+            // unit_ray(unit, cursor + rank), stepped along without divisions.
+            var r = unit_ray(unit, cursor);
+            var in_chunk = cursor % params.chunk;
+            let jump = (params.units - 1u) * params.chunk;
             for (var k = 0u; k < n; k = k + 1u) {
                 iters = iters + 1u;
                 var a = 0u;
                 if (slot_empty[k] == 1u) {
-                    let r = unit_ray(unit, cursor + rank);
                     rank = rank + 1u;
                     if (r < params.ray_count) {
                         a = r + 1u;
                         busy = busy + 1u;
+                    }
+                    r = r + 1u;
+                    in_chunk = in_chunk + 1u;
+                    if (in_chunk == params.chunk) {
+                        in_chunk = 0u;
+                        r = r + jump;
                     }
                 } else {
                     busy = busy + 1u;

@@ -305,6 +305,20 @@ impl RayState {
     }
 }
 
+impl RayState {
+    /// One round of the emulated T&I unit for this ray (`step` in tni.wgsl's emulate kernel):
+    /// a pass through the TRV pipeline (TRV or PRIM), then one through the IST pipeline if the
+    /// ray is, or has just become, in IST — the two pipelines work concurrently.
+    pub fn round(&mut self, tree: &Tree, sink: &mut impl FetchSink) {
+        if matches!(self.state, State::Trv | State::Prim) {
+            self.step(tree, sink);
+        }
+        if self.state == State::Ist {
+            self.step(tree, sink);
+        }
+    }
+}
+
 /// Traces one ray to the end.
 pub fn trace(
     ray: Ray,

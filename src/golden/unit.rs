@@ -1,6 +1,7 @@
 //! The emulated T&I unit, the twin of `trace_emulate` in `shaders/tni.wgsl`: T&I units of
 //! `trv_units × slots` ray slots, each ray a fixed function of its index away from its unit and
-//! slot; lock-step rounds in which every busy slot makes one pipeline pass; then the caches see
+//! slot; lock-step rounds in which every busy slot makes one pass through the TRV pipeline and,
+//! if it is (or has just become) in IST, one through the IST pipeline; then the caches see
 //! the round's accesses in a defined order — each TRV unit's L1 its slots in order (with
 //! cache-data reuse), the IST L1 all slots in order, each L2 bank its requests in slot order —
 //! and empty slots are refilled in slot order. Hit rates are therefore a function of the input
@@ -220,7 +221,7 @@ fn run_unit(
             .map(|s| {
                 let mut f = StepFetches { layout: Some(layout), ..Default::default() };
                 if let Some((_, st)) = s {
-                    st.step(tree, &mut f);
+                    st.round(tree, &mut f);
                 }
                 f
             })
