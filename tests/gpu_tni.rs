@@ -163,14 +163,17 @@ fn a_budget_over_the_loop_cap_is_caught_on_every_kernel() {
     let Some(ctx) = common::gpu() else { return };
     let s = scene::spec::load("cloth").unwrap();
     let f = Frame::of(&s, 1.0, &BuildParams::default());
-    let rays = camera_rays(&s, 1.0, 960, 600);
+    // Enough work that one invocation must loop past the cap: fast hands rays out dynamically,
+    // and on llvmpipe the first workgroups running take most of them.
+    let rays = camera_rays(&s, 1.0, 1920, 1200);
+    let few = camera_rays(&s, 1.0, 480, 300);
     let mut g = Tni::new(&ctx).unwrap();
     let gt = g.upload(&ctx, &f.tree()).unwrap();
     let ucfg = unit::UnitConfig { units: 1, ..Default::default() };
     let cfg = TniConfig::default();
     g.limits = hart::gpu::tni::Limits { fast_budget: 1_000_000, emulate_budget: 1_000_000, retry: false };
     let fast = g.trace(&ctx, &gt, &rays, RayKind::Closest, &cfg, KernelKind::Fast, &ucfg, false);
-    let em = g.trace(&ctx, &gt, &rays, RayKind::Closest, &cfg, KernelKind::Emulate, &ucfg, true);
+    let em = g.trace(&ctx, &gt, &few, RayKind::Closest, &cfg, KernelKind::Emulate, &ucfg, true);
     if ctx.summary.is_llvmpipe() {
         let e = fast.err().expect("fast: a loop past the cap went unnoticed");
         assert!(e.to_string().contains("65535"), "{e}");
@@ -182,5 +185,5 @@ fn a_budget_over_the_loop_cap_is_caught_on_every_kernel() {
     // With the default limits both succeed, and the retry path is exercised by a budget that is
     // too large but retried.
     g.limits = hart::gpu::tni::Limits { emulate_budget: 200_000, ..Default::default() };
-    assert!(g.trace(&ctx, &gt, &rays, RayKind::Closest, &cfg, KernelKind::Emulate, &ucfg, true).is_ok());
+    assert!(g.trace(&ctx, &gt, &few, RayKind::Closest, &cfg, KernelKind::Emulate, &ucfg, true).is_ok());
 }
