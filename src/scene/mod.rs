@@ -4,6 +4,7 @@
 
 mod error;
 pub mod hash;
+pub mod ply;
 pub mod procedural;
 pub mod rng;
 mod sample;

@@ -1,0 +1,122 @@
+//! The PLY reader on the real key-frame pairs in ../shared/assets/ply (counts from its README),
+//! and its error paths on generated files.
+
+use glam::Vec3;
+use hart::scene::ply;
+use std::path::{Path, PathBuf};
+
+fn asset(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/assets/ply").join(name)
+}
+
+#[test]
+fn real_key_frame_pairs_load_with_their_stated_counts() {
+    // (first, second, triangles, vertices): binary LE with doubles, and BE floats with colours.
+    for (a, b, tris, verts) in [
+        ("cloth_funnel_227.ply", "cloth_funnel_228.ply", 18_484, 9_450),
+        ("rod_twist_3036.ply", "rod_twist_3037.ply", 79_864, 39_940),
+        ("nbody_balls_18.ply", "nbody_balls_19.ply", 146_480, 73_960),
+    ] {
+        let (pa, pb) = (asset(a), asset(b));
+        let m = ply::key_frames(&[&pa, &pb], 1.0 / 30.0, 0).unwrap();
+        assert_eq!((m.triangle_count(), m.vertex_count()), (tris, verts), "{a}");
+        assert_eq!(m.key_frames.len(), 2);
+        assert_ne!(m.key_frames[0], m.key_frames[1], "{a}: the two frames are identical");
+        // Interpolated halfway: every vertex between its two key positions.
+        let mid = m.positions_at(0.5 / 30.0);
+        for ((p, a), b) in mid.iter().zip(&m.key_frames[0]).zip(&m.key_frames[1]) {
+            assert!(p.cmpge(a.min(*b) - 1e-6).all() && p.cmple(a.max(*b) + 1e-6).all());
+        }
+        let lo = m.key_frames[0].iter().fold(Vec3::MAX, |l, p| l.min(*p));
+        let hi = m.key_frames[0].iter().fold(Vec3::MIN, |h, p| h.max(*p));
+        assert!((hi - lo).max_element() > 0.0);
+    }
+}
+
+#[test]
+fn topology_mismatch_names_the_file() {
+    let (a, b) = (asset("cloth_funnel_227.ply"), asset("rod_twist_3036.ply"));
+    let e = ply::key_frames(&[&a, &b], 0.1, 0).unwrap_err().to_string();
+    assert!(e.contains("rod_twist_3036.ply") && e.contains("topology"), "{e}");
+}
+
+fn ascii(body: &str) -> Vec<u8> {
+    format!(
+        "ply\nformat ascii 1.0\ncomment test\nelement vertex 4\nproperty float x\nproperty float y\n\
+         property float z\nproperty uchar red\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n{body}"
+    )
+    .into_bytes()
+}
+
+#[test]
+fn ascii_polygons_are_triangulated_and_extra_properties_ignored() {
+    let m = ply::parse(&ascii("0 0 0 9\n1 0 0 9\n1 1 0 9\n0 1 0 9\n4 0 1 2 3\n"), "quad.ply").unwrap();
+    assert_eq!(m.indices, vec![[0, 1, 2], [0, 2, 3]]);
+    assert_eq!(m.positions[2], Vec3::new(1.0, 1.0, 0.0));
+}
+
+#[test]
+fn bad_files_are_clear_errors() {
+    let check = |data: &[u8], want: &str| {
+        let e = ply::parse(data, "bad.ply").unwrap_err().to_string();
+        assert!(e.contains("bad.ply") && e.contains(want), "{e} (wanted '{want}')");
+    };
+    check(&ascii("0 0 0 9\n1 0 0 9\n1 1 0 9\n0 1 0 9\n3 0 1 7\n"), "vertex 7");
+    check(&ascii("0 0 0 9\n1 nan 0 9\n1 1 0 9\n0 1 0 9\n3 0 1 2\n"), "vertex 1 is not finite");
+    check(&ascii("0 0 0 9\n1 0 0 9\n"), "file ends inside element 'vertex' 2");
+    check(b"hello", "no end_header");
+    check(b"ply\nformat weird 1.0\nend_header\n", "unknown PLY format");
+    check(b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n1\n", "lacks an x, y or z");
+    // A truncated binary file: the real asset cut in half.
+    let full = std::fs::read(asset("cloth_funnel_227.ply")).unwrap();
+    check(&full[..full.len() / 2], "file ends inside element");
+    // Big-endian binary written here: two triangles of a quad, with a leading 0x0a data byte.
+    let mut bin = b"ply\nformat binary_big_endian 1.0\nelement vertex 4\nproperty float x\nproperty float y\n\
+property float z\nelement face 1\nproperty list uchar uint vertex_indices\nend_header\n"
+        .to_vec();
+    for p in [[f32::from_bits(0x0a00_0000), 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]] {
+        for c in p {
+            bin.extend(c.to_be_bytes());
+        }
+    }
+    bin.push(4);
+    for i in [0u32, 1, 2, 3] {
+        bin.extend(i.to_be_bytes());
+    }
+    let m = ply::parse(&bin, "be.ply").unwrap();
+    assert_eq!(m.indices.len(), 2);
+    assert_eq!(m.positions[0].x.to_bits(), 0x0a00_0000);
+}
+
+/// Mutation fuzzing over a corpus of an ascii file and the head of a real binary one: flipped
+/// bytes, truncations and splices must give a mesh or an error, never a panic or a hang.
+#[test]
+fn mutated_files_never_panic() {
+    let mut rng = hart::scene::rng::Rng::new(77);
+    let real = std::fs::read(asset("nbody_balls_18.ply")).unwrap();
+    let corpus = [ascii("0 0 0 9\n1 0 0 9\n1 1 0 9\n0 1 0 9\n4 0 1 2 3\n"), real[..4096.min(real.len())].to_vec()];
+    let (mut ok, mut err) = (0, 0);
+    for i in 0..3000 {
+        let mut d = corpus[i % corpus.len()].clone();
+        for _ in 0..1 + rng.next_u64() % 4 {
+            let at = (rng.next_u64() % d.len() as u64) as usize;
+            match rng.next_u64() % 4 {
+                0 => d[at] = rng.next_u64() as u8,
+                1 => d.truncate(at),
+                2 => d.insert(at, b"0123456789 \n-e."[(rng.next_u64() % 15) as usize]),
+                _ => d.splice(at..at, b"element face 99999999999\n".iter().copied()).for_each(drop),
+            }
+            if d.is_empty() {
+                break;
+            }
+        }
+        match ply::parse(&d, "fuzz.ply") {
+            Ok(_) => ok += 1,
+            Err(e) => {
+                assert!(e.to_string().contains("fuzz.ply"));
+                err += 1
+            }
+        }
+    }
+    assert!(err > 0 && ok + err == 3000);
+}
