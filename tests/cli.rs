@@ -34,6 +34,11 @@ fn scenes_json_lists_the_four_scenes() {
     }
     let one = json(&["scenes", "--json", "--file", "scenes/cloth.toml"]);
     assert_eq!(one["scenes"][0]["hash"], rows[0]["hash"]);
+    let ply = json(&["scenes", "--json", "--file", "../shared/assets/ply/cloth_funnel_*.ply"]);
+    assert_eq!(
+        (ply["scenes"][0]["triangles"].as_u64(), ply["scenes"][0]["key_frames"].as_u64()),
+        (Some(18_484), Some(2))
+    );
 }
 
 #[test]

@@ -120,3 +120,23 @@ fn mutated_files_never_panic() {
     }
     assert!(err > 0 && ok + err == 3000);
 }
+
+#[test]
+fn ply_patterns_load_as_framed_lit_scenes() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/assets/ply");
+    let pattern = format!("{}/rod_twist_*.ply", dir.display());
+    let files = hart::scene::sequence::expand(&pattern).unwrap();
+    let names: Vec<String> = files.iter().map(|f| f.file_name().unwrap().to_string_lossy().into_owned()).collect();
+    assert_eq!(names, ["rod_twist_3036.ply", "rod_twist_3037.ply"]);
+    let s = hart::scene::spec::load(&pattern).unwrap();
+    assert_eq!((s.triangle_count(), s.vertex_count(), s.key_frame_count()), (79_864, 39_940, 2));
+    assert!(s.light.is_some());
+    // The camera looks at the centre of the mesh's bounds from outside them.
+    let (eye, target, _, _) = s.camera_at(0.0);
+    let m = &s.meshes[0].key_frames[0];
+    let (lo, hi) = m.iter().fold((Vec3::MAX, Vec3::MIN), |(l, h), p| (l.min(*p), h.max(*p)));
+    assert!(((lo + hi) * 0.5 - target).length() < 1e-3 * (hi - lo).length());
+    assert!(!(eye.cmpge(lo).all() && eye.cmple(hi).all()));
+    let e = hart::scene::spec::load(&format!("{}/nothing_*.ply", dir.display())).unwrap_err().to_string();
+    assert!(e.contains("nothing_*.ply") && e.contains("no files match"), "{e}");
+}

@@ -8,6 +8,7 @@ pub mod ply;
 pub mod procedural;
 pub mod rng;
 mod sample;
+pub mod sequence;
 pub mod spec;
 
 pub use error::SceneError;

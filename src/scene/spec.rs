@@ -94,13 +94,16 @@ pub fn resolve(arg: &str) -> Result<SceneSpec, SceneError> {
     Err(SceneError::Invalid {
         scene: arg.to_string(),
         what: format!(
-            "unknown scene: give one of {} or a path to a scene .toml file",
+            "unknown scene: give one of {}, a path to a scene .toml file, or a .ply file or pattern",
             builtin_names().collect::<Vec<_>>().join(", ")
         ),
     })
 }
 
-/// Resolves and generates a scene in one step.
+/// Loads `--scene`: a built-in name, a scene .toml, or a PLY file or pattern of PLY key frames.
 pub fn load(arg: &str) -> Result<Scene, SceneError> {
+    if super::sequence::is_mesh_arg(arg) {
+        return super::sequence::load(arg);
+    }
     resolve(arg)?.generate()
 }
