@@ -4,6 +4,7 @@
 pub mod canary;
 mod context;
 mod harness;
+pub mod raygen;
 pub mod tni;
 
 pub use context::{choose as choose_adapter, enumerate as enumerate_adapters, AdapterSummary, GpuContext, GpuError};
@@ -18,6 +19,7 @@ pub mod shaders {
     pub const CACHE: &str = include_str!("../../shaders/cache.wgsl");
     pub const TEST_UNITS: &str = include_str!("../../shaders/test_units.wgsl");
     pub const TNI: &str = include_str!("../../shaders/tni.wgsl");
+    pub const RAYGEN: &str = include_str!("../../shaders/raygen.wgsl");
 
     /// WGSL has no includes: a kernel's source is its shared parts followed by its own file.
     pub fn compose(parts: &[&str]) -> String {

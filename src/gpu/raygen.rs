@@ -1,0 +1,42 @@
+//! Ray generation on the GPU (`shaders/raygen.wgsl`), twin of [`Pinhole::ray`].
+
+use super::{shaders, Binding, GpuContext, GpuError, Kernel};
+use crate::golden::raygen::Pinhole;
+use crate::golden::Ray;
+
+/// `Camera` in raygen.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct CameraUniform {
+    eye: [f32; 3],
+    width: u32,
+    fwd: [f32; 3],
+    height: u32,
+    right: [f32; 3],
+    pad0: u32,
+    up: [f32; 3],
+    pad1: u32,
+}
+
+/// The primary rays of `cam`, generated on the GPU and read back (row by row).
+pub fn primary_rays(ctx: &GpuContext, cam: &Pinhole) -> Result<Vec<Ray>, GpuError> {
+    let n = cam.width as usize * cam.height as usize;
+    let u = CameraUniform {
+        eye: cam.eye.to_array(),
+        width: cam.width,
+        fwd: cam.fwd.to_array(),
+        height: cam.height,
+        right: cam.right.to_array(),
+        pad0: 0,
+        up: cam.up.to_array(),
+        pad1: 0,
+    };
+    let k = Kernel::new(ctx, "raygen", shaders::RAYGEN, "raygen", &[])?;
+    let out = vec![0u8; n * 32];
+    let res = k.run(
+        ctx,
+        &[Binding::Uniform(bytemuck::bytes_of(&u)), Binding::ReadWrite(&out)],
+        [(n as u32).div_ceil(64), 1, 1],
+    )?;
+    Ok(bytemuck::cast_slice(&res[0]).to_vec())
+}
