@@ -2,7 +2,7 @@
 //! of the golden model on all threads, per scene and ray type, in one run on one adapter.
 
 use hart::bvh::{build, BuildParams};
-use hart::golden::{gtu, raygen, unit::UnitConfig, wavefront, Ray, RayKind, TniConfig, Tree};
+use hart::golden::{gtu, raygen, unit::UnitConfig, wavefront, RayKind, TniConfig, Tree};
 use hart::gpu::tni::{KernelKind, Tni};
 use hart::gpu::GpuContext;
 use hart::scene;
@@ -64,7 +64,9 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         let gtree = tni.upload(&ctx, &tree)?;
         let (eye, target, up, fov) = s.camera_at(t);
         let primary = raygen::Pinhole::new(eye, target, up, fov, a.width, a.height).rays();
-        let (shadow, reflection) = secondary(&primary, &tree, &cfg, s.light.map(|l| glam::Vec3::from(l.position)));
+        let hits = wavefront::trace_wave(&primary, RayKind::Closest, &tree, &cfg);
+        let (shadow, reflection) =
+            wavefront::secondary(&primary, &hits, &tree, s.light.map(|l| glam::Vec3::from(l.position)));
         for (ray_type, kind, rays) in [
             ("primary", RayKind::Closest, &primary),
             ("shadow", RayKind::Shadow, &shadow),
@@ -130,20 +132,4 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         );
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// Shadow and forced reflection rays from the primary hits.
-fn secondary(primary: &[Ray], tree: &Tree, cfg: &TniConfig, light: Option<glam::Vec3>) -> (Vec<Ray>, Vec<Ray>) {
-    let hits = wavefront::trace_wave(primary, RayKind::Closest, tree, cfg);
-    let (mut shadow, mut refl) = (Vec::new(), Vec::new());
-    for (r, (h, _)) in primary.iter().zip(&hits) {
-        let Some(h) = h else { continue };
-        let p = r.o() + r.d() * h.t;
-        let n = raygen::facing(raygen::normal(&tree.prims[h.prim as usize], &tree.tris[h.prim as usize]), r.d());
-        if let Some(l) = light {
-            shadow.extend(raygen::shadow_ray(p, n, l));
-        }
-        refl.push(raygen::reflection_ray(p, n, r.d()));
-    }
-    (shadow, refl)
 }

@@ -1,6 +1,7 @@
 // Ray generation (a programmable shader of paper §3.1): pinhole primary rays, one per pixel,
 // row by row. Twin: `Pinhole::ray` in src/golden/raygen.rs, the same operations in the same
-// order (a GPU may fuse the multiply-adds; the test states the bound).
+// order (a GPU may fuse the multiply-adds; the test states the bound). Prepended on the host:
+// common_ray.wgsl (`Ray`, `inf`).
 
 struct Camera {
     eye: vec3<f32>,
@@ -12,13 +13,6 @@ struct Camera {
     pad0: u32,
     up: vec3<f32>,
     pad1: u32,
-}
-
-struct Ray {
-    origin: vec3<f32>,
-    tmin: f32,
-    dir: vec3<f32>,
-    tmax: f32,
 }
 
 @group(0) @binding(0) var<uniform> cam: Camera;
@@ -37,5 +31,5 @@ fn raygen(@builtin(global_invocation_id) gid: vec3<u32>) {
     let d = cam.fwd + cam.right * px + cam.up * py;
     // glam's normalize: d times the reciprocal of its length.
     let dir = d * (1.0 / sqrt(d.x * d.x + d.y * d.y + d.z * d.z));
-    rays[i] = Ray(cam.eye, 0.0, dir, bitcast<f32>(0x7f800000u));
+    rays[i] = Ray(cam.eye, 0.0, dir, inf());
 }

@@ -7,7 +7,7 @@ mod common;
 use common::{camera_rays, random_rays, Frame};
 use glam::Vec3;
 use hart::bvh::{BuildParams, Preset};
-use hart::golden::{oracle, raygen, reference, tni, Ray, RayKind, TniConfig};
+use hart::golden::{oracle, reference, tni, wavefront, Ray, RayKind, TniConfig};
 use hart::scene;
 use rayon::prelude::*;
 
@@ -19,16 +19,8 @@ fn ray_mix(s: &scene::Scene, f: &Frame, t: f32) -> (Vec<Ray>, Vec<Ray>) {
     closest.extend(random_rays(lo, hi, 70_000, 11));
     let light = Vec3::from(s.light.unwrap().position);
     let cfg = TniConfig::default();
-    let shadow: Vec<Ray> = cam
-        .par_iter()
-        .filter_map(|r| {
-            let (h, _) = tni::trace(*r, RayKind::Closest, &f.tree(), &cfg, &mut ());
-            let h = h?;
-            let p = r.o() + r.d() * h.t;
-            let n = raygen::facing(raygen::normal(&f.prims[h.prim as usize], &f.accs[h.prim as usize]), r.d());
-            raygen::shadow_ray(p, n, light)
-        })
-        .collect();
+    let hits = wavefront::trace_wave(&cam, RayKind::Closest, &f.tree(), &cfg);
+    let (shadow, _) = wavefront::secondary(&cam, &hits, &f.tree(), Some(light));
     (closest, shadow)
 }
 

@@ -14,7 +14,7 @@ mod common;
 use common::{camera_rays, Frame};
 use glam::Vec3;
 use hart::bvh::BuildParams;
-use hart::golden::{raygen, tni, unit, Hit, Ray, RayKind, RayStats, TniConfig};
+use hart::golden::{tni, unit, wavefront, Hit, Ray, RayKind, RayStats, TniConfig};
 use hart::gpu::tni::{KernelKind, Tni};
 use hart::scene;
 
@@ -28,15 +28,8 @@ fn ulps(a: f32, b: f32) -> u32 {
 fn waves(s: &scene::Scene, f: &Frame, t: f32) -> Vec<(&'static str, RayKind, Vec<Ray>)> {
     let primary = camera_rays(s, t, 96, 60);
     let light = Vec3::from(s.light.unwrap().position);
-    let (mut shadow, mut refl) = (Vec::new(), Vec::new());
-    for r in &primary {
-        if let (Some(h), _) = tni::trace(*r, RayKind::Closest, &f.tree(), &TniConfig::default(), &mut ()) {
-            let p = r.o() + r.d() * h.t;
-            let n = raygen::facing(raygen::normal(&f.prims[h.prim as usize], &f.accs[h.prim as usize]), r.d());
-            shadow.extend(raygen::shadow_ray(p, n, light));
-            refl.push(raygen::reflection_ray(p, n, r.d()));
-        }
-    }
+    let hits = wavefront::trace_wave(&primary, RayKind::Closest, &f.tree(), &TniConfig::default());
+    let (shadow, refl) = wavefront::secondary(&primary, &hits, &f.tree(), Some(light));
     vec![
         ("primary", RayKind::Closest, primary),
         ("shadow", RayKind::Shadow, shadow),

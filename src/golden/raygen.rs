@@ -74,6 +74,12 @@ pub fn offset_origin(p: Vec3, n: Vec3) -> Vec3 {
     Vec3::new(f(p.x, n.x), f(p.y, n.y), f(p.z, n.z))
 }
 
+/// Where a ray hit: the point and the geometric normal turned towards the ray.
+pub fn surface(ray: &Ray, hit: &super::Hit, tree: &super::Tree) -> (Vec3, Vec3) {
+    let i = hit.prim as usize;
+    (ray.o() + ray.d() * hit.t, facing(normal(&tree.prims[i], &tree.tris[i]), ray.d()))
+}
+
 /// The geometric normal turned towards the side the ray came from.
 pub fn facing(n: Vec3, dir: Vec3) -> Vec3 {
     if n.dot(dir) > 0.0 {

@@ -3,7 +3,7 @@
 //! gives the per-type ray counts and steps of Table 1; the renderer's shading builds on it.
 
 use super::ray::{Hit, Ray, RayKind};
-use super::raygen::{facing, normal, reflection_ray, shadow_ray, Pinhole};
+use super::raygen::{reflection_ray, shadow_ray, surface, Pinhole};
 use super::tni::{trace, RayStats, TniConfig, Tree};
 use glam::Vec3;
 use rayon::prelude::*;
@@ -105,8 +105,7 @@ pub fn frame(
             .zip(&res)
             .filter_map(|(r, (h, _))| {
                 h.map(|h| {
-                    let p = r.o() + r.d() * h.t;
-                    let n = facing(normal(&tree.prims[h.prim as usize], &tree.tris[h.prim as usize]), r.d());
+                    let (p, n) = surface(r, &h, tree);
                     (p, n, r.d(), h.id)
                 })
             })
@@ -133,4 +132,24 @@ pub fn frame(
         }
     }
     stats
+}
+
+/// The shadow rays (when there is a light) and forced reflection rays of the closest hits
+/// `hits` of `rays`, in ray order.
+pub fn secondary(
+    rays: &[Ray],
+    hits: &[(Option<Hit>, RayStats)],
+    tree: &Tree,
+    light: Option<Vec3>,
+) -> (Vec<Ray>, Vec<Ray>) {
+    let (mut shadow, mut refl) = (Vec::new(), Vec::new());
+    for (r, (h, _)) in rays.iter().zip(hits) {
+        let Some(h) = h else { continue };
+        let (p, n) = surface(r, h, tree);
+        if let Some(l) = light {
+            shadow.extend(shadow_ray(p, n, l));
+        }
+        refl.push(reflection_ray(p, n, r.d()));
+    }
+    (shadow, refl)
 }

@@ -31,6 +31,11 @@ pub mod shaders {
         compose(&[COMMON_RAY, COMMON_TRAIL, CACHE, TNI])
     }
 
+    /// The ray-generation kernel.
+    pub fn raygen() -> String {
+        compose(&[COMMON_RAY, RAYGEN])
+    }
+
     /// The shader unit tests with everything they exercise.
     pub fn test_units() -> String {
         compose(&[COMMON_RAY, COMMON_TRAIL, CACHE, TEST_UNITS])

@@ -31,7 +31,7 @@ pub fn primary_rays(ctx: &GpuContext, cam: &Pinhole) -> Result<Vec<Ray>, GpuErro
         up: cam.up.to_array(),
         pad1: 0,
     };
-    let k = Kernel::new(ctx, "raygen", shaders::RAYGEN, "raygen", &[])?;
+    let k = Kernel::new(ctx, "raygen", &shaders::raygen(), "raygen", &[])?;
     let out = vec![0u8; n * 32];
     let res = k.run(
         ctx,
