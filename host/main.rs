@@ -2,6 +2,7 @@
 
 mod bench;
 mod info;
+mod render;
 mod scenes;
 mod tables;
 
@@ -21,8 +22,8 @@ enum Command {
     Info(info::Args),
     /// List the built-in scenes, or describe a scene file.
     Scenes(scenes::Args),
-    /// Render an animated scene on the emulator (not there yet).
-    Render,
+    /// Render an animated scene on the emulator: PNG frames, statistics, a summary table.
+    Render(render::Args),
     /// The paper's tables on the built-in scenes: 1 (ray-primAABB scheme) and 8 (tree sizes).
     Tables(tables::Args),
     /// Benchmarks: `--trace` for traversal throughput per kernel, scene and ray type.
@@ -44,7 +45,8 @@ fn main() -> ExitCode {
         Command::Scenes(a) => scenes::run(a),
         Command::Tables(a) => tables::run(a),
         Command::Bench(a) => bench::run(a),
-        Command::Render | Command::Demo => {
+        Command::Render(a) => render::run(a),
+        Command::Demo => {
             return usage_error("this subcommand is not implemented yet; see the README's table of subcommands")
         }
     };

@@ -17,6 +17,22 @@ struct Ray {
     tmax: f32,
 }
 
+// Per-ray result: the hit and the counters of DESIGN §5.
+struct HitRecord {
+    t: f32,
+    prim: u32,
+    id: u32,
+    beta: f32,
+    gamma: f32,
+    trv: u32,
+    ist: u32,
+    restarts: u32,
+    node_fetches: u32,
+    prim_fetches: u32,
+    tri_fetches: u32,
+    discards: u32,
+}
+
 // Scalar fields: a vec3 would be 16-byte aligned and break the 32-byte Rust layout.
 struct PrimAabb {
     lo_x: f32,

@@ -75,22 +75,6 @@ struct Params {
     pad1: u32,
 }
 
-// Per-ray result: the hit and the counters of DESIGN §5.
-struct HitRecord {
-    t: f32,
-    prim: u32,
-    id: u32,
-    beta: f32,
-    gamma: f32,
-    trv: u32,
-    ist: u32,
-    restarts: u32,
-    node_fetches: u32,
-    prim_fetches: u32,
-    tri_fetches: u32,
-    discards: u32,
-}
-
 // Everything a ray slot holds; kept in `slots` between dispatches. `ray` is the ray index + 1
 // (0: the slot is empty).
 struct Slot {

@@ -11,4 +11,5 @@ pub mod bvh;
 pub mod golden;
 pub mod gpu;
 pub mod records;
+pub mod render;
 pub mod scene;

@@ -105,3 +105,145 @@ fn bench_trace_json_has_every_kernel_and_ray_type() {
     let (code, _, err) = hart(&["bench"]);
     assert_eq!(code, 2, "{err}");
 }
+
+/// A fresh folder under the target directory for one test's outputs.
+fn scratch(name: &str) -> std::path::PathBuf {
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn decode(p: &std::path::Path) -> image::RgbImage {
+    image::open(p).unwrap_or_else(|e| panic!("{}: {e}", p.display())).to_rgb8()
+}
+
+/// The README's must-show: 2 PNGs and a JSON with the DESIGN §9 fields, frame by frame; the same
+/// command on the CPU and on the GPU gives the same pixels (except counted ulp cases, ≤ 0.1%).
+#[test]
+fn render_writes_frames_and_stats_on_both_backends() {
+    let d = scratch("render_both");
+    let mut images = Vec::new();
+    for backend in ["cpu", "gpu"] {
+        let (out, stats) = (d.join(backend), d.join(format!("{backend}.json")));
+        let (code, stdout, err) = hart(&[
+            "render",
+            "--frames",
+            "2",
+            "--width",
+            "160",
+            "--height",
+            "100",
+            "--backend",
+            backend,
+            "--out",
+            out.to_str().unwrap(),
+            "--stats",
+            stats.to_str().unwrap(),
+        ]);
+        if backend == "gpu" && code != 0 && std::env::var("CI").map_or(true, |v| v != "true") {
+            eprintln!("skipping the GPU half: {err}");
+            continue;
+        }
+        assert_eq!(code, 0, "{backend}: {err}");
+        assert!(stdout.contains("mean") && stdout.contains("Skipped"), "{stdout}");
+        let mut names: Vec<String> =
+            std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into()).collect();
+        names.sort();
+        assert_eq!(names, ["frame_0000.png", "frame_0001.png"], "{backend}: only the frames, no temporary files");
+        let v: Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        assert_eq!(v["config"]["width"], 160);
+        let frames = v["frames"].as_array().unwrap();
+        assert_eq!(frames.len(), 2);
+        for (i, f) in frames.iter().enumerate() {
+            assert_eq!(f["frame"], i);
+            for k in ["rays", "trv_steps_per_ray", "ist_steps_per_ray", "bvh_age_frames"] {
+                assert!(f[k].as_f64().is_some_and(|x| x >= 0.0), "{backend} frame {i}: {k} = {}", f[k]);
+            }
+            for k in ["rebuild_ms", "gtu_ms", "trace_ms", "shade_ms", "frame_ms"] {
+                assert!(f[k].as_f64().is_some_and(|x| x >= 0.0), "{backend} frame {i}: {k}");
+            }
+            // Cache rates come with the emulate kernel only.
+            for k in ["l1_hit_rate", "l2_hit_rate", "ist_hit_rate"] {
+                assert!(f[k].is_null(), "{k}");
+            }
+            assert!(f["trv_steps_per_ray"].as_f64().unwrap() > 1.0);
+        }
+        assert!(v["summary"]["fps"].as_f64().unwrap() > 0.0);
+        images.push([0, 1].map(|i| decode(&out.join(format!("frame_000{i}.png")))));
+    }
+    if let [cpu, gpu] = &images[..] {
+        for (a, b) in cpu.iter().zip(gpu) {
+            let n = a.pixels().zip(b.pixels()).filter(|(x, y)| x != y).count();
+            assert!(n * 1000 <= (a.width() * a.height()) as usize, "{n} pixels differ");
+        }
+    }
+}
+
+#[test]
+fn render_with_emulate_reports_cache_rates() {
+    let d = scratch("render_emulate");
+    let stats = d.join("s.json");
+    let (code, _, err) = hart(&[
+        "render",
+        "--frames",
+        "1",
+        "--width",
+        "64",
+        "--height",
+        "40",
+        "--kernel",
+        "emulate",
+        "--out",
+        d.join("o").to_str().unwrap(),
+        "--stats",
+        stats.to_str().unwrap(),
+        "--cross-check",
+    ]);
+    if code != 0 && std::env::var("CI").map_or(true, |v| v != "true") {
+        eprintln!("skipping: {err}");
+        return;
+    }
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    let f = &v["frames"][0];
+    for k in ["l1_hit_rate", "l2_hit_rate", "ist_hit_rate"] {
+        let r = f[k].as_f64().unwrap_or(-1.0);
+        assert!((0.0..=1.0).contains(&r), "{k} = {r}");
+    }
+    assert_eq!(f["cross_check_pixels_differing"].as_u64().map(|n| n <= 2), Some(true), "{f}");
+}
+
+#[test]
+fn render_rejects_bad_requests_with_code_2() {
+    let d = scratch("render_bad");
+    let file = d.join("a_file");
+    std::fs::write(&file, b"x").unwrap();
+    let out = d.join("o");
+    let o = out.to_str().unwrap();
+    let blocked = file.join("sub");
+    for (args, needle) in [
+        (vec!["--scene", "no_such_scene"], "no_such_scene"),
+        (vec!["--width", "0"], "resolution"),
+        (vec!["--height", "100000"], "resolution"),
+        (vec!["--depth", "9"], "depth"),
+        (vec!["--kt-ki", "zero"], "kt-ki"),
+        (vec!["--frames", "0"], "frames"),
+        (vec!["--rebuild", "async"], "async"),
+        (vec!["--out", blocked.to_str().unwrap()], "output folder"),
+    ] {
+        let mut all = vec!["render", "--backend", "cpu"];
+        for (k, v) in [("--frames", "1"), ("--width", "32"), ("--height", "20"), ("--out", o)] {
+            if !args.contains(&k) {
+                all.extend([k, v]);
+            }
+        }
+        all.extend(&args);
+        let (code, _, err) = hart(&all);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    assert!(!blocked.exists());
+    let left: Vec<_> = std::fs::read_dir(&out).map(|r| r.collect()).unwrap_or_default();
+    assert!(left.is_empty(), "no files from rejected runs: {left:?}");
+}

@@ -9,6 +9,7 @@ pub mod oracle;
 pub mod ray;
 pub mod raygen;
 pub mod reference;
+pub mod shade;
 pub mod tni;
 pub mod trail;
 pub mod unit;

@@ -18,7 +18,7 @@ pub enum Reflect<'a> {
 }
 
 /// Totals for one ray type.
-#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct WaveStats {
     pub rays: u64,
     pub hits: u64,
@@ -31,7 +31,7 @@ pub struct WaveStats {
 }
 
 impl WaveStats {
-    fn add(&mut self, s: &RayStats, hit: bool) {
+    pub fn add(&mut self, s: &RayStats, hit: bool) {
         self.rays += 1;
         self.hits += hit as u64;
         self.trv_steps += s.trv_steps as u64;
@@ -61,7 +61,7 @@ impl WaveStats {
 }
 
 /// Per-type totals of one frame.
-#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct FrameStats {
     pub primary: WaveStats,
     pub shadow: WaveStats,

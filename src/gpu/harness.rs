@@ -64,6 +64,32 @@ impl Kernel {
         Ok(Kernel { pipeline, label: label.into() })
     }
 
+    /// Records one dispatch of this kernel on buffers the caller keeps (`(binding, buffer)`
+    /// pairs, every binding the entry point uses): for passes whose data stays on the GPU.
+    pub fn encode(
+        &self,
+        ctx: &GpuContext,
+        enc: &mut wgpu::CommandEncoder,
+        buffers: &[(u32, &wgpu::Buffer)],
+        groups: u32,
+    ) {
+        let layout = self.pipeline.get_bind_group_layout(0);
+        let entries: Vec<wgpu::BindGroupEntry> = buffers
+            .iter()
+            .map(|(i, b)| wgpu::BindGroupEntry { binding: *i, resource: b.as_entire_binding() })
+            .collect();
+        let group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(&self.label),
+            layout: &layout,
+            entries: &entries,
+        });
+        let mut pass =
+            enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(&self.label), timestamp_writes: None });
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &group, &[]);
+        pass.dispatch_workgroups(groups, 1, 1);
+    }
+
     /// Dispatches `workgroups` and returns the contents of every `ReadWrite` binding, in order.
     pub fn run(&self, ctx: &GpuContext, bindings: &[Binding], workgroups: [u32; 3]) -> Result<Vec<Vec<u8>>, GpuError> {
         let dev = &ctx.device;

@@ -6,6 +6,7 @@ mod context;
 mod harness;
 pub mod raygen;
 pub mod tni;
+pub mod wavefront;
 
 pub use context::{choose as choose_adapter, enumerate as enumerate_adapters, AdapterSummary, GpuContext, GpuError};
 pub use harness::{validate_wgsl, Binding, Kernel};
@@ -20,6 +21,10 @@ pub mod shaders {
     pub const TEST_UNITS: &str = include_str!("../../shaders/test_units.wgsl");
     pub const TNI: &str = include_str!("../../shaders/tni.wgsl");
     pub const RAYGEN: &str = include_str!("../../shaders/raygen.wgsl");
+    pub const COMMON_PATH: &str = include_str!("../../shaders/common_path.wgsl");
+    pub const SHADE: &str = include_str!("../../shaders/shade.wgsl");
+    pub const COMPACT: &str = include_str!("../../shaders/compact.wgsl");
+    pub const WAVE_STATS: &str = include_str!("../../shaders/wave_stats.wgsl");
 
     /// WGSL has no includes: a kernel's source is its shared parts followed by its own file.
     pub fn compose(parts: &[&str]) -> String {
@@ -34,6 +39,21 @@ pub mod shaders {
     /// The ray-generation kernel.
     pub fn raygen() -> String {
         compose(&[COMMON_RAY, RAYGEN])
+    }
+
+    /// The Whitted shading kernels.
+    pub fn shade() -> String {
+        compose(&[COMMON_RAY, COMMON_PATH, SHADE])
+    }
+
+    /// Queue compaction.
+    pub fn compact() -> String {
+        compose(&[COMMON_RAY, COMMON_PATH, COMPACT])
+    }
+
+    /// Per-wave counter totals.
+    pub fn wave_stats() -> String {
+        compose(&[COMMON_RAY, WAVE_STATS])
     }
 
     /// The shader unit tests with everything they exercise.

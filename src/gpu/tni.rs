@@ -109,28 +109,30 @@ impl Default for Limits {
     }
 }
 
-/// What one `trace` call traces, and how.
+/// What one `trace` call traces, and how: `count` rays of `rays`, results into `hits`.
 #[derive(Clone, Copy)]
 struct Wave<'a> {
     tree: &'a GpuTree,
-    rays: &'a [Ray],
+    rays: &'a wgpu::Buffer,
+    hits: &'a wgpu::Buffer,
+    count: u32,
     kind: RayKind,
     cfg: &'a TniConfig,
     kernel: KernelKind,
     unit: &'a UnitConfig,
-    count: bool,
+    counters: bool,
 }
 
 /// A frame's tree on the GPU.
 pub struct GpuTree {
-    nodes: wgpu::Buffer,
-    prims: wgpu::Buffer,
-    tris: wgpu::Buffer,
+    pub(crate) nodes: wgpu::Buffer,
+    pub(crate) prims: wgpu::Buffer,
+    pub(crate) tris: wgpu::Buffer,
     layout: AddressLayout,
     pub bytes: u64,
 }
 
-/// The result of tracing one wave.
+/// The result of tracing one wave of host rays.
 pub struct TraceOutput {
     pub records: Vec<HitRecord>,
     /// Summed cache counters (emulate only).
@@ -139,6 +141,14 @@ pub struct TraceOutput {
     /// The largest loop count of any invocation in any dispatch (the canary's input).
     pub max_iterations: u32,
     /// Time of the dispatches alone, in ms (without upload and readback).
+    pub gpu_ms: f64,
+}
+
+/// The result of tracing one wave that stays on the GPU: the hits are in the caller's buffer.
+pub struct WaveOutput {
+    pub caches: Option<UnitReport>,
+    pub dispatches: u32,
+    pub max_iterations: u32,
     pub gpu_ms: f64,
 }
 
@@ -317,8 +327,7 @@ impl Tni {
         })
     }
 
-    /// Traces one wave of rays of one kind to the end. If the driver cuts an emulate dispatch
-    /// short, the wave is traced again from the start with half the iteration budget.
+    /// Traces one wave of host rays of one kind to the end and reads the hits back.
     #[allow(clippy::too_many_arguments)]
     pub fn trace(
         &mut self,
@@ -331,9 +340,43 @@ impl Tni {
         unit: &UnitConfig,
         count: bool,
     ) -> Result<TraceOutput, GpuError> {
+        let ray_buf = ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("rays"),
+            contents: if rays.is_empty() { &[0u8; 32] } else { bytemuck::cast_slice(rays) },
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+        let hits = hit_buffer(ctx, rays.len());
+        let w = self.trace_wave(ctx, tree, &ray_buf, rays.len() as u32, &hits, kind, cfg, kernel, unit, count)?;
+        let records: Vec<HitRecord> = read(ctx, &hits, rays.len() as u64 * 48)?;
+        Ok(TraceOutput {
+            records,
+            caches: w.caches,
+            dispatches: w.dispatches,
+            max_iterations: w.max_iterations,
+            gpu_ms: w.gpu_ms,
+        })
+    }
+
+    /// Traces the first `count` rays of `rays` (a GPU ray queue) into `hits` (a buffer from
+    /// [`hit_buffer`] of at least `count` records). If the driver cuts an emulate dispatch
+    /// short, the wave is traced again from the start with half the iteration budget.
+    #[allow(clippy::too_many_arguments)]
+    pub fn trace_wave(
+        &mut self,
+        ctx: &GpuContext,
+        tree: &GpuTree,
+        rays: &wgpu::Buffer,
+        count: u32,
+        hits: &wgpu::Buffer,
+        kind: RayKind,
+        cfg: &TniConfig,
+        kernel: KernelKind,
+        unit: &UnitConfig,
+        counters: bool,
+    ) -> Result<WaveOutput, GpuError> {
         let mut budget = self.limits.emulate_budget;
         loop {
-            let wave = Wave { tree, rays, kind, cfg, kernel, unit, count };
+            let wave = Wave { tree, rays, hits, count, kind, cfg, kernel, unit, counters };
             match self.trace_with_budget(ctx, &wave, budget) {
                 Err(GpuError::LoopCut { .. }) if self.limits.retry && budget > 2 * MIN_EMULATE_BUDGET => budget /= 2,
                 r => return r,
@@ -341,11 +384,11 @@ impl Tni {
         }
     }
 
-    fn trace_with_budget(&mut self, ctx: &GpuContext, w: &Wave, budget: u32) -> Result<TraceOutput, GpuError> {
-        let Wave { tree, rays, kind, cfg, kernel, unit, count } = *w;
+    fn trace_with_budget(&mut self, ctx: &GpuContext, w: &Wave, budget: u32) -> Result<WaveOutput, GpuError> {
+        let Wave { tree, rays, hits, count: ray_count, kind, cfg, kernel, unit, counters: count } = *w;
         unit.validate().map_err(|m| GpuError::Validation { what: "unit configuration".into(), message: m })?;
         let dev = &ctx.device;
-        let n = rays.len().max(1);
+        let n = ray_count.max(1) as usize;
         let emulate = kernel == KernelKind::Emulate;
         let l1_words = unit.trv_l1.tag_words();
         let unit_words = unit.trv_units * l1_words + unit.ist_l1.tag_words() + unit.trv_l2.tag_words();
@@ -363,7 +406,7 @@ impl Tni {
         };
 
         let params = Params {
-            ray_count: rays.len() as u32,
+            ray_count,
             units: unit.units,
             chunk: unit.chunk,
             reuse: unit.reuse as u32,
@@ -404,13 +447,6 @@ impl Tni {
             contents: bytemuck::bytes_of(&params),
             usage: wgpu::BufferUsages::UNIFORM,
         });
-        let ray_buf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("rays"),
-            contents: if rays.is_empty() { &[0u8; 32] } else { bytemuck::cast_slice(rays) },
-            usage: wgpu::BufferUsages::STORAGE,
-        });
-        let hit_bytes = n as u64 * 48;
-        let hits = zeroed("hits", hit_bytes, wgpu::BufferUsages::COPY_SRC);
         let slots = zeroed("slots", slot_count as u64 * SLOT_BYTES, wgpu::BufferUsages::empty());
         let stacks = zeroed("stacks", slot_count as u64 * STACK_BYTES, wgpu::BufferUsages::empty());
         let control_words = 4 + 4 * unit.units as u64;
@@ -423,19 +459,8 @@ impl Tni {
             wgpu::BufferUsages::empty(),
         );
         let counters = zeroed("cache counters", unit.units as u64 * 16 * 4, wgpu::BufferUsages::COPY_SRC);
-        let bufs = [
-            &uniform,
-            &tree.nodes,
-            &tree.prims,
-            &tree.tris,
-            &ray_buf,
-            &hits,
-            &slots,
-            &control,
-            &tags,
-            &counters,
-            &stacks,
-        ];
+        let bufs =
+            [&uniform, &tree.nodes, &tree.prims, &tree.tris, rays, hits, &slots, &control, &tags, &counters, &stacks];
         let entries: Vec<wgpu::BindGroupEntry> = bufs
             .iter()
             .enumerate()
@@ -480,20 +505,19 @@ impl Tni {
                     }
                 }
             }
-            if c[1] as usize >= rays.len() || rays.is_empty() {
+            if c[1] >= ray_count {
                 break c;
             }
             if dispatches > 100_000 {
                 return Err(GpuError::Validation {
                     what: "tni".into(),
-                    message: format!("{} of {} rays finished after {dispatches} dispatches", c[1], rays.len()),
+                    message: format!("{} of {ray_count} rays finished after {dispatches} dispatches", c[1]),
                 });
             }
             batch = (batch * 2).min(16);
         };
         let gpu_ms = t0.elapsed().as_secs_f64() * 1e3;
         canary::check_budget("tni", control_now[2], if emulate { budget } else { self.limits.fast_budget })?;
-        let records: Vec<HitRecord> = read(ctx, &hits, rays.len() as u64 * 48)?;
         let caches = if emulate {
             let c: Vec<u32> = read(ctx, &counters, unit.units as u64 * 64)?;
             let mut r = UnitReport::default();
@@ -512,11 +536,22 @@ impl Tni {
         } else {
             None
         };
-        Ok(TraceOutput { records, caches, dispatches, max_iterations: control_now[2], gpu_ms })
+        Ok(WaveOutput { caches, dispatches, max_iterations: control_now[2], gpu_ms })
     }
 }
 
-fn read<T: bytemuck::Pod>(ctx: &GpuContext, buf: &wgpu::Buffer, bytes: u64) -> Result<Vec<T>, GpuError> {
+/// A buffer for the hit records of `rays` rays (at least one), readable back.
+pub fn hit_buffer(ctx: &GpuContext, rays: usize) -> wgpu::Buffer {
+    ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("hits"),
+        size: rays.max(1) as u64 * std::mem::size_of::<HitRecord>() as u64,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    })
+}
+
+/// Reads the first `bytes` of `buf` back (it needs `COPY_SRC`).
+pub fn read<T: bytemuck::Pod>(ctx: &GpuContext, buf: &wgpu::Buffer, bytes: u64) -> Result<Vec<T>, GpuError> {
     if bytes == 0 {
         return Ok(Vec::new());
     }

@@ -1,0 +1,382 @@
+//! `hart render` (DESIGN §9): renders an animated scene on the emulator, writes PNG frames and
+//! optionally the `--stats` JSON, and ends with a summary table.
+
+use hart::bvh::BuildParams;
+use hart::golden::raygen::Pinhole;
+use hart::golden::shade::{ShadeScene, Skips};
+use hart::golden::unit::UnitConfig;
+use hart::golden::TniConfig;
+use hart::gpu::tni::KernelKind;
+use hart::gpu::wavefront::GpuBackend;
+use hart::gpu::GpuContext;
+use hart::render::cpu::CpuBackend;
+use hart::render::frames::{shade_materials, FrameSource, Rebuild, FPS};
+use hart::render::{output, pixel_differences, Backend, FrameImage, FrameInput, RenderSettings, WaveKind};
+use hart::scene;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BackendKind {
+    /// The GPU when an adapter exists, else the CPU.
+    Auto,
+    /// Any wgpu adapter (lavapipe included).
+    Gpu,
+    /// The golden model on all threads.
+    Cpu,
+}
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// A built-in scene, a scene .toml, a .ply file or a PLY key-frame pattern.
+    #[arg(long, default_value = "cloth")]
+    scene: String,
+    #[arg(long, default_value_t = 16)]
+    frames: u32,
+    #[arg(long, default_value_t = 1920)]
+    width: u32,
+    #[arg(long, default_value_t = 1200)]
+    height: u32,
+    /// Reflection bounces after the primary hit (0..=8; paper: 0 and 2).
+    #[arg(long, default_value_t = 2)]
+    depth: u32,
+    /// The builder's cost ratio KT:KI, as `5` or `5:1` (HART: 5:1; baseline 1:1).
+    #[arg(long, default_value = "5:1")]
+    kt_ki: String,
+    /// No ray-primAABB tests: leaves go straight to the IST (the 1:1 baseline).
+    #[arg(long)]
+    no_prim_aabb: bool,
+    /// Short-stack entries (0..=16; paper: 8).
+    #[arg(long, default_value_t = 8)]
+    stack: usize,
+    #[arg(long, value_enum, default_value_t = Rebuild::Sync)]
+    rebuild: Rebuild,
+    #[arg(long, value_enum, default_value_t = KernelKind::Fast)]
+    kernel: KernelKind,
+    #[arg(long, value_enum, default_value_t = BackendKind::Auto)]
+    backend: BackendKind,
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// Per-frame statistics as JSON (DESIGN §9); turns the counters on.
+    #[arg(long)]
+    stats: Option<PathBuf>,
+    /// The paper's workload: a reflection ray from every hit, reflective or not (the image is the
+    /// same; only the ray counts change).
+    #[arg(long)]
+    force_reflection: bool,
+    /// Render every frame on the other backend too and count the pixels that differ.
+    #[arg(long)]
+    cross_check: bool,
+    /// Emulated T&I units (workgroups of the emulate kernel).
+    #[arg(long, default_value_t = 6)]
+    units: u32,
+}
+
+/// Parses `5`, `5:1` or `2.5:1` into KT (with KI = 1).
+fn parse_ratio(s: &str) -> Result<f32, String> {
+    let (kt, ki) = s.split_once(':').unwrap_or((s, "1"));
+    let p = |x: &str| x.trim().parse::<f32>().ok().filter(|v| v.is_finite() && *v > 0.0);
+    match (p(kt), p(ki)) {
+        (Some(a), Some(b)) => Ok(a / b),
+        _ => Err(format!("--kt-ki {s:?}: expected a positive ratio such as 5:1")),
+    }
+}
+
+fn gpu_backend() -> anyhow::Result<GpuBackend> {
+    Ok(GpuBackend::new(GpuContext::new()?)?)
+}
+
+/// One frame's numbers for the table and the JSON.
+struct FrameRow {
+    json: serde_json::Value,
+    rays: u64,
+    trv: Option<f64>,
+    ist: Option<f64>,
+    hit_rates: Option<[f64; 3]>,
+    ms: [f64; 5],
+}
+
+pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+    let kt = match parse_ratio(&a.kt_ki) {
+        Ok(k) => k,
+        Err(e) => return Ok(crate::usage_error(e)),
+    };
+    let counters = a.kernel == KernelKind::Emulate || a.stats.is_some();
+    let settings = RenderSettings {
+        width: a.width,
+        height: a.height,
+        depth: a.depth,
+        tni: TniConfig { stack_size: a.stack, prim_aabb: !a.no_prim_aabb },
+        kernel: a.kernel,
+        unit: UnitConfig { units: a.units, ..Default::default() },
+        forced: a.force_reflection,
+        counters,
+    };
+    if let Err(e) = settings.validate() {
+        return Ok(crate::usage_error(e));
+    }
+    if a.frames == 0 || a.frames > 100_000 {
+        return Ok(crate::usage_error(format!("--frames {} is out of range 1..=100000", a.frames)));
+    }
+    let s = match scene::spec::load(&a.scene) {
+        Ok(s) => s,
+        Err(e) => return Ok(crate::usage_error(e)),
+    };
+    if let Err(e) = output::prepare_dir(&a.out) {
+        return Ok(crate::usage_error(e));
+    }
+    if let Some(p) = &a.stats {
+        let dir = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+        if let Err(e) = output::prepare_dir(dir) {
+            return Ok(crate::usage_error(e));
+        }
+    }
+    let gpu = match a.backend {
+        BackendKind::Cpu => None,
+        BackendKind::Gpu => Some(gpu_backend()?),
+        // Only a missing adapter falls back; a kernel that fails to build is an error.
+        BackendKind::Auto => match GpuContext::new() {
+            Ok(ctx) => Some(GpuBackend::new(ctx)?),
+            Err(e) => {
+                eprintln!(
+                    "hart: no GPU adapter ({e:#}); rendering on the CPU. For software Vulkan: apt-get install -y mesa-vulkan-drivers libvulkan1"
+                );
+                None
+            }
+        },
+    };
+    if let Some(b) = &gpu {
+        if settings.pixels() as u64 > b.max_pixels() {
+            return Ok(crate::usage_error(format!(
+                "{}x{} is too large for one frame on this adapter: at most {} pixels",
+                a.width,
+                a.height,
+                b.max_pixels()
+            )));
+        }
+    }
+    let is_gpu = gpu.is_some();
+    let mut backend: Box<dyn Backend> = match gpu {
+        Some(b) => Box::new(b),
+        None => Box::new(CpuBackend),
+    };
+    let mut other: Option<Box<dyn Backend>> = if !a.cross_check {
+        None
+    } else if is_gpu {
+        Some(Box::new(CpuBackend))
+    } else {
+        Some(Box::new(gpu_backend()?))
+    };
+
+    let params = BuildParams { parallel: true, ..BuildParams::ratio(kt) };
+    let params = BuildParams { prim_aabb: !a.no_prim_aabb, ..params };
+    let mut source = match FrameSource::new(&s, params, a.rebuild) {
+        Ok(f) => f,
+        Err(e) => return Ok(crate::usage_error(e)),
+    };
+    let (materials, tri_material) = shade_materials(&s);
+    let light = s.light.map(|l| (glam::Vec3::from(l.position), l.intensity));
+
+    eprintln!(
+        "hart render: {} ({} triangles), {}x{}, depth {}, {} frames, kernel {:?}, on {}",
+        s.name,
+        s.triangle_count(),
+        a.width,
+        a.height,
+        a.depth,
+        a.frames,
+        a.kernel,
+        backend.label()
+    );
+    let pb = ProgressBar::new(a.frames as u64);
+    pb.set_style(ProgressStyle::with_template("{bar:30} frame {pos}/{len} {msg} [{elapsed} < {eta}]").unwrap());
+    let mut rows = Vec::new();
+    let mut skips = Skips::default();
+    let mut diffs = Vec::new();
+    let t_all = Instant::now();
+    for f in 0..a.frames {
+        let t0 = Instant::now();
+        let pf = source.frame(f);
+        let (eye, target, up, fov) = s.camera_at(pf.time);
+        let input = FrameInput {
+            shade: ShadeScene { tree: pf.tree(), tri_material: &tri_material, materials: &materials, light },
+            cam: Pinhole::new(eye, target, up, fov, a.width, a.height),
+        };
+        let img = backend.render(&input, &settings)?;
+        if let Some(o) = other.as_mut() {
+            let alt = o.render(&input, &settings)?;
+            let (n, max) = pixel_differences(&img, &alt);
+            diffs.push((n, max));
+        }
+        if let Err(e) = output::write_png(&a.out, f, &img) {
+            return Ok(crate::usage_error(e));
+        }
+        let frame_ms = t0.elapsed().as_secs_f64() * 1e3;
+        skips.merge(&img.skips);
+        rows.push(frame_row(f, &pf, &img, frame_ms, diffs.last().copied()));
+        pb.set_message(format!("{:.0} ms", frame_ms));
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    let wall_s = t_all.elapsed().as_secs_f64();
+
+    print_summary(&rows, &skips, a.frames, wall_s, a.kernel == KernelKind::Emulate, &diffs);
+    println!("wrote {} frames to {}", a.frames, a.out.display());
+
+    if let Some(p) = &a.stats {
+        let n = rows.len() as f64;
+        let mean = |i: usize| rows.iter().map(|r| r.ms[i]).sum::<f64>() / n;
+        let mean_opt = |f: &dyn Fn(&FrameRow) -> Option<f64>| -> Option<f64> {
+            let v: Option<Vec<f64>> = rows.iter().map(f).collect();
+            v.map(|v| v.iter().sum::<f64>() / n)
+        };
+        let v = serde_json::json!({
+            "config": {
+                "scene": s.name,
+                "triangles": s.triangle_count(),
+                "frames": a.frames,
+                "fps": FPS,
+                "width": a.width,
+                "height": a.height,
+                "depth": a.depth,
+                "kt_ki": kt,
+                "prim_aabb": !a.no_prim_aabb,
+                "stack": a.stack,
+                "rebuild": a.rebuild,
+                "kernel": a.kernel,
+                "backend": backend.label(),
+                "force_reflection": a.force_reflection,
+                "units": a.units,
+            },
+            "frames": rows.iter().map(|r| r.json.clone()).collect::<Vec<_>>(),
+            "summary": {
+                "frames": a.frames,
+                "rays": rows.iter().map(|r| r.rays).sum::<u64>(),
+                "rays_per_frame": rows.iter().map(|r| r.rays).sum::<u64>() as f64 / n,
+                "trv_steps_per_ray": mean_opt(&|r| r.trv),
+                "ist_steps_per_ray": mean_opt(&|r| r.ist),
+                "l1_hit_rate": mean_opt(&|r| r.hit_rates.map(|h| h[0])),
+                "l2_hit_rate": mean_opt(&|r| r.hit_rates.map(|h| h[1])),
+                "ist_hit_rate": mean_opt(&|r| r.hit_rates.map(|h| h[2])),
+                "rebuild_ms": mean(0),
+                "gtu_ms": mean(1),
+                "trace_ms": mean(2),
+                "shade_ms": mean(3),
+                "frame_ms": mean(4),
+                "fps": 1e3 / mean(4),
+                "wall_s": wall_s,
+                "skipped": skips,
+            },
+        });
+        if let Err(e) = output::write_atomic(p, serde_json::to_string_pretty(&v)?.as_bytes()) {
+            return Ok(crate::usage_error(e));
+        }
+        println!("wrote statistics to {}", p.display());
+    }
+    if diffs.iter().any(|d| d.0 * 1000 > settings.pixels()) {
+        eprintln!("hart: the backends differ on more than 0.1% of the pixels of some frame");
+        return Ok(ExitCode::FAILURE);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn frame_row(
+    f: u32,
+    pf: &hart::render::frames::PreparedFrame,
+    img: &FrameImage,
+    frame_ms: f64,
+    diff: Option<(usize, u8)>,
+) -> FrameRow {
+    let totals = img.totals();
+    let caches = img.caches();
+    let trv = totals.map(|t| t.trv_per_ray());
+    let ist = totals.map(|t| t.ist_per_ray());
+    let hit_rates = caches.map(|c| [c.trv_l1.hit_rate(), c.trv_l2.hit_rate(), c.ist_l1.hit_rate()]);
+    let ms = [pf.rebuild_ms, pf.gtu_ms, img.trace_ms, img.shade_ms, frame_ms];
+    let json = serde_json::json!({
+        "frame": f,
+        "time_s": pf.time,
+        "rays": img.rays(),
+        "primary_rays": img.rays_of(WaveKind::Primary),
+        "shadow_rays": img.rays_of(WaveKind::Shadow),
+        "reflection_rays": img.rays_of(WaveKind::Reflection),
+        "trv_steps_per_ray": trv,
+        "ist_steps_per_ray": ist,
+        "l1_hit_rate": hit_rates.map(|h| h[0]),
+        "l2_hit_rate": hit_rates.map(|h| h[1]),
+        "ist_hit_rate": hit_rates.map(|h| h[2]),
+        "reuse_hits": caches.map(|c| c.reuse_hits),
+        "l2_bank_conflicts": caches.map(|c| c.l2_conflicts),
+        "memory_bytes": caches.map(|c| c.memory_bytes(64)),
+        "bvh_age_frames": pf.bvh_age_frames,
+        "bvh_nodes": pf.bvh.node_count(),
+        "rebuild_ms": pf.rebuild_ms,
+        "gtu_ms": pf.gtu_ms,
+        "trace_ms": img.trace_ms,
+        "shade_ms": img.shade_ms,
+        "frame_ms": frame_ms,
+        "skipped": img.skips,
+        "waves": img.waves,
+        "cross_check_pixels_differing": diff.map(|d| d.0),
+        "cross_check_max_channel_difference": diff.map(|d| d.1),
+    });
+    FrameRow { json, rays: img.rays(), trv, ist, hit_rates, ms }
+}
+
+fn print_summary(rows: &[FrameRow], skips: &Skips, frames: u32, wall_s: f64, emulate: bool, diffs: &[(usize, u8)]) {
+    let opt = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$}"));
+    print!("{:>5} {:>10} {:>8} {:>8}", "frame", "rays", "TRV/ray", "IST/ray");
+    if emulate {
+        print!(" {:>6} {:>6} {:>6}", "L1", "L2", "IST");
+    }
+    println!(" {:>9} {:>8} {:>9} {:>9} {:>9} {:>7}", "rebuild", "gtu", "trace", "shade", "frame ms", "fps");
+    let line = |label: String, rays: f64, trv: Option<f64>, ist: Option<f64>, hr: Option<[f64; 3]>, ms: [f64; 5]| {
+        print!("{label:>5} {rays:>10.0} {:>8} {:>8}", opt(trv, 2), opt(ist, 2));
+        if emulate {
+            let h = |i: usize| hr.map_or("-".into(), |h| format!("{:.1}%", h[i] * 100.0));
+            print!(" {:>6} {:>6} {:>6}", h(0), h(1), h(2));
+        }
+        println!(" {:>9.1} {:>8.1} {:>9.1} {:>9.1} {:>9.1} {:>7.2}", ms[0], ms[1], ms[2], ms[3], ms[4], 1e3 / ms[4]);
+    };
+    for (i, r) in rows.iter().enumerate() {
+        line(i.to_string(), r.rays as f64, r.trv, r.ist, r.hit_rates, r.ms);
+    }
+    let n = rows.len() as f64;
+    let mean_ms = std::array::from_fn(|i| rows.iter().map(|r| r.ms[i]).sum::<f64>() / n);
+    let mean = |f: &dyn Fn(&FrameRow) -> Option<f64>| rows.iter().map(f).sum::<Option<f64>>().map(|s| s / n);
+    let hr = rows
+        .iter()
+        .map(|r| r.hit_rates)
+        .collect::<Option<Vec<_>>>()
+        .map(|v| std::array::from_fn(|i| v.iter().map(|h| h[i]).sum::<f64>() / n));
+    line(
+        "mean".into(),
+        rows.iter().map(|r| r.rays).sum::<u64>() as f64 / n,
+        mean(&|r| r.trv),
+        mean(&|r| r.ist),
+        hr,
+        mean_ms,
+    );
+    println!(
+        "{frames} frames in {wall_s:.1} s. Skipped: {} shadow rays facing away from the light, {} without a light, \
+         {} of zero weight; {} reflection rays from non-reflective surfaces, {} at the depth limit.",
+        skips.shadow_facing,
+        skips.shadow_no_light,
+        skips.shadow_zero_weight,
+        skips.reflection_not_reflective,
+        skips.reflection_depth
+    );
+    if !rows.is_empty() && rows[0].trv.is_none() {
+        println!("Counters off (kernel fast without --stats): TRV/IST steps not counted.");
+    }
+    if !diffs.is_empty() {
+        let total: usize = diffs.iter().map(|d| d.0).sum();
+        let max = diffs.iter().map(|d| d.1).max().unwrap_or(0);
+        println!(
+            "Cross-check against the other backend: {total} pixels differ over {} frames (largest channel difference {max})",
+            diffs.len()
+        );
+    }
+}

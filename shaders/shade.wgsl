@@ -1,0 +1,179 @@
+// Whitted shading (paper §3.1, the programmable shaders): shades one wave of closest-hit rays
+// and one wave of shadow rays, and emits the next waves' rays into sparse slots (one per input
+// ray and kind) that compact.wgsl packs in order. Twin: src/golden/shade.rs, the same f32
+// operations in the same order (a GPU may fuse multiply-adds; the render test counts the pixels
+// where that shows). Prepended on the host: common_ray.wgsl (`Ray`, `HitRecord`, `PrimAabb`,
+// `TriAccel`, `inf`) and common_path.wgsl (`Path`, `Emit`).
+
+const AMBIENT: f32 = 0.08;
+const SKY_HORIZON: vec3<f32> = vec3<f32>(0.80, 0.85, 0.90);
+const SKY_ZENITH: vec3<f32> = vec3<f32>(0.25, 0.45, 0.80);
+const NO_PIXEL: u32 = 0xffffffffu;
+const NO_HIT: u32 = 0xffffffffu;
+
+struct ShadeParams {
+    light: vec3<f32>,
+    intensity: f32,
+    ray_count: u32,
+    has_light: u32,
+    // The last bounce: no reflection rays, reflectivity treated as 0.
+    last: u32,
+    // The paper's workload: emit rays even when their weight is zero.
+    forced: u32,
+    // Primary wave: ray i shades pixel i with weight 1 (no path buffer).
+    primary: u32,
+    pad0: u32,
+    pad1: u32,
+    pad2: u32,
+}
+
+struct ShadeMaterial {
+    base: vec3<f32>,
+    reflectivity: f32,
+}
+
+@group(0) @binding(0) var<uniform> sp: ShadeParams;
+@group(0) @binding(1) var<storage, read> rays: array<Ray>;
+@group(0) @binding(2) var<storage, read> hits: array<HitRecord>;
+@group(0) @binding(3) var<storage, read> paths: array<Path>;
+@group(0) @binding(4) var<storage, read> prims: array<PrimAabb>;
+@group(0) @binding(5) var<storage, read> tris: array<TriAccel>;
+@group(0) @binding(6) var<storage, read> tri_material: array<u32>;
+@group(0) @binding(7) var<storage, read> materials: array<ShadeMaterial>;
+@group(0) @binding(8) var<storage, read_write> image: array<vec4<f32>>;
+@group(0) @binding(9) var<storage, read_write> emit_shadow: array<Emit>;
+@group(0) @binding(10) var<storage, read_write> emit_reflection: array<Emit>;
+// The five counters of `Skips`, in field order.
+@group(0) @binding(11) var<storage, read_write> skips: array<atomic<u32>, 5>;
+
+var<workgroup> wg_skips: array<atomic<u32>, 5>;
+
+// glam's `dot`: ((x·x) + y·y) + z·z, written out so no backend reorders it.
+fn dot3(a: vec3<f32>, b: vec3<f32>) -> f32 {
+    return a.x * b.x + a.y * b.y + a.z * b.z;
+}
+
+// glam's `normalize`: times the reciprocal of the length.
+fn normalize3(a: vec3<f32>) -> vec3<f32> {
+    return a * (1.0 / sqrt(dot3(a, a)));
+}
+
+fn sky(d: vec3<f32>) -> vec3<f32> {
+    let s = d.y * 0.5 + 0.5;
+    return SKY_HORIZON + (SKY_ZENITH - SKY_HORIZON) * s;
+}
+
+// The geometric normal from the Wald data (golden `raygen::normal`).
+fn tri_normal(p: PrimAabb, a: TriAccel) -> vec3<f32> {
+    let k = a.id_k >> 30u;
+    var n = vec3<f32>(0.0);
+    n[k] = 1.0;
+    n[(k + 1u) % 3u] = p.n_u;
+    n[(k + 2u) % 3u] = p.n_v;
+    return normalize3(n);
+}
+
+// Wächter and Binder's origin offset (golden `raygen::offset_origin`).
+fn offset_axis(p: f32, n: f32) -> f32 {
+    let off = i32(256.0 * n);
+    let pi = bitcast<f32>(bitcast<i32>(p) + select(off, -off, p < 0.0));
+    return select(pi, p + (1.0 / 65536.0) * n, abs(p) < 1.0 / 32.0);
+}
+
+fn offset_origin(p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
+    return vec3<f32>(offset_axis(p.x, n.x), offset_axis(p.y, n.y), offset_axis(p.z, n.z));
+}
+
+fn no_emit() -> Emit {
+    return Emit(Ray(vec3<f32>(0.0), 0.0, vec3<f32>(0.0), 0.0), Path(vec3<f32>(0.0), NO_PIXEL));
+}
+
+fn skip(code: u32) {
+    atomicAdd(&wg_skips[code], 1u);
+}
+
+@compute @workgroup_size(256)
+fn shade_hits(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
+    if (lid < 5u) {
+        atomicStore(&wg_skips[lid], 0u);
+    }
+    workgroupBarrier();
+    let i = gid.x;
+    if (i < sp.ray_count) {
+        shade_one(i);
+    }
+    workgroupBarrier();
+    if (lid < 5u) {
+        let c = atomicLoad(&wg_skips[lid]);
+        if (c != 0u) {
+            atomicAdd(&skips[lid], c);
+        }
+    }
+}
+
+fn shade_one(i: u32) {
+    let ray = rays[i];
+    var path = Path(vec3<f32>(1.0), i);
+    if (sp.primary == 0u) {
+        path = paths[i];
+    }
+    let w = path.weight;
+    var shadow = no_emit();
+    var refl = no_emit();
+    let h = hits[i];
+    var add: vec3<f32>;
+    if (h.prim == NO_HIT) {
+        add = w * sky(ray.dir);
+    } else {
+        let m = materials[tri_material[h.id]];
+        // golden `raygen::surface`: the hit point and the normal facing the ray.
+        let p = ray.origin + ray.dir * h.t;
+        var n = tri_normal(prims[h.prim], tris[h.prim]);
+        if (dot3(n, ray.dir) > 0.0) {
+            n = -n;
+        }
+        let r = select(m.reflectivity, 0.0, sp.last != 0u);
+        let lw = w * (m.base * (1.0 - r));
+        add = lw * AMBIENT;
+        if (sp.has_light == 0u) {
+            skip(1u);
+        } else if (dot3(n, sp.light - p) <= 0.0) {
+            skip(0u);
+        } else {
+            let o = offset_origin(p, n);
+            let to_l = normalize3(sp.light - p);
+            let cos = dot3(n, to_l);
+            let sw = lw * (sp.intensity * cos);
+            if (sp.forced != 0u || any(sw != vec3<f32>(0.0))) {
+                shadow = Emit(Ray(o, 0.0, sp.light - o, 1.0), Path(sw, path.pixel));
+            } else {
+                skip(2u);
+            }
+        }
+        if (!(sp.forced != 0u || m.reflectivity > 0.0)) {
+            skip(3u);
+        } else if (sp.last != 0u) {
+            skip(4u);
+        } else {
+            let d = ray.dir;
+            let rd = d - n * (2.0 * dot3(d, n));
+            refl = Emit(Ray(offset_origin(p, n), 0.0, normalize3(rd), inf()), Path(w * r, path.pixel));
+        }
+    }
+    image[path.pixel] = image[path.pixel] + vec4<f32>(add, 0.0);
+    emit_shadow[i] = shadow;
+    emit_reflection[i] = refl;
+}
+
+// Shadow rays: the light is added where nothing is in the way.
+@compute @workgroup_size(256)
+fn shade_shadow(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i >= sp.ray_count) {
+        return;
+    }
+    if (hits[i].prim == NO_HIT) {
+        let path = paths[i];
+        image[path.pixel] = image[path.pixel] + vec4<f32>(path.weight, 0.0);
+    }
+}

@@ -1,0 +1,422 @@
+//! The GPU backend of the renderer: the wavefront of `render::cpu` with every stage a kernel and
+//! every queue on the GPU. Per bounce: trace (tni.wgsl) → counter totals (wave_stats.wgsl, only
+//! when counting) → shade (shade.wgsl) → compact the shadow and reflection slots into queues
+//! (compact.wgsl) → trace the shadow queue → add the unshadowed light. Only the queue lengths
+//! (4 bytes each), the counter partials and the final image come back to the host.
+
+use super::tni::{hit_buffer, read, GpuTree, Tni};
+use super::{shaders, GpuContext, GpuError, Kernel};
+use crate::golden::shade::{Emit, Path, ShadeMaterial, Skips};
+use crate::golden::wavefront::WaveStats;
+use crate::golden::{Ray, RayKind};
+use crate::render::{Backend, FrameImage, FrameInput, RenderSettings, WaveKind, WaveReport};
+use std::time::Instant;
+use wgpu::util::DeviceExt;
+
+/// Rays per workgroup of the shading, compaction and counting kernels.
+const WG: u32 = 256;
+
+/// `ShadeParams` in shade.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct ShadeParams {
+    light: [f32; 3],
+    intensity: f32,
+    ray_count: u32,
+    has_light: u32,
+    last: u32,
+    forced: u32,
+    primary: u32,
+    pad: [u32; 3],
+}
+
+/// `Camera` in raygen.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct CameraUniform {
+    eye: [f32; 3],
+    width: u32,
+    fwd: [f32; 3],
+    height: u32,
+    right: [f32; 3],
+    pad0: u32,
+    up: [f32; 3],
+    pad1: u32,
+}
+
+/// The buffers of one frame size, kept between frames.
+struct Queues {
+    pixels: u32,
+    /// The closest-hit wave being traced, and the reflection queue being filled (swapped per
+    /// bounce), each with its paths.
+    rays: [wgpu::Buffer; 2],
+    paths: [wgpu::Buffer; 2],
+    shadow_rays: wgpu::Buffer,
+    shadow_paths: wgpu::Buffer,
+    hits: wgpu::Buffer,
+    emit_shadow: wgpu::Buffer,
+    emit_reflection: wgpu::Buffer,
+    offsets: wgpu::Buffer,
+    block_sums: wgpu::Buffer,
+    total: wgpu::Buffer,
+    image: wgpu::Buffer,
+    skips: wgpu::Buffer,
+    partials: wgpu::Buffer,
+}
+
+/// The scene's material tables on the GPU.
+struct Materials {
+    host: (Vec<ShadeMaterial>, Vec<u32>),
+    materials: wgpu::Buffer,
+    tri_material: wgpu::Buffer,
+}
+
+pub struct GpuBackend {
+    pub ctx: GpuContext,
+    pub tni: Tni,
+    raygen: Kernel,
+    shade_hits: Kernel,
+    shade_shadow: Kernel,
+    scan_blocks: Kernel,
+    scan_tops: Kernel,
+    scatter: Kernel,
+    wave_stats: Kernel,
+    queues: Option<Queues>,
+    materials: Option<Materials>,
+}
+
+fn storage(ctx: &GpuContext, label: &str, bytes: u64) -> wgpu::Buffer {
+    ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: bytes.max(16),
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}
+
+fn init(ctx: &GpuContext, label: &str, data: &[u8], usage: wgpu::BufferUsages) -> wgpu::Buffer {
+    let padded;
+    let contents = if data.len() < 16 {
+        padded = [data, &[0u8; 16][..16 - data.len()]].concat();
+        &padded[..]
+    } else {
+        data
+    };
+    ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
+}
+
+impl GpuBackend {
+    pub fn new(ctx: GpuContext) -> Result<GpuBackend, GpuError> {
+        let tni = Tni::new(&ctx)?;
+        let (shade, compact, stats) = (shaders::shade(), shaders::compact(), shaders::wave_stats());
+        Ok(GpuBackend {
+            raygen: Kernel::new(&ctx, "raygen", &shaders::raygen(), "raygen", &[])?,
+            shade_hits: Kernel::new(&ctx, "shade_hits", &shade, "shade_hits", &[])?,
+            shade_shadow: Kernel::new(&ctx, "shade_shadow", &shade, "shade_shadow", &[])?,
+            scan_blocks: Kernel::new(&ctx, "scan_blocks", &compact, "scan_blocks", &[])?,
+            scan_tops: Kernel::new(&ctx, "scan_tops", &compact, "scan_tops", &[])?,
+            scatter: Kernel::new(&ctx, "scatter", &compact, "scatter", &[])?,
+            wave_stats: Kernel::new(&ctx, "wave_stats", &stats, "wave_stats", &[])?,
+            ctx,
+            tni,
+            queues: None,
+            materials: None,
+        })
+    }
+
+    /// The most pixels one frame may have: every per-ray buffer must fit one storage binding,
+    /// and a dispatch has at most 65,535 workgroups.
+    pub fn max_pixels(&self) -> u64 {
+        let per_ray = std::mem::size_of::<crate::gpu::tni::HitRecord>() as u64;
+        (self.ctx.summary.max_storage_buffer_binding_size / per_ray).min(65_535 * WG as u64)
+    }
+
+    fn queues(&mut self, pixels: u32) -> &Queues {
+        if self.queues.as_ref().is_none_or(|q| q.pixels != pixels) {
+            let ctx = &self.ctx;
+            let n = pixels as u64;
+            let blocks = pixels.div_ceil(WG) as u64;
+            let ray = |l: &str| storage(ctx, l, n * 32);
+            let path = |l: &str| storage(ctx, l, n * 16);
+            self.queues = Some(Queues {
+                pixels,
+                rays: [ray("rays a"), ray("rays b")],
+                paths: [path("paths a"), path("paths b")],
+                shadow_rays: ray("shadow rays"),
+                shadow_paths: path("shadow paths"),
+                hits: hit_buffer(ctx, pixels as usize),
+                emit_shadow: storage(ctx, "emitted shadow rays", n * 48),
+                emit_reflection: storage(ctx, "emitted reflection rays", n * 48),
+                offsets: storage(ctx, "compaction offsets", n * 4),
+                block_sums: storage(ctx, "compaction block sums", blocks * 4),
+                total: storage(ctx, "queue length", 16),
+                image: storage(ctx, "image", n * 16),
+                skips: storage(ctx, "skips", 32),
+                partials: storage(ctx, "wave counter partials", blocks * 6 * 4),
+            });
+        }
+        self.queues.as_ref().expect("made above")
+    }
+
+    fn materials(&mut self, mats: &[ShadeMaterial], tri_material: &[u32]) {
+        if self.materials.as_ref().is_none_or(|m| m.host.0 != mats || m.host.1 != tri_material) {
+            let u = wgpu::BufferUsages::STORAGE;
+            self.materials = Some(Materials {
+                materials: init(&self.ctx, "materials", bytemuck::cast_slice(mats), u),
+                tri_material: init(&self.ctx, "triangle materials", bytemuck::cast_slice(tri_material), u),
+                host: (mats.to_vec(), tri_material.to_vec()),
+            });
+        }
+    }
+
+    /// Submits the encoder's work and waits for it.
+    fn finish(&self, enc: wgpu::CommandEncoder) -> Result<(), GpuError> {
+        self.ctx.queue.submit([enc.finish()]);
+        self.ctx
+            .device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| GpuError::Readback { what: "wavefront".into(), message: e.to_string() })?;
+        Ok(())
+    }
+
+    /// Packs the non-empty slots of `emits` (the first `count`) into `rays`/`paths`; returns
+    /// their number.
+    fn compact(
+        &self,
+        q: &Queues,
+        emits: &wgpu::Buffer,
+        count: u32,
+        rays: &wgpu::Buffer,
+        paths: &wgpu::Buffer,
+    ) -> Result<u32, GpuError> {
+        let blocks = count.div_ceil(WG);
+        let params = init(
+            &self.ctx,
+            "compact params",
+            bytemuck::cast_slice(&[count, blocks, 0, 0]),
+            wgpu::BufferUsages::UNIFORM,
+        );
+        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+        let p = &params;
+        self.scan_blocks.encode(
+            &self.ctx,
+            &mut enc,
+            &[(0, p), (1, emits), (2, &q.offsets), (3, &q.block_sums)],
+            blocks,
+        );
+        self.scan_tops.encode(&self.ctx, &mut enc, &[(0, p), (3, &q.block_sums), (6, &q.total)], 1);
+        self.scatter.encode(
+            &self.ctx,
+            &mut enc,
+            &[(0, p), (1, emits), (2, &q.offsets), (3, &q.block_sums), (4, rays), (5, paths)],
+            blocks,
+        );
+        self.finish(enc)?;
+        Ok(read::<u32>(&self.ctx, &q.total, 4)?[0])
+    }
+
+    /// Counter totals of the first `count` hit records.
+    fn wave_stats(&self, q: &Queues, count: u32) -> Result<WaveStats, GpuError> {
+        let blocks = count.div_ceil(WG);
+        let params =
+            init(&self.ctx, "stats params", bytemuck::cast_slice(&[count, 0, 0, 0]), wgpu::BufferUsages::UNIFORM);
+        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+        self.wave_stats.encode(&self.ctx, &mut enc, &[(0, &params), (1, &q.hits), (2, &q.partials)], blocks);
+        self.finish(enc)?;
+        let p: Vec<u32> = read(&self.ctx, &q.partials, blocks as u64 * 24)?;
+        let mut s = WaveStats { rays: count as u64, ..Default::default() };
+        for c in p.chunks_exact(6) {
+            s.hits += c[0] as u64;
+            s.trv_steps += c[1] as u64;
+            s.ist_steps += c[2] as u64;
+            s.restarts += c[3] as u64;
+            s.node_visits += c[4] as u64;
+            s.prim_tests += c[5] as u64;
+        }
+        Ok(s)
+    }
+
+    fn render_frame(&mut self, f: &FrameInput, s: &RenderSettings) -> Result<FrameImage, GpuError> {
+        let t0 = Instant::now();
+        let pixels = s.pixels() as u64;
+        if pixels > self.max_pixels() {
+            return Err(GpuError::Validation {
+                what: "render".into(),
+                message: format!(
+                    "{}x{} = {pixels} pixels exceeds the {} pixels a frame may have on this adapter \
+                     (storage binding limit {} MiB)",
+                    s.width,
+                    s.height,
+                    self.max_pixels(),
+                    self.ctx.summary.max_storage_buffer_binding_size >> 20
+                ),
+            });
+        }
+        let scope = self.ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        self.materials(f.shade.materials, f.shade.tri_material);
+        self.queues(pixels as u32);
+        let tree: GpuTree = self.tni.upload(&self.ctx, &f.shade.tree)?;
+        // Taken out of `self` for the frame, so the kernels can be borrowed beside them.
+        let q = self.queues.take().expect("made above");
+        let m = self.materials.take().expect("made above");
+        let r = self.waves(f, s, &q, &m, &tree, t0);
+        self.queues = Some(q);
+        self.materials = Some(m);
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Validation { what: "wavefront".into(), message: e.to_string() });
+        }
+        r
+    }
+
+    fn waves(
+        &mut self,
+        f: &FrameInput,
+        s: &RenderSettings,
+        q: &Queues,
+        m: &Materials,
+        tree: &GpuTree,
+        t0: Instant,
+    ) -> Result<FrameImage, GpuError> {
+        let n = s.pixels() as u32;
+        let cam = &f.cam;
+        let cu = CameraUniform {
+            eye: cam.eye.to_array(),
+            width: cam.width,
+            fwd: cam.fwd.to_array(),
+            height: cam.height,
+            right: cam.right.to_array(),
+            pad0: 0,
+            up: cam.up.to_array(),
+            pad1: 0,
+        };
+        let cam_buf = init(&self.ctx, "camera", bytemuck::bytes_of(&cu), wgpu::BufferUsages::UNIFORM);
+        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+        enc.clear_buffer(&q.image, 0, None);
+        enc.clear_buffer(&q.skips, 0, None);
+        self.raygen.encode(&self.ctx, &mut enc, &[(0, &cam_buf), (1, &q.rays[0])], n.div_ceil(64));
+        self.finish(enc)?;
+
+        let mut waves = Vec::new();
+        let mut trace_ms = 0.0;
+        let (mut cur, mut count) = (0usize, n);
+        let (light, intensity) = f.shade.light.map_or(([0.0; 3], 0.0), |(p, i)| (p.to_array(), i));
+        for bounce in 0..=s.depth {
+            let last = bounce == s.depth;
+            let w = self.tni.trace_wave(
+                &self.ctx,
+                tree,
+                &q.rays[cur],
+                count,
+                &q.hits,
+                RayKind::Closest,
+                &s.tni,
+                s.kernel,
+                &s.unit,
+                s.counters,
+            )?;
+            trace_ms += w.gpu_ms;
+            let stats = if s.counters { Some(self.wave_stats(q, count)?) } else { None };
+            let kind = if bounce == 0 { WaveKind::Primary } else { WaveKind::Reflection };
+            waves.push(WaveReport { kind, bounce, rays: count as u64, stats, caches: w.caches, trace_ms: w.gpu_ms });
+
+            let sp = ShadeParams {
+                light,
+                intensity,
+                ray_count: count,
+                has_light: f.shade.light.is_some() as u32,
+                last: last as u32,
+                forced: s.forced as u32,
+                primary: (bounce == 0) as u32,
+                pad: [0; 3],
+            };
+            let sp_buf = init(&self.ctx, "shade params", bytemuck::bytes_of(&sp), wgpu::BufferUsages::UNIFORM);
+            let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+            self.shade_hits.encode(
+                &self.ctx,
+                &mut enc,
+                &[
+                    (0, &sp_buf),
+                    (1, &q.rays[cur]),
+                    (2, &q.hits),
+                    (3, &q.paths[cur]),
+                    (4, &tree.prims),
+                    (5, &tree.tris),
+                    (6, &m.tri_material),
+                    (7, &m.materials),
+                    (8, &q.image),
+                    (9, &q.emit_shadow),
+                    (10, &q.emit_reflection),
+                    (11, &q.skips),
+                ],
+                count.div_ceil(WG),
+            );
+            self.finish(enc)?;
+            let shadows = self.compact(q, &q.emit_shadow, count, &q.shadow_rays, &q.shadow_paths)?;
+            let next =
+                if last { 0 } else { self.compact(q, &q.emit_reflection, count, &q.rays[1 - cur], &q.paths[1 - cur])? };
+            if shadows > 0 {
+                let w = self.tni.trace_wave(
+                    &self.ctx,
+                    tree,
+                    &q.shadow_rays,
+                    shadows,
+                    &q.hits,
+                    RayKind::Shadow,
+                    &s.tni,
+                    s.kernel,
+                    &s.unit,
+                    s.counters,
+                )?;
+                trace_ms += w.gpu_ms;
+                let stats = if s.counters { Some(self.wave_stats(q, shadows)?) } else { None };
+                waves.push(WaveReport {
+                    kind: WaveKind::Shadow,
+                    bounce,
+                    rays: shadows as u64,
+                    stats,
+                    caches: w.caches,
+                    trace_ms: w.gpu_ms,
+                });
+                let sp = ShadeParams { ray_count: shadows, ..sp };
+                let sp_buf = init(&self.ctx, "shade params", bytemuck::bytes_of(&sp), wgpu::BufferUsages::UNIFORM);
+                let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+                self.shade_shadow.encode(
+                    &self.ctx,
+                    &mut enc,
+                    &[(0, &sp_buf), (2, &q.hits), (3, &q.shadow_paths), (8, &q.image)],
+                    shadows.div_ceil(WG),
+                );
+                self.finish(enc)?;
+            }
+            if next == 0 {
+                break;
+            }
+            cur = 1 - cur;
+            count = next;
+        }
+        let linear: Vec<[f32; 4]> = read(&self.ctx, &q.image, n as u64 * 16)?;
+        let k: Vec<u32> = read(&self.ctx, &q.skips, 20)?;
+        let skips = Skips {
+            shadow_facing: k[0] as u64,
+            shadow_no_light: k[1] as u64,
+            shadow_zero_weight: k[2] as u64,
+            reflection_not_reflective: k[3] as u64,
+            reflection_depth: k[4] as u64,
+        };
+        let total = t0.elapsed().as_secs_f64() * 1e3;
+        Ok(FrameImage { width: s.width, height: s.height, linear, waves, skips, trace_ms, shade_ms: total - trace_ms })
+    }
+}
+
+impl Backend for GpuBackend {
+    fn label(&self) -> String {
+        format!("gpu ({})", self.ctx.summary)
+    }
+
+    fn render(&mut self, f: &FrameInput, s: &RenderSettings) -> anyhow::Result<FrameImage> {
+        Ok(self.render_frame(f, s)?)
+    }
+}
+
+const _: () = assert!(std::mem::size_of::<Emit>() == 48 && std::mem::size_of::<Path>() == 16);
+const _: () = assert!(std::mem::size_of::<Ray>() == 32);

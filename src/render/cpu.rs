@@ -1,0 +1,115 @@
+//! The CPU backend: the golden model's wavefront on all threads. It is the specification of the
+//! GPU backend (`gpu::wavefront`): the same waves, queues in the same order, the same shading.
+
+use super::{Backend, FrameImage, FrameInput, RenderSettings, WaveKind, WaveReport};
+use crate::golden::shade::{compact, count_skips, shade_hit, shade_shadow, Path, ShadeRules, Shaded, Skips};
+use crate::golden::unit::{emulate, UnitReport};
+use crate::golden::wavefront::{trace_wave, WaveStats};
+use crate::golden::{Hit, Ray, RayKind, RayStats};
+use crate::gpu::tni::KernelKind;
+use rayon::prelude::*;
+use std::time::Instant;
+
+pub struct CpuBackend;
+
+/// Traces one wave on the golden model: with `emulate`, on the emulated units (cache counters).
+fn trace(
+    rays: &[Ray],
+    kind: RayKind,
+    f: &FrameInput,
+    s: &RenderSettings,
+) -> (Vec<(Option<Hit>, RayStats)>, Option<UnitReport>) {
+    if s.kernel == KernelKind::Emulate {
+        let (r, rep) = emulate(rays, kind, &f.shade.tree, &s.tni, &s.unit);
+        (r, Some(rep))
+    } else {
+        (trace_wave(rays, kind, &f.shade.tree, &s.tni), None)
+    }
+}
+
+fn report(
+    kind: WaveKind,
+    bounce: u32,
+    res: &[(Option<Hit>, RayStats)],
+    caches: Option<UnitReport>,
+    s: &RenderSettings,
+    ms: f64,
+) -> WaveReport {
+    let stats = s.counters.then(|| {
+        let mut w = WaveStats::default();
+        for (h, st) in res {
+            w.add(st, h.is_some());
+        }
+        w
+    });
+    WaveReport { kind, bounce, rays: res.len() as u64, stats, caches, trace_ms: ms }
+}
+
+impl Backend for CpuBackend {
+    fn label(&self) -> String {
+        format!("cpu (golden model, {} threads)", rayon::current_num_threads())
+    }
+
+    fn render(&mut self, f: &FrameInput, s: &RenderSettings) -> anyhow::Result<FrameImage> {
+        let t0 = Instant::now();
+        let mut rays = f.cam.rays();
+        let mut paths: Vec<Path> = (0..rays.len() as u32).map(|i| Path { weight: [1.0; 3], pixel: i }).collect();
+        let mut image = vec![[0.0f32; 4]; rays.len()];
+        let mut waves = Vec::new();
+        let mut skips = Skips::default();
+        let mut trace_ms = 0.0;
+        let add = |image: &mut [[f32; 4]], pixel: u32, c: glam::Vec3| {
+            let p = &mut image[pixel as usize];
+            p[0] += c.x;
+            p[1] += c.y;
+            p[2] += c.z;
+        };
+        for bounce in 0..=s.depth {
+            let last = bounce == s.depth;
+            let t = Instant::now();
+            let (res, caches) = trace(&rays, RayKind::Closest, f, s);
+            let ms = t.elapsed().as_secs_f64() * 1e3;
+            trace_ms += ms;
+            let kind = if bounce == 0 { WaveKind::Primary } else { WaveKind::Reflection };
+            waves.push(report(kind, bounce, &res, caches, s, ms));
+            let rules = ShadeRules { last, forced: s.forced };
+            let shaded: Vec<Shaded> = rays
+                .par_iter()
+                .zip(&res)
+                .zip(&paths)
+                .map(|((r, (h, _)), p)| shade_hit(r, *h, *p, &f.shade, rules))
+                .collect();
+            for (sh, p) in shaded.iter().zip(&paths) {
+                add(&mut image, p.pixel, sh.add);
+                count_skips(&mut skips, sh.skips);
+            }
+            let (srays, spaths) = compact(&shaded.iter().map(|x| x.shadow).collect::<Vec<_>>());
+            let (rrays, rpaths) = compact(&shaded.iter().map(|x| x.reflection).collect::<Vec<_>>());
+            if !srays.is_empty() {
+                let t = Instant::now();
+                let (sres, caches) = trace(&srays, RayKind::Shadow, f, s);
+                let ms = t.elapsed().as_secs_f64() * 1e3;
+                trace_ms += ms;
+                waves.push(report(WaveKind::Shadow, bounce, &sres, caches, s, ms));
+                for ((h, _), p) in sres.iter().zip(&spaths) {
+                    add(&mut image, p.pixel, shade_shadow(h.is_some(), *p));
+                }
+            }
+            if last || rrays.is_empty() {
+                break;
+            }
+            rays = rrays;
+            paths = rpaths;
+        }
+        let total = t0.elapsed().as_secs_f64() * 1e3;
+        Ok(FrameImage {
+            width: s.width,
+            height: s.height,
+            linear: image,
+            waves,
+            skips,
+            trace_ms,
+            shade_ms: total - trace_ms,
+        })
+    }
+}

@@ -1,0 +1,347 @@
+//! The renderer: the GPU backend against the CPU backend (its twin) on every built-in scene,
+//! known answers on hand-built scenes (a mirror, a shadow), the skip rules through ray counts,
+//! and the compaction and counter kernels against their twins.
+
+mod common;
+
+use glam::{DVec3, Vec3};
+use hart::bvh::BuildParams;
+use hart::golden::raygen::Pinhole;
+use hart::golden::shade::{compact, Emit, Path, ShadeScene, AMBIENT, NO_PIXEL};
+use hart::golden::unit::UnitConfig;
+use hart::golden::{Ray, TniConfig};
+use hart::gpu::tni::KernelKind;
+use hart::gpu::wavefront::GpuBackend;
+use hart::render::cpu::CpuBackend;
+use hart::render::frames::{shade_materials, FrameSource, Rebuild};
+use hart::render::{pixel_differences, Backend, FrameImage, FrameInput, RenderSettings, WaveKind};
+use hart::scene::{rng::Rng, Camera, Material, Mesh, PointLight, Scene};
+
+fn settings(w: u32, h: u32, depth: u32) -> RenderSettings {
+    RenderSettings {
+        width: w,
+        height: h,
+        depth,
+        tni: TniConfig::default(),
+        kernel: KernelKind::Fast,
+        unit: UnitConfig::default(),
+        forced: false,
+        counters: true,
+    }
+}
+
+/// Renders frame `f` of `scene` on `backend`.
+fn render(backend: &mut dyn Backend, scene: &Scene, f: u32, s: &RenderSettings) -> FrameImage {
+    let mut src = FrameSource::new(scene, BuildParams::default(), Rebuild::Sync).unwrap();
+    let pf = src.frame(f);
+    let (materials, tri_material) = shade_materials(scene);
+    let (eye, target, up, fov) = scene.camera_at(pf.time);
+    let input = FrameInput {
+        shade: ShadeScene {
+            tree: pf.tree(),
+            tri_material: &tri_material,
+            materials: &materials,
+            light: scene.light.map(|l| (Vec3::from(l.position), l.intensity)),
+        },
+        cam: Pinhole::new(eye, target, up, fov, s.width, s.height),
+    };
+    backend.render(&input, s).unwrap()
+}
+
+/// GPU and CPU images agree pixel for pixel, except where a hit moved by an ulp (a GPU may fuse
+/// the multiply-adds of the hit point and the secondary rays): those pixels are counted and stay
+/// under 0.1%. Ray counts per wave and counter totals agree within the same bound.
+#[test]
+fn gpu_images_equal_cpu_images_on_every_scene() {
+    let Some(ctx) = common::gpu() else { return };
+    let mut gpu = GpuBackend::new(ctx).unwrap();
+    let s = settings(160, 100, 2);
+    for name in hart::scene::spec::builtin_names() {
+        let scene = hart::scene::spec::load(name).unwrap();
+        for f in [0, 9] {
+            let a = render(&mut CpuBackend, &scene, f, &s);
+            let b = render(&mut gpu, &scene, f, &s);
+            let (n, max) = pixel_differences(&a, &b);
+            eprintln!("{name} frame {f}: {n} pixels differ (max {max}), {} rays", a.rays());
+            assert!(n * 1000 <= s.pixels(), "{name} frame {f}: {n} pixels differ");
+            assert_eq!(a.waves.len(), b.waves.len(), "{name} frame {f}: waves");
+            for (wa, wb) in a.waves.iter().zip(&b.waves) {
+                assert_eq!((wa.kind, wa.bounce), (wb.kind, wb.bounce));
+                let close = |x: u64, y: u64| x.abs_diff(y) * 1000 <= x.max(1);
+                assert!(close(wa.rays, wb.rays), "{name} {:?}: {} vs {} rays", wa.kind, wa.rays, wb.rays);
+                let (sa, sb) = (wa.stats.unwrap(), wb.stats.unwrap());
+                assert!(
+                    close(sa.trv_steps, sb.trv_steps) && close(sa.ist_steps, sb.ist_steps),
+                    "{name}: {sa:?} {sb:?}"
+                );
+                if n == 0 {
+                    assert_eq!(sa, sb, "{name} {:?}: identical images, different counters", wa.kind);
+                }
+            }
+            assert_eq!(a.skips.shadow_no_light, b.skips.shadow_no_light);
+        }
+    }
+}
+
+/// The emulate kernel renders the same image as the fast one and reports cache rates in [0, 1].
+#[test]
+fn emulate_renders_the_same_image_with_caches() {
+    let Some(ctx) = common::gpu() else { return };
+    let mut gpu = GpuBackend::new(ctx).unwrap();
+    let scene = hart::scene::spec::load("cloth").unwrap();
+    let fast = render(&mut gpu, &scene, 3, &settings(96, 60, 2));
+    let s = RenderSettings { kernel: KernelKind::Emulate, ..settings(96, 60, 2) };
+    let emu = render(&mut gpu, &scene, 3, &s);
+    let cpu = render(&mut CpuBackend, &scene, 3, &s);
+    assert_eq!(fast.srgb8(), emu.srgb8());
+    let (g, c) = (emu.caches().unwrap(), cpu.caches().unwrap());
+    if pixel_differences(&emu, &cpu).0 == 0 {
+        assert_eq!(g, c, "the GPU's caches against the CPU model of the same caches");
+    }
+    for r in [g.trv_l1.hit_rate(), g.trv_l2.hit_rate(), g.ist_l1.hit_rate()] {
+        assert!((0.0..=1.0).contains(&r) && r > 0.0, "{g:?}");
+    }
+    assert!(fast.caches().is_none());
+}
+
+// ---- Hand-built scenes with known answers -------------------------------------------------
+
+fn quad(name: &str, corners: [Vec3; 4], material: usize) -> Mesh {
+    Mesh::new_static(name, vec![[0, 1, 2], [0, 2, 3]], corners.to_vec(), material)
+}
+
+fn cuboid(name: &str, lo: Vec3, hi: Vec3, material: usize) -> Mesh {
+    let v: Vec<Vec3> =
+        (0..8).map(|i| Vec3::new([lo.x, hi.x][i & 1], [lo.y, hi.y][i >> 1 & 1], [lo.z, hi.z][i >> 2 & 1])).collect();
+    let faces = [[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]];
+    let idx = faces.iter().flat_map(|f| [[f[0], f[1], f[2]], [f[0], f[2], f[3]]]).collect();
+    Mesh::new_static(name, idx, v, material)
+}
+
+fn scene(meshes: Vec<Mesh>, materials: Vec<Material>, eye: Vec3, target: Vec3, up: Vec3, light: Option<Vec3>) -> Scene {
+    Scene {
+        name: "test".into(),
+        meshes,
+        materials: materials.into_iter().enumerate().map(|(i, m)| (format!("m{i}"), m)).collect(),
+        camera: Camera { eye: eye.into(), target: target.into(), up: up.into(), fov_y_deg: 40.0, keys: vec![] },
+        light: light.map(|p| PointLight { position: p.into(), intensity: 1.0 }),
+        duration_s: 1.0,
+    }
+}
+
+const RED: [f32; 3] = [0.5, 0.1, 0.1];
+const GREY: [f32; 3] = [0.6, 0.6, 0.6];
+
+/// A mirror facing the camera, a red quad behind the camera facing the mirror, the light at
+/// the eye: at depth 1 the mirror shows the quad lit head-on (base × (ambient + cos ≈ 1)); at
+/// depth 0 it is shaded as the grey diffuse surface it is then treated as.
+fn mirror_scene() -> Scene {
+    let mirror = quad("mirror", [(-4., -4., -5.), (4., -4., -5.), (4., 4., -5.), (-4., 4., -5.)].map(Vec3::from), 0);
+    let red = quad("red", [(-20., -20., 5.), (-20., 20., 5.), (20., 20., 5.), (20., -20., 5.)].map(Vec3::from), 1);
+    scene(
+        vec![mirror, red],
+        vec![Material { base_color: GREY, reflectivity: 1.0 }, Material { base_color: RED, reflectivity: 0.0 }],
+        Vec3::ZERO,
+        Vec3::new(0.0, 0.0, -1.0),
+        Vec3::Y,
+        Some(Vec3::ZERO),
+    )
+}
+
+fn backends() -> Vec<Box<dyn Backend>> {
+    let mut v: Vec<Box<dyn Backend>> = vec![Box::new(CpuBackend)];
+    if let Some(ctx) = common::gpu() {
+        v.push(Box::new(GpuBackend::new(ctx).unwrap()));
+    }
+    v
+}
+
+#[test]
+fn a_mirror_shows_the_quad_it_faces() {
+    let sc = mirror_scene();
+    for mut b in backends() {
+        let s = settings(64, 64, 1);
+        let img = render(b.as_mut(), &sc, 0, &s);
+        // The mirror fills the view (half-width 4 at distance 5 against tan 20° · 5 = 1.8). A
+        // pixel ray at angle θ off the axis meets the quad at 15 tan θ off its centre, where the
+        // light (at the eye, 5 away) falls in at cos = 1 / sqrt(9 tan²θ + 1).
+        let cam = Pinhole::new(Vec3::ZERO, Vec3::new(0.0, 0.0, -1.0), Vec3::Y, 40.0, s.width, s.height);
+        for (i, p) in img.linear.iter().enumerate() {
+            let d = cam.ray(i as u32 % s.width, i as u32 / s.width).d().as_dvec3();
+            let tan2 = (d.x * d.x + d.y * d.y) / (d.z * d.z);
+            let cos = 1.0 / (9.0 * tan2 + 1.0).sqrt();
+            let want = Vec3::from(RED) * (AMBIENT + cos as f32);
+            assert!(
+                (Vec3::new(p[0], p[1], p[2]) - want).abs().max_element() < 1e-4,
+                "{}: pixel {i} is {p:?}, want about {want}",
+                b.label()
+            );
+        }
+        assert_eq!(img.rays_of(WaveKind::Reflection), s.pixels() as u64, "one reflection ray per mirror pixel");
+        // A perfect mirror has no diffuse share: its shadow rays would carry nothing.
+        assert_eq!(img.skips.shadow_zero_weight, s.pixels() as u64);
+
+        let img0 = render(b.as_mut(), &sc, 0, &settings(64, 64, 0));
+        let p = img0.linear[32 * 64 + 32];
+        assert!((p[0] - p[1]).abs() < 1e-6 && p[0] > 0.6, "{}: depth 0 shows the mirror as grey: {p:?}", b.label());
+        assert_eq!(img0.rays_of(WaveKind::Reflection), 0);
+        assert_eq!(img0.skips.reflection_depth, s.pixels() as u64);
+    }
+}
+
+/// A box floating over a floor under a point light, seen from above at an angle: every pixel's
+/// expected class (sky, box, lit floor, shadowed floor) comes from an f64 computation, and the
+/// rendered colour must match it. Only pixels whose centre ray passes within 1e-4 of an edge
+/// may differ.
+#[test]
+fn a_box_casts_a_shadow_of_the_right_shape() {
+    let (lo, hi) = (Vec3::new(-1.0, 1.0, -1.0), Vec3::new(1.0, 2.0, 1.0));
+    let light = Vec3::new(4.0, 8.0, 1.0);
+    let floor = quad("floor", [(-8., 0., -8.), (-8., 0., 8.), (8., 0., 8.), (8., 0., -8.)].map(Vec3::from), 0);
+    let sc = scene(
+        vec![floor, cuboid("box", lo, hi, 1)],
+        vec![
+            Material { base_color: GREY, reflectivity: 0.0 },
+            Material { base_color: [0.1, 0.2, 0.7], reflectivity: 0.0 },
+        ],
+        Vec3::new(-3.0, 9.0, 7.0),
+        Vec3::new(-1.0, 0.0, 0.0),
+        Vec3::Y,
+        Some(light),
+    );
+    let s = settings(120, 90, 0);
+    let (eye, target, up, fov) = sc.camera_at(0.0);
+    let cam = Pinhole::new(eye, target, up, fov, s.width, s.height);
+    let slab = |o: DVec3, d: DVec3, lo: DVec3, hi: DVec3| -> Option<(f64, f64)> {
+        let (a, b) = ((lo - o) / d, (hi - o) / d);
+        let (n, f) = (a.min(b).max_element(), a.max(b).min_element());
+        (n <= f && f > 0.0).then_some((n.max(0.0), f))
+    };
+    let (dlo, dhi) = (lo.as_dvec3(), hi.as_dvec3());
+    for mut b in backends() {
+        let img = render(b.as_mut(), &sc, 0, &s);
+        let (mut shadowed, mut wrong) = (0, 0);
+        for y in 0..s.height {
+            for x in 0..s.width {
+                let r = cam.ray(x, y);
+                let (o, d) = (r.o().as_dvec3(), r.d().as_dvec3());
+                let p = img.linear[(y * s.width + x) as usize];
+                let on_box = slab(o, d, dlo, dhi);
+                let t_floor = -o.y / d.y;
+                let expect_shadow = if on_box.is_some() || t_floor.is_nan() || t_floor <= 0.0 {
+                    continue;
+                } else {
+                    let q = o + d * t_floor;
+                    if q.x.abs() > 8.0 || q.z.abs() > 8.0 {
+                        continue;
+                    }
+                    let l = light.as_dvec3();
+                    match slab(q, l - q, dlo, dhi) {
+                        Some((n, f)) if f - n > 1e-4 && n < 1.0 => true,
+                        Some(_) => continue, // grazes an edge
+                        None => false,
+                    }
+                };
+                // Shadowed floor: only the ambient term.
+                let is_shadow = (p[0] - GREY[0] * AMBIENT).abs() < 1e-5;
+                shadowed += expect_shadow as usize;
+                wrong += (is_shadow != expect_shadow) as usize;
+            }
+        }
+        eprintln!("{}: {shadowed} shadowed floor pixels, {wrong} wrong", b.label());
+        assert!(shadowed > 400, "the shadow is on the floor in view: {shadowed} pixels");
+        assert!(wrong <= 10, "{}: {wrong} floor pixels are wrongly lit or shadowed", b.label());
+    }
+}
+
+/// The skip rules, through ray counts: no light → no shadow rays; non-reflective surfaces → no
+/// reflection rays unless forced, and forcing them changes no pixel; depth 0 → no reflection.
+#[test]
+fn skip_rules_show_in_the_ray_counts() {
+    let mut sc = mirror_scene();
+    sc.materials[0].1.reflectivity = 0.0; // no mirror any more
+    for mut b in backends() {
+        let s = settings(48, 32, 2);
+        let plain = render(b.as_mut(), &sc, 0, &s);
+        let hits = plain.rays_of(WaveKind::Primary) - plain.skips.shadow_facing;
+        assert_eq!(plain.rays_of(WaveKind::Reflection), 0, "nothing reflects");
+        assert_eq!(plain.skips.reflection_not_reflective, s.pixels() as u64);
+        assert_eq!(plain.rays_of(WaveKind::Shadow), hits);
+        let forced = render(b.as_mut(), &sc, 0, &RenderSettings { forced: true, ..s });
+        assert!(forced.rays_of(WaveKind::Reflection) >= s.pixels() as u64, "forced reflection rays");
+        assert_eq!(plain.srgb8(), forced.srgb8(), "forced rays of zero weight change nothing");
+        let mut dark = sc.clone();
+        dark.light = None;
+        let unlit = render(b.as_mut(), &dark, 0, &s);
+        assert_eq!(unlit.rays_of(WaveKind::Shadow), 0);
+        assert_eq!(unlit.skips.shadow_no_light, s.pixels() as u64);
+        assert!(unlit.totals().is_some());
+        let off = render(b.as_mut(), &sc, 0, &RenderSettings { counters: false, ..s });
+        assert!(off.totals().is_none(), "no counters unless asked");
+    }
+}
+
+// ---- Kernel twins ---------------------------------------------------------------------------
+
+/// Compaction keeps the emitted rays in slot order, on random sparse inputs of awkward sizes.
+#[test]
+fn compaction_kernel_matches_its_twin() {
+    let Some(ctx) = common::gpu() else { return };
+    let k = |e: &str| hart::gpu::Kernel::new(&ctx, e, &hart::gpu::shaders::compact(), e, &[]).unwrap();
+    let (scan_blocks, scan_tops, scatter) = (k("scan_blocks"), k("scan_tops"), k("scatter"));
+    let mut rng = Rng::new(5);
+    for (n, density) in [(1usize, 1.0), (255, 0.5), (256, 1.0), (257, 0.3), (70_001, 0.1), (70_001, 0.0)] {
+        let emits: Vec<Emit> = (0..n)
+            .map(|i| {
+                if rng.f32() < density {
+                    let v = rng.f32();
+                    Emit {
+                        ray: Ray::new(Vec3::splat(v), Vec3::X, 0.0, v),
+                        path: Path { weight: [v; 3], pixel: i as u32 },
+                    }
+                } else {
+                    Emit::NONE
+                }
+            })
+            .collect();
+        let blocks = n.div_ceil(256) as u32;
+        let params: [u32; 4] = [n as u32, blocks, 0, 0];
+        use hart::gpu::Binding::*;
+        let u = bytemuck::cast_slice(&params);
+        let e = bytemuck::cast_slice(&emits);
+        let r1 = scan_blocks
+            .run(
+                &ctx,
+                &[Uniform(u), Read(e), ReadWrite(&vec![0u8; n * 4]), ReadWrite(&vec![0u8; blocks as usize * 4])],
+                [blocks, 1, 1],
+            )
+            .unwrap();
+        let r2 = scan_tops
+            .run(
+                &ctx,
+                &[Uniform(u), Unused, Unused, ReadWrite(&r1[1]), Unused, Unused, ReadWrite(&[0u8; 4])],
+                [1, 1, 1],
+            )
+            .unwrap();
+        let r3 = scatter
+            .run(
+                &ctx,
+                &[
+                    Uniform(u),
+                    Read(e),
+                    Read(&r1[0]),
+                    Read(&r2[0]),
+                    ReadWrite(&vec![0u8; n * 32]),
+                    ReadWrite(&vec![0u8; n * 16]),
+                ],
+                [blocks, 1, 1],
+            )
+            .unwrap();
+        let (rays, paths) = compact(&emits);
+        let count = bytemuck::cast_slice::<u8, u32>(&r2[1])[0] as usize;
+        assert_eq!(count, rays.len(), "n {n}");
+        assert_eq!(&bytemuck::cast_slice::<u8, Ray>(&r3[0])[..count], &rays[..], "n {n}");
+        assert_eq!(&bytemuck::cast_slice::<u8, Path>(&r3[1])[..count], &paths[..], "n {n}");
+        assert!(paths.iter().all(|p| p.pixel != NO_PIXEL));
+    }
+}
