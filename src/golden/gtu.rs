@@ -1,5 +1,7 @@
 //! The GTU's twin (paper §3.3): per frame, in leaf order, fetch each triangle's vertices,
-//! compute its `PrimAabb` and `TriAccel`, then refit the tree bottom-up.
+//! compute its `PrimAabb` and `TriAccel`, then refit the tree bottom-up. The interpolation's
+//! twin is `Mesh::positions_at` (`KeySample::lerp`). `shaders/gtu_geometry.wgsl` and
+//! `shaders/gtu_refit.wgsl` compute the same bits (`src/gpu/gtu.rs` is their host).
 
 use crate::bvh::{refit, Bvh};
 use crate::records::{records, PrimAabb, TriAccel};
@@ -16,4 +18,23 @@ pub fn update(bvh: &mut Bvh, tris: &[[Vec3; 3]]) -> (Vec<PrimAabb>, Vec<TriAccel
     let (prims, accs) = geometry(tris, &bvh.perm);
     refit(bvh, &prims);
     (prims, accs)
+}
+
+/// The nodes a refit must visit, level by level (root level first), when only the triangles
+/// with `moved[id]` (scene order) changed: those whose subtree holds one. The others keep their
+/// boxes and SATO bits, which is what skipping static geometry relies on.
+pub fn refit_lists(bvh: &Bvh, moved: &[bool]) -> Vec<Vec<u32>> {
+    let mut dirty = vec![false; bvh.nodes.len()];
+    for range in bvh.levels.iter().rev() {
+        for i in range.clone() {
+            let n = bvh.nodes[i as usize];
+            dirty[i as usize] = if n.is_leaf() {
+                let s = n.link as usize;
+                bvh.perm[s..s + n.count() as usize].iter().any(|&id| moved[id as usize])
+            } else {
+                dirty[n.link as usize] || dirty[n.link as usize + 1]
+            };
+        }
+    }
+    bvh.levels.iter().map(|r| r.clone().filter(|&i| dirty[i as usize]).collect()).collect()
 }

@@ -2,6 +2,7 @@
 //! every GPU unit (and every shader test) runs through.
 
 pub mod canary;
+pub mod gtu;
 mod context;
 mod harness;
 pub mod raygen;
@@ -24,6 +25,8 @@ pub mod shaders {
     pub const COMMON_PATH: &str = include_str!("../../shaders/common_path.wgsl");
     pub const SHADE: &str = include_str!("../../shaders/shade.wgsl");
     pub const COMPACT: &str = include_str!("../../shaders/compact.wgsl");
+    pub const GTU_GEOMETRY: &str = include_str!("../../shaders/gtu_geometry.wgsl");
+    pub const GTU_REFIT: &str = include_str!("../../shaders/gtu_refit.wgsl");
     pub const WAVE_STATS: &str = include_str!("../../shaders/wave_stats.wgsl");
 
     /// WGSL has no includes: a kernel's source is its shared parts followed by its own file.
@@ -49,6 +52,16 @@ pub mod shaders {
     /// Queue compaction.
     pub fn compact() -> String {
         compose(&[COMMON_RAY, COMMON_PATH, COMPACT])
+    }
+
+    /// The GTU's interpolation and record stages.
+    pub fn gtu_geometry() -> String {
+        compose(&[COMMON_RAY, GTU_GEOMETRY])
+    }
+
+    /// The GTU's refit.
+    pub fn gtu_refit() -> String {
+        compose(&[COMMON_RAY, GTU_REFIT])
     }
 
     /// Per-wave counter totals.

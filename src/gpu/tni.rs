@@ -128,7 +128,7 @@ pub struct GpuTree {
     pub(crate) nodes: wgpu::Buffer,
     pub(crate) prims: wgpu::Buffer,
     pub(crate) tris: wgpu::Buffer,
-    layout: AddressLayout,
+    pub(crate) layout: AddressLayout,
     pub bytes: u64,
 }
 

@@ -1,0 +1,134 @@
+// The GTU's geometry stages (paper §3.3): vertex interpolation between two key frames, then, in
+// leaf order, index fetch, vertex fetch and the per-triangle PrimAabb and TriAccel records.
+// Twins: `KeySample::lerp` (src/scene/sample.rs) and `records` (src/records/), the same f32
+// operations in the same order. The records stage reads plain vertex positions, so morph
+// targets and skinning can write them instead of the interpolation.
+//
+// Bit-exactness: GPU compilers may fuse a multiply feeding an add into one FMA (WGSL allows it;
+// llvmpipe does), which changes the rounding. Every such product here goes through `opaque`, an
+// xor with a uniform zero that no compiler can see through, so each is rounded on its own as in
+// Rust. Products that feed only multiplies or comparisons need no guard.
+
+struct GtuParams {
+    // interpolate: first vertex and count of the mesh; records: first leaf slot and count.
+    first: u32,
+    count: u32,
+    // Interpolation weight of the second key frame.
+    w: f32,
+    // Always 0; the host sets it, so `opaque` is not a no-op to the compiler.
+    zero: u32,
+    // records: 1 to write every triangle, 0 to skip triangles of meshes marked unchanged.
+    all: u32,
+    pad0: u32,
+    pad1: u32,
+    pad2: u32,
+}
+
+@group(0) @binding(0) var<uniform> gp: GtuParams;
+// Key frames k0 and k1 of every vertex, and the interpolated positions (x, y, z per vertex).
+@group(0) @binding(1) var<storage, read> key0: array<f32>;
+@group(0) @binding(2) var<storage, read> key1: array<f32>;
+@group(0) @binding(3) var<storage, read_write> positions: array<f32>;
+// Scene-order triangles: three global vertex indices each.
+@group(0) @binding(4) var<storage, read> indices: array<u32>;
+// Leaf order: the scene-order triangle of each slot.
+@group(0) @binding(5) var<storage, read> perm: array<u32>;
+// Per scene-order triangle: 1 when its mesh moved this frame.
+@group(0) @binding(6) var<storage, read> moved: array<u32>;
+@group(0) @binding(7) var<storage, read_write> prims: array<PrimAabb>;
+@group(0) @binding(8) var<storage, read_write> tris: array<TriAccel>;
+
+const DEGENERATE_K: u32 = 3u;
+
+fn opaque(x: f32) -> f32 {
+    return bitcast<f32>(bitcast<u32>(x) ^ gp.zero);
+}
+
+// `a + w (b - a)` per component.
+@compute @workgroup_size(256)
+fn interpolate(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if (gid.x >= gp.count) {
+        return;
+    }
+    let v = gp.first + gid.x;
+    for (var c = 0u; c < 3u; c = c + 1u) {
+        let a = key0[3u * v + c];
+        let b = key1[3u * v + c];
+        positions[3u * v + c] = a + opaque(gp.w * (b - a));
+    }
+}
+
+fn vertex(i: u32) -> vec3<f32> {
+    return vec3<f32>(positions[3u * i], positions[3u * i + 1u], positions[3u * i + 2u]);
+}
+
+fn finite(x: f32) -> bool {
+    // Not NaN and not ±inf: the exponent is not all ones.
+    return (bitcast<u32>(x) & 0x7f800000u) != 0x7f800000u;
+}
+
+@compute @workgroup_size(256)
+fn records(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if (gid.x >= gp.count) {
+        return;
+    }
+    let slot = gp.first + gid.x;
+    let id = perm[slot];
+    if (gp.all == 0u && moved[id] == 0u) {
+        return;
+    }
+    let va = vertex(indices[3u * id]);
+    let vb = vertex(indices[3u * id + 1u]);
+    let vc = vertex(indices[3u * id + 2u]);
+    // PrimAabb::of
+    let lo = min(min(va, vb), vc);
+    let hi = max(max(va, vb), vc);
+    // TriAccel::wald: Wald's b = C − A, c = B − A, N = c × b.
+    let b = vc - va;
+    let c = vb - va;
+    let a = va;
+    let n = vec3<f32>(
+        opaque(c.y * b.z) - opaque(c.z * b.y),
+        opaque(c.z * b.x) - opaque(c.x * b.z),
+        opaque(c.x * b.y) - opaque(c.y * b.x),
+    );
+    let an = abs(n);
+    var k = 2u;
+    if (an.x > an.y) {
+        if (an.x > an.z) {
+            k = 0u;
+        }
+    } else if (an.y > an.z) {
+        k = 1u;
+    }
+    let u = (k + 1u) % 3u;
+    let w = (k + 2u) % 3u;
+    let nk = n[k];
+    var p = PrimAabb(lo.x, lo.y, lo.z, hi.x, hi.y, hi.z, 0.0, 0.0);
+    var t = TriAccel(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, id | (DEGENERATE_K << 30u));
+    if (nk != 0.0 && finite(nk)) {
+        let inv_nk = 1.0 / nk;
+        let n_u = n[u] * inv_nk;
+        let n_v = n[w] * inv_nk;
+        let n_d = a[k] + opaque(n_u * a[u]) + opaque(n_v * a[w]);
+        let r = TriAccel(
+            n_d,
+            b[w] * inv_nk,
+            -b[u] * inv_nk,
+            (opaque(b[u] * a[w]) - opaque(b[w] * a[u])) * inv_nk,
+            -c[w] * inv_nk,
+            c[u] * inv_nk,
+            (opaque(c[w] * a[u]) - opaque(c[u] * a[w])) * inv_nk,
+            id | (k << 30u),
+        );
+        let ok = finite(n_u) && finite(n_v) && finite(r.n_d) && finite(r.b_nu) && finite(r.b_nv) && finite(r.b_d)
+            && finite(r.c_nu) && finite(r.c_nv) && finite(r.c_d);
+        if (ok) {
+            p.n_u = n_u;
+            p.n_v = n_v;
+            t = r;
+        }
+    }
+    prims[slot] = p;
+    tris[slot] = t;
+}

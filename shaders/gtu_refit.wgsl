@@ -1,0 +1,80 @@
+// The GTU's BV refit unit (paper §3.3): bottom-up, one dispatch per tree level from the deepest
+// up, so a level reads only boxes the previous dispatch finished (no ordering between
+// workgroups is needed). Each invocation refits one node of the level's list: a leaf from its
+// primAABBs (consecutive in leaf order), an inner node from its two children, with the SATO bit
+// recomputed. Twin: `bvh::refit` (src/bvh/refit.rs). Prepended on the host: common_ray.wgsl
+// (`PrimAabb`).
+
+const SATO_BIT: u32 = 0x80000000u;
+
+struct RefitParams {
+    // This level's entries in `level_nodes`.
+    first: u32,
+    count: u32,
+    // Always 0 (see `opaque` in gtu_geometry.wgsl).
+    zero: u32,
+    pad0: u32,
+}
+
+// `Node` of src/bvh/node.rs as 8 words: min (3), max (3), link, meta (`info`: `meta` is reserved).
+struct GpuNode {
+    lo_x: f32,
+    lo_y: f32,
+    lo_z: f32,
+    hi_x: f32,
+    hi_y: f32,
+    hi_z: f32,
+    link: u32,
+    info: u32,
+}
+
+@group(0) @binding(0) var<uniform> rp: RefitParams;
+@group(0) @binding(1) var<storage, read_write> nodes: array<GpuNode>;
+@group(0) @binding(2) var<storage, read> prims: array<PrimAabb>;
+// Node indices, level by level (only the levels' nodes that need a refit).
+@group(0) @binding(3) var<storage, read> level_nodes: array<u32>;
+
+fn opaque(x: f32) -> f32 {
+    return bitcast<f32>(bitcast<u32>(x) ^ rp.zero);
+}
+
+// `bvh::half_area`: d0 d1 + d1 d2 + d2 d0.
+fn half_area(n: GpuNode) -> f32 {
+    let d0 = n.hi_x - n.lo_x;
+    let d1 = n.hi_y - n.lo_y;
+    let d2 = n.hi_z - n.lo_z;
+    return opaque(d0 * d1) + opaque(d1 * d2) + opaque(d2 * d0);
+}
+
+@compute @workgroup_size(64)
+fn refit(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if (gid.x >= rp.count) {
+        return;
+    }
+    let i = level_nodes[rp.first + gid.x];
+    var n = nodes[i];
+    let count = n.info & ~SATO_BIT;
+    var lo = vec3<f32>(inf());
+    var hi = vec3<f32>(-inf());
+    if (count > 0u) {
+        for (var j = 0u; j < count; j = j + 1u) {
+            let p = prims[n.link + j];
+            lo = min(lo, prim_lo(p));
+            hi = max(hi, prim_hi(p));
+        }
+    } else {
+        let l = nodes[n.link];
+        let r = nodes[n.link + 1u];
+        // `bvh::sato_bit`: the right child first when its area is larger.
+        n.info = select(0u, SATO_BIT, half_area(r) > half_area(l));
+        lo = min(min(lo, vec3<f32>(l.lo_x, l.lo_y, l.lo_z)), vec3<f32>(r.lo_x, r.lo_y, r.lo_z));
+        hi = max(max(hi, vec3<f32>(l.hi_x, l.hi_y, l.hi_z)), vec3<f32>(r.hi_x, r.hi_y, r.hi_z));
+    }
+    n.lo_x = lo.x;
+    n.lo_y = lo.y;
+    n.lo_z = lo.z;
+    n.hi_x = hi.x;
+    n.hi_y = hi.y;
+    n.hi_z = hi.z;
+    nodes[i] = n;
+}

@@ -1,0 +1,304 @@
+//! The GTU on the GPU (paper §3.3): the host side of `shaders/gtu_geometry.wgsl` and
+//! `shaders/gtu_refit.wgsl`. Per frame: the two key frames each moving mesh needs are uploaded
+//! (only when they change), its vertices interpolated, the records of its triangles recomputed
+//! in leaf order, and the tree refitted level by level, bottom-up, only where something moved.
+//! A new topology (from the builder) is uploaded once and then fully recomputed. The output is a
+//! [`GpuTree`] the T&I unit reads directly; nothing comes back to the host.
+
+use super::tni::GpuTree;
+use super::{shaders, GpuContext, GpuError, Kernel};
+use crate::bvh::{Bvh, Node};
+use crate::golden::gtu::refit_lists;
+use crate::golden::unit::AddressLayout;
+use crate::scene::{KeySample, Scene};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// `GtuParams` in gtu_geometry.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct GtuParams {
+    first: u32,
+    count: u32,
+    w: f32,
+    zero: u32,
+    all: u32,
+    pad: [u32; 3],
+}
+
+/// What one update did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct GtuReport {
+    pub ms: f64,
+    /// Bytes written to the GPU: key frames, topology, flags.
+    pub upload_bytes: u64,
+    /// Meshes interpolated (the others were static, or held a key frame and were copied or left).
+    pub interpolated_meshes: u32,
+    /// Triangles whose records were recomputed.
+    pub records: u32,
+    /// Nodes refitted and levels dispatched.
+    pub nodes_refit: u32,
+    pub levels: u32,
+    /// A new topology was uploaded this frame.
+    pub new_topology: bool,
+}
+
+/// Per mesh: its vertex and triangle ranges, and which keys are on the GPU.
+struct MeshSlot {
+    first_vertex: u32,
+    vertices: u32,
+    first_tri: u32,
+    tris: u32,
+    is_static: bool,
+    /// The key frames in `key0` and `key1`, and the sample the positions were made for.
+    k0: Option<usize>,
+    k1: Option<usize>,
+    sample: Option<KeySample>,
+}
+
+pub struct GpuGtu {
+    interpolate: Kernel,
+    records: Kernel,
+    refit: Kernel,
+    meshes: Vec<MeshSlot>,
+    key0: wgpu::Buffer,
+    key1: wgpu::Buffer,
+    positions: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    moved: wgpu::Buffer,
+    moved_host: Vec<u32>,
+    perm: Option<wgpu::Buffer>,
+    level_nodes: Option<wgpu::Buffer>,
+    /// The levels' ranges in `level_nodes` for the current moved set.
+    level_ranges: Vec<(u32, u32)>,
+    topology: Option<(u64, Arc<Bvh>)>,
+    tree: Option<GpuTree>,
+}
+
+fn buffer(ctx: &GpuContext, label: &str, bytes: u64, usage: wgpu::BufferUsages) -> wgpu::Buffer {
+    ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: bytes.max(16).next_multiple_of(4),
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC | usage,
+        mapped_at_creation: false,
+    })
+}
+
+fn uniform<T: bytemuck::Pod>(ctx: &GpuContext, v: &T) -> wgpu::Buffer {
+    use wgpu::util::DeviceExt;
+    ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("gtu params"),
+        contents: bytemuck::bytes_of(v),
+        usage: wgpu::BufferUsages::UNIFORM,
+    })
+}
+
+impl GpuGtu {
+    /// Allocates the scene's buffers and uploads its indices (global vertex numbers).
+    pub fn new(ctx: &GpuContext, scene: &Scene) -> Result<GpuGtu, GpuError> {
+        let geo = shaders::gtu_geometry();
+        let mut meshes = Vec::new();
+        let mut indices: Vec<u32> = Vec::with_capacity(scene.triangle_count() * 3);
+        let (mut v0, mut t0) = (0u32, 0u32);
+        for m in &scene.meshes {
+            indices.extend(m.indices.iter().flat_map(|t| t.map(|i| i + v0)));
+            meshes.push(MeshSlot {
+                first_vertex: v0,
+                vertices: m.vertex_count() as u32,
+                first_tri: t0,
+                tris: m.triangle_count() as u32,
+                is_static: m.is_static,
+                k0: None,
+                k1: None,
+                sample: None,
+            });
+            v0 += m.vertex_count() as u32;
+            t0 += m.triangle_count() as u32;
+        }
+        let limit = ctx.summary.max_storage_buffer_binding_size;
+        let vbytes = v0 as u64 * 12;
+        if vbytes > limit || indices.len() as u64 * 4 > limit {
+            return Err(GpuError::Validation {
+                what: "gtu".into(),
+                message: format!("{} vertices exceed the adapter's storage binding limit of {} MiB", v0, limit >> 20),
+            });
+        }
+        let none = wgpu::BufferUsages::empty();
+        let ib = buffer(ctx, "indices", indices.len() as u64 * 4, none);
+        ctx.queue.write_buffer(&ib, 0, bytemuck::cast_slice(&indices));
+        Ok(GpuGtu {
+            interpolate: Kernel::new(ctx, "gtu interpolate", &geo, "interpolate", &[])?,
+            records: Kernel::new(ctx, "gtu records", &geo, "records", &[])?,
+            refit: Kernel::new(ctx, "gtu refit", &shaders::gtu_refit(), "refit", &[])?,
+            key0: buffer(ctx, "key frame 0", vbytes, none),
+            key1: buffer(ctx, "key frame 1", vbytes, none),
+            positions: buffer(ctx, "positions", vbytes, none),
+            indices: ib,
+            moved: buffer(ctx, "moved", t0 as u64 * 4, none),
+            moved_host: vec![u32::MAX; t0 as usize],
+            meshes,
+            perm: None,
+            level_nodes: None,
+            level_ranges: Vec::new(),
+            topology: None,
+            tree: None,
+        })
+    }
+
+    /// The tree of the last update.
+    pub fn tree(&self) -> Option<&GpuTree> {
+        self.tree.as_ref()
+    }
+
+    /// Brings the tree to time `t` with topology `bvh` (identified by `id`; a new id is
+    /// uploaded and everything recomputed).
+    pub fn update(&mut self, ctx: &GpuContext, scene: &Scene, t: f32, id: u64, bvh: &Arc<Bvh>) -> Result<GtuReport, GpuError> {
+        let t0 = Instant::now();
+        let mut rep = GtuReport::default();
+        let new_topology = self.topology.as_ref().is_none_or(|(i, _)| *i != id);
+        let dev = &ctx.device;
+        let tri_count = self.moved_host.len();
+        if new_topology {
+            if bvh.perm.len() != tri_count {
+                return Err(GpuError::Validation {
+                    what: "gtu".into(),
+                    message: format!("topology has {} triangles, the scene {tri_count}", bvh.perm.len()),
+                });
+            }
+            let usage = wgpu::BufferUsages::empty();
+            let nodes = buffer(ctx, "nodes", bvh.nodes.len() as u64 * 32, usage);
+            ctx.queue.write_buffer(&nodes, 0, bytemuck::cast_slice::<Node, u8>(&bvh.nodes));
+            let perm = buffer(ctx, "leaf order", tri_count as u64 * 4, usage);
+            ctx.queue.write_buffer(&perm, 0, bytemuck::cast_slice(&bvh.perm));
+            rep.upload_bytes += bvh.nodes.len() as u64 * 32 + tri_count as u64 * 4;
+            let prims = buffer(ctx, "primAABBs", tri_count as u64 * 32, usage);
+            let tris = buffer(ctx, "triAccels", tri_count as u64 * 32, usage);
+            let bytes = (bvh.nodes.len() as u64 + 2 * tri_count as u64) * 32;
+            self.tree = Some(GpuTree { nodes, prims, tris, layout: AddressLayout::new(bvh.nodes.len(), tri_count), bytes });
+            self.perm = Some(perm);
+            self.topology = Some((id, bvh.clone()));
+            rep.new_topology = true;
+        }
+
+        // Key frames and interpolation, mesh by mesh.
+        let mut enc = dev.create_command_encoder(&Default::default());
+        let mut moved_changed = false;
+        let mut keep = Vec::new(); // uniform buffers live until the submit
+        for (mi, m) in self.meshes.iter_mut().enumerate() {
+            let mesh = &scene.meshes[mi];
+            let s = mesh.sample(t);
+            let first = m.sample.is_none();
+            let moved = first || (!m.is_static && m.sample != Some(s));
+            if moved {
+                let vo = m.first_vertex as u64 * 12;
+                let write = |buf: &wgpu::Buffer, k: usize| {
+                    ctx.queue.write_buffer(buf, vo, bytemuck::cast_slice(&mesh.key_frames[k]));
+                };
+                if m.k0 != Some(s.k0) {
+                    write(&self.key0, s.k0);
+                    m.k0 = Some(s.k0);
+                    rep.upload_bytes += m.vertices as u64 * 12;
+                }
+                if s.k0 != s.k1 && m.k1 != Some(s.k1) {
+                    write(&self.key1, s.k1);
+                    m.k1 = Some(s.k1);
+                    rep.upload_bytes += m.vertices as u64 * 12;
+                }
+                if s.k0 == s.k1 {
+                    // Holding a key frame: the positions are the key, copied, not interpolated.
+                    enc.copy_buffer_to_buffer(&self.key0, vo, &self.positions, vo, m.vertices as u64 * 12);
+                } else {
+                    let p = uniform(ctx, &GtuParams { first: m.first_vertex, count: m.vertices, w: s.w, zero: 0, all: 0, pad: [0; 3] });
+                    self.interpolate.encode(
+                        ctx,
+                        &mut enc,
+                        &[(0, &p), (1, &self.key0), (2, &self.key1), (3, &self.positions)],
+                        m.vertices.div_ceil(256),
+                    );
+                    keep.push(p);
+                    rep.interpolated_meshes += 1;
+                }
+                m.sample = Some(s);
+            }
+            let flag = moved as u32;
+            let range = m.first_tri as usize..(m.first_tri + m.tris) as usize;
+            if self.moved_host[range.clone()].iter().any(|&x| x != flag) {
+                self.moved_host[range.clone()].fill(flag);
+                ctx.queue.write_buffer(&self.moved, m.first_tri as u64 * 4, bytemuck::cast_slice(&self.moved_host[range]));
+                rep.upload_bytes += m.tris as u64 * 4;
+                moved_changed = true;
+            }
+        }
+        let (_, bvh) = self.topology.as_ref().expect("set above");
+        let bvh = bvh.clone();
+        if new_topology || moved_changed {
+            let all: Vec<bool> =
+                if new_topology { vec![true; tri_count] } else { self.moved_host.iter().map(|&m| m != 0).collect() };
+            let lists = refit_lists(&bvh, &all);
+            let flat: Vec<u32> = lists.iter().flatten().copied().collect();
+            let buf = buffer(ctx, "refit lists", flat.len() as u64 * 4, wgpu::BufferUsages::empty());
+            ctx.queue.write_buffer(&buf, 0, bytemuck::cast_slice(&flat));
+            rep.upload_bytes += flat.len() as u64 * 4;
+            let mut at = 0u32;
+            self.level_ranges = lists
+                .iter()
+                .map(|l| {
+                    let r = (at, l.len() as u32);
+                    at += l.len() as u32;
+                    r
+                })
+                .collect();
+            self.level_nodes = Some(buf);
+        }
+        let tree = self.tree.as_ref().expect("set above");
+        let moved_tris = self.moved_host.iter().filter(|&&m| m != 0).count() as u32;
+        if new_topology || moved_tris > 0 {
+            let p = uniform(
+                ctx,
+                &GtuParams { first: 0, count: tri_count as u32, w: 0.0, zero: 0, all: new_topology as u32, pad: [0; 3] },
+            );
+            self.records.encode(
+                ctx,
+                &mut enc,
+                &[
+                    (0, &p),
+                    (3, &self.positions),
+                    (4, &self.indices),
+                    (5, self.perm.as_ref().expect("uploaded")),
+                    (6, &self.moved),
+                    (7, &tree.prims),
+                    (8, &tree.tris),
+                ],
+                (tri_count as u32).div_ceil(256),
+            );
+            keep.push(p);
+            rep.records = if new_topology { tri_count as u32 } else { moved_tris };
+            // Bottom-up: the deepest level first.
+            let ln = self.level_nodes.as_ref().expect("made above");
+            for &(first, count) in self.level_ranges.iter().rev() {
+                if count == 0 {
+                    continue;
+                }
+                let p = uniform(ctx, &[first, count, 0u32, 0u32]);
+                self.refit.encode(ctx, &mut enc, &[(0, &p), (1, &tree.nodes), (2, &tree.prims), (3, ln)], count.div_ceil(64));
+                keep.push(p);
+                rep.nodes_refit += count;
+                rep.levels += 1;
+            }
+        }
+        ctx.queue.submit([enc.finish()]);
+        dev.poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| GpuError::Readback { what: "gtu".into(), message: e.to_string() })?;
+        rep.ms = t0.elapsed().as_secs_f64() * 1e3;
+        Ok(rep)
+    }
+
+    /// Reads the tree back (for tests): nodes, primAABBs and triAccels.
+    pub fn read_tree(&self, ctx: &GpuContext) -> Result<(Vec<Node>, Vec<crate::records::PrimAabb>, Vec<crate::records::TriAccel>), GpuError> {
+        use super::tni::read;
+        let t = self.tree.as_ref().ok_or_else(|| GpuError::Validation { what: "gtu".into(), message: "no update yet".into() })?;
+        let n = self.topology.as_ref().map_or(0, |(_, b)| b.nodes.len()) as u64;
+        let m = self.moved_host.len() as u64;
+        Ok((read(ctx, &t.nodes, n * 32)?, read(ctx, &t.prims, m * 32)?, read(ctx, &t.tris, m * 32)?))
+    }
+}
