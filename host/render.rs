@@ -2,16 +2,17 @@
 //! optionally the `--stats` JSON, and ends with a summary table.
 
 use hart::bvh::BuildParams;
-use hart::golden::raygen::Pinhole;
-use hart::golden::shade::{ShadeScene, Skips};
+use hart::frame::{frame_time, FramePlan, Rebuild, Scheduler, SchedulerConfig, FPS};
+use hart::golden::shade::Skips;
 use hart::golden::unit::UnitConfig;
 use hart::golden::TniConfig;
 use hart::gpu::tni::KernelKind;
 use hart::gpu::wavefront::GpuBackend;
 use hart::gpu::GpuContext;
 use hart::render::cpu::CpuBackend;
-use hart::render::frames::{shade_materials, FrameSource, Rebuild, FPS};
-use hart::render::{output, pixel_differences, Backend, FrameImage, FrameInput, RenderSettings, WaveKind};
+use hart::render::{
+    output, pixel_differences, shade_materials, Backend, FrameImage, FrameInput, RenderSettings, WaveKind,
+};
 use hart::scene;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -51,8 +52,14 @@ pub struct Args {
     /// Short-stack entries (0..=16; paper: 8).
     #[arg(long, default_value_t = 8)]
     stack: usize,
-    #[arg(long, value_enum, default_value_t = Rebuild::Sync)]
+    /// When the tree's topology is rebuilt (async: on the builder thread, the newest finished
+    /// topology refitted to each frame).
+    #[arg(long, value_enum, default_value_t = Rebuild::Async)]
     rebuild: Rebuild,
+    /// `--rebuild heuristic`: rebuild when the refitted tree's SAH cost exceeds its cost at build
+    /// time by this ratio.
+    #[arg(long, default_value_t = 1.2)]
+    rebuild_ratio: f64,
     #[arg(long, value_enum, default_value_t = KernelKind::Fast)]
     kernel: KernelKind,
     #[arg(long, value_enum, default_value_t = BackendKind::Auto)]
@@ -96,6 +103,7 @@ struct FrameRow {
     ist: Option<f64>,
     hit_rates: Option<[f64; 3]>,
     ms: [f64; 5],
+    age: u32,
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
@@ -172,12 +180,11 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
 
     let params = BuildParams { parallel: true, ..BuildParams::ratio(kt) };
     let params = BuildParams { prim_aabb: !a.no_prim_aabb, ..params };
-    let mut source = match FrameSource::new(&s, params, a.rebuild) {
-        Ok(f) => f,
-        Err(e) => return Ok(crate::usage_error(e)),
-    };
-    let (materials, tri_material) = shade_materials(&s);
-    let light = s.light.map(|l| (glam::Vec3::from(l.position), l.intensity));
+    if a.rebuild_ratio.is_nan() || a.rebuild_ratio < 1.0 {
+        return Ok(crate::usage_error(format!("--rebuild-ratio {} must be at least 1", a.rebuild_ratio)));
+    }
+    let mut sched = Scheduler::new(SchedulerConfig { policy: a.rebuild, params, heuristic_ratio: a.rebuild_ratio });
+    let tables = shade_materials(&s);
 
     eprintln!(
         "hart render: {} ({} triangles), {}x{}, depth {}, {} frames, kernel {:?}, on {}",
@@ -198,12 +205,14 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let t_all = Instant::now();
     for f in 0..a.frames {
         let t0 = Instant::now();
-        let pf = source.frame(f);
-        let (eye, target, up, fov) = s.camera_at(pf.time);
-        let input = FrameInput {
-            shade: ShadeScene { tree: pf.tree(), tri_material: &tri_material, materials: &materials, light },
-            cam: Pinhole::new(eye, target, up, fov, a.width, a.height),
-        };
+        let time = frame_time(f);
+        let tris = s.triangles_at(time);
+        let signature: Vec<_> = s.meshes.iter().map(|m| m.sample(time)).collect();
+        let plan = sched.frame(f, &tris, &signature);
+        for m in &plan.messages {
+            pb.println(format!("hart: {m}"));
+        }
+        let input = FrameInput::new(&s, time, &tris, &plan.topology, &tables, a.width, a.height);
         let img = backend.render(&input, &settings)?;
         if let Some(o) = other.as_mut() {
             let alt = o.render(&input, &settings)?;
@@ -215,7 +224,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         }
         let frame_ms = t0.elapsed().as_secs_f64() * 1e3;
         skips.merge(&img.skips);
-        rows.push(frame_row(f, &pf, &img, frame_ms, diffs.last().copied()));
+        rows.push(frame_row(f, time, &plan, &img, frame_ms, diffs.last().copied()));
         pb.set_message(format!("{:.0} ms", frame_ms));
         pb.inc(1);
     }
@@ -245,6 +254,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
                 "prim_aabb": !a.no_prim_aabb,
                 "stack": a.stack,
                 "rebuild": a.rebuild,
+                "rebuild_ratio": a.rebuild_ratio,
                 "kernel": a.kernel,
                 "backend": backend.label(),
                 "force_reflection": a.force_reflection,
@@ -284,7 +294,8 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
 
 fn frame_row(
     f: u32,
-    pf: &hart::render::frames::PreparedFrame,
+    time: f32,
+    plan: &FramePlan,
     img: &FrameImage,
     frame_ms: f64,
     diff: Option<(usize, u8)>,
@@ -294,10 +305,10 @@ fn frame_row(
     let trv = totals.map(|t| t.trv_per_ray());
     let ist = totals.map(|t| t.ist_per_ray());
     let hit_rates = caches.map(|c| [c.trv_l1.hit_rate(), c.trv_l2.hit_rate(), c.ist_l1.hit_rate()]);
-    let ms = [pf.rebuild_ms, pf.gtu_ms, img.trace_ms, img.shade_ms, frame_ms];
+    let ms = [plan.rebuild_ms, img.gtu.ms, img.trace_ms, img.shade_ms, frame_ms];
     let json = serde_json::json!({
         "frame": f,
-        "time_s": pf.time,
+        "time_s": time,
         "rays": img.rays(),
         "primary_rays": img.rays_of(WaveKind::Primary),
         "shadow_rays": img.rays_of(WaveKind::Shadow),
@@ -310,10 +321,17 @@ fn frame_row(
         "reuse_hits": caches.map(|c| c.reuse_hits),
         "l2_bank_conflicts": caches.map(|c| c.l2_conflicts),
         "memory_bytes": caches.map(|c| c.memory_bytes(64)),
-        "bvh_age_frames": pf.bvh_age_frames,
-        "bvh_nodes": pf.bvh.node_count(),
-        "rebuild_ms": pf.rebuild_ms,
-        "gtu_ms": pf.gtu_ms,
+        "bvh_age_frames": plan.bvh_age_frames,
+        "bvh_nodes": plan.topology.bvh.node_count(),
+        "bvh_levels": plan.topology.bvh.levels.len(),
+        "rebuilt": plan.rebuilt,
+        "rebuild_scheduled": plan.scheduled,
+        "sah_ratio": plan.sah_ratio,
+        "messages": plan.messages,
+        "rebuild_ms": plan.rebuild_ms,
+        "gtu_ms": img.gtu.ms,
+        "gtu": img.gtu,
+        "upload_bytes": img.gtu.upload_bytes,
         "trace_ms": img.trace_ms,
         "shade_ms": img.shade_ms,
         "frame_ms": frame_ms,
@@ -322,7 +340,7 @@ fn frame_row(
         "cross_check_pixels_differing": diff.map(|d| d.0),
         "cross_check_max_channel_difference": diff.map(|d| d.1),
     });
-    FrameRow { json, rays: img.rays(), trv, ist, hit_rates, ms }
+    FrameRow { json, rays: img.rays(), trv, ist, hit_rates, ms, age: plan.bvh_age_frames }
 }
 
 fn print_summary(rows: &[FrameRow], skips: &Skips, frames: u32, wall_s: f64, emulate: bool, diffs: &[(usize, u8)]) {
@@ -331,17 +349,29 @@ fn print_summary(rows: &[FrameRow], skips: &Skips, frames: u32, wall_s: f64, emu
     if emulate {
         print!(" {:>6} {:>6} {:>6}", "L1", "L2", "IST");
     }
-    println!(" {:>9} {:>8} {:>9} {:>9} {:>9} {:>7}", "rebuild", "gtu", "trace", "shade", "frame ms", "fps");
-    let line = |label: String, rays: f64, trv: Option<f64>, ist: Option<f64>, hr: Option<[f64; 3]>, ms: [f64; 5]| {
-        print!("{label:>5} {rays:>10.0} {:>8} {:>8}", opt(trv, 2), opt(ist, 2));
-        if emulate {
-            let h = |i: usize| hr.map_or("-".into(), |h| format!("{:.1}%", h[i] * 100.0));
-            print!(" {:>6} {:>6} {:>6}", h(0), h(1), h(2));
-        }
-        println!(" {:>9.1} {:>8.1} {:>9.1} {:>9.1} {:>9.1} {:>7.2}", ms[0], ms[1], ms[2], ms[3], ms[4], 1e3 / ms[4]);
-    };
+    println!(
+        " {:>5} {:>9} {:>8} {:>9} {:>9} {:>9} {:>7}",
+        "age", "rebuild", "gtu", "trace", "shade", "frame ms", "fps"
+    );
+    let line =
+        |label: String, rays: f64, trv: Option<f64>, ist: Option<f64>, hr: Option<[f64; 3]>, ms: [f64; 5], age: f64| {
+            print!("{label:>5} {rays:>10.0} {:>8} {:>8}", opt(trv, 2), opt(ist, 2));
+            if emulate {
+                let h = |i: usize| hr.map_or("-".into(), |h| format!("{:.1}%", h[i] * 100.0));
+                print!(" {:>6} {:>6} {:>6}", h(0), h(1), h(2));
+            }
+            println!(
+                " {age:>5.1} {:>9.1} {:>8.1} {:>9.1} {:>9.1} {:>9.1} {:>7.2}",
+                ms[0],
+                ms[1],
+                ms[2],
+                ms[3],
+                ms[4],
+                1e3 / ms[4]
+            );
+        };
     for (i, r) in rows.iter().enumerate() {
-        line(i.to_string(), r.rays as f64, r.trv, r.ist, r.hit_rates, r.ms);
+        line(i.to_string(), r.rays as f64, r.trv, r.ist, r.hit_rates, r.ms, r.age as f64);
     }
     let n = rows.len() as f64;
     let mean_ms = std::array::from_fn(|i| rows.iter().map(|r| r.ms[i]).sum::<f64>() / n);
@@ -358,6 +388,7 @@ fn print_summary(rows: &[FrameRow], skips: &Skips, frames: u32, wall_s: f64, emu
         mean(&|r| r.ist),
         hr,
         mean_ms,
+        rows.iter().map(|r| r.age as f64).sum::<f64>() / n,
     );
     println!(
         "{frames} frames in {wall_s:.1} s. Skipped: {} shadow rays facing away from the light, {} without a light, \

@@ -8,6 +8,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod bvh;
+pub mod frame;
 pub mod golden;
 pub mod gpu;
 pub mod records;

@@ -229,7 +229,7 @@ fn render_rejects_bad_requests_with_code_2() {
         (vec!["--depth", "9"], "depth"),
         (vec!["--kt-ki", "zero"], "kt-ki"),
         (vec!["--frames", "0"], "frames"),
-        (vec!["--rebuild", "async"], "async"),
+        (vec!["--rebuild", "heuristic", "--rebuild-ratio", "0.5"], "rebuild-ratio"),
         (vec!["--out", blocked.to_str().unwrap()], "output folder"),
     ] {
         let mut all = vec!["render", "--backend", "cpu"];

@@ -6,15 +6,15 @@ mod common;
 
 use glam::{DVec3, Vec3};
 use hart::bvh::BuildParams;
+use hart::frame::{frame_time, Rebuild, Scheduler, SchedulerConfig};
 use hart::golden::raygen::Pinhole;
-use hart::golden::shade::{compact, Emit, Path, ShadeScene, AMBIENT, NO_PIXEL};
+use hart::golden::shade::{compact, Emit, Path, AMBIENT, NO_PIXEL};
 use hart::golden::unit::UnitConfig;
 use hart::golden::{Ray, TniConfig};
 use hart::gpu::tni::KernelKind;
 use hart::gpu::wavefront::GpuBackend;
 use hart::render::cpu::CpuBackend;
-use hart::render::frames::{shade_materials, FrameSource, Rebuild};
-use hart::render::{pixel_differences, Backend, FrameImage, FrameInput, RenderSettings, WaveKind};
+use hart::render::{pixel_differences, shade_materials, Backend, FrameImage, FrameInput, RenderSettings, WaveKind};
 use hart::scene::{rng::Rng, Camera, Material, Mesh, PointLight, Scene};
 
 fn settings(w: u32, h: u32, depth: u32) -> RenderSettings {
@@ -30,21 +30,15 @@ fn settings(w: u32, h: u32, depth: u32) -> RenderSettings {
     }
 }
 
-/// Renders frame `f` of `scene` on `backend`.
+/// Renders frame `f` of `scene` on `backend`, with a tree built for that frame.
 fn render(backend: &mut dyn Backend, scene: &Scene, f: u32, s: &RenderSettings) -> FrameImage {
-    let mut src = FrameSource::new(scene, BuildParams::default(), Rebuild::Sync).unwrap();
-    let pf = src.frame(f);
-    let (materials, tri_material) = shade_materials(scene);
-    let (eye, target, up, fov) = scene.camera_at(pf.time);
-    let input = FrameInput {
-        shade: ShadeScene {
-            tree: pf.tree(),
-            tri_material: &tri_material,
-            materials: &materials,
-            light: scene.light.map(|l| (Vec3::from(l.position), l.intensity)),
-        },
-        cam: Pinhole::new(eye, target, up, fov, s.width, s.height),
-    };
+    let cfg = SchedulerConfig { policy: Rebuild::Sync, params: BuildParams::default(), heuristic_ratio: 1.2 };
+    let time = frame_time(f);
+    let tris = scene.triangles_at(time);
+    let sig: Vec<_> = scene.meshes.iter().map(|m| m.sample(time)).collect();
+    let plan = Scheduler::new(cfg).frame(f, &tris, &sig);
+    let tables = shade_materials(scene);
+    let input = FrameInput::new(scene, time, &tris, &plan.topology, &tables, s.width, s.height);
     backend.render(&input, s).unwrap()
 }
 

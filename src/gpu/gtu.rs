@@ -56,6 +56,9 @@ struct MeshSlot {
     sample: Option<KeySample>,
 }
 
+/// A tree read back: nodes, primAABBs and triAccels.
+pub type HostTree = (Vec<Node>, Vec<crate::records::PrimAabb>, Vec<crate::records::TriAccel>);
+
 pub struct GpuGtu {
     interpolate: Kernel,
     records: Kernel,
@@ -152,7 +155,14 @@ impl GpuGtu {
 
     /// Brings the tree to time `t` with topology `bvh` (identified by `id`; a new id is
     /// uploaded and everything recomputed).
-    pub fn update(&mut self, ctx: &GpuContext, scene: &Scene, t: f32, id: u64, bvh: &Arc<Bvh>) -> Result<GtuReport, GpuError> {
+    pub fn update(
+        &mut self,
+        ctx: &GpuContext,
+        scene: &Scene,
+        t: f32,
+        id: u64,
+        bvh: &Arc<Bvh>,
+    ) -> Result<GtuReport, GpuError> {
         let t0 = Instant::now();
         let mut rep = GtuReport::default();
         let new_topology = self.topology.as_ref().is_none_or(|(i, _)| *i != id);
@@ -174,7 +184,8 @@ impl GpuGtu {
             let prims = buffer(ctx, "primAABBs", tri_count as u64 * 32, usage);
             let tris = buffer(ctx, "triAccels", tri_count as u64 * 32, usage);
             let bytes = (bvh.nodes.len() as u64 + 2 * tri_count as u64) * 32;
-            self.tree = Some(GpuTree { nodes, prims, tris, layout: AddressLayout::new(bvh.nodes.len(), tri_count), bytes });
+            self.tree =
+                Some(GpuTree { nodes, prims, tris, layout: AddressLayout::new(bvh.nodes.len(), tri_count), bytes });
             self.perm = Some(perm);
             self.topology = Some((id, bvh.clone()));
             rep.new_topology = true;
@@ -208,7 +219,10 @@ impl GpuGtu {
                     // Holding a key frame: the positions are the key, copied, not interpolated.
                     enc.copy_buffer_to_buffer(&self.key0, vo, &self.positions, vo, m.vertices as u64 * 12);
                 } else {
-                    let p = uniform(ctx, &GtuParams { first: m.first_vertex, count: m.vertices, w: s.w, zero: 0, all: 0, pad: [0; 3] });
+                    let p = uniform(
+                        ctx,
+                        &GtuParams { first: m.first_vertex, count: m.vertices, w: s.w, zero: 0, all: 0, pad: [0; 3] },
+                    );
                     self.interpolate.encode(
                         ctx,
                         &mut enc,
@@ -224,7 +238,11 @@ impl GpuGtu {
             let range = m.first_tri as usize..(m.first_tri + m.tris) as usize;
             if self.moved_host[range.clone()].iter().any(|&x| x != flag) {
                 self.moved_host[range.clone()].fill(flag);
-                ctx.queue.write_buffer(&self.moved, m.first_tri as u64 * 4, bytemuck::cast_slice(&self.moved_host[range]));
+                ctx.queue.write_buffer(
+                    &self.moved,
+                    m.first_tri as u64 * 4,
+                    bytemuck::cast_slice(&self.moved_host[range]),
+                );
                 rep.upload_bytes += m.tris as u64 * 4;
                 moved_changed = true;
             }
@@ -255,7 +273,14 @@ impl GpuGtu {
         if new_topology || moved_tris > 0 {
             let p = uniform(
                 ctx,
-                &GtuParams { first: 0, count: tri_count as u32, w: 0.0, zero: 0, all: new_topology as u32, pad: [0; 3] },
+                &GtuParams {
+                    first: 0,
+                    count: tri_count as u32,
+                    w: 0.0,
+                    zero: 0,
+                    all: new_topology as u32,
+                    pad: [0; 3],
+                },
             );
             self.records.encode(
                 ctx,
@@ -280,7 +305,12 @@ impl GpuGtu {
                     continue;
                 }
                 let p = uniform(ctx, &[first, count, 0u32, 0u32]);
-                self.refit.encode(ctx, &mut enc, &[(0, &p), (1, &tree.nodes), (2, &tree.prims), (3, ln)], count.div_ceil(64));
+                self.refit.encode(
+                    ctx,
+                    &mut enc,
+                    &[(0, &p), (1, &tree.nodes), (2, &tree.prims), (3, ln)],
+                    count.div_ceil(64),
+                );
                 keep.push(p);
                 rep.nodes_refit += count;
                 rep.levels += 1;
@@ -294,9 +324,12 @@ impl GpuGtu {
     }
 
     /// Reads the tree back (for tests): nodes, primAABBs and triAccels.
-    pub fn read_tree(&self, ctx: &GpuContext) -> Result<(Vec<Node>, Vec<crate::records::PrimAabb>, Vec<crate::records::TriAccel>), GpuError> {
+    pub fn read_tree(&self, ctx: &GpuContext) -> Result<HostTree, GpuError> {
         use super::tni::read;
-        let t = self.tree.as_ref().ok_or_else(|| GpuError::Validation { what: "gtu".into(), message: "no update yet".into() })?;
+        let t = self
+            .tree
+            .as_ref()
+            .ok_or_else(|| GpuError::Validation { what: "gtu".into(), message: "no update yet".into() })?;
         let n = self.topology.as_ref().map_or(0, |(_, b)| b.nodes.len()) as u64;
         let m = self.moved_host.len() as u64;
         Ok((read(ctx, &t.nodes, n * 32)?, read(ctx, &t.prims, m * 32)?, read(ctx, &t.tris, m * 32)?))

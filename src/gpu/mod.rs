@@ -2,8 +2,8 @@
 //! every GPU unit (and every shader test) runs through.
 
 pub mod canary;
-pub mod gtu;
 mod context;
+pub mod gtu;
 mod harness;
 pub mod raygen;
 pub mod tni;

@@ -4,12 +4,13 @@
 //! (compact.wgsl) → trace the shadow queue → add the unshadowed light. Only the queue lengths
 //! (4 bytes each), the counter partials and the final image come back to the host.
 
+use super::gtu::GpuGtu;
 use super::tni::{hit_buffer, read, GpuTree, Tni};
 use super::{shaders, GpuContext, GpuError, Kernel};
 use crate::golden::shade::{Emit, Path, ShadeMaterial, Skips};
 use crate::golden::wavefront::WaveStats;
 use crate::golden::{Ray, RayKind};
-use crate::render::{Backend, FrameImage, FrameInput, RenderSettings, WaveKind, WaveReport};
+use crate::render::{Backend, FrameImage, FrameInput, GtuStats, RenderSettings, WaveKind, WaveReport};
 use std::time::Instant;
 use wgpu::util::DeviceExt;
 
@@ -83,6 +84,8 @@ pub struct GpuBackend {
     wave_stats: Kernel,
     queues: Option<Queues>,
     materials: Option<Materials>,
+    /// The GTU of the scene being rendered (keyed by the scene's address and size).
+    gtu: Option<((usize, usize), GpuGtu)>,
 }
 
 fn storage(ctx: &GpuContext, label: &str, bytes: u64) -> wgpu::Buffer {
@@ -121,6 +124,7 @@ impl GpuBackend {
             tni,
             queues: None,
             materials: None,
+            gtu: None,
         })
     }
 
@@ -253,15 +257,34 @@ impl GpuBackend {
             });
         }
         let scope = self.ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        self.materials(f.shade.materials, f.shade.tri_material);
+        self.materials(f.materials, f.tri_material);
         self.queues(pixels as u32);
-        let tree: GpuTree = self.tni.upload(&self.ctx, &f.shade.tree)?;
+        let key = (f.scene as *const _ as usize, f.scene.triangle_count());
+        if self.gtu.as_ref().is_none_or(|(k, _)| *k != key) {
+            self.gtu = Some((key, GpuGtu::new(&self.ctx, f.scene)?));
+        }
+        let (_, mut gtu) = self.gtu.take().expect("made above");
+        let rep = gtu.update(&self.ctx, f.scene, f.time, f.topology.id, &f.topology.bvh);
+        let gtu_stats = rep.map(|r| GtuStats {
+            ms: r.ms,
+            upload_bytes: r.upload_bytes,
+            records: r.records,
+            nodes_refit: r.nodes_refit,
+            levels: r.levels,
+        });
         // Taken out of `self` for the frame, so the kernels can be borrowed beside them.
         let q = self.queues.take().expect("made above");
         let m = self.materials.take().expect("made above");
-        let r = self.waves(f, s, &q, &m, &tree, t0);
+        let r = gtu_stats.and_then(|g| {
+            let tree = gtu.tree().expect("an update makes the tree");
+            let mut img = self.waves(f, s, &q, &m, tree, Instant::now())?;
+            img.gtu = g;
+            Ok(img)
+        });
+        self.gtu = Some((key, gtu));
         self.queues = Some(q);
         self.materials = Some(m);
+        let _ = t0;
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(GpuError::Validation { what: "wavefront".into(), message: e.to_string() });
         }
@@ -299,7 +322,7 @@ impl GpuBackend {
         let mut waves = Vec::new();
         let mut trace_ms = 0.0;
         let (mut cur, mut count) = (0usize, n);
-        let (light, intensity) = f.shade.light.map_or(([0.0; 3], 0.0), |(p, i)| (p.to_array(), i));
+        let (light, intensity) = f.light.map_or(([0.0; 3], 0.0), |(p, i)| (p.to_array(), i));
         for bounce in 0..=s.depth {
             let last = bounce == s.depth;
             let w = self.tni.trace_wave(
@@ -323,7 +346,7 @@ impl GpuBackend {
                 light,
                 intensity,
                 ray_count: count,
-                has_light: f.shade.light.is_some() as u32,
+                has_light: f.light.is_some() as u32,
                 last: last as u32,
                 forced: s.forced as u32,
                 primary: (bounce == 0) as u32,
@@ -404,7 +427,16 @@ impl GpuBackend {
             reflection_depth: k[4] as u64,
         };
         let total = t0.elapsed().as_secs_f64() * 1e3;
-        Ok(FrameImage { width: s.width, height: s.height, linear, waves, skips, trace_ms, shade_ms: total - trace_ms })
+        Ok(FrameImage {
+            width: s.width,
+            height: s.height,
+            linear,
+            waves,
+            skips,
+            gtu: GtuStats::default(),
+            trace_ms,
+            shade_ms: total - trace_ms,
+        })
     }
 }
 

@@ -1,8 +1,11 @@
 //! The CPU backend: the golden model's wavefront on all threads. It is the specification of the
 //! GPU backend (`gpu::wavefront`): the same waves, queues in the same order, the same shading.
 
-use super::{Backend, FrameImage, FrameInput, RenderSettings, WaveKind, WaveReport};
-use crate::golden::shade::{compact, count_skips, shade_hit, shade_shadow, Path, ShadeRules, Shaded, Skips};
+use super::{Backend, FrameImage, FrameInput, GtuStats, RenderSettings, WaveKind, WaveReport};
+use crate::golden::gtu;
+use crate::golden::shade::{
+    compact, count_skips, shade_hit, shade_shadow, Path, ShadeRules, ShadeScene, Shaded, Skips,
+};
 use crate::golden::unit::{emulate, UnitReport};
 use crate::golden::wavefront::{trace_wave, WaveStats};
 use crate::golden::{Hit, Ray, RayKind, RayStats};
@@ -16,14 +19,14 @@ pub struct CpuBackend;
 fn trace(
     rays: &[Ray],
     kind: RayKind,
-    f: &FrameInput,
+    f: &ShadeScene,
     s: &RenderSettings,
 ) -> (Vec<(Option<Hit>, RayStats)>, Option<UnitReport>) {
     if s.kernel == KernelKind::Emulate {
-        let (r, rep) = emulate(rays, kind, &f.shade.tree, &s.tni, &s.unit);
+        let (r, rep) = emulate(rays, kind, &f.tree, &s.tni, &s.unit);
         (r, Some(rep))
     } else {
-        (trace_wave(rays, kind, &f.shade.tree, &s.tni), None)
+        (trace_wave(rays, kind, &f.tree, &s.tni), None)
     }
 }
 
@@ -50,9 +53,26 @@ impl Backend for CpuBackend {
         format!("cpu (golden model, {} threads)", rayon::current_num_threads())
     }
 
-    fn render(&mut self, f: &FrameInput, s: &RenderSettings) -> anyhow::Result<FrameImage> {
+    fn render(&mut self, input: &FrameInput, s: &RenderSettings) -> anyhow::Result<FrameImage> {
+        // The GTU's twin: records in leaf order and the refit of the frame's topology.
+        let tg = Instant::now();
+        let mut bvh = (*input.topology.bvh).clone();
+        let (prims, accs) = gtu::update(&mut bvh, input.tris);
+        let gtu = GtuStats {
+            ms: tg.elapsed().as_secs_f64() * 1e3,
+            records: prims.len() as u32,
+            nodes_refit: bvh.node_count() as u32,
+            levels: bvh.levels.len() as u32,
+            upload_bytes: 0,
+        };
+        let f = &ShadeScene {
+            tree: crate::golden::Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs },
+            tri_material: input.tri_material,
+            materials: input.materials,
+            light: input.light,
+        };
         let t0 = Instant::now();
-        let mut rays = f.cam.rays();
+        let mut rays = input.cam.rays();
         let mut paths: Vec<Path> = (0..rays.len() as u32).map(|i| Path { weight: [1.0; 3], pixel: i }).collect();
         let mut image = vec![[0.0f32; 4]; rays.len()];
         let mut waves = Vec::new();
@@ -73,12 +93,8 @@ impl Backend for CpuBackend {
             let kind = if bounce == 0 { WaveKind::Primary } else { WaveKind::Reflection };
             waves.push(report(kind, bounce, &res, caches, s, ms));
             let rules = ShadeRules { last, forced: s.forced };
-            let shaded: Vec<Shaded> = rays
-                .par_iter()
-                .zip(&res)
-                .zip(&paths)
-                .map(|((r, (h, _)), p)| shade_hit(r, *h, *p, &f.shade, rules))
-                .collect();
+            let shaded: Vec<Shaded> =
+                rays.par_iter().zip(&res).zip(&paths).map(|((r, (h, _)), p)| shade_hit(r, *h, *p, f, rules)).collect();
             for (sh, p) in shaded.iter().zip(&paths) {
                 add(&mut image, p.pixel, sh.add);
                 count_skips(&mut skips, sh.skips);
@@ -108,6 +124,7 @@ impl Backend for CpuBackend {
             linear: image,
             waves,
             skips,
+            gtu,
             trace_ms,
             shade_ms: total - trace_ms,
         })

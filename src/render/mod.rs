@@ -1,21 +1,23 @@
 //! The Whitted renderer on the emulator (paper §4.1, DESIGN §1): per frame, a wavefront of
 //! generate → trace → shade → compact → trace → …, each T&I wave one ray type. A [`Backend`]
 //! renders one frame; the CPU backend ([`cpu::CpuBackend`], the golden model on all threads)
-//! and the GPU backend (`gpu::wavefront::GpuBackend`, the kernels) do the same waves with the
-//! same arithmetic in the same order, so their images agree except where a GPU's fused
-//! multiply-adds move a hit by an ulp. [`frames`] prepares each frame's tree; [`output`] writes
-//! PNGs and the `--stats` JSON.
+//! and the GPU backend (`gpu::wavefront::GpuBackend`, the kernels) run the GTU on the frame's
+//! topology and then do the same waves with the same arithmetic in the same order, so their
+//! images agree except where a GPU's fused multiply-adds move a hit by an ulp. The scheduler
+//! (`crate::frame`) chooses each frame's topology; [`output`] writes PNGs and the `--stats` JSON.
 
 pub mod cpu;
-pub mod frames;
 pub mod output;
 
+use crate::frame::Topology;
 use crate::golden::raygen::Pinhole;
-use crate::golden::shade::{ShadeScene, Skips};
+use crate::golden::shade::{ShadeMaterial, Skips};
 use crate::golden::unit::{UnitConfig, UnitReport};
 use crate::golden::wavefront::WaveStats;
 use crate::golden::TniConfig;
 use crate::gpu::tni::KernelKind;
+use crate::scene::Scene;
+use glam::Vec3;
 
 /// The deepest recursion `hart render` accepts.
 pub const MAX_DEPTH: u32 = 8;
@@ -93,6 +95,8 @@ pub struct FrameImage {
     pub linear: Vec<[f32; 4]>,
     pub waves: Vec<WaveReport>,
     pub skips: Skips,
+    /// The GTU's update of the frame's tree.
+    pub gtu: GtuStats,
     /// Time in T&I waves, and in ray generation, shading and compaction.
     pub trace_ms: f64,
     pub shade_ms: f64,
@@ -137,11 +141,65 @@ impl FrameImage {
     }
 }
 
+/// What the GTU did for a frame (DESIGN §1; `gpu::gtu::GtuReport` on the GPU).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct GtuStats {
+    pub ms: f64,
+    pub upload_bytes: u64,
+    pub records: u32,
+    pub nodes_refit: u32,
+    pub levels: u32,
+}
+
 /// What a backend needs to render one frame.
 #[derive(Clone, Copy)]
 pub struct FrameInput<'a> {
-    pub shade: ShadeScene<'a>,
+    pub scene: &'a Scene,
+    pub time: f32,
+    /// The frame's triangles in scene order (the CPU's snapshot).
+    pub tris: &'a [[Vec3; 3]],
+    /// The topology to refit and trace.
+    pub topology: &'a Topology,
+    pub materials: &'a [ShadeMaterial],
+    /// Material of each triangle, scene order.
+    pub tri_material: &'a [u32],
+    pub light: Option<(Vec3, f32)>,
     pub cam: Pinhole,
+}
+
+impl<'a> FrameInput<'a> {
+    /// The frame of `scene` at `time` on `topology`, seen by its camera at `w`×`h`.
+    pub fn new(
+        scene: &'a Scene,
+        time: f32,
+        tris: &'a [[Vec3; 3]],
+        topology: &'a Topology,
+        tables: &'a (Vec<ShadeMaterial>, Vec<u32>),
+        w: u32,
+        h: u32,
+    ) -> Self {
+        let (eye, target, up, fov) = scene.camera_at(time);
+        FrameInput {
+            scene,
+            time,
+            tris,
+            topology,
+            materials: &tables.0,
+            tri_material: &tables.1,
+            light: scene.light.map(|l| (Vec3::from(l.position), l.intensity)),
+            cam: Pinhole::new(eye, target, up, fov, w, h),
+        }
+    }
+}
+
+/// The scene's materials as the shader reads them, and each triangle's material.
+pub fn shade_materials(scene: &Scene) -> (Vec<ShadeMaterial>, Vec<u32>) {
+    let mats = scene
+        .materials
+        .iter()
+        .map(|(_, m)| ShadeMaterial { base: m.base_color, reflectivity: m.reflectivity })
+        .collect();
+    (mats, scene.triangle_materials())
 }
 
 /// Renders frames.
