@@ -29,7 +29,9 @@ struct GtuParams {
 /// What one update did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct GtuReport {
+    /// The whole update, and the refit part of it.
     pub ms: f64,
+    pub refit_ms: f64,
     /// Bytes written to the GPU: key frames, topology, flags.
     pub upload_bytes: u64,
     /// Meshes interpolated (the others were static, or held a key frame and were copied or left).
@@ -269,6 +271,7 @@ impl GpuGtu {
             self.level_nodes = Some(buf);
         }
         let tree = self.tree.as_ref().expect("set above");
+        let mut refit_start = None;
         let moved_tris = self.moved_host.iter().filter(|&&m| m != 0).count() as u32;
         if new_topology || moved_tris > 0 {
             let p = uniform(
@@ -298,6 +301,12 @@ impl GpuGtu {
             );
             keep.push(p);
             rep.records = if new_topology { tri_count as u32 } else { moved_tris };
+            // The geometry stages end here, so the refit can be timed on its own.
+            let enc_done = std::mem::replace(&mut enc, dev.create_command_encoder(&Default::default()));
+            ctx.queue.submit([enc_done.finish()]);
+            dev.poll(wgpu::PollType::wait_indefinitely())
+                .map_err(|e| GpuError::Readback { what: "gtu".into(), message: e.to_string() })?;
+            refit_start = Some(Instant::now());
             // Bottom-up: the deepest level first.
             let ln = self.level_nodes.as_ref().expect("made above");
             for &(first, count) in self.level_ranges.iter().rev() {
@@ -320,6 +329,7 @@ impl GpuGtu {
         dev.poll(wgpu::PollType::wait_indefinitely())
             .map_err(|e| GpuError::Readback { what: "gtu".into(), message: e.to_string() })?;
         rep.ms = t0.elapsed().as_secs_f64() * 1e3;
+        rep.refit_ms = refit_start.map_or(0.0, |s| s.elapsed().as_secs_f64() * 1e3);
         Ok(rep)
     }
 

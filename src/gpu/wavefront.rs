@@ -267,6 +267,7 @@ impl GpuBackend {
         let rep = gtu.update(&self.ctx, f.scene, f.time, f.topology.id, &f.topology.bvh);
         let gtu_stats = rep.map(|r| GtuStats {
             ms: r.ms,
+            refit_ms: r.refit_ms,
             upload_bytes: r.upload_bytes,
             records: r.records,
             nodes_refit: r.nodes_refit,

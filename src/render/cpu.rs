@@ -57,9 +57,12 @@ impl Backend for CpuBackend {
         // The GTU's twin: records in leaf order and the refit of the frame's topology.
         let tg = Instant::now();
         let mut bvh = (*input.topology.bvh).clone();
-        let (prims, accs) = gtu::update(&mut bvh, input.tris);
+        let (prims, accs) = gtu::geometry(input.tris, &bvh.perm);
+        let tr = Instant::now();
+        crate::bvh::refit(&mut bvh, &prims);
         let gtu = GtuStats {
             ms: tg.elapsed().as_secs_f64() * 1e3,
+            refit_ms: tr.elapsed().as_secs_f64() * 1e3,
             records: prims.len() as u32,
             nodes_refit: bvh.node_count() as u32,
             levels: bvh.levels.len() as u32,

@@ -145,6 +145,7 @@ impl FrameImage {
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct GtuStats {
     pub ms: f64,
+    pub refit_ms: f64,
     pub upload_bytes: u64,
     pub records: u32,
     pub nodes_refit: u32,
