@@ -479,7 +479,8 @@ fn trace_fast(@builtin(global_invocation_id) gid: vec3<u32>) {
 // At most 512 ray slots per T&I unit (the paper's 16 x 32): what fits lavapipe's 32 KiB of
 // workgroup storage with the request arrays below.
 const MAX_WG: u32 = 512u;
-var<workgroup> slot_empty: array<u32, MAX_WG>;
+// One bit per slot: empty at the start of this round (set by the slots, cleared by the refill).
+var<workgroup> empty_mask: array<atomic<u32>, 16>;
 var<workgroup> assign: array<u32, MAX_WG>;
 var<workgroup> wg_cursor: u32;
 // Per slot: its reuse block and this round's fetches.
@@ -490,10 +491,14 @@ var<workgroup> ist_req: array<vec4<u32>, MAX_WG>;
 var<workgroup> l2_list: array<u32, 1024>;
 var<workgroup> ist_list: array<vec2<u32>, 1024>;
 var<workgroup> list_len: array<vec2<u32>, 64>;
+// Per TRV unit, where each bank's requests start in its bank-sorted `l2_list` part: one byte
+// per bank (at most 64 requests), 16 banks in 4 words.
+var<workgroup> l2_seg: array<u32, 256>;
 var<workgroup> wg_iters: atomic<u32>;
 var<workgroup> wg_round_max: atomic<u32>;
 var<workgroup> wg_flag: u32;
-var<workgroup> wg_stop: u32;
+// `wg_flag` when the dispatch's budget is spent.
+const STOP: u32 = 0xffffffffu;
 
 // The j-th ray of unit u: chunks of `chunk` rays, dealt round-robin.
 fn unit_ray(u: u32, j: u32) -> u32 {
@@ -501,9 +506,51 @@ fn unit_ray(u: u32, j: u32) -> u32 {
     return c * params.chunk + j % params.chunk;
 }
 
+fn l2_seg_start(t: u32, bank: u32) -> u32 {
+    return (l2_seg[4u * t + (bank >> 2u)] >> (8u * (bank & 3u))) & 0xffu;
+}
+
 fn access(base: u32, sets: u32, ways: u32, block: u32) -> bool {
     iters = iters + 2u * ways;
     return cache_access(base, sets, ways, block);
+}
+
+// The dealer (invocation 0 of a T&I unit): the unit's next rays go to the slots whose bits are
+// set in `empty_mask`, in slot order, from `cursor` on. Writes `assign`, `wg_cursor` and
+// `wg_flag` (the slots busy afterwards). The slots set their bits with an order-free OR; the
+// walk over the set bits costs a step per empty slot, not per slot.
+fn deal(unit: u32, n: u32, cursor: u32) {
+    var rank = 0u;
+    var busy = n;
+    // unit_ray(unit, cursor + rank), stepped along without divisions.
+    var r = unit_ray(unit, cursor);
+    var in_chunk = cursor % params.chunk;
+    let jump = (params.units - 1u) * params.chunk;
+    for (var w = 0u; w < (n + 31u) / 32u; w = w + 1u) {
+        iters = iters + 1u;
+        var m = atomicExchange(&empty_mask[w], 0u);
+        while (m != 0u) {
+            iters = iters + 1u;
+            let k = w * 32u + countTrailingZeros(m);
+            m = m & (m - 1u);
+            busy = busy - 1u;
+            rank = rank + 1u;
+            var a = 0u;
+            if (r < params.ray_count) {
+                a = r + 1u;
+                busy = busy + 1u;
+            }
+            r = r + 1u;
+            in_chunk = in_chunk + 1u;
+            if (in_chunk == params.chunk) {
+                in_chunk = 0u;
+                r = r + jump;
+            }
+            assign[k] = a;
+        }
+    }
+    wg_cursor = cursor + rank;
+    wg_flag = busy;
 }
 
 @compute @workgroup_size(TRV_UNITS * SLOTS)
@@ -522,6 +569,9 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     if (lid == 0u) {
         atomicStore(&wg_iters, 0u);
     }
+    if (lid < 16u) {
+        atomicStore(&empty_mask[lid], 0u);
+    }
     workgroupBarrier();
     iters = 0u;
     // Tag regions of this unit: TRV L1 per TRV unit, then the IST L1, then the L2.
@@ -531,52 +581,30 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     let shift = BLOCK_SHIFT;
     var cursor = atomicLoad(&control[4u + unit]);
     var rounds = 0u;
+    // Prologue: the slots empty at the start of the dispatch get their rays.
+    let first_empty = s.ray == 0u;
+    if (first_empty) {
+        atomicOr(&empty_mask[lid >> 5u], 1u << (lid & 31u));
+    }
+    workgroupBarrier();
+    if (lid == 0u) {
+        deal(unit, n, cursor);
+    }
+    var flag = workgroupUniformLoad(&wg_flag);
+    cursor = wg_cursor;
+    if (first_empty && assign[lid] != 0u) {
+        start_ray(assign[lid] - 1u);
+        last_block[lid] = 0xffffffffu;
+    }
+    var round_start = iters;
+    // A round: every busy slot makes one pipeline pass; then the caches see the round's
+    // accesses in slot order while the dealer hands the slots that are free after this round
+    // their next rays. Two barriers a round: after the passes, and the load of `wg_flag`.
     loop {
-        let round_start = iters;
-        iters = iters + 1u;
-        // Refill: one invocation deals the unit's next rays to the empty slots in slot order
-        // (a serial pass costs less on llvmpipe than the barriers of a parallel prefix sum).
-        slot_empty[lid] = select(0u, 1u, s.ray == 0u);
-        workgroupBarrier();
-        if (lid == 0u) {
-            var rank = 0u;
-            var busy = 0u;
-            // unit_ray(unit, cursor + rank), stepped along without divisions.
-            var r = unit_ray(unit, cursor);
-            var in_chunk = cursor % params.chunk;
-            let jump = (params.units - 1u) * params.chunk;
-            for (var k = 0u; k < n; k = k + 1u) {
-                iters = iters + 1u;
-                var a = 0u;
-                if (slot_empty[k] == 1u) {
-                    rank = rank + 1u;
-                    if (r < params.ray_count) {
-                        a = r + 1u;
-                        busy = busy + 1u;
-                    }
-                    r = r + 1u;
-                    in_chunk = in_chunk + 1u;
-                    if (in_chunk == params.chunk) {
-                        in_chunk = 0u;
-                        r = r + jump;
-                    }
-                } else {
-                    busy = busy + 1u;
-                }
-                assign[k] = a;
-            }
-            wg_cursor = cursor + rank;
-            wg_flag = busy;
-        }
-        if (workgroupUniformLoad(&wg_flag) == 0u) {
+        if (flag == 0u) {
             break;
         }
-        cursor = wg_cursor;
-        if (assign[lid] != 0u) {
-            start_ray(assign[lid] - 1u);
-            last_block[lid] = 0xffffffffu;
-        }
-
+        iters = iters + 1u;
         // Every busy slot makes one pipeline pass.
         trv_req[lid] = vec2<u32>(0u);
         ist_req[lid] = vec4<u32>(0u);
@@ -585,6 +613,15 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
             trv_req[lid] = trv_fetch;
             ist_req[lid] = vec4<u32>(ist_fetch0, ist_fetch1);
         }
+        // Free after this round: idle, or finishing now.
+        let leaving = s.ray == 0u || s.state == ST_SHD;
+        if (leaving) {
+            atomicOr(&empty_mask[lid >> 5u], 1u << (lid & 31u));
+        }
+        // Loop counts so far, for the dealer's budget check.
+        atomicMax(&wg_iters, iters);
+        atomicMax(&wg_round_max, iters - round_start);
+        round_start = iters;
         workgroupBarrier();
 
         // TRV L1, one per TRV unit: its slots' accesses in slot order, with cache-data reuse.
@@ -628,8 +665,55 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
                 last_block[k] = b1;
             }
             list_len[lid] = vec2<u32>(nl2, nist);
+            // Sort this TRV unit's L2 requests by bank, stably (slot order within a bank), so
+            // each bank below walks only its own requests. This unit's part of `trv_req` is no
+            // longer needed this round: it holds the unsorted copy.
+            let base = 2u * lid * SLOTS;
+            var cnt: array<u32, 16>;
+            for (var i = 0u; i < nl2; i = i + 1u) {
+                iters = iters + 1u;
+                let b = l2_list[base + i];
+                let q = (b % L2_SETS) % BANKS;
+                cnt[q] = cnt[q] + 1u;
+                let p = lid * SLOTS + (i >> 1u);
+                if ((i & 1u) == 0u) {
+                    trv_req[p].x = b;
+                } else {
+                    trv_req[p].y = b;
+                }
+            }
+            var start: array<u32, 16>;
+            var packed = array<u32, 4>(0u, 0u, 0u, 0u);
+            var acc = 0u;
+            for (var q = 0u; q < BANKS; q = q + 1u) {
+                iters = iters + 1u;
+                start[q] = acc;
+                packed[q >> 2u] = packed[q >> 2u] | (acc << (8u * (q & 3u)));
+                acc = acc + cnt[q];
+            }
+            for (var w = 0u; w < 4u; w = w + 1u) {
+                l2_seg[4u * lid + w] = packed[w];
+            }
+            for (var i = 0u; i < nl2; i = i + 1u) {
+                iters = iters + 1u;
+                let v = trv_req[lid * SLOTS + (i >> 1u)];
+                let b = select(v.x, v.y, (i & 1u) == 1u);
+                let q = (b % L2_SETS) % BANKS;
+                l2_list[base + start[q]] = b;
+                start[q] = start[q] + 1u;
+            }
         }
-        workgroupBarrier();
+        // Stop before a round is likely to run past the budget: twice the longest round so far,
+        // or `round_worst`'s bound scaled down (the host detects and retries a dispatch that
+        // was cut anyway). Else deal the next round's rays.
+        if (lid == 0u) {
+            if (atomicLoad(&wg_iters) + max(2u * atomicLoad(&wg_round_max), params.round_worst) > params.budget) {
+                wg_flag = STOP;
+            } else {
+                deal(unit, n, cursor);
+            }
+        }
+        flag = workgroupUniformLoad(&wg_flag);
 
         // IST L1: the IST's accesses, TRV unit by TRV unit, i.e. in slot order.
         if (lid == TRV_UNITS) {
@@ -659,13 +743,14 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
             var seen = 0u;
             for (var t = 0u; t < TRV_UNITS; t = t + 1u) {
                 iters = iters + 1u;
-                let m = list_len[t].x;
-                for (var i = 0u; i < m; i = i + 1u) {
+                let s0 = l2_seg_start(t, lid);
+                var s1 = list_len[t].x;
+                if (lid + 1u < BANKS) {
+                    s1 = l2_seg_start(t, lid + 1u);
+                }
+                for (var i = s0; i < s1; i = i + 1u) {
                     iters = iters + 1u;
                     let b = l2_list[2u * t * SLOTS + i];
-                    if ((b % L2_SETS) % BANKS != lid) {
-                        continue;
-                    }
                     seen = seen + 1u;
                     if (access(l2_base, L2_SETS, L2_WAYS, b)) {
                         c_l2_hit = c_l2_hit + 1u;
@@ -685,20 +770,14 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
         if (s.ray != 0u && s.state == ST_SHD) {
             finish_ray();
         }
-
-        // Stop before a round is likely to run past the budget: twice the longest round so far,
-        // plus the worst case of `round_worst`'s bound scaled down (the host detects and retries
-        // a dispatch that was cut anyway).
-        atomicMax(&wg_iters, iters);
-        atomicMax(&wg_round_max, iters - round_start);
-        workgroupBarrier();
         rounds = rounds + 1u;
-        if (lid == 0u) {
-            let margin = max(2u * atomicLoad(&wg_round_max), params.round_worst);
-            wg_stop = select(0u, 1u, atomicLoad(&wg_iters) + margin > params.budget);
-        }
-        if (workgroupUniformLoad(&wg_stop) != 0u) {
+        if (flag == STOP) {
             break;
+        }
+        cursor = wg_cursor;
+        if (leaving && assign[lid] != 0u) {
+            start_ray(assign[lid] - 1u);
+            last_block[lid] = 0xffffffffu;
         }
     }
     s.last_block = last_block[lid];

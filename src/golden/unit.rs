@@ -58,6 +58,13 @@ impl UnitConfig {
         if self.units == 0 || n == 0 || n > 512 || self.chunk == 0 || self.l2_banks == 0 {
             return Err(format!("{} TRV units x {} slots: 1..=512 slots per T&I unit", self.trv_units, self.slots));
         }
+        // The emulate kernel's per-TRV-unit lists and per-bank segments are sized for these.
+        if self.trv_units > 64 || self.l2_banks > 16 {
+            return Err(format!(
+                "{} TRV units and {} L2 banks: at most 64 TRV units and 16 banks per T&I unit",
+                self.trv_units, self.l2_banks
+            ));
+        }
         Ok(())
     }
 
