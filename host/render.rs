@@ -76,6 +76,9 @@ pub struct Args {
     /// Render every frame on the other backend too and count the pixels that differ.
     #[arg(long)]
     cross_check: bool,
+    /// A glTF scene's animation, by name or index (default: the first).
+    #[arg(long)]
+    animation: Option<String>,
     /// Emulated T&I units (workgroups of the emulate kernel).
     #[arg(long, default_value_t = 6)]
     units: u32,
@@ -128,7 +131,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     if a.frames == 0 || a.frames > 100_000 {
         return Ok(crate::usage_error(format!("--frames {} is out of range 1..=100000", a.frames)));
     }
-    let s = match scene::spec::load(&a.scene) {
+    let s = match scene::spec::load_with(&a.scene, a.animation.as_deref()) {
         Ok(s) => s,
         Err(e) => return Ok(crate::usage_error(e)),
     };
@@ -207,7 +210,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         let t0 = Instant::now();
         let time = frame_time(f);
         let tris = s.triangles_at(time);
-        let signature: Vec<_> = s.meshes.iter().map(|m| m.sample(time)).collect();
+        let signature = s.signature(time);
         let plan = sched.frame(f, &tris, &signature);
         for m in &plan.messages {
             pb.println(format!("hart: {m}"));

@@ -8,9 +8,13 @@ pub struct Args {
     /// Print JSON: {"scenes":[{"name","triangles","vertices","key_frames","duration_s"}]}.
     #[arg(long)]
     json: bool,
-    /// Describe this scene (a built-in name or a scene .toml) instead of listing the built-ins.
+    /// Describe this scene (a built-in name, a scene .toml, a .gltf/.glb, a .ply or a PLY
+    /// pattern) instead of listing the built-ins.
     #[arg(long)]
     file: Option<String>,
+    /// A glTF file's animation, by name or index (default: the first).
+    #[arg(long)]
+    animation: Option<String>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
@@ -21,11 +25,18 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut rows = Vec::new();
     for name in &names {
         let t0 = std::time::Instant::now();
-        let s = match scene::spec::load(name) {
+        let s = match scene::spec::load_with(name, args.animation.as_deref()) {
             Ok(s) => s,
             Err(e) => return Ok(crate::usage_error(e)),
         };
+        let animations = if scene::gltf::is_gltf_arg(name) {
+            scene::gltf::animation_names(name).unwrap_or_default()
+        } else {
+            Vec::new()
+        };
         rows.push(serde_json::json!({
+            "animations": animations,
+            "skinned_meshes": s.meshes.iter().filter(|m| m.skin.is_some()).count(),
             "name": s.name,
             "triangles": s.triangle_count(),
             "vertices": s.vertex_count(),

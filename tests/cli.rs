@@ -247,3 +247,42 @@ fn render_rejects_bad_requests_with_code_2() {
     let left: Vec<_> = std::fs::read_dir(&out).map(|r| r.collect()).unwrap_or_default();
     assert!(left.is_empty(), "no files from rejected runs: {left:?}");
 }
+
+/// The loaders' must-show: a skinned glTF and a PLY key-frame pair render, framed and lit.
+#[test]
+fn render_gltf_and_ply_sequences() {
+    let d = scratch("render_assets");
+    for (scene, out) in [("../shared/assets/gltf/Fox.glb", "f"), ("../shared/assets/ply/rod_twist_*.ply", "r")] {
+        let o = d.join(out);
+        let (code, _, err) = hart(&[
+            "render",
+            "--scene",
+            scene,
+            "--frames",
+            "3",
+            "--width",
+            "320",
+            "--height",
+            "200",
+            "--backend",
+            "cpu",
+            "--out",
+            o.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{scene}: {err}");
+        for f in 0..3 {
+            let img = decode(&o.join(format!("frame_000{f}.png")));
+            // Sky pixels repeat the left edge's colour of their row; the mesh is the rest.
+            let mut mesh = std::collections::HashSet::new();
+            let mut n = 0;
+            for (x, y, p) in img.enumerate_pixels() {
+                if x > 0 && p != img.get_pixel(0, y) {
+                    n += 1;
+                    mesh.insert(p.0);
+                }
+            }
+            assert!(n > 320 * 200 / 100, "{scene} frame {f}: the mesh covers {n} pixels");
+            assert!(mesh.len() >= 10, "{scene} frame {f}: {} colours on the mesh: not lit", mesh.len());
+        }
+    }
+}

@@ -118,7 +118,7 @@ fn every_policy_hits_what_a_fresh_tree_hits() {
         for f in 0..32 {
             let time = frame_time(f);
             let tris = scene.triangles_at(time);
-            let sig: Vec<_> = scene.meshes.iter().map(|m| m.sample(time)).collect();
+            let sig = scene.signature(time);
             let fresh = Refitted::new(&build(&tris, &config(Rebuild::Sync).params), &tris);
             let (rays, want, shadows) = frame_rays(&scene, time, &fresh);
             for (pi, s) in scheds.iter_mut().enumerate() {
@@ -178,7 +178,7 @@ fn topologies_arrive_complete_however_long_the_builder_takes() {
     for f in 0..40 {
         let time = frame_time(f);
         let tris = scene.triangles_at(time);
-        let sig: Vec<_> = scene.meshes.iter().map(|m| m.sample(time)).collect();
+        let sig = scene.signature(time);
         let plan = s.frame(f, &tris, &sig);
         check_complete(&plan.topology.bvh, tris.len());
         arrivals += plan.rebuilt as u32;
@@ -206,7 +206,7 @@ fn a_failing_builder_is_reported_and_rendering_goes_on_with_refit() {
     for f in 0..20 {
         let time = frame_time(f);
         let tris = scene.triangles_at(time);
-        let sig: Vec<_> = scene.meshes.iter().map(|m| m.sample(time)).collect();
+        let sig = scene.signature(time);
         let plan = s.frame(f, &tris, &sig);
         messages.extend(plan.messages.clone());
         check_complete(&plan.topology.bvh, tris.len());
@@ -221,7 +221,7 @@ fn a_failing_builder_is_reported_and_rendering_goes_on_with_refit() {
     let failing: Builder = Arc::new(|_: &[[Vec3; 3]]| Err("no memory for the tree".to_string()));
     let mut s = Scheduler::with_builder(config(Rebuild::Sync), failing);
     let tris = scene.triangles_at(0.0);
-    let sig: Vec<_> = scene.meshes.iter().map(|m| m.sample(0.0)).collect();
+    let sig = scene.signature(0.0);
     let plan = s.frame(0, &tris, &sig);
     assert!(plan.messages[0].contains("no memory for the tree"), "{:?}", plan.messages);
     check_complete(&plan.topology.bvh, tris.len());
@@ -232,7 +232,7 @@ fn a_new_triangle_count_forces_a_synchronous_rebuild() {
     let scene = hart::scene::spec::load("cloth").unwrap();
     let mut s = Scheduler::new(config(Rebuild::Async));
     let tris = scene.triangles_at(0.0);
-    let sig: Vec<_> = scene.meshes.iter().map(|m| m.sample(0.0)).collect();
+    let sig = scene.signature(0.0);
     s.frame(0, &tris, &sig);
     let fewer = &tris[..tris.len() - 100];
     let plan = s.frame(1, fewer, &sig);
@@ -251,7 +251,7 @@ fn static_geometry_schedules_no_rebuild() {
     let scene = hart::scene::spec::load("cloth").unwrap();
     let mut s = Scheduler::new(config(Rebuild::Async));
     let tris = scene.triangles_at(0.0);
-    let sig: Vec<_> = scene.meshes.iter().map(|m| m.sample(0.0)).collect();
+    let sig = scene.signature(0.0);
     for f in 0..5 {
         // The same geometry every frame (a paused animation).
         let plan = s.frame(f, &tris, &sig);

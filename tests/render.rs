@@ -35,7 +35,7 @@ fn render(backend: &mut dyn Backend, scene: &Scene, f: u32, s: &RenderSettings) 
     let cfg = SchedulerConfig { policy: Rebuild::Sync, params: BuildParams::default(), heuristic_ratio: 1.2 };
     let time = frame_time(f);
     let tris = scene.triangles_at(time);
-    let sig: Vec<_> = scene.meshes.iter().map(|m| m.sample(time)).collect();
+    let sig = scene.signature(time);
     let plan = Scheduler::new(cfg).frame(f, &tris, &sig);
     let tables = shade_materials(scene);
     let input = FrameInput::new(scene, time, &tris, &plan.topology, &tables, s.width, s.height);

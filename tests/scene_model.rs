@@ -133,6 +133,7 @@ fn tiny() -> Scene {
         times: vec![0.0, 1.0],
         material: 0,
         is_static: false,
+        skin: None,
     };
     let mut s = Scene {
         name: "tiny.toml".into(),

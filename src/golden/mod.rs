@@ -10,6 +10,7 @@ pub mod ray;
 pub mod raygen;
 pub mod reference;
 pub mod shade;
+pub mod skin;
 pub mod tni;
 pub mod trail;
 pub mod unit;

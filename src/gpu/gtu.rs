@@ -45,6 +45,12 @@ pub struct GtuReport {
     pub new_topology: bool,
 }
 
+struct SkinBuffers {
+    joints: wgpu::Buffer,
+    weights: wgpu::Buffer,
+    matrices: wgpu::Buffer,
+}
+
 /// Per mesh: its vertex and triangle ranges, and which keys are on the GPU.
 struct MeshSlot {
     first_vertex: u32,
@@ -55,6 +61,8 @@ struct MeshSlot {
     /// The key frames in `key0` and `key1`, and the sample the positions were made for.
     k0: Option<usize>,
     k1: Option<usize>,
+    /// A skinned mesh's joints, weights and joint matrices.
+    skin: Option<SkinBuffers>,
     sample: Option<KeySample>,
 }
 
@@ -63,6 +71,7 @@ pub type HostTree = (Vec<Node>, Vec<crate::records::PrimAabb>, Vec<crate::record
 
 pub struct GpuGtu {
     interpolate: Kernel,
+    skin: Kernel,
     records: Kernel,
     refit: Kernel,
     meshes: Vec<MeshSlot>,
@@ -115,6 +124,15 @@ impl GpuGtu {
                 is_static: m.is_static,
                 k0: None,
                 k1: None,
+                skin: m.skin.as_ref().map(|s| {
+                    let none = wgpu::BufferUsages::empty();
+                    let joints = buffer(ctx, "skin joints", s.joints.len() as u64 * 16, none);
+                    ctx.queue.write_buffer(&joints, 0, bytemuck::cast_slice(&s.joints));
+                    let weights = buffer(ctx, "skin weights", s.weights.len() as u64 * 16, none);
+                    ctx.queue.write_buffer(&weights, 0, bytemuck::cast_slice(&s.weights));
+                    let matrices = buffer(ctx, "joint matrices", s.joint_count() as u64 * 64, none);
+                    SkinBuffers { joints, weights, matrices }
+                }),
                 sample: None,
             });
             v0 += m.vertex_count() as u32;
@@ -133,6 +151,7 @@ impl GpuGtu {
         ctx.queue.write_buffer(&ib, 0, bytemuck::cast_slice(&indices));
         Ok(GpuGtu {
             interpolate: Kernel::new(ctx, "gtu interpolate", &geo, "interpolate", &[])?,
+            skin: Kernel::new(ctx, "skin", &shaders::skin(), "skin", &[])?,
             records: Kernel::new(ctx, "gtu records", &geo, "records", &[])?,
             refit: Kernel::new(ctx, "gtu refit", &shaders::gtu_refit(), "refit", &[])?,
             key0: buffer(ctx, "key frame 0", vbytes, none),
@@ -207,34 +226,71 @@ impl GpuGtu {
                 let write = |buf: &wgpu::Buffer, k: usize| {
                     ctx.queue.write_buffer(buf, vo, bytemuck::cast_slice(&mesh.key_frames[k]));
                 };
-                if m.k0 != Some(s.k0) {
-                    write(&self.key0, s.k0);
-                    m.k0 = Some(s.k0);
-                    rep.upload_bytes += m.vertices as u64 * 12;
-                }
-                if s.k0 != s.k1 && m.k1 != Some(s.k1) {
-                    write(&self.key1, s.k1);
-                    m.k1 = Some(s.k1);
-                    rep.upload_bytes += m.vertices as u64 * 12;
-                }
-                if s.k0 == s.k1 {
-                    // Holding a key frame: the positions are the key, copied, not interpolated.
-                    enc.copy_buffer_to_buffer(&self.key0, vo, &self.positions, vo, m.vertices as u64 * 12);
-                } else {
-                    let p = uniform(
-                        ctx,
-                        &GtuParams { first: m.first_vertex, count: m.vertices, w: s.w, zero: 0, all: 0, pad: [0; 3] },
-                    );
-                    self.interpolate.encode(
+                if let (Some(sb), Some(skin)) = (&m.skin, &mesh.skin) {
+                    // Skinning: the rest pose (once) and this time's joint matrices in, the
+                    // skinned positions out.
+                    if m.k0 != Some(0) {
+                        write(&self.key0, 0);
+                        m.k0 = Some(0);
+                        rep.upload_bytes += m.vertices as u64 * 12;
+                    }
+                    let mats = skin.matrices_at(t);
+                    ctx.queue.write_buffer(&sb.matrices, 0, bytemuck::cast_slice(&mats));
+                    rep.upload_bytes += mats.len() as u64 * 64;
+                    let p = uniform(ctx, &[m.first_vertex, m.vertices, 0u32, 0u32]);
+                    self.skin.encode(
                         ctx,
                         &mut enc,
-                        &[(0, &p), (1, &self.key0), (2, &self.key1), (3, &self.positions)],
+                        &[
+                            (0, &p),
+                            (1, &self.key0),
+                            (2, &self.positions),
+                            (3, &sb.joints),
+                            (4, &sb.weights),
+                            (5, &sb.matrices),
+                        ],
                         m.vertices.div_ceil(256),
                     );
                     keep.push(p);
                     rep.interpolated_meshes += 1;
+                    m.sample = Some(s);
+                } else {
+                    if m.k0 != Some(s.k0) {
+                        write(&self.key0, s.k0);
+                        m.k0 = Some(s.k0);
+                        rep.upload_bytes += m.vertices as u64 * 12;
+                    }
+                    if s.k0 != s.k1 && m.k1 != Some(s.k1) {
+                        write(&self.key1, s.k1);
+                        m.k1 = Some(s.k1);
+                        rep.upload_bytes += m.vertices as u64 * 12;
+                    }
+                    if s.k0 == s.k1 {
+                        // Holding a key frame: the positions are the key, copied, not interpolated.
+                        enc.copy_buffer_to_buffer(&self.key0, vo, &self.positions, vo, m.vertices as u64 * 12);
+                    } else {
+                        let p = uniform(
+                            ctx,
+                            &GtuParams {
+                                first: m.first_vertex,
+                                count: m.vertices,
+                                w: s.w,
+                                zero: 0,
+                                all: 0,
+                                pad: [0; 3],
+                            },
+                        );
+                        self.interpolate.encode(
+                            ctx,
+                            &mut enc,
+                            &[(0, &p), (1, &self.key0), (2, &self.key1), (3, &self.positions)],
+                            m.vertices.div_ceil(256),
+                        );
+                        keep.push(p);
+                        rep.interpolated_meshes += 1;
+                    }
+                    m.sample = Some(s);
                 }
-                m.sample = Some(s);
             }
             let flag = moved as u32;
             let range = m.first_tri as usize..(m.first_tri + m.tris) as usize;
@@ -331,6 +387,12 @@ impl GpuGtu {
         rep.ms = t0.elapsed().as_secs_f64() * 1e3;
         rep.refit_ms = refit_start.map_or(0.0, |s| s.elapsed().as_secs_f64() * 1e3);
         Ok(rep)
+    }
+
+    /// Reads the vertex positions back (for tests): x, y, z per vertex, meshes in scene order.
+    pub fn read_positions(&self, ctx: &GpuContext) -> Result<Vec<[f32; 3]>, GpuError> {
+        let n: u64 = self.meshes.iter().map(|m| m.vertices as u64).sum();
+        super::tni::read(ctx, &self.positions, n * 12)
     }
 
     /// Reads the tree back (for tests): nodes, primAABBs and triAccels.

@@ -27,6 +27,7 @@ pub mod shaders {
     pub const COMPACT: &str = include_str!("../../shaders/compact.wgsl");
     pub const GTU_GEOMETRY: &str = include_str!("../../shaders/gtu_geometry.wgsl");
     pub const GTU_REFIT: &str = include_str!("../../shaders/gtu_refit.wgsl");
+    pub const SKIN: &str = include_str!("../../shaders/skin.wgsl");
     pub const WAVE_STATS: &str = include_str!("../../shaders/wave_stats.wgsl");
 
     /// WGSL has no includes: a kernel's source is its shared parts followed by its own file.
@@ -62,6 +63,11 @@ pub mod shaders {
     /// The GTU's refit.
     pub fn gtu_refit() -> String {
         compose(&[COMMON_RAY, GTU_REFIT])
+    }
+
+    /// Linear-blend skinning before the GTU.
+    pub fn skin() -> String {
+        SKIN.to_string()
     }
 
     /// Per-wave counter totals.

@@ -13,7 +13,7 @@ pub fn fnv1a(mut h: u64, bytes: &[u8]) -> u64 {
 
 pub const FNV_OFFSET: u64 = 0xCBF2_9CE4_8422_2325;
 
-/// Hash of indices, key-frame positions (bit patterns), times, materials and flags.
+/// Hash of indices, key-frame positions (bit patterns), times, skins, materials and flags.
 pub fn scene_hash(s: &Scene) -> u64 {
     let mut h = FNV_OFFSET;
     for m in &s.meshes {
@@ -24,6 +24,14 @@ pub fn scene_hash(s: &Scene) -> u64 {
         }
         h = fnv1a(h, bytemuck::cast_slice(&m.times));
         h = fnv1a(h, &[(m.material as u8), m.is_static as u8]);
+        if let Some(sk) = &m.skin {
+            h = fnv1a(h, bytemuck::cast_slice(&sk.joints));
+            h = fnv1a(h, bytemuck::cast_slice(&sk.weights));
+            for k in &sk.matrices {
+                h = fnv1a(h, bytemuck::cast_slice(k));
+            }
+            h = fnv1a(h, bytemuck::cast_slice(&sk.times));
+        }
     }
     for (name, mat) in &s.materials {
         h = fnv1a(h, name.as_bytes());

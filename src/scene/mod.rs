@@ -3,7 +3,9 @@
 //! the interpolation weight — exactly what the GTU consumes (paper §3.3).
 
 mod error;
+pub mod gltf;
 pub mod hash;
+pub mod obj;
 pub mod ply;
 pub mod procedural;
 pub mod rng;
@@ -39,6 +41,9 @@ pub struct Mesh {
     pub material: usize,
     /// A static mesh never moves; the GTU interpolates and refits it once.
     pub is_static: bool,
+    /// A skinned mesh: `key_frames[0]` is the rest pose and the skin moves it (the skinning
+    /// pass before the GTU); `times` is then `[0]`.
+    pub skin: Option<Box<crate::golden::skin::Skin>>,
 }
 
 impl Mesh {
@@ -51,6 +56,7 @@ impl Mesh {
             times: vec![0.0],
             material,
             is_static: true,
+            skin: None,
         }
     }
 
@@ -123,9 +129,9 @@ impl Scene {
         self.meshes.iter().map(Mesh::vertex_count).sum()
     }
 
-    /// The largest number of key frames of any mesh.
+    /// The largest number of key frames of any mesh (a skinned mesh's joint keys count).
     pub fn key_frame_count(&self) -> usize {
-        self.meshes.iter().map(|m| m.key_frames.len()).max().unwrap_or(0)
+        self.meshes.iter().map(|m| m.skin.as_ref().map_or(m.key_frames.len(), |s| s.times.len())).max().unwrap_or(0)
     }
 
     /// Camera (eye, target, up, fov) at time `t`.
@@ -149,6 +155,12 @@ impl Scene {
             out.extend(mesh.indices.iter().map(|&[a, b, c]| [pos[a as usize], pos[b as usize], pos[c as usize]]));
         }
         out
+    }
+
+    /// The key samples of every mesh at `t`: the geometry's signature (equal signatures, equal
+    /// geometry), which the scheduler compares.
+    pub fn signature(&self, t: f32) -> Vec<KeySample> {
+        self.meshes.iter().map(|m| m.sample(t)).collect()
     }
 
     /// The material of every triangle, in the order of [`Scene::triangles_at`].

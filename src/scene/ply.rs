@@ -169,6 +169,15 @@ fn parse_header(data: &[u8], file: &str) -> Result<(Format, Vec<Element>, usize)
     Ok((format.ok_or_else(|| err("PLY header has no format line".into()))?, elements, body))
 }
 
+/// Reads one key-frame file: PLY, or OBJ by its extension.
+pub fn read_frame(path: &Path) -> Result<PlyMesh, SceneError> {
+    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("obj")) {
+        super::obj::read(path)
+    } else {
+        read(path)
+    }
+}
+
 /// Reads one PLY file.
 pub fn read(path: &Path) -> Result<PlyMesh, SceneError> {
     let file = path.display().to_string();
@@ -273,10 +282,10 @@ pub fn parse(data: &[u8], file: &str) -> Result<PlyMesh, SceneError> {
 pub fn key_frames(paths: &[&Path], frame_time: f32, material: usize) -> Result<Mesh, SceneError> {
     let first =
         paths.first().ok_or_else(|| SceneError::Invalid { scene: "key frames".into(), what: "no files".into() })?;
-    let base = read(first)?;
+    let base = read_frame(first)?;
     let mut frames = vec![base.positions];
     for p in &paths[1..] {
-        let m = read(p)?;
+        let m = read_frame(p)?;
         if m.indices != base.indices || m.positions.len() != frames[0].len() {
             return Err(SceneError::Invalid {
                 scene: p.display().to_string(),
@@ -298,6 +307,7 @@ pub fn key_frames(paths: &[&Path], frame_time: f32, material: usize) -> Result<M
         indices: base.indices,
         times: (0..frames.len()).map(|k| k as f32 * frame_time).collect(),
         is_static: frames.len() == 1,
+        skin: None,
         key_frames: frames,
         material,
     })

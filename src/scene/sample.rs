@@ -46,12 +46,21 @@ impl KeySample {
 }
 
 impl Mesh {
+    /// The key sample at `t`: of the key frames, or of the skin's joint keys when skinned.
+    /// Equal samples mean equal positions.
     pub fn sample(&self, t: f32) -> KeySample {
-        KeySample::at(&self.times, t)
+        match &self.skin {
+            Some(s) => KeySample::at(&s.times, t),
+            None => KeySample::at(&self.times, t),
+        }
     }
 
-    /// Vertex positions at time `t` (the CPU twin of the GTU's interpolation).
+    /// Vertex positions at time `t` (the CPU twin of the GTU's interpolation, or of the
+    /// skinning pass for a skinned mesh).
     pub fn positions_at(&self, t: f32) -> Vec<Vec3> {
+        if let Some(skin) = &self.skin {
+            return skin.apply(&self.key_frames[0], &skin.matrices_at(t));
+        }
         let s = self.sample(t);
         let (a, b) = (&self.key_frames[s.k0], &self.key_frames[s.k1]);
         if s.k0 == s.k1 {

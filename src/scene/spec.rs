@@ -94,16 +94,39 @@ pub fn resolve(arg: &str) -> Result<SceneSpec, SceneError> {
     Err(SceneError::Invalid {
         scene: arg.to_string(),
         what: format!(
-            "unknown scene: give one of {}, a path to a scene .toml file, or a .ply file or pattern",
+            "unknown scene: give one of {}, a path to a scene .toml file, a .gltf/.glb file, or a .ply file or pattern",
             builtin_names().collect::<Vec<_>>().join(", ")
         ),
     })
 }
 
-/// Loads `--scene`: a built-in name, a scene .toml, or a PLY file or pattern of PLY key frames.
+/// Loads `--scene`: a built-in name, a scene .toml, a glTF file, or a PLY file or pattern of PLY
+/// key frames.
 pub fn load(arg: &str) -> Result<Scene, SceneError> {
+    load_with(arg, None)
+}
+
+/// [`load`], choosing a glTF file's animation by name or index (default: its first).
+pub fn load_with(arg: &str, animation: Option<&str>) -> Result<Scene, SceneError> {
+    if super::gltf::is_gltf_arg(arg) {
+        return super::gltf::load(arg, animation);
+    }
+    if animation.is_some() {
+        return Err(SceneError::Invalid {
+            scene: arg.to_string(),
+            what: "--animation applies to glTF files only".into(),
+        });
+    }
     if super::sequence::is_mesh_arg(arg) {
         return super::sequence::load(arg);
+    }
+    // A TOML with a [sequence] table lists key-frame files.
+    if arg.ends_with(".toml") {
+        if let Ok(text) = std::fs::read_to_string(arg) {
+            if text.lines().any(|l| l.trim() == "[sequence]") {
+                return super::sequence::load_spec(&text, arg);
+            }
+        }
     }
     resolve(arg)?.generate()
 }

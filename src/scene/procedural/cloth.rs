@@ -101,6 +101,7 @@ pub fn generate(ctx: &Ctx) -> Result<Vec<Mesh>, SceneError> {
             times,
             material: ctx.material("sheet")?,
             is_static: false,
+            skin: None,
         },
         Mesh::new_static("sphere", sphere.0, sphere.1, ctx.material("sphere")?),
     ])

@@ -143,6 +143,7 @@ pub fn generate(ctx: &Ctx) -> Result<Vec<Mesh>, SceneError> {
             times: times.clone(),
             material: fairy_mat,
             is_static: false,
+            skin: None,
         });
     }
     Ok(meshes)

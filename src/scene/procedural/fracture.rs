@@ -177,6 +177,7 @@ pub fn generate(ctx: &Ctx) -> Result<Vec<Mesh>, SceneError> {
             times: times.clone(),
             material: ctx.material("body")?,
             is_static: false,
+            skin: None,
         },
         Mesh {
             name: "ball".into(),
@@ -185,6 +186,7 @@ pub fn generate(ctx: &Ctx) -> Result<Vec<Mesh>, SceneError> {
             times,
             material: ctx.material("ball")?,
             is_static: false,
+            skin: None,
         },
         Mesh::new_static("floor", vec![[0, 2, 1], [1, 2, 3]], floor, ctx.material("floor")?),
     ])

@@ -1,0 +1,498 @@
+//! glTF 2.0 scenes (`.gltf` with embedded or external buffers, `.glb`): the triangle meshes of
+//! the default scene's nodes with their world transforms, materials, one animation (node TRS,
+//! morph-target weights, skinning), the file's camera and point light when present.
+//!
+//! How animation becomes the scene model: rigid motion and morph targets are sampled at
+//! [`SAMPLE_RATE`] into key frames, which the GTU interpolates linearly (a rotating part moves
+//! on chords between samples: at 30 samples per second and the speeds of the sample assets the
+//! error is far below a pixel). Skinned meshes keep their rest pose and per-vertex joints and
+//! weights; the joint matrices are sampled at the same rate and the skinning pass
+//! (`shaders/skin.wgsl`, twin `golden::skin`) moves the vertices every frame before the GTU.
+//! Meshes no animation reaches are static.
+
+use super::{Camera, Material, Mesh, PointLight, Scene, SceneError};
+use crate::golden::skin::Skin;
+use glam::{Mat4, Quat, Vec3};
+use gltf::animation::util::ReadOutputs;
+use gltf::animation::{Interpolation, Property};
+use std::path::Path;
+
+/// Samples per second of animations turned into key frames.
+pub const SAMPLE_RATE: f32 = 30.0;
+
+/// Whether `arg` names a glTF file.
+pub fn is_gltf_arg(arg: &str) -> bool {
+    let a = arg.to_ascii_lowercase();
+    a.ends_with(".gltf") || a.ends_with(".glb")
+}
+
+/// The names of a glTF file's animations (an unnamed one is listed by its index).
+pub fn animation_names(path: &str) -> Result<Vec<String>, SceneError> {
+    let g = gltf::Gltf::open(path).map_err(|e| err(path, format!("not a readable glTF file: {e}")))?;
+    Ok(g.document.animations().enumerate().map(|(i, a)| a.name().map_or(i.to_string(), str::to_string)).collect())
+}
+
+/// One animated value of a node.
+struct Track {
+    node: usize,
+    property: Property,
+    interpolation: Interpolation,
+    times: Vec<f32>,
+    /// Per key, the value's components (3 for T/S, 4 for R, one per target for weights); three
+    /// times that for cubic splines (in-tangent, value, out-tangent).
+    values: Vec<Vec<f32>>,
+}
+
+impl Track {
+    /// The value at time `t`.
+    fn at(&self, t: f32) -> Vec<f32> {
+        let n = self.times.len();
+        let cubic = self.interpolation == Interpolation::CubicSpline;
+        let value = |k: usize| -> Vec<f32> {
+            if cubic {
+                let c = self.values[k].len() / 3;
+                self.values[k][c..2 * c].to_vec()
+            } else {
+                self.values[k].clone()
+            }
+        };
+        if t <= self.times[0] || n == 1 {
+            return value(0);
+        }
+        if t >= self.times[n - 1] {
+            return value(n - 1);
+        }
+        let i = self.times.partition_point(|&k| k <= t);
+        let (t0, t1) = (self.times[i - 1], self.times[i]);
+        let dt = t1 - t0;
+        let u = (t - t0) / dt;
+        match self.interpolation {
+            Interpolation::Step => value(i - 1),
+            Interpolation::Linear => {
+                let (a, b) = (value(i - 1), value(i));
+                if self.property == Property::Rotation {
+                    let qa = Quat::from_slice(&a);
+                    let qb = Quat::from_slice(&b);
+                    qa.slerp(qb, u).to_array().to_vec()
+                } else {
+                    a.iter().zip(&b).map(|(x, y)| x + u * (y - x)).collect()
+                }
+            }
+            Interpolation::CubicSpline => {
+                let c = self.values[i].len() / 3;
+                let (p0, m0) = (&self.values[i - 1][c..2 * c], &self.values[i - 1][2 * c..]);
+                let (p1, m1) = (&self.values[i][c..2 * c], &self.values[i][..c]);
+                let (u2, u3) = (u * u, u * u * u);
+                let v: Vec<f32> = (0..c)
+                    .map(|j| {
+                        (2.0 * u3 - 3.0 * u2 + 1.0) * p0[j]
+                            + (u3 - 2.0 * u2 + u) * dt * m0[j]
+                            + (-2.0 * u3 + 3.0 * u2) * p1[j]
+                            + (u3 - u2) * dt * m1[j]
+                    })
+                    .collect();
+                if self.property == Property::Rotation {
+                    Quat::from_slice(&v).normalize().to_array().to_vec()
+                } else {
+                    v
+                }
+            }
+        }
+    }
+}
+
+/// A primitive's skin: the skin's index, and per vertex four joints and weights.
+type InstanceSkin = (usize, Vec<[u32; 4]>, Vec<[f32; 4]>);
+
+/// Node world matrices and animated morph weights at one time.
+type Pose = (Vec<Mat4>, Vec<Option<Vec<f32>>>);
+
+/// One mesh primitive placed by a node.
+struct Instance {
+    name: String,
+    node: usize,
+    indices: Vec<[u32; 3]>,
+    positions: Vec<Vec3>,
+    /// Morph targets' position offsets, and the mesh's default weights.
+    targets: Vec<Vec<Vec3>>,
+    weights: Vec<f32>,
+    skin: Option<InstanceSkin>,
+    material: usize,
+}
+
+/// The file's content, ready to be sampled at any time.
+struct Doc {
+    name: String,
+    /// Per node: rest TRS, children.
+    trs: Vec<(Vec3, Quat, Vec3)>,
+    children: Vec<Vec<usize>>,
+    roots: Vec<usize>,
+    tracks: Vec<Track>,
+    /// Per skin: joint nodes and inverse bind matrices.
+    skins: Vec<(Vec<usize>, Vec<Mat4>)>,
+}
+
+impl Doc {
+    /// World matrices of every node at time `t`, and the animated morph weights per node.
+    fn pose(&self, t: f32) -> Pose {
+        let mut trs = self.trs.clone();
+        let mut weights = vec![None; trs.len()];
+        for tr in &self.tracks {
+            let v = tr.at(t);
+            let n = &mut trs[tr.node];
+            match tr.property {
+                Property::Translation => n.0 = Vec3::from_slice(&v),
+                Property::Rotation => n.1 = Quat::from_slice(&v).normalize(),
+                Property::Scale => n.2 = Vec3::from_slice(&v),
+                Property::MorphTargetWeights => weights[tr.node] = Some(v),
+            }
+        }
+        let mut world = vec![Mat4::IDENTITY; trs.len()];
+        let mut stack: Vec<(usize, Mat4)> = self.roots.iter().map(|&r| (r, Mat4::IDENTITY)).collect();
+        while let Some((n, parent)) = stack.pop() {
+            let (t, r, s) = trs[n];
+            let m = parent * Mat4::from_scale_rotation_translation(s, r, t);
+            world[n] = m;
+            stack.extend(self.children[n].iter().map(|&c| (c, m)));
+        }
+        (world, weights)
+    }
+}
+
+fn err(file: &str, what: impl Into<String>) -> SceneError {
+    SceneError::Invalid { scene: file.to_string(), what: what.into() }
+}
+
+/// Reads a glTF file. `animation` picks one by name or index (default: the first). Malformed
+/// input is an error naming the file, never a panic (one inside the glTF reader is caught).
+pub fn load(path: &str, animation: Option<&str>) -> Result<Scene, SceneError> {
+    match std::panic::catch_unwind(|| load_unguarded(path, animation)) {
+        Ok(r) => r,
+        Err(_) => Err(err(path, "the glTF reader failed on malformed data")),
+    }
+}
+
+fn load_unguarded(path: &str, animation: Option<&str>) -> Result<Scene, SceneError> {
+    let file = path;
+    let g = gltf::Gltf::open(path).map_err(|e| err(file, format!("not a readable glTF file: {e}")))?;
+    let base = Path::new(path).parent();
+    let buffers = gltf::import_buffers(&g.document, base, g.blob.clone())
+        .map_err(|e| err(file, format!("cannot load its buffers: {e}")))?;
+    let doc = &g.document;
+    let get = |b: gltf::Buffer| buffers.get(b.index()).map(|d| &d.0[..]);
+
+    // Materials: base colour, and a reflectivity from metallic and roughness.
+    let mut materials: Vec<(String, Material)> = doc
+        .materials()
+        .enumerate()
+        .map(|(i, m)| {
+            let pbr = m.pbr_metallic_roughness();
+            let c = pbr.base_color_factor();
+            let refl = (pbr.metallic_factor() * (1.0 - pbr.roughness_factor())).clamp(0.0, 1.0);
+            let name = m.name().map_or(format!("material {i}"), str::to_string);
+            (name, Material { base_color: [c[0], c[1], c[2]].map(|x| x.clamp(0.0, 1.0)), reflectivity: refl })
+        })
+        .collect();
+    let default_material = materials.len();
+    materials.push(("default".into(), Material { base_color: [0.7, 0.7, 0.72], reflectivity: 0.0 }));
+
+    let scene =
+        doc.default_scene().or_else(|| doc.scenes().next()).ok_or_else(|| err(file, "the file has no scene"))?;
+    let n_nodes = doc.nodes().len();
+    let mut trs = Vec::with_capacity(n_nodes);
+    let mut children = Vec::with_capacity(n_nodes);
+    for n in doc.nodes() {
+        let (t, r, s) = n.transform().decomposed();
+        trs.push((Vec3::from(t), Quat::from_array(r), Vec3::from(s)));
+        children.push(n.children().map(|c| c.index()).collect());
+    }
+    let skins = doc
+        .skins()
+        .map(|s| {
+            let joints: Vec<usize> = s.joints().map(|j| j.index()).collect();
+            let ibm: Vec<Mat4> = match s.reader(get).read_inverse_bind_matrices() {
+                Some(it) => it.map(|m| Mat4::from_cols_array_2d(&m)).collect(),
+                None => vec![Mat4::IDENTITY; joints.len()],
+            };
+            (joints, ibm)
+        })
+        .collect::<Vec<_>>();
+    for (i, (j, ibm)) in skins.iter().enumerate() {
+        if j.len() != ibm.len() {
+            return Err(err(file, format!("skin {i}: {} joints but {} inverse bind matrices", j.len(), ibm.len())));
+        }
+    }
+
+    // The animation.
+    let anims: Vec<gltf::Animation> = doc.animations().collect();
+    let chosen = match animation {
+        None => anims.first(),
+        Some(a) => {
+            let found = anims
+                .iter()
+                .find(|x| x.name() == Some(a))
+                .or_else(|| a.parse::<usize>().ok().and_then(|i| anims.get(i)));
+            if found.is_none() {
+                let names: Vec<String> =
+                    anims.iter().enumerate().map(|(i, x)| x.name().map_or(i.to_string(), str::to_string)).collect();
+                return Err(err(
+                    file,
+                    format!(
+                        "no animation {a:?}; the file has {}",
+                        if names.is_empty() { "none".into() } else { names.join(", ") }
+                    ),
+                ));
+            }
+            found
+        }
+    };
+    let mut tracks = Vec::new();
+    if let Some(a) = chosen {
+        for (ci, ch) in a.channels().enumerate() {
+            let r = ch.reader(get);
+            let times: Vec<f32> =
+                r.read_inputs().ok_or_else(|| err(file, format!("animation channel {ci}: no input times")))?.collect();
+            let outs = r.read_outputs().ok_or_else(|| err(file, format!("animation channel {ci}: no outputs")))?;
+            let flat: Vec<f32> = match outs {
+                ReadOutputs::Translations(it) | ReadOutputs::Scales(it) => it.flatten().collect(),
+                ReadOutputs::Rotations(it) => it.into_f32().flatten().collect(),
+                ReadOutputs::MorphTargetWeights(it) => it.into_f32().collect(),
+            };
+            let interpolation = ch.sampler().interpolation();
+            if times.is_empty() || times.iter().any(|t| !t.is_finite()) || times.windows(2).any(|w| w[1] < w[0]) {
+                return Err(err(file, format!("animation channel {ci}: bad input times")));
+            }
+            let per_key = flat.len() / times.len();
+            if per_key == 0 || !flat.len().is_multiple_of(times.len()) || flat.iter().any(|x| !x.is_finite()) {
+                return Err(err(
+                    file,
+                    format!("animation channel {ci}: {} values for {} times", flat.len(), times.len()),
+                ));
+            }
+            tracks.push(Track {
+                node: ch.target().node().index(),
+                property: ch.target().property(),
+                interpolation,
+                values: flat.chunks(per_key).map(<[f32]>::to_vec).collect(),
+                times,
+            });
+        }
+    }
+    let duration = tracks.iter().map(|t| *t.times.last().unwrap_or(&0.0)).fold(0.0f32, f32::max);
+    let animated: Vec<bool> = {
+        let mut a = vec![false; n_nodes];
+        for t in &tracks {
+            a[t.node] = true;
+        }
+        a
+    };
+    let roots: Vec<usize> = scene.nodes().map(|n| n.index()).collect();
+    let d = Doc { name: file.to_string(), trs, children, roots, tracks, skins };
+
+    // Instances: every triangle primitive of every node reached from the scene's roots, with
+    // whether any animated node is on its path (or among its skin's joints).
+    let mut instances = Vec::new();
+    let mut moving = Vec::new();
+    let mut stack: Vec<(usize, bool)> = d.roots.iter().map(|&r| (r, animated[r])).collect();
+    let mut camera: Option<(usize, f32)> = None;
+    let mut light: Option<(usize, f32)> = None;
+    while let Some((ni, anim_path)) = stack.pop() {
+        let node = doc.nodes().nth(ni).expect("node index from the document");
+        if let Some(c) = node.camera() {
+            if let gltf::camera::Projection::Perspective(p) = c.projection() {
+                camera.get_or_insert((ni, p.yfov().to_degrees()));
+            }
+        }
+        if let Some(l) = node.light() {
+            if matches!(l.kind(), gltf::khr_lights_punctual::Kind::Point) {
+                light.get_or_insert((ni, l.intensity()));
+            }
+        }
+        stack.extend(node.children().map(|c| (c.index(), anim_path || animated[c.index()])));
+        let Some(mesh) = node.mesh() else { continue };
+        for (pi, prim) in mesh.primitives().enumerate() {
+            let pname =
+                format!("{} primitive {pi}", mesh.name().map_or(format!("mesh {}", mesh.index()), str::to_string));
+            if prim.mode() != gltf::mesh::Mode::Triangles {
+                return Err(err(
+                    file,
+                    format!("{pname}: unsupported primitive mode {:?} (only triangles)", prim.mode()),
+                ));
+            }
+            let r = prim.reader(get);
+            let positions: Vec<Vec3> = r
+                .read_positions()
+                .ok_or_else(|| err(file, format!("{pname}: no positions")))?
+                .map(Vec3::from)
+                .collect();
+            let flat: Vec<u32> = match r.read_indices() {
+                Some(ix) => ix.into_u32().collect(),
+                None => (0..positions.len() as u32).collect(),
+            };
+            if !flat.len().is_multiple_of(3) {
+                return Err(err(file, format!("{pname}: {} indices is not a whole number of triangles", flat.len())));
+            }
+            let indices: Vec<[u32; 3]> = flat.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
+            let targets: Vec<Vec<Vec3>> = r
+                .read_morph_targets()
+                .map(|(p, _, _)| p.map_or_else(|| vec![Vec3::ZERO; positions.len()], |it| it.map(Vec3::from).collect()))
+                .collect();
+            if targets.iter().any(|t| t.len() != positions.len()) {
+                return Err(err(file, format!("{pname}: a morph target's vertex count differs from the mesh's")));
+            }
+            let weights = mesh.weights().map_or(vec![0.0; targets.len()], <[f32]>::to_vec);
+            let skin = match (node.skin(), r.read_joints(0), r.read_weights(0)) {
+                (Some(s), Some(j), Some(w)) => {
+                    let joints: Vec<[u32; 4]> = j.into_u16().map(|x| x.map(u32::from)).collect();
+                    let weights: Vec<[f32; 4]> = w.into_f32().collect();
+                    let nj = d.skins[s.index()].0.len() as u32;
+                    if joints.len() != positions.len() || weights.len() != positions.len() {
+                        return Err(err(file, format!("{pname}: joints or weights do not cover every vertex")));
+                    }
+                    if let Some((v, _)) = joints.iter().enumerate().find(|(_, j)| j.iter().any(|&x| x >= nj)) {
+                        return Err(err(file, format!("{pname}: vertex {v} uses a joint beyond the skin's {nj}")));
+                    }
+                    Some((s.index(), joints, weights))
+                }
+                _ => None,
+            };
+            let skin_moves =
+                skin.as_ref().is_some_and(|(s, _, _)| d.skins[*s].0.iter().any(|&j| animated_path(&d, &animated, j)));
+            let morph_moves = !targets.is_empty()
+                && d.tracks.iter().any(|t| t.node == ni && t.property == Property::MorphTargetWeights);
+            moving.push(anim_path || skin_moves || morph_moves);
+            instances.push(Instance {
+                name: pname,
+                node: ni,
+                indices,
+                positions,
+                targets,
+                weights,
+                skin,
+                material: prim.material().index().unwrap_or(default_material),
+            });
+        }
+    }
+    if instances.is_empty() {
+        return Err(err(file, "the scene has no triangle meshes"));
+    }
+
+    // Sample the animation.
+    let samples = if duration > 0.0 { (duration * SAMPLE_RATE).ceil() as usize + 1 } else { 1 };
+    let times: Vec<f32> = (0..samples).map(|i| (i as f32 / SAMPLE_RATE).min(duration)).collect();
+    let poses: Vec<Pose> = times.iter().map(|&t| d.pose(t)).collect();
+    let mut meshes = Vec::with_capacity(instances.len());
+    for (inst, &moves) in instances.iter().zip(&moving) {
+        let morphed = |weights: &Option<Vec<f32>>| -> Vec<Vec3> {
+            let w = weights.as_ref().unwrap_or(&inst.weights);
+            let mut p = inst.positions.clone();
+            for (t, &wt) in inst.targets.iter().zip(w) {
+                if wt != 0.0 {
+                    for (q, o) in p.iter_mut().zip(t) {
+                        *q += *o * wt;
+                    }
+                }
+            }
+            p
+        };
+        let keys = if moves { samples } else { 1 };
+        let mesh = if let Some((si, joints, weights)) = &inst.skin {
+            let (jn, ibm) = &d.skins[*si];
+            let matrices: Vec<Vec<[f32; 16]>> = poses[..keys]
+                .iter()
+                .map(|(world, _)| jn.iter().zip(ibm).map(|(&j, b)| (world[j] * *b).to_cols_array()).collect())
+                .collect();
+            Mesh {
+                name: inst.name.clone(),
+                indices: inst.indices.clone(),
+                key_frames: vec![morphed(&poses[0].1[inst.node])],
+                times: vec![0.0],
+                material: inst.material,
+                is_static: !moves,
+                skin: Some(Box::new(Skin {
+                    joints: joints.clone(),
+                    weights: weights.clone(),
+                    matrices,
+                    times: times[..keys].to_vec(),
+                })),
+            }
+        } else {
+            let key_frames: Vec<Vec<Vec3>> = poses[..keys]
+                .iter()
+                .map(|(world, w)| {
+                    let m = world[inst.node];
+                    morphed(&w[inst.node]).iter().map(|p| m.transform_point3(*p)).collect()
+                })
+                .collect();
+            Mesh {
+                name: inst.name.clone(),
+                indices: inst.indices.clone(),
+                key_frames,
+                times: times[..keys].to_vec(),
+                material: inst.material,
+                is_static: !moves,
+                skin: None,
+            }
+        };
+        meshes.push(mesh);
+    }
+    let mut scene = Scene {
+        name: d.name.clone(),
+        meshes,
+        materials,
+        camera: Camera { eye: [0.0, 0.0, 1.0], target: [0.0; 3], up: [0.0, 1.0, 0.0], fov_y_deg: 45.0, keys: vec![] },
+        light: None,
+        duration_s: duration.max(1.0 / SAMPLE_RATE),
+    };
+    // Camera and light: the file's when it has them, else framing the first pose.
+    let (world0, _) = &poses[0];
+    let tris = scene.triangles_at(0.0);
+    let (lo, hi) = tris.iter().flatten().fold((Vec3::MAX, Vec3::MIN), |(l, h), p| (l.min(*p), h.max(*p)));
+    let (centre, size) = ((lo + hi) * 0.5, (hi - lo).length().max(1e-6));
+    let (eye, target, up, fov) = match camera {
+        Some((ni, fov)) => {
+            let m = world0[ni];
+            let eye = m.transform_point3(Vec3::ZERO);
+            (eye, eye + m.transform_vector3(-Vec3::Z), m.transform_vector3(Vec3::Y).normalize_or(Vec3::Y), fov)
+        }
+        None => {
+            let fov = 45.0f32;
+            let dist = 0.5 * size / (0.5 * fov.to_radians()).tan() * 1.1;
+            (centre + Vec3::new(0.0, 0.35, 1.0).normalize() * dist, centre, Vec3::Y, fov)
+        }
+    };
+    scene.camera =
+        Camera { eye: eye.to_array(), target: target.to_array(), up: up.to_array(), fov_y_deg: fov, keys: vec![] };
+    scene.light = Some(match light {
+        Some((ni, intensity)) => PointLight {
+            position: world0[ni].transform_point3(Vec3::ZERO).to_array(),
+            intensity: intensity.clamp(0.0, 1.0).max(0.5),
+        },
+        None => {
+            let dist = (eye - centre).length();
+            PointLight { position: (eye + Vec3::new(0.3, 1.0, 0.2) * dist).to_array(), intensity: 1.0 }
+        }
+    });
+    scene.validate()?;
+    Ok(scene)
+}
+
+/// Whether node `n` or one of its ancestors is animated.
+fn animated_path(d: &Doc, animated: &[bool], n: usize) -> bool {
+    let mut parent = vec![usize::MAX; d.children.len()];
+    for (p, cs) in d.children.iter().enumerate() {
+        for &c in cs {
+            parent[c] = p;
+        }
+    }
+    let mut x = n;
+    loop {
+        if animated[x] {
+            return true;
+        }
+        if parent[x] == usize::MAX {
+            return false;
+        }
+        x = parent[x];
+    }
+}
