@@ -5,6 +5,7 @@ mod info;
 mod render;
 mod scenes;
 mod tables;
+mod tables_model;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -24,7 +25,8 @@ enum Command {
     Scenes(scenes::Args),
     /// Render an animated scene on the emulator: PNG frames, statistics, a summary table.
     Render(render::Args),
-    /// The paper's tables on the built-in scenes: 1 (ray-primAABB scheme) and 8 (tree sizes).
+    /// The paper's tables on the built-in scenes: 1 (ray-primAABB scheme), 4, 6 and 7 (estimated
+    /// hardware performance) and 8 (tree sizes).
     Tables(tables::Args),
     /// Benchmarks: `--trace` for traversal throughput per kernel, scene and ray type.
     Bench(bench::Args),

@@ -19,17 +19,24 @@ pub struct Args {
     scene: Option<String>,
     #[arg(long)]
     json: bool,
-    /// Image size of the Table 1 frame.
-    #[arg(long, default_value_t = 480)]
-    width: u32,
-    #[arg(long, default_value_t = 300)]
-    height: u32,
+    /// Image size (default: 480×300 for Table 1, 1920×1200 for Table 4, 1024×768 for Tables 6
+    /// and 7, the paper's).
+    #[arg(long)]
+    pub width: Option<u32>,
+    #[arg(long)]
+    pub height: Option<u32>,
     /// Reflection depth of the Table 1 frame (the paper: 2).
     #[arg(long, default_value_t = 2)]
     depth: u32,
+    /// Hardware settings for Tables 4, 6 and 7 (default: the paper's, `hw/hart.toml`).
+    #[arg(long)]
+    pub hw: Option<String>,
+    /// Samples per pixel of the ambient-occlusion and diffuse rays of Tables 6 and 7 (paper: 32).
+    #[arg(long, default_value_t = 4)]
+    pub spp: u32,
     /// Short-stack entries.
     #[arg(long, default_value_t = 8)]
-    stack: usize,
+    pub stack: usize,
     /// Builds timed per configuration (the median is reported).
     #[arg(long, default_value_t = 5)]
     builds: usize,
@@ -55,10 +62,28 @@ const PAPER_TABLE1: [(&str, f64, f64, f64, f64, f64); 16] = [
     ("lion", 10.0, 14.40, 246.0, 108.17, 8.94),
 ];
 
-pub fn run(a: Args) -> anyhow::Result<ExitCode> {
-    if a.width == 0 || a.height == 0 || a.width > 16384 || a.height > 16384 {
-        return Ok(crate::usage_error(format!("resolution {}x{} out of range (1..=16384)", a.width, a.height)));
+impl Args {
+    /// The image size, with the table's default.
+    pub fn size(&self, default: (u32, u32)) -> (u32, u32) {
+        (self.width.unwrap_or(default.0), self.height.unwrap_or(default.1))
     }
+}
+
+pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+    let (w, h) = a.size((1, 1));
+    if w == 0 || h == 0 || w > 16384 || h > 16384 {
+        return Ok(crate::usage_error(format!("resolution {w}x{h} out of range (1..=16384)")));
+    }
+    if a.spp == 0 || a.spp > 1024 {
+        return Ok(crate::usage_error(format!("--spp {} out of range (1..=1024)", a.spp)));
+    }
+    let hw = match &a.hw {
+        Some(p) => match hart::model::Hw::load(p) {
+            Ok(h) => h,
+            Err(e) => return Ok(crate::usage_error(e)),
+        },
+        None => hart::model::Hw::default(),
+    };
     if a.stack > hart::golden::trail::MAX_STACK || a.builds == 0 {
         return Ok(crate::usage_error("--stack must be 0..=16 and --builds at least 1"));
     }
@@ -76,15 +101,23 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let rows = match a.table {
         1 => table1(&a, &scenes),
         8 => table8(&scenes),
-        4 | 6 | 7 => return Ok(crate::usage_error(format!("table {} needs the timing model, not there yet", a.table))),
-        t => return Ok(crate::usage_error(format!("no table {t}: choose 1 or 8"))),
+        4 => crate::tables_model::table4(&a, &scenes, &hw)?,
+        6 => crate::tables_model::table6(&a, &scenes, &hw)?,
+        7 => crate::tables_model::table7(&a, &scenes, &hw)?,
+        t => return Ok(crate::usage_error(format!("no table {t}: choose 1, 4, 6, 7 or 8"))),
     };
     if a.json {
         println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "table": a.table, "rows": rows }))?);
+    } else if matches!(a.table, 4 | 6 | 7) {
+        crate::tables_model::print_rows(a.table, &rows);
     } else {
         print_rows(a.table, &rows);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+pub fn progress_bar(len: usize) -> ProgressBar {
+    progress(len)
 }
 
 fn progress(len: usize) -> ProgressBar {
@@ -113,7 +146,8 @@ fn table1(a: &Args, scenes: &[Scene]) -> Vec<serde_json::Value> {
         let t = 0.5 * s.duration_s; // the middle frame, as in the paper
         let tris = s.triangles_at(t);
         let (eye, target, up, fov) = s.camera_at(t);
-        let cam = Pinhole::new(eye, target, up, fov, a.width, a.height);
+        let (w, h) = a.size((480, 300));
+        let cam = Pinhole::new(eye, target, up, fov, w, h);
         let light = s.light.map(|l| glam::Vec3::from(l.position));
         let mut base: Option<(f64, f64, f64, f64)> = None;
         for kt in [1.0f32, 2.0, 5.0, 10.0] {

@@ -11,6 +11,7 @@ pub mod bvh;
 pub mod frame;
 pub mod golden;
 pub mod gpu;
+pub mod model;
 pub mod records;
 pub mod render;
 pub mod scene;

@@ -286,3 +286,29 @@ fn render_gltf_and_ply_sequences() {
         }
     }
 }
+
+/// The timing model's must-show, at test sizes: an estimated FPS for every scene and depth
+/// beside the paper's (Table 4), and a higher L1 hit rate with cache-data reuse (Table 7).
+#[test]
+fn tables_4_and_7_estimate_the_hardware() {
+    let v = json(&["tables", "--table", "4", "--width", "96", "--height", "60", "--json"]);
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 8);
+    for r in rows {
+        let fps = r["est_fps"].as_f64().unwrap();
+        assert!(fps.is_finite() && fps > 0.0, "{r}");
+        assert!(r["paper_est_fps"].as_f64().unwrap() > 0.0);
+        for k in ["l1_hit_rate", "l2_hit_rate", "ist_hit_rate", "bv_refit_hit_rate"] {
+            assert!((0.0..=1.0).contains(&r[k].as_f64().unwrap()), "{k}: {r}");
+        }
+    }
+    let v = json(&[
+        "tables", "--table", "7", "--scene", "fairy", "--width", "96", "--height", "72", "--spp", "2", "--json",
+    ]);
+    let rows = v["rows"].as_array().unwrap();
+    let l1 = |reuse: bool| rows.iter().find(|r| r["reuse"] == reuse).unwrap()["l1_hit_rate"].as_f64().unwrap();
+    assert!(l1(true) > l1(false), "reuse {} against {}", l1(true), l1(false));
+    let (code, _, err) = hart(&["tables", "--table", "4", "--hw", "no_such_hw.toml"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("no_such_hw.toml"), "{err}");
+}

@@ -1,0 +1,159 @@
+//! Estimated hardware performance (paper §4.2–§4.4): the HART configuration as a settings file
+//! ([`Hw`], `hw/hart.toml`), and an analytical timing model ([`timing`]) that turns the
+//! emulator's counters into cycles per frame by unit, utilisation, the bottleneck, memory
+//! traffic and frames per second. [`workloads`] makes the static-scene rays of Table 6.
+
+pub mod timing;
+pub mod workloads;
+
+use serde::{Deserialize, Serialize};
+
+/// The paper's configuration, compiled in; `hw/hart.toml` is the same text.
+pub const HART_TOML: &str = include_str!("../../hw/hart.toml");
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Hw {
+    pub clock_mhz: f64,
+    pub tni: TniHw,
+    pub memory: MemoryHw,
+    pub gtu: GtuHw,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TniHw {
+    pub units: u32,
+    pub trv_per_unit: u32,
+    pub ist_per_unit: u32,
+    pub accumulation_buffer: u32,
+    pub trv_pipeline_cycles: f64,
+    pub ist_pipeline_cycles: f64,
+    pub l1_latency: f64,
+    pub l2_latency: f64,
+    pub l2_conflict_cycles: f64,
+    pub memory_channels: u32,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MemoryHw {
+    pub channel_gb_per_s: f64,
+    pub latency_ns: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GtuHw {
+    pub units: u32,
+    pub tris_per_cycle: f64,
+    pub refit_nodes_per_cycle: f64,
+    pub refit_level_cycles: f64,
+    pub refit_block_bytes: u32,
+    pub memory_channels: u32,
+}
+
+impl Default for TniHw {
+    fn default() -> Self {
+        TniHw {
+            units: 6,
+            trv_per_unit: 16,
+            ist_per_unit: 1,
+            accumulation_buffer: 32,
+            trv_pipeline_cycles: 20.0,
+            ist_pipeline_cycles: 30.0,
+            l1_latency: 1.0,
+            l2_latency: 3.0,
+            l2_conflict_cycles: 4.0,
+            memory_channels: 6,
+        }
+    }
+}
+
+impl Default for MemoryHw {
+    fn default() -> Self {
+        MemoryHw { channel_gb_per_s: 8.0, latency_ns: 100.0 }
+    }
+}
+
+impl Default for GtuHw {
+    fn default() -> Self {
+        GtuHw {
+            units: 4,
+            tris_per_cycle: 0.5,
+            refit_nodes_per_cycle: 1.0,
+            refit_level_cycles: 24.0,
+            refit_block_bytes: 256,
+            memory_channels: 2,
+        }
+    }
+}
+
+impl Default for Hw {
+    fn default() -> Self {
+        Hw { clock_mhz: 500.0, tni: TniHw::default(), memory: MemoryHw::default(), gtu: GtuHw::default() }
+    }
+}
+
+impl Hw {
+    /// Parses a settings file; `origin` names it in errors.
+    pub fn parse(text: &str, origin: &str) -> Result<Hw, String> {
+        let hw: Hw = toml::from_str(text).map_err(|e| format!("{origin}: {e}"))?;
+        hw.validate().map_err(|e| format!("{origin}: {e}"))?;
+        Ok(hw)
+    }
+
+    pub fn load(path: &str) -> Result<Hw, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{path}: cannot read: {e}"))?;
+        Self::parse(&text, path)
+    }
+
+    /// Every count at least 1, every rate and latency positive and finite.
+    pub fn validate(&self) -> Result<(), String> {
+        let counts = [
+            ("tni.units", self.tni.units),
+            ("tni.trv_per_unit", self.tni.trv_per_unit),
+            ("tni.ist_per_unit", self.tni.ist_per_unit),
+            ("tni.accumulation_buffer", self.tni.accumulation_buffer),
+            ("tni.memory_channels", self.tni.memory_channels),
+            ("gtu.units", self.gtu.units),
+            ("gtu.memory_channels", self.gtu.memory_channels),
+            ("gtu.refit_block_bytes", self.gtu.refit_block_bytes),
+        ];
+        for (name, v) in counts {
+            if v == 0 {
+                return Err(format!("{name} must be at least 1"));
+            }
+        }
+        let rates = [
+            ("clock_mhz", self.clock_mhz),
+            ("tni.trv_pipeline_cycles", self.tni.trv_pipeline_cycles),
+            ("tni.ist_pipeline_cycles", self.tni.ist_pipeline_cycles),
+            ("tni.l1_latency", self.tni.l1_latency),
+            ("tni.l2_latency", self.tni.l2_latency),
+            ("memory.channel_gb_per_s", self.memory.channel_gb_per_s),
+            ("memory.latency_ns", self.memory.latency_ns),
+            ("gtu.tris_per_cycle", self.gtu.tris_per_cycle),
+            ("gtu.refit_nodes_per_cycle", self.gtu.refit_nodes_per_cycle),
+        ];
+        for (name, v) in rates {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{name} = {v} must be positive"));
+            }
+        }
+        if !(self.tni.l2_conflict_cycles >= 0.0 && self.gtu.refit_level_cycles >= 0.0) {
+            return Err("tni.l2_conflict_cycles and gtu.refit_level_cycles must not be negative".into());
+        }
+        Ok(())
+    }
+
+    /// Bytes one memory channel moves per clock cycle.
+    pub fn bytes_per_cycle_per_channel(&self) -> f64 {
+        self.memory.channel_gb_per_s * 1e9 / (self.clock_mhz * 1e6)
+    }
+
+    /// Memory latency in clock cycles.
+    pub fn memory_latency_cycles(&self) -> f64 {
+        self.memory.latency_ns * 1e-9 * self.clock_mhz * 1e6
+    }
+}
