@@ -1,6 +1,7 @@
 //! The `hart` command line (DESIGN §9).
 
 mod bench;
+mod demo;
 mod info;
 mod render;
 mod scenes;
@@ -30,8 +31,8 @@ enum Command {
     Tables(tables::Args),
     /// Benchmarks: `--trace` for traversal throughput per kernel, scene and ray type.
     Bench(bench::Args),
-    /// The interactive demo (not there yet).
-    Demo,
+    /// The interactive window: the scene as the emulator traces it, with live statistics.
+    Demo(demo::Args),
 }
 
 /// Exit code 2: bad input or a request hart cannot serve; the message says which.
@@ -48,9 +49,7 @@ fn main() -> ExitCode {
         Command::Tables(a) => tables::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Render(a) => render::run(a),
-        Command::Demo => {
-            return usage_error("this subcommand is not implemented yet; see the README's table of subcommands")
-        }
+        Command::Demo(a) => demo::run(a),
     };
     match result {
         Ok(code) => code,

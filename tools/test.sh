@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The whole test suite, as CI runs it (.ci/run calls exactly this).
-# - Installs lavapipe (Mesa's software Vulkan) when no Vulkan driver is present and the machine
-#   is Debian/Ubuntu with root.
+# - Installs lavapipe (Mesa's software Vulkan) when no Vulkan driver is present, and Xvfb for the
+#   demo's window test when it is missing, if the machine is Debian/Ubuntu with root.
 # - Builds and runs every test once, in the release profile (the same target directory as
 #   `cargo run --release`), then checks formatting and clippy.
 # - With CI=true, GPU tests fail rather than skip when no adapter is found.
@@ -20,6 +20,17 @@ if ! have_vulkan; then
         DEBIAN_FRONTEND=noninteractive apt-get install -y -qq mesa-vulkan-drivers libvulkan1 >/dev/null
     else
         echo "test.sh: no Vulkan driver found and cannot install one here; GPU tests will skip (or fail under CI=true)" >&2
+    fi
+fi
+
+# The demo's window test runs under Xvfb.
+if ! command -v xvfb-run >/dev/null 2>&1; then
+    if [ -f /etc/debian_version ] && [ "$(id -u)" = 0 ]; then
+        echo "test.sh: installing xvfb for the demo's window test"
+        apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq xvfb xauth >/dev/null
+    else
+        echo "test.sh: xvfb-run not found and cannot install it here; the demo test will skip (or fail under CI=true)" >&2
     fi
 fi
 

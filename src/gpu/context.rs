@@ -133,6 +133,24 @@ impl GpuContext {
         Self::open(adapters.swap_remove(i))
     }
 
+    /// A context whose adapter can present to `target` (a window), and the window's surface:
+    /// the adapters that support the surface, in hart's order of preference.
+    pub fn for_surface(
+        target: impl Into<wgpu::SurfaceTarget<'static>>,
+    ) -> Result<(GpuContext, wgpu::Surface<'static>), GpuError> {
+        let inst = instance();
+        let surface = inst
+            .create_surface(target)
+            .map_err(|e| GpuError::Validation { what: "window surface".into(), message: e.to_string() })?;
+        let mut all: Vec<wgpu::Adapter> = pollster::block_on(inst.enumerate_adapters(wgpu::Backends::all()))
+            .into_iter()
+            .filter(|a| a.is_surface_supported(&surface))
+            .collect();
+        all.sort_by_key(|a| rank(&a.get_info()));
+        let i = choose(&all)?;
+        Ok((Self::open(all.swap_remove(i))?, surface))
+    }
+
     pub fn open(adapter: wgpu::Adapter) -> Result<GpuContext, GpuError> {
         let summary = AdapterSummary::of(&adapter);
         let mut features = wgpu::Features::empty();

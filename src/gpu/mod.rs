@@ -3,6 +3,7 @@
 
 pub mod canary;
 mod context;
+pub mod display;
 pub mod gtu;
 mod harness;
 pub mod raygen;
@@ -27,6 +28,7 @@ pub mod shaders {
     pub const COMPACT: &str = include_str!("../../shaders/compact.wgsl");
     pub const GTU_GEOMETRY: &str = include_str!("../../shaders/gtu_geometry.wgsl");
     pub const GTU_REFIT: &str = include_str!("../../shaders/gtu_refit.wgsl");
+    pub const BLIT: &str = include_str!("../../shaders/blit.wgsl");
     pub const SKIN: &str = include_str!("../../shaders/skin.wgsl");
     pub const WAVE_STATS: &str = include_str!("../../shaders/wave_stats.wgsl");
 

@@ -1,0 +1,81 @@
+//! The demo window under Xvfb: it renders through the same scheduler and backend as
+//! `hart render`, so its screenshot (without the overlay) is the headless render of the same
+//! frame. Allowed difference: pixels where a hit moved by an ulp (≤ 0.1%, as between the
+//! backends); with lavapipe there are none. With the overlay, the picture has the panel.
+
+use std::process::Command;
+
+fn xvfb() -> bool {
+    let ok = Command::new("xvfb-run").arg("--help").output().is_ok();
+    if !ok {
+        assert!(
+            std::env::var("CI").map_or(true, |v| v != "true"),
+            "CI=true and no xvfb-run (tools/test.sh installs it)"
+        );
+        eprintln!("skipping the demo test: no xvfb-run");
+    }
+    ok
+}
+
+fn scratch(name: &str) -> std::path::PathBuf {
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn run(args: &[&str], xvfb: bool) -> (i32, String) {
+    let mut c = if xvfb {
+        let mut c = Command::new("xvfb-run");
+        c.args(["-a", env!("CARGO_BIN_EXE_hart")]);
+        c
+    } else {
+        Command::new(env!("CARGO_BIN_EXE_hart"))
+    };
+    let out = c.args(args).output().expect("run hart");
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into())
+}
+
+#[test]
+fn the_demo_screenshot_is_the_headless_render() {
+    if !xvfb() {
+        return;
+    }
+    let d = scratch("demo");
+    let shot = d.join("s.png");
+    let size = ["--width", "320", "--height", "200"];
+    let mut a =
+        vec!["demo", "--scene", "cloth", "--frames", "5", "--screenshot", shot.to_str().unwrap(), "--no-overlay"];
+    a.extend(size);
+    let (code, err) = run(&a, true);
+    assert_eq!(code, 0, "{err}");
+    let out = d.join("r");
+    let mut a = vec!["render", "--scene", "cloth", "--frames", "5", "--out", out.to_str().unwrap()];
+    a.extend(size);
+    let (code, err) = run(&a, false);
+    assert_eq!(code, 0, "{err}");
+    let s = image::open(&shot).unwrap().to_rgb8();
+    let r = image::open(out.join("frame_0004.png")).unwrap().to_rgb8();
+    assert_eq!(s.dimensions(), r.dimensions());
+    let differ = s.pixels().zip(r.pixels()).filter(|(a, b)| a != b).count();
+    assert!(differ * 1000 <= (320 * 200) as usize, "{differ} pixels differ");
+
+    // With the overlay: the panel covers part of the picture.
+    let shot2 = d.join("o.png");
+    let mut a = vec!["demo", "--scene", "cloth", "--frames", "5", "--screenshot", shot2.to_str().unwrap()];
+    a.extend(size);
+    let (code, err) = run(&a, true);
+    assert_eq!(code, 0, "{err}");
+    let o = image::open(&shot2).unwrap().to_rgb8();
+    let changed = o.pixels().zip(r.pixels()).filter(|(a, b)| a != b).count();
+    assert!(changed > 320 * 200 / 20, "the overlay is drawn: {changed} pixels changed");
+}
+
+#[test]
+fn demo_arguments_are_checked() {
+    let (code, err) = run(&["demo", "--screenshot", "x.png"], false);
+    assert_eq!(code, 2, "{err}");
+    let (code, err) = run(&["demo", "--scene", "nowhere", "--frames", "1"], false);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("nowhere"), "{err}");
+}
