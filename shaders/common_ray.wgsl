@@ -33,6 +33,18 @@ struct HitRecord {
     discards: u32,
 }
 
+// `Node` of src/bvh/node.rs: min (3), max (3), link, meta (`info`: `meta` is reserved in WGSL).
+struct Node {
+    lo_x: f32,
+    lo_y: f32,
+    lo_z: f32,
+    hi_x: f32,
+    hi_y: f32,
+    hi_z: f32,
+    link: u32,
+    info: u32,
+}
+
 // Scalar fields: a vec3 would be 16-byte aligned and break the 32-byte Rust layout.
 struct PrimAabb {
     lo_x: f32,

@@ -3,7 +3,7 @@
 // workgroups is needed). Each invocation refits one node of the level's list: a leaf from its
 // primAABBs (consecutive in leaf order), an inner node from its two children, with the SATO bit
 // recomputed. Twin: `bvh::refit` (src/bvh/refit.rs). Prepended on the host: common_ray.wgsl
-// (`PrimAabb`).
+// (`Node`, `PrimAabb`).
 
 const SATO_BIT: u32 = 0x80000000u;
 
@@ -16,20 +16,8 @@ struct RefitParams {
     pad0: u32,
 }
 
-// `Node` of src/bvh/node.rs as 8 words: min (3), max (3), link, meta (`info`: `meta` is reserved).
-struct GpuNode {
-    lo_x: f32,
-    lo_y: f32,
-    lo_z: f32,
-    hi_x: f32,
-    hi_y: f32,
-    hi_z: f32,
-    link: u32,
-    info: u32,
-}
-
 @group(0) @binding(0) var<uniform> rp: RefitParams;
-@group(0) @binding(1) var<storage, read_write> nodes: array<GpuNode>;
+@group(0) @binding(1) var<storage, read_write> nodes: array<Node>;
 @group(0) @binding(2) var<storage, read> prims: array<PrimAabb>;
 // Node indices, level by level (only the levels' nodes that need a refit).
 @group(0) @binding(3) var<storage, read> level_nodes: array<u32>;
@@ -39,7 +27,7 @@ fn opaque(x: f32) -> f32 {
 }
 
 // `bvh::half_area`: d0 d1 + d1 d2 + d2 d0.
-fn half_area(n: GpuNode) -> f32 {
+fn half_area(n: Node) -> f32 {
     let d0 = n.hi_x - n.lo_x;
     let d1 = n.hi_y - n.lo_y;
     let d2 = n.hi_z - n.lo_z;

@@ -48,17 +48,6 @@ const ST_PRIM: u32 = 4u;
 const ST_IST: u32 = 5u;
 const ST_SHD: u32 = 6u;
 
-struct Node {
-    lo_x: f32,
-    lo_y: f32,
-    lo_z: f32,
-    hi_x: f32,
-    hi_y: f32,
-    hi_z: f32,
-    link: u32,
-    info: u32,
-}
-
 struct Params {
     ray_count: u32,
     units: u32,

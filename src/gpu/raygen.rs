@@ -7,7 +7,7 @@ use crate::golden::Ray;
 /// `Camera` in raygen.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct CameraUniform {
+pub(crate) struct CameraUniform {
     eye: [f32; 3],
     width: u32,
     fwd: [f32; 3],
@@ -18,19 +18,25 @@ struct CameraUniform {
     pad1: u32,
 }
 
+impl CameraUniform {
+    pub(crate) fn of(cam: &Pinhole) -> Self {
+        CameraUniform {
+            eye: cam.eye.to_array(),
+            width: cam.width,
+            fwd: cam.fwd.to_array(),
+            height: cam.height,
+            right: cam.right.to_array(),
+            pad0: 0,
+            up: cam.up.to_array(),
+            pad1: 0,
+        }
+    }
+}
+
 /// The primary rays of `cam`, generated on the GPU and read back (row by row).
 pub fn primary_rays(ctx: &GpuContext, cam: &Pinhole) -> Result<Vec<Ray>, GpuError> {
     let n = cam.width as usize * cam.height as usize;
-    let u = CameraUniform {
-        eye: cam.eye.to_array(),
-        width: cam.width,
-        fwd: cam.fwd.to_array(),
-        height: cam.height,
-        right: cam.right.to_array(),
-        pad0: 0,
-        up: cam.up.to_array(),
-        pad1: 0,
-    };
+    let u = CameraUniform::of(cam);
     let k = Kernel::new(ctx, "raygen", &shaders::raygen(), "raygen", &[])?;
     let out = vec![0u8; n * 32];
     let res = k.run(

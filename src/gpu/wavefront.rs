@@ -5,6 +5,7 @@
 //! (4 bytes each), the counter partials and the final image come back to the host.
 
 use super::gtu::GpuGtu;
+use super::raygen::CameraUniform;
 use super::tni::{hit_buffer, read, GpuTree, Tni};
 use super::{shaders, GpuContext, GpuError, Kernel};
 use crate::golden::shade::{Emit, Path, ShadeMaterial, Skips};
@@ -29,20 +30,6 @@ struct ShadeParams {
     forced: u32,
     primary: u32,
     pad: [u32; 3],
-}
-
-/// `Camera` in raygen.wgsl.
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct CameraUniform {
-    eye: [f32; 3],
-    width: u32,
-    fwd: [f32; 3],
-    height: u32,
-    right: [f32; 3],
-    pad0: u32,
-    up: [f32; 3],
-    pad1: u32,
 }
 
 /// The buffers of one frame size, kept between frames.
@@ -240,6 +227,26 @@ impl GpuBackend {
         Ok(s)
     }
 
+    /// Traces one wave (`count` rays of `rays` into `q.hits`) and reports it.
+    #[allow(clippy::too_many_arguments)]
+    fn trace(
+        &mut self,
+        q: &Queues,
+        tree: &GpuTree,
+        rays: &wgpu::Buffer,
+        count: u32,
+        ray_kind: RayKind,
+        s: &RenderSettings,
+        kind: WaveKind,
+        bounce: u32,
+    ) -> Result<WaveReport, GpuError> {
+        let w = self
+            .tni
+            .trace_wave(&self.ctx, tree, rays, count, &q.hits, ray_kind, &s.tni, s.kernel, &s.unit, s.counters)?;
+        let stats = if s.counters { Some(self.wave_stats(q, count)?) } else { None };
+        Ok(WaveReport { kind, bounce, rays: count as u64, stats, caches: w.caches, trace_ms: w.gpu_ms })
+    }
+
     fn render_frame(&mut self, f: &FrameInput, s: &RenderSettings) -> Result<FrameImage, GpuError> {
         let t0 = Instant::now();
         let pixels = s.pixels() as u64;
@@ -302,17 +309,7 @@ impl GpuBackend {
         t0: Instant,
     ) -> Result<FrameImage, GpuError> {
         let n = s.pixels() as u32;
-        let cam = &f.cam;
-        let cu = CameraUniform {
-            eye: cam.eye.to_array(),
-            width: cam.width,
-            fwd: cam.fwd.to_array(),
-            height: cam.height,
-            right: cam.right.to_array(),
-            pad0: 0,
-            up: cam.up.to_array(),
-            pad1: 0,
-        };
+        let cu = CameraUniform::of(&f.cam);
         let cam_buf = init(&self.ctx, "camera", bytemuck::bytes_of(&cu), wgpu::BufferUsages::UNIFORM);
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         enc.clear_buffer(&q.image, 0, None);
@@ -326,22 +323,10 @@ impl GpuBackend {
         let (light, intensity) = f.light.map_or(([0.0; 3], 0.0), |(p, i)| (p.to_array(), i));
         for bounce in 0..=s.depth {
             let last = bounce == s.depth;
-            let w = self.tni.trace_wave(
-                &self.ctx,
-                tree,
-                &q.rays[cur],
-                count,
-                &q.hits,
-                RayKind::Closest,
-                &s.tni,
-                s.kernel,
-                &s.unit,
-                s.counters,
-            )?;
-            trace_ms += w.gpu_ms;
-            let stats = if s.counters { Some(self.wave_stats(q, count)?) } else { None };
             let kind = if bounce == 0 { WaveKind::Primary } else { WaveKind::Reflection };
-            waves.push(WaveReport { kind, bounce, rays: count as u64, stats, caches: w.caches, trace_ms: w.gpu_ms });
+            let w = self.trace(q, tree, &q.rays[cur], count, RayKind::Closest, s, kind, bounce)?;
+            trace_ms += w.trace_ms;
+            waves.push(w);
 
             let sp = ShadeParams {
                 light,
@@ -379,28 +364,9 @@ impl GpuBackend {
             let next =
                 if last { 0 } else { self.compact(q, &q.emit_reflection, count, &q.rays[1 - cur], &q.paths[1 - cur])? };
             if shadows > 0 {
-                let w = self.tni.trace_wave(
-                    &self.ctx,
-                    tree,
-                    &q.shadow_rays,
-                    shadows,
-                    &q.hits,
-                    RayKind::Shadow,
-                    &s.tni,
-                    s.kernel,
-                    &s.unit,
-                    s.counters,
-                )?;
-                trace_ms += w.gpu_ms;
-                let stats = if s.counters { Some(self.wave_stats(q, shadows)?) } else { None };
-                waves.push(WaveReport {
-                    kind: WaveKind::Shadow,
-                    bounce,
-                    rays: shadows as u64,
-                    stats,
-                    caches: w.caches,
-                    trace_ms: w.gpu_ms,
-                });
+                let w = self.trace(q, tree, &q.shadow_rays, shadows, RayKind::Shadow, s, WaveKind::Shadow, bounce)?;
+                trace_ms += w.trace_ms;
+                waves.push(w);
                 let sp = ShadeParams { ray_count: shadows, ..sp };
                 let sp_buf = init(&self.ctx, "shade params", bytemuck::bytes_of(&sp), wgpu::BufferUsages::UNIFORM);
                 let mut enc = self.ctx.device.create_command_encoder(&Default::default());

@@ -8,9 +8,7 @@ use std::path::Path;
 
 /// Reads one OBJ file.
 pub fn read(path: &Path) -> Result<PlyMesh, SceneError> {
-    let file = path.display().to_string();
-    let data = std::fs::read(path)
-        .map_err(|e| SceneError::Invalid { scene: file.clone(), what: format!("cannot read: {e}") })?;
+    let (data, file) = super::ply::read_bytes(path)?;
     parse(&data, &file)
 }
 

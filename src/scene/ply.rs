@@ -178,11 +178,17 @@ pub fn read_frame(path: &Path) -> Result<PlyMesh, SceneError> {
     }
 }
 
-/// Reads one PLY file.
-pub fn read(path: &Path) -> Result<PlyMesh, SceneError> {
+/// A file's bytes and its name for errors.
+pub fn read_bytes(path: &Path) -> Result<(Vec<u8>, String), SceneError> {
     let file = path.display().to_string();
     let data = std::fs::read(path)
         .map_err(|e| SceneError::Invalid { scene: file.clone(), what: format!("cannot read: {e}") })?;
+    Ok((data, file))
+}
+
+/// Reads one PLY file.
+pub fn read(path: &Path) -> Result<PlyMesh, SceneError> {
+    let (data, file) = read_bytes(path)?;
     parse(&data, &file)
 }
 
