@@ -81,8 +81,8 @@ fn gtu_counters(s: &Scene, bvh: &hart::bvh::Bvh) -> GtuCounters {
     }
 }
 
-fn counters(rays: u64, trv: u64, ist: u64, caches: UnitReport) -> WaveCounters {
-    WaveCounters { rays, trv_steps: trv, ist_steps: ist, caches, block_bytes: UnitConfig::default().trv_l1.block_bytes }
+fn counters(hw: &Hw, rays: u64, trv: u64, ist: u64, caches: UnitReport) -> WaveCounters {
+    WaveCounters { rays, trv_steps: trv, ist_steps: ist, caches, block_bytes: hw.caches.trv_l1.block_bytes }
 }
 
 pub fn table4(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Value>> {
@@ -101,7 +101,7 @@ pub fn table4(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Value>>
                 depth,
                 tni: TniConfig { stack_size: a.stack, prim_aabb: true },
                 kernel: KernelKind::Emulate,
-                unit: UnitConfig { units: hw.tni.units, trv_units: hw.tni.trv_per_unit, ..UnitConfig::default() },
+                unit: hw.unit_config(),
                 forced: true,
                 counters: true,
             };
@@ -112,7 +112,7 @@ pub fn table4(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Value>>
                 .iter()
                 .map(|w| {
                     let st = w.stats.unwrap_or_default();
-                    counters(w.rays, st.trv_steps, st.ist_steps, w.caches.unwrap_or_default())
+                    counters(hw, w.rays, st.trv_steps, st.ist_steps, w.caches.unwrap_or_default())
                 })
                 .collect();
             let est = timing::frame(hw, &waves, &g);
@@ -175,10 +175,10 @@ fn static_waves(a: &Args, s: &Scene, fr: &Frame) -> (Vec<Ray>, Vec<Ray>, Vec<Ray
 fn emulate_wave(rays: &[Ray], kind: RayKind, fr: &Frame, a: &Args, hw: &Hw, reuse: bool) -> WaveCounters {
     let tree = Tree { nodes: &fr.bvh.nodes, prims: &fr.prims, tris: &fr.accs };
     let cfg = TniConfig { stack_size: a.stack, prim_aabb: true };
-    let u = UnitConfig { units: hw.tni.units, trv_units: hw.tni.trv_per_unit, reuse, ..UnitConfig::default() };
+    let u = UnitConfig { reuse, ..hw.unit_config() };
     let (res, rep) = emulate(rays, kind, &tree, &cfg, &u);
     let (trv, ist) = res.iter().fold((0u64, 0u64), |(t, i), (_, s)| (t + s.trv_steps as u64, i + s.ist_steps as u64));
-    counters(rays.len() as u64, trv, ist, rep)
+    counters(hw, rays.len() as u64, trv, ist, rep)
 }
 
 /// The static experiments use all eight memory channels for the T&I units (paper §4.4).

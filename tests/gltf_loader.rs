@@ -235,3 +235,39 @@ fn mutated_files_never_panic() {
     eprintln!("{ok} mutated files loaded, {errors} were errors");
     assert!(errors > 100);
 }
+
+/// A file's own perspective camera and point light (KHR_lights_punctual) are used.
+#[test]
+fn the_files_camera_and_light_are_used() {
+    let d = scratch("gltf_camera");
+    let json = r#"{
+      "asset": { "version": "2.0" },
+      "extensionsUsed": ["KHR_lights_punctual"],
+      "extensions": { "KHR_lights_punctual": { "lights": [ { "type": "point", "intensity": 0.75 } ] } },
+      "scene": 0,
+      "scenes": [ { "nodes": [0, 1, 2] } ],
+      "nodes": [
+        { "mesh": 0 },
+        { "camera": 0, "translation": [0.25, 0.5, 4.0] },
+        { "translation": [1.0, 6.0, 2.0], "extensions": { "KHR_lights_punctual": { "light": 0 } } }
+      ],
+      "cameras": [ { "type": "perspective", "perspective": { "yfov": 0.5, "znear": 0.1 } } ],
+      "meshes": [ { "primitives": [ { "attributes": { "POSITION": 0 } } ] } ],
+      "accessors": [ { "bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+                       "min": [0, 0, 0], "max": [1, 1, 0] } ],
+      "bufferViews": [ { "buffer": 0, "byteLength": 36 } ],
+      "buffers": [ { "byteLength": 36,
+                     "uri": "data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAA" } ]
+    }"#;
+    let p = d.join("cam.gltf");
+    std::fs::write(&p, json).unwrap();
+    let s = spec::load(p.to_str().unwrap()).unwrap();
+    assert_eq!(s.triangle_count(), 1);
+    assert!(s.meshes[0].is_static, "nothing animates it");
+    assert_eq!(s.camera.eye, [0.25, 0.5, 4.0]);
+    assert_eq!(s.camera.target, [0.25, 0.5, 3.0], "looks down its -z");
+    assert!((s.camera.fov_y_deg - 0.5f32.to_degrees()).abs() < 1e-4);
+    let l = s.light.unwrap();
+    assert_eq!(l.position, [1.0, 6.0, 2.0]);
+    assert_eq!(l.intensity, 0.75);
+}

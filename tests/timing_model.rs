@@ -156,3 +156,35 @@ fn the_settings_file_is_the_default_and_checked() {
     let e = Hw::parse("clock_mhz = -5.0\n", "x.toml").unwrap_err();
     assert!(e.contains("clock_mhz"), "{e}");
 }
+
+/// A hardware file changes what is emulated: a 32 KB TRV L1 (the example) never
+/// misses more than the paper's 16 KB on the same rays, and 8 TRV pipelines per unit run.
+#[test]
+fn the_settings_file_drives_the_emulated_units() {
+    let s = hart::scene::spec::load("fairy").unwrap();
+    let tris = s.triangles_at(1.0);
+    let mut bvh = hart::bvh::build(&tris, &hart::bvh::BuildParams::default());
+    let (prims, accs) = hart::golden::gtu::update(&mut bvh, &tris);
+    let tree = hart::golden::Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs };
+    let (eye, target, up, fov) = s.camera_at(1.0);
+    let rays = hart::golden::raygen::Pinhole::new(eye, target, up, fov, 96, 60).rays();
+    let run = |hw: &Hw| {
+        hart::golden::unit::emulate(
+            &rays,
+            hart::golden::RayKind::Closest,
+            &tree,
+            &Default::default(),
+            &hw.unit_config(),
+        )
+        .1
+    };
+    let paper = Hw::default();
+    let big = Hw::parse("[caches]\ntrv_l1 = { size_bytes = 32768, ways = 2, block_bytes = 64 }\n", "big.toml").unwrap();
+    let (a, b) = (run(&paper), run(&big));
+    assert!(b.trv_l1.misses <= a.trv_l1.misses, "{:?} against {:?}", b.trv_l1, a.trv_l1);
+    assert_eq!(a.trv_l1.accesses(), b.trv_l1.accesses(), "the same accesses");
+    let narrow = Hw::parse("[tni]\ntrv_per_unit = 8\n", "narrow.toml").unwrap();
+    assert_eq!(narrow.unit_config().slots_per_unit(), 8 * 32);
+    let e = Hw::parse("[caches]\nl2_banks = 64\n", "banks.toml").unwrap_err();
+    assert!(e.contains("banks.toml") && e.contains("banks"), "{e}");
+}

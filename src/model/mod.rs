@@ -6,6 +6,8 @@
 pub mod timing;
 pub mod workloads;
 
+use crate::golden::cache::CacheConfig;
+use crate::golden::unit::UnitConfig;
 use serde::{Deserialize, Serialize};
 
 /// The paper's configuration, compiled in; `hw/hart.toml` is the same text.
@@ -16,8 +18,28 @@ pub const HART_TOML: &str = include_str!("../../hw/hart.toml");
 pub struct Hw {
     pub clock_mhz: f64,
     pub tni: TniHw,
+    pub caches: CachesHw,
     pub memory: MemoryHw,
     pub gtu: GtuHw,
+}
+
+/// The emulated caches (DESIGN §6): what the emulator is run with to produce the counters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CachesHw {
+    pub trv_l1: CacheConfig,
+    pub trv_l2: CacheConfig,
+    pub ist_l1: CacheConfig,
+    pub l2_banks: u32,
+    /// The cache-data reuse scheme of §3.5.
+    pub reuse: bool,
+}
+
+impl Default for CachesHw {
+    fn default() -> Self {
+        let u = UnitConfig::default();
+        CachesHw { trv_l1: u.trv_l1, trv_l2: u.trv_l2, ist_l1: u.ist_l1, l2_banks: u.l2_banks, reuse: u.reuse }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -25,6 +47,8 @@ pub struct Hw {
 pub struct TniHw {
     pub units: u32,
     pub trv_per_unit: u32,
+    /// Ray slots (short stacks) per TRV pipeline.
+    pub slots_per_trv: u32,
     pub ist_per_unit: u32,
     pub accumulation_buffer: u32,
     pub trv_pipeline_cycles: f64,
@@ -58,6 +82,7 @@ impl Default for TniHw {
         TniHw {
             units: 6,
             trv_per_unit: 16,
+            slots_per_trv: 32,
             ist_per_unit: 1,
             accumulation_buffer: 32,
             trv_pipeline_cycles: 20.0,
@@ -91,7 +116,13 @@ impl Default for GtuHw {
 
 impl Default for Hw {
     fn default() -> Self {
-        Hw { clock_mhz: 500.0, tni: TniHw::default(), memory: MemoryHw::default(), gtu: GtuHw::default() }
+        Hw {
+            clock_mhz: 500.0,
+            tni: TniHw::default(),
+            caches: CachesHw::default(),
+            memory: MemoryHw::default(),
+            gtu: GtuHw::default(),
+        }
     }
 }
 
@@ -144,7 +175,22 @@ impl Hw {
         if !(self.tni.l2_conflict_cycles >= 0.0 && self.gtu.refit_level_cycles >= 0.0) {
             return Err("tni.l2_conflict_cycles and gtu.refit_level_cycles must not be negative".into());
         }
-        Ok(())
+        self.unit_config().validate()
+    }
+
+    /// The emulated units this hardware has: what the counters are produced with.
+    pub fn unit_config(&self) -> UnitConfig {
+        UnitConfig {
+            units: self.tni.units,
+            trv_units: self.tni.trv_per_unit,
+            slots: self.tni.slots_per_trv,
+            trv_l1: self.caches.trv_l1,
+            trv_l2: self.caches.trv_l2,
+            ist_l1: self.caches.ist_l1,
+            l2_banks: self.caches.l2_banks,
+            reuse: self.caches.reuse,
+            ..UnitConfig::default()
+        }
     }
 
     /// Bytes one memory channel moves per clock cycle.
