@@ -138,6 +138,8 @@ fn bad_unit_configurations_are_errors() {
     let rays = camera_rays(&s, 1.0, 8, 8);
     for bad in [
         unit::UnitConfig { slots: 64, ..Default::default() }, // 1024 slots
+        unit::UnitConfig { slots: 1, ..Default::default() },  // no invocation left for the IST L1
+        unit::UnitConfig { l2_banks: 32, ..Default::default() },
         unit::UnitConfig {
             trv_l1: hart::golden::cache::CacheConfig { block_bytes: 48, ..hart::golden::cache::CacheConfig::TRV_L1 },
             ..Default::default()

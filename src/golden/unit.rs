@@ -58,6 +58,11 @@ impl UnitConfig {
         if self.units == 0 || n == 0 || n > 512 || self.chunk == 0 || self.l2_banks == 0 {
             return Err(format!("{} TRV units x {} slots: 1..=512 slots per T&I unit", self.trv_units, self.slots));
         }
+        // The emulate kernel's IST L1 is played by the invocation after the TRV units' ones,
+        // which exists only with at least two slots per TRV unit.
+        if self.slots < 2 {
+            return Err(format!("{} slot per TRV unit: at least 2", self.slots));
+        }
         // The emulate kernel's per-TRV-unit lists and per-bank segments are sized for these.
         if self.trv_units > 64 || self.l2_banks > 16 {
             return Err(format!(
