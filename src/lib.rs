@@ -7,6 +7,7 @@
 // `!(a < b)` is the idiom that also rejects NaN; validation relies on it.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod accuracy;
 pub mod bvh;
 pub mod frame;
 pub mod golden;

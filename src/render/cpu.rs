@@ -15,6 +15,10 @@ use std::time::Instant;
 
 pub struct CpuBackend;
 
+/// Traces one wave: hits and counters, and the caches' counters when emulated.
+pub type TraceFn<'t> =
+    dyn Fn(&[Ray], RayKind, &ShadeScene, &RenderSettings) -> (Vec<(Option<Hit>, RayStats)>, Option<UnitReport>) + 't;
+
 /// Traces one wave on the golden model: with `emulate`, on the emulated units (cache counters).
 fn trace(
     rays: &[Ray],
@@ -74,62 +78,74 @@ impl Backend for CpuBackend {
             materials: input.materials,
             light: input.light,
         };
-        let t0 = Instant::now();
-        let mut rays = input.cam.rays();
-        let mut paths: Vec<Path> = (0..rays.len() as u32).map(|i| Path { weight: [1.0; 3], pixel: i }).collect();
-        let mut image = vec![[0.0f32; 4]; rays.len()];
-        let mut waves = Vec::new();
-        let mut skips = Skips::default();
-        let mut trace_ms = 0.0;
-        let add = |image: &mut [[f32; 4]], pixel: u32, c: glam::Vec3| {
-            let p = &mut image[pixel as usize];
-            p[0] += c.x;
-            p[1] += c.y;
-            p[2] += c.z;
-        };
-        for bounce in 0..=s.depth {
-            let last = bounce == s.depth;
+        Ok(wavefront(input, s, f, gtu, &trace))
+    }
+}
+
+/// The frame's waves on the CPU with `tracer`: the golden model, or the f64 oracle for a
+/// reference image (`crate::accuracy`).
+pub fn wavefront(
+    input: &FrameInput,
+    s: &RenderSettings,
+    f: &ShadeScene,
+    gtu: GtuStats,
+    tracer: &TraceFn,
+) -> FrameImage {
+    let t0 = Instant::now();
+    let mut rays = input.cam.rays();
+    let mut paths: Vec<Path> = (0..rays.len() as u32).map(|i| Path { weight: [1.0; 3], pixel: i }).collect();
+    let mut image = vec![[0.0f32; 4]; rays.len()];
+    let mut waves = Vec::new();
+    let mut skips = Skips::default();
+    let mut trace_ms = 0.0;
+    let add = |image: &mut [[f32; 4]], pixel: u32, c: glam::Vec3| {
+        let p = &mut image[pixel as usize];
+        p[0] += c.x;
+        p[1] += c.y;
+        p[2] += c.z;
+    };
+    for bounce in 0..=s.depth {
+        let last = bounce == s.depth;
+        let t = Instant::now();
+        let (res, caches) = tracer(&rays, RayKind::Closest, f, s);
+        let ms = t.elapsed().as_secs_f64() * 1e3;
+        trace_ms += ms;
+        let kind = if bounce == 0 { WaveKind::Primary } else { WaveKind::Reflection };
+        waves.push(report(kind, bounce, &res, caches, s, ms));
+        let rules = ShadeRules { last, forced: s.forced };
+        let shaded: Vec<Shaded> =
+            rays.par_iter().zip(&res).zip(&paths).map(|((r, (h, _)), p)| shade_hit(r, *h, *p, f, rules)).collect();
+        for (sh, p) in shaded.iter().zip(&paths) {
+            add(&mut image, p.pixel, sh.add);
+            count_skips(&mut skips, sh.skips);
+        }
+        let (srays, spaths) = compact(&shaded.iter().map(|x| x.shadow).collect::<Vec<_>>());
+        let (rrays, rpaths) = compact(&shaded.iter().map(|x| x.reflection).collect::<Vec<_>>());
+        if !srays.is_empty() {
             let t = Instant::now();
-            let (res, caches) = trace(&rays, RayKind::Closest, f, s);
+            let (sres, caches) = tracer(&srays, RayKind::Shadow, f, s);
             let ms = t.elapsed().as_secs_f64() * 1e3;
             trace_ms += ms;
-            let kind = if bounce == 0 { WaveKind::Primary } else { WaveKind::Reflection };
-            waves.push(report(kind, bounce, &res, caches, s, ms));
-            let rules = ShadeRules { last, forced: s.forced };
-            let shaded: Vec<Shaded> =
-                rays.par_iter().zip(&res).zip(&paths).map(|((r, (h, _)), p)| shade_hit(r, *h, *p, f, rules)).collect();
-            for (sh, p) in shaded.iter().zip(&paths) {
-                add(&mut image, p.pixel, sh.add);
-                count_skips(&mut skips, sh.skips);
+            waves.push(report(WaveKind::Shadow, bounce, &sres, caches, s, ms));
+            for ((h, _), p) in sres.iter().zip(&spaths) {
+                add(&mut image, p.pixel, shade_shadow(h.is_some(), *p));
             }
-            let (srays, spaths) = compact(&shaded.iter().map(|x| x.shadow).collect::<Vec<_>>());
-            let (rrays, rpaths) = compact(&shaded.iter().map(|x| x.reflection).collect::<Vec<_>>());
-            if !srays.is_empty() {
-                let t = Instant::now();
-                let (sres, caches) = trace(&srays, RayKind::Shadow, f, s);
-                let ms = t.elapsed().as_secs_f64() * 1e3;
-                trace_ms += ms;
-                waves.push(report(WaveKind::Shadow, bounce, &sres, caches, s, ms));
-                for ((h, _), p) in sres.iter().zip(&spaths) {
-                    add(&mut image, p.pixel, shade_shadow(h.is_some(), *p));
-                }
-            }
-            if last || rrays.is_empty() {
-                break;
-            }
-            rays = rrays;
-            paths = rpaths;
         }
-        let total = t0.elapsed().as_secs_f64() * 1e3;
-        Ok(FrameImage {
-            width: s.width,
-            height: s.height,
-            linear: image,
-            waves,
-            skips,
-            gtu,
-            trace_ms,
-            shade_ms: total - trace_ms,
-        })
+        if last || rrays.is_empty() {
+            break;
+        }
+        rays = rrays;
+        paths = rpaths;
+    }
+    let total = t0.elapsed().as_secs_f64() * 1e3;
+    FrameImage {
+        width: s.width,
+        height: s.height,
+        linear: image,
+        waves,
+        skips,
+        gtu,
+        trace_ms,
+        shade_ms: total - trace_ms,
     }
 }
