@@ -511,13 +511,15 @@ impl ApplicationHandler for App {
                 if done {
                     if let Some(path) = &self.args.screenshot {
                         match r.display.read_composite(&r.backend.ctx) {
-                            Ok((rgb, w, h)) => match write_rgb_png(path, &rgb, w, h) {
-                                Ok(()) => println!("wrote {}", path.display()),
-                                Err(e) => {
-                                    eprintln!("hart: {e}");
-                                    self.code = ExitCode::from(2);
+                            Ok((rgb, w, h)) => {
+                                match output::png_rgb(&rgb, w, h).and_then(|png| output::write_atomic(path, &png)) {
+                                    Ok(()) => println!("wrote {}", path.display()),
+                                    Err(e) => {
+                                        eprintln!("hart: {e}");
+                                        self.code = ExitCode::from(2);
+                                    }
                                 }
-                            },
+                            }
                             Err(e) => {
                                 eprintln!("hart: demo: {e}");
                                 self.code = ExitCode::FAILURE;
@@ -536,13 +538,6 @@ impl ApplicationHandler for App {
             _ => {}
         }
     }
-}
-
-fn write_rgb_png(path: &std::path::Path, rgb: &[u8], w: u32, h: u32) -> Result<(), String> {
-    let mut out = Vec::new();
-    let enc = image::codecs::png::PngEncoder::new(std::io::Cursor::new(&mut out));
-    image::ImageEncoder::write_image(enc, rgb, w, h, image::ExtendedColorType::Rgb8).map_err(|e| e.to_string())?;
-    output::write_atomic(path, &out)
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {

@@ -45,6 +45,14 @@ struct Node {
     info: u32,
 }
 
+fn node_lo(n: Node) -> vec3<f32> {
+    return vec3<f32>(n.lo_x, n.lo_y, n.lo_z);
+}
+
+fn node_hi(n: Node) -> vec3<f32> {
+    return vec3<f32>(n.hi_x, n.hi_y, n.hi_z);
+}
+
 // Scalar fields: a vec3 would be 16-byte aligned and break the 32-byte Rust layout.
 struct PrimAabb {
     lo_x: f32,

@@ -55,8 +55,8 @@ fn refit(@builtin(global_invocation_id) gid: vec3<u32>) {
         let r = nodes[n.link + 1u];
         // `bvh::sato_bit`: the right child first when its area is larger.
         n.info = select(0u, SATO_BIT, half_area(r) > half_area(l));
-        lo = min(min(lo, vec3<f32>(l.lo_x, l.lo_y, l.lo_z)), vec3<f32>(r.lo_x, r.lo_y, r.lo_z));
-        hi = max(max(hi, vec3<f32>(l.hi_x, l.hi_y, l.hi_z)), vec3<f32>(r.hi_x, r.hi_y, r.hi_z));
+        lo = min(min(lo, node_lo(l)), node_lo(r));
+        hi = max(max(hi, node_hi(l)), node_hi(r));
     }
     n.lo_x = lo.x;
     n.lo_y = lo.y;

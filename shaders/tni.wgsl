@@ -186,14 +186,6 @@ fn load_tri(i: u32) -> TriAccel {
     return TriAccel(a.x, a.y, a.z, a.w, b.x, b.y, b.z, bitcast<u32>(b.w));
 }
 
-fn node_lo(n: Node) -> vec3<f32> {
-    return vec3<f32>(n.lo_x, n.lo_y, n.lo_z);
-}
-
-fn node_hi(n: Node) -> vec3<f32> {
-    return vec3<f32>(n.hi_x, n.hi_y, n.hi_z);
-}
-
 fn enter(link: u32, info: u32, depth: u32) {
     s.link = link;
     s.info = info;

@@ -29,6 +29,13 @@ pub struct Topology {
     signature: Vec<KeySample>,
 }
 
+impl Topology {
+    fn new(bvh: Bvh, id: u64, built_from: u32, build_ms: f64, signature: Vec<KeySample>, p: &BuildParams) -> Self {
+        let sah = TreeReport::of(&bvh, p).sah_cost;
+        Topology { bvh: Arc::new(bvh), id, built_from, build_ms, sah, signature }
+    }
+}
+
 #[derive(Clone, Debug)]
 pub struct SchedulerConfig {
     pub policy: Rebuild,
@@ -114,8 +121,7 @@ impl Scheduler {
     }
 
     fn topology(&mut self, bvh: Bvh, frame: u32, build_ms: f64, signature: Vec<KeySample>) -> Topology {
-        let sah = TreeReport::of(&bvh, &self.cfg.params).sah_cost;
-        Topology { bvh: Arc::new(bvh), id: next_id(), built_from: frame, build_ms, sah, signature }
+        Topology::new(bvh, next_id(), frame, build_ms, signature, &self.cfg.params)
     }
 
     fn worker(&mut self) -> &Worker {
@@ -127,14 +133,8 @@ impl Scheduler {
                 .name("hart-builder".into())
                 .spawn(move || {
                     for job in rx {
-                        let r = run_builder(&b, &job.tris).map(|(bvh, ms)| Topology {
-                            sah: TreeReport::of(&bvh, &params).sah_cost,
-                            bvh: Arc::new(bvh),
-                            id: job.id,
-                            built_from: job.frame,
-                            build_ms: ms,
-                            signature: job.signature,
-                        });
+                        let r = run_builder(&b, &job.tris)
+                            .map(|(bvh, ms)| Topology::new(bvh, job.id, job.frame, ms, job.signature, &params));
                         out.publish(r);
                     }
                 })

@@ -4,7 +4,6 @@
 //! back, so it has the frame's exact pixels whatever the window's size.
 
 use super::{shaders, GpuContext, GpuError};
-use wgpu::util::DeviceExt;
 
 /// The composite's format: plain 8-bit values, so the image's sRGB bytes pass through as-is.
 pub const COMPOSITE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
@@ -157,11 +156,7 @@ impl Display {
         u[0..4].copy_from_slice(&scale[0].to_le_bytes());
         u[4..8].copy_from_slice(&scale[1].to_le_bytes());
         u[8..12].copy_from_slice(&(format.is_srgb() as u32).to_le_bytes());
-        let ub = ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("blit"),
-            contents: &u,
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
+        let ub = super::buffer_init(ctx, "blit", &u, wgpu::BufferUsages::UNIFORM);
         let view = src.create_view(&Default::default());
         let group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("blit"),

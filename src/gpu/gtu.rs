@@ -6,7 +6,7 @@
 //! [`GpuTree`] the T&I unit reads directly; nothing comes back to the host.
 
 use super::tni::GpuTree;
-use super::{shaders, GpuContext, GpuError, Kernel};
+use super::{buffer_init, shaders, storage_buffer, GpuContext, GpuError, Kernel};
 use crate::bvh::{Bvh, Node};
 use crate::golden::gtu::refit_lists;
 use crate::golden::unit::AddressLayout;
@@ -89,22 +89,8 @@ pub struct GpuGtu {
     tree: Option<GpuTree>,
 }
 
-fn buffer(ctx: &GpuContext, label: &str, bytes: u64, usage: wgpu::BufferUsages) -> wgpu::Buffer {
-    ctx.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some(label),
-        size: bytes.max(16).next_multiple_of(4),
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC | usage,
-        mapped_at_creation: false,
-    })
-}
-
 fn uniform<T: bytemuck::Pod>(ctx: &GpuContext, v: &T) -> wgpu::Buffer {
-    use wgpu::util::DeviceExt;
-    ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some("gtu params"),
-        contents: bytemuck::bytes_of(v),
-        usage: wgpu::BufferUsages::UNIFORM,
-    })
+    buffer_init(ctx, "gtu params", bytemuck::bytes_of(v), wgpu::BufferUsages::UNIFORM)
 }
 
 impl GpuGtu {
@@ -125,12 +111,11 @@ impl GpuGtu {
                 k0: None,
                 k1: None,
                 skin: m.skin.as_ref().map(|s| {
-                    let none = wgpu::BufferUsages::empty();
-                    let joints = buffer(ctx, "skin joints", s.joints.len() as u64 * 16, none);
+                    let joints = storage_buffer(ctx, "skin joints", s.joints.len() as u64 * 16);
                     ctx.queue.write_buffer(&joints, 0, bytemuck::cast_slice(&s.joints));
-                    let weights = buffer(ctx, "skin weights", s.weights.len() as u64 * 16, none);
+                    let weights = storage_buffer(ctx, "skin weights", s.weights.len() as u64 * 16);
                     ctx.queue.write_buffer(&weights, 0, bytemuck::cast_slice(&s.weights));
-                    let matrices = buffer(ctx, "joint matrices", s.joint_count() as u64 * 64, none);
+                    let matrices = storage_buffer(ctx, "joint matrices", s.joint_count() as u64 * 64);
                     SkinBuffers { joints, weights, matrices }
                 }),
                 sample: None,
@@ -146,19 +131,18 @@ impl GpuGtu {
                 message: format!("{} vertices exceed the adapter's storage binding limit of {} MiB", v0, limit >> 20),
             });
         }
-        let none = wgpu::BufferUsages::empty();
-        let ib = buffer(ctx, "indices", indices.len() as u64 * 4, none);
+        let ib = storage_buffer(ctx, "indices", indices.len() as u64 * 4);
         ctx.queue.write_buffer(&ib, 0, bytemuck::cast_slice(&indices));
         Ok(GpuGtu {
             interpolate: Kernel::new(ctx, "gtu interpolate", &geo, "interpolate", &[])?,
             skin: Kernel::new(ctx, "skin", &shaders::skin(), "skin", &[])?,
             records: Kernel::new(ctx, "gtu records", &geo, "records", &[])?,
             refit: Kernel::new(ctx, "gtu refit", &shaders::gtu_refit(), "refit", &[])?,
-            key0: buffer(ctx, "key frame 0", vbytes, none),
-            key1: buffer(ctx, "key frame 1", vbytes, none),
-            positions: buffer(ctx, "positions", vbytes, none),
+            key0: storage_buffer(ctx, "key frame 0", vbytes),
+            key1: storage_buffer(ctx, "key frame 1", vbytes),
+            positions: storage_buffer(ctx, "positions", vbytes),
             indices: ib,
-            moved: buffer(ctx, "moved", t0 as u64 * 4, none),
+            moved: storage_buffer(ctx, "moved", t0 as u64 * 4),
             moved_host: vec![u32::MAX; t0 as usize],
             meshes,
             perm: None,
@@ -196,14 +180,13 @@ impl GpuGtu {
                     message: format!("topology has {} triangles, the scene {tri_count}", bvh.perm.len()),
                 });
             }
-            let usage = wgpu::BufferUsages::empty();
-            let nodes = buffer(ctx, "nodes", bvh.nodes.len() as u64 * 32, usage);
+            let nodes = storage_buffer(ctx, "nodes", bvh.nodes.len() as u64 * 32);
             ctx.queue.write_buffer(&nodes, 0, bytemuck::cast_slice::<Node, u8>(&bvh.nodes));
-            let perm = buffer(ctx, "leaf order", tri_count as u64 * 4, usage);
+            let perm = storage_buffer(ctx, "leaf order", tri_count as u64 * 4);
             ctx.queue.write_buffer(&perm, 0, bytemuck::cast_slice(&bvh.perm));
             rep.upload_bytes += bvh.nodes.len() as u64 * 32 + tri_count as u64 * 4;
-            let prims = buffer(ctx, "primAABBs", tri_count as u64 * 32, usage);
-            let tris = buffer(ctx, "triAccels", tri_count as u64 * 32, usage);
+            let prims = storage_buffer(ctx, "primAABBs", tri_count as u64 * 32);
+            let tris = storage_buffer(ctx, "triAccels", tri_count as u64 * 32);
             let bytes = (bvh.nodes.len() as u64 + 2 * tri_count as u64) * 32;
             self.tree =
                 Some(GpuTree { nodes, prims, tris, layout: AddressLayout::new(bvh.nodes.len(), tri_count), bytes });
@@ -312,7 +295,7 @@ impl GpuGtu {
                 if new_topology { vec![true; tri_count] } else { self.moved_host.iter().map(|&m| m != 0).collect() };
             let lists = refit_lists(&bvh, &all);
             let flat: Vec<u32> = lists.iter().flatten().copied().collect();
-            let buf = buffer(ctx, "refit lists", flat.len() as u64 * 4, wgpu::BufferUsages::empty());
+            let buf = storage_buffer(ctx, "refit lists", flat.len() as u64 * 4);
             ctx.queue.write_buffer(&buf, 0, bytemuck::cast_slice(&flat));
             rep.upload_bytes += flat.len() as u64 * 4;
             let mut at = 0u32;

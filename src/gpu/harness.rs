@@ -17,6 +17,29 @@ pub enum Binding<'a> {
     Unused,
 }
 
+/// A zeroed storage buffer that passes read and write, copy into and read back (16 bytes at
+/// least: a binding may not be empty; a whole number of words, for copies).
+pub fn storage_buffer(ctx: &GpuContext, label: &str, bytes: u64) -> wgpu::Buffer {
+    ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: bytes.max(16).next_multiple_of(4),
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}
+
+/// A buffer holding `data`, padded to 16 bytes.
+pub fn buffer_init(ctx: &GpuContext, label: &str, data: &[u8], usage: wgpu::BufferUsages) -> wgpu::Buffer {
+    let padded;
+    let contents = if data.len() < 16 {
+        padded = [data, &[0u8; 16][..16 - data.len()]].concat();
+        &padded[..]
+    } else {
+        data
+    };
+    ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
+}
+
 /// naga's own validation: its message names the line, wgpu's error scope less so.
 pub fn validate_wgsl(what: &str, src: &str) -> Result<(), GpuError> {
     let module = naga::front::wgsl::parse_str(src)

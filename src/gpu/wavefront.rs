@@ -7,13 +7,12 @@
 use super::gtu::GpuGtu;
 use super::raygen::CameraUniform;
 use super::tni::{hit_buffer, read, GpuTree, Tni};
-use super::{shaders, GpuContext, GpuError, Kernel};
+use super::{buffer_init, shaders, storage_buffer, GpuContext, GpuError, Kernel};
 use crate::golden::shade::{Emit, Path, ShadeMaterial, Skips};
 use crate::golden::wavefront::WaveStats;
 use crate::golden::{Ray, RayKind};
 use crate::render::{Backend, FrameImage, FrameInput, GtuStats, RenderSettings, WaveKind, WaveReport};
 use std::time::Instant;
-use wgpu::util::DeviceExt;
 
 /// Rays per workgroup of the shading, compaction and counting kernels.
 const WG: u32 = 256;
@@ -75,26 +74,6 @@ pub struct GpuBackend {
     gtu: Option<((usize, usize), GpuGtu)>,
 }
 
-fn storage(ctx: &GpuContext, label: &str, bytes: u64) -> wgpu::Buffer {
-    ctx.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some(label),
-        size: bytes.max(16),
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    })
-}
-
-fn init(ctx: &GpuContext, label: &str, data: &[u8], usage: wgpu::BufferUsages) -> wgpu::Buffer {
-    let padded;
-    let contents = if data.len() < 16 {
-        padded = [data, &[0u8; 16][..16 - data.len()]].concat();
-        &padded[..]
-    } else {
-        data
-    };
-    ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
-}
-
 impl GpuBackend {
     pub fn new(ctx: GpuContext) -> Result<GpuBackend, GpuError> {
         let tni = Tni::new(&ctx)?;
@@ -127,8 +106,8 @@ impl GpuBackend {
             let ctx = &self.ctx;
             let n = pixels as u64;
             let blocks = pixels.div_ceil(WG) as u64;
-            let ray = |l: &str| storage(ctx, l, n * 32);
-            let path = |l: &str| storage(ctx, l, n * 16);
+            let ray = |l: &str| storage_buffer(ctx, l, n * 32);
+            let path = |l: &str| storage_buffer(ctx, l, n * 16);
             self.queues = Some(Queues {
                 pixels,
                 rays: [ray("rays a"), ray("rays b")],
@@ -136,14 +115,14 @@ impl GpuBackend {
                 shadow_rays: ray("shadow rays"),
                 shadow_paths: path("shadow paths"),
                 hits: hit_buffer(ctx, pixels as usize),
-                emit_shadow: storage(ctx, "emitted shadow rays", n * 48),
-                emit_reflection: storage(ctx, "emitted reflection rays", n * 48),
-                offsets: storage(ctx, "compaction offsets", n * 4),
-                block_sums: storage(ctx, "compaction block sums", blocks * 4),
-                total: storage(ctx, "queue length", 16),
-                image: storage(ctx, "image", n * 16),
-                skips: storage(ctx, "skips", 32),
-                partials: storage(ctx, "wave counter partials", blocks * 6 * 4),
+                emit_shadow: storage_buffer(ctx, "emitted shadow rays", n * 48),
+                emit_reflection: storage_buffer(ctx, "emitted reflection rays", n * 48),
+                offsets: storage_buffer(ctx, "compaction offsets", n * 4),
+                block_sums: storage_buffer(ctx, "compaction block sums", blocks * 4),
+                total: storage_buffer(ctx, "queue length", 16),
+                image: storage_buffer(ctx, "image", n * 16),
+                skips: storage_buffer(ctx, "skips", 32),
+                partials: storage_buffer(ctx, "wave counter partials", blocks * 6 * 4),
             });
         }
         self.queues.as_ref().expect("made above")
@@ -153,8 +132,8 @@ impl GpuBackend {
         if self.materials.as_ref().is_none_or(|m| m.host.0 != mats || m.host.1 != tri_material) {
             let u = wgpu::BufferUsages::STORAGE;
             self.materials = Some(Materials {
-                materials: init(&self.ctx, "materials", bytemuck::cast_slice(mats), u),
-                tri_material: init(&self.ctx, "triangle materials", bytemuck::cast_slice(tri_material), u),
+                materials: buffer_init(&self.ctx, "materials", bytemuck::cast_slice(mats), u),
+                tri_material: buffer_init(&self.ctx, "triangle materials", bytemuck::cast_slice(tri_material), u),
                 host: (mats.to_vec(), tri_material.to_vec()),
             });
         }
@@ -181,7 +160,7 @@ impl GpuBackend {
         paths: &wgpu::Buffer,
     ) -> Result<u32, GpuError> {
         let blocks = count.div_ceil(WG);
-        let params = init(
+        let params = buffer_init(
             &self.ctx,
             "compact params",
             bytemuck::cast_slice(&[count, blocks, 0, 0]),
@@ -209,8 +188,12 @@ impl GpuBackend {
     /// Counter totals of the first `count` hit records.
     fn wave_stats(&self, q: &Queues, count: u32) -> Result<WaveStats, GpuError> {
         let blocks = count.div_ceil(WG);
-        let params =
-            init(&self.ctx, "stats params", bytemuck::cast_slice(&[count, 0, 0, 0]), wgpu::BufferUsages::UNIFORM);
+        let params = buffer_init(
+            &self.ctx,
+            "stats params",
+            bytemuck::cast_slice(&[count, 0, 0, 0]),
+            wgpu::BufferUsages::UNIFORM,
+        );
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         self.wave_stats.encode(&self.ctx, &mut enc, &[(0, &params), (1, &q.hits), (2, &q.partials)], blocks);
         self.finish(enc)?;
@@ -248,7 +231,6 @@ impl GpuBackend {
     }
 
     fn render_frame(&mut self, f: &FrameInput, s: &RenderSettings) -> Result<FrameImage, GpuError> {
-        let t0 = Instant::now();
         let pixels = s.pixels() as u64;
         if pixels > self.max_pixels() {
             return Err(GpuError::Validation {
@@ -285,14 +267,13 @@ impl GpuBackend {
         let m = self.materials.take().expect("made above");
         let r = gtu_stats.and_then(|g| {
             let tree = gtu.tree().expect("an update makes the tree");
-            let mut img = self.waves(f, s, &q, &m, tree, Instant::now())?;
+            let mut img = self.waves(f, s, &q, &m, tree)?;
             img.gtu = g;
             Ok(img)
         });
         self.gtu = Some((key, gtu));
         self.queues = Some(q);
         self.materials = Some(m);
-        let _ = t0;
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(GpuError::Validation { what: "wavefront".into(), message: e.to_string() });
         }
@@ -306,11 +287,11 @@ impl GpuBackend {
         q: &Queues,
         m: &Materials,
         tree: &GpuTree,
-        t0: Instant,
     ) -> Result<FrameImage, GpuError> {
+        let t0 = Instant::now();
         let n = s.pixels() as u32;
         let cu = CameraUniform::of(&f.cam);
-        let cam_buf = init(&self.ctx, "camera", bytemuck::bytes_of(&cu), wgpu::BufferUsages::UNIFORM);
+        let cam_buf = buffer_init(&self.ctx, "camera", bytemuck::bytes_of(&cu), wgpu::BufferUsages::UNIFORM);
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         enc.clear_buffer(&q.image, 0, None);
         enc.clear_buffer(&q.skips, 0, None);
@@ -338,7 +319,7 @@ impl GpuBackend {
                 primary: (bounce == 0) as u32,
                 pad: [0; 3],
             };
-            let sp_buf = init(&self.ctx, "shade params", bytemuck::bytes_of(&sp), wgpu::BufferUsages::UNIFORM);
+            let sp_buf = buffer_init(&self.ctx, "shade params", bytemuck::bytes_of(&sp), wgpu::BufferUsages::UNIFORM);
             let mut enc = self.ctx.device.create_command_encoder(&Default::default());
             self.shade_hits.encode(
                 &self.ctx,
@@ -368,7 +349,8 @@ impl GpuBackend {
                 trace_ms += w.trace_ms;
                 waves.push(w);
                 let sp = ShadeParams { ray_count: shadows, ..sp };
-                let sp_buf = init(&self.ctx, "shade params", bytemuck::bytes_of(&sp), wgpu::BufferUsages::UNIFORM);
+                let sp_buf =
+                    buffer_init(&self.ctx, "shade params", bytemuck::bytes_of(&sp), wgpu::BufferUsages::UNIFORM);
                 let mut enc = self.ctx.device.create_command_encoder(&Default::default());
                 self.shade_shadow.encode(
                     &self.ctx,

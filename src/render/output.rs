@@ -25,9 +25,14 @@ fn temp_name(path: &Path) -> PathBuf {
 
 /// Encodes a frame as an 8-bit sRGB PNG.
 pub fn png_bytes(img: &FrameImage) -> Result<Vec<u8>, String> {
+    png_rgb(&img.srgb8(), img.width, img.height)
+}
+
+/// Encodes 8-bit RGB pixels, row by row, as a PNG.
+pub fn png_rgb(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>, String> {
     let mut out = Vec::new();
     let enc = image::codecs::png::PngEncoder::new(std::io::Cursor::new(&mut out));
-    image::ImageEncoder::write_image(enc, &img.srgb8(), img.width, img.height, image::ExtendedColorType::Rgb8)
+    image::ImageEncoder::write_image(enc, rgb, w, h, image::ExtendedColorType::Rgb8)
         .map_err(|e| format!("PNG encoding failed: {e}"))?;
     Ok(out)
 }

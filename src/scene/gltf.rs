@@ -288,6 +288,13 @@ fn load_unguarded(path: &str, animation: Option<&str>) -> Result<Scene, SceneErr
     };
     let roots: Vec<usize> = scene.nodes().map(|n| n.index()).collect();
     let d = Doc { name: file.to_string(), trs, children, roots, tracks, skins };
+    // Each node's parent (usize::MAX for roots), for the walks up from a skin's joints.
+    let mut parent = vec![usize::MAX; n_nodes];
+    for (p, cs) in d.children.iter().enumerate() {
+        for &c in cs {
+            parent[c] = p;
+        }
+    }
 
     // Instances: every triangle primitive of every node reached from the scene's roots, with
     // whether any animated node is on its path (or among its skin's joints).
@@ -356,8 +363,9 @@ fn load_unguarded(path: &str, animation: Option<&str>) -> Result<Scene, SceneErr
                 }
                 _ => None,
             };
-            let skin_moves =
-                skin.as_ref().is_some_and(|(s, _, _)| d.skins[*s].0.iter().any(|&j| animated_path(&d, &animated, j)));
+            let skin_moves = skin
+                .as_ref()
+                .is_some_and(|(s, _, _)| d.skins[*s].0.iter().any(|&j| animated_path(&parent, &animated, j)));
             let morph_moves = !targets.is_empty()
                 && d.tracks.iter().any(|t| t.node == ni && t.property == Property::MorphTargetWeights);
             moving.push(anim_path || skin_moves || morph_moves);
@@ -478,13 +486,7 @@ fn load_unguarded(path: &str, animation: Option<&str>) -> Result<Scene, SceneErr
 }
 
 /// Whether node `n` or one of its ancestors is animated.
-fn animated_path(d: &Doc, animated: &[bool], n: usize) -> bool {
-    let mut parent = vec![usize::MAX; d.children.len()];
-    for (p, cs) in d.children.iter().enumerate() {
-        for &c in cs {
-            parent[c] = p;
-        }
-    }
+fn animated_path(parent: &[usize], animated: &[bool], n: usize) -> bool {
     let mut x = n;
     loop {
         if animated[x] {
