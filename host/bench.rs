@@ -47,7 +47,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let ctx = GpuContext::new()?;
     let mut tni = Tni::new(&ctx)?;
     let ucfg = UnitConfig { units: a.units, ..Default::default() };
-    let cfg = TniConfig { stack_size: a.stack, prim_aabb: true };
+    let cfg = TniConfig { stack_size: a.stack, prim_aabb: true, ..Default::default() };
     let mut rows = Vec::new();
     let pb = ProgressBar::new((names.len() * 9) as u64);
     pb.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").unwrap());
@@ -60,7 +60,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         let tris = s.triangles_at(t);
         let mut bvh = build(&tris, &BuildParams { parallel: true, ..BuildParams::default() });
         let (prims, accs) = gtu::update(&mut bvh, &tris);
-        let tree = Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs };
+        let tree = Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs, verts: &[] };
         let gtree = tni.upload(&ctx, &tree)?;
         let (eye, target, up, fov) = s.camera_at(t);
         let primary = raygen::Pinhole::new(eye, target, up, fov, a.width, a.height).rays();

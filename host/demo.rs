@@ -250,11 +250,12 @@ impl Running {
             width: w,
             height: h,
             depth: c.depth,
-            tni: TniConfig { stack_size: c.stack, prim_aabb: c.prim_aabb },
+            tni: TniConfig { stack_size: c.stack, prim_aabb: c.prim_aabb, ..Default::default() },
             kernel: c.kernel,
             unit: UnitConfig::default(),
             forced: false,
             counters: true,
+            offset: Default::default(),
         };
         let t0 = Instant::now();
         let tris = self.scene.triangles_at(time);

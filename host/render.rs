@@ -3,9 +3,10 @@
 
 use hart::bvh::BuildParams;
 use hart::frame::{frame_time, FramePlan, Rebuild, Scheduler, SchedulerConfig, FPS};
+use hart::golden::raygen::Offset;
 use hart::golden::shade::Skips;
 use hart::golden::unit::UnitConfig;
-use hart::golden::TniConfig;
+use hart::golden::{Ist, TniConfig};
 use hart::gpu::tni::KernelKind;
 use hart::gpu::wavefront::GpuBackend;
 use hart::gpu::GpuContext;
@@ -52,6 +53,14 @@ pub struct Args {
     /// Short-stack entries (0..=16; paper: 8).
     #[arg(long, default_value_t = 8)]
     stack: usize,
+    /// The IST's ray-triangle test: Wald's (the paper's) or watertight (Woop et al. 2013; the
+    /// GTU then also writes the vertex records it reads).
+    #[arg(long, value_enum, default_value_t = Ist::Wald)]
+    ist: Ist,
+    /// How shadow and reflection rays leave the surface: robust (a few ulps of the point,
+    /// Wächter-Binder) or a fixed epsilon of 1e-4.
+    #[arg(long, value_enum, default_value_t = Offset::Robust)]
+    offset: Offset,
     /// When the tree's topology is rebuilt (async: on the builder thread, the newest finished
     /// topology refitted to each frame).
     #[arg(long, value_enum, default_value_t = Rebuild::Async)]
@@ -119,11 +128,12 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         width: a.width,
         height: a.height,
         depth: a.depth,
-        tni: TniConfig { stack_size: a.stack, prim_aabb: !a.no_prim_aabb },
+        tni: TniConfig { stack_size: a.stack, prim_aabb: !a.no_prim_aabb, ist: a.ist },
         kernel: a.kernel,
         unit: UnitConfig { units: a.units, ..Default::default() },
         forced: a.force_reflection,
         counters,
+        offset: a.offset,
     };
     if let Err(e) = settings.validate() {
         return Ok(crate::usage_error(e));

@@ -158,8 +158,8 @@ fn table1(a: &Args, scenes: &[Scene]) -> Vec<serde_json::Value> {
             let (mut tree, build_ms) = median_build_ms(&tris, &p, a.builds);
             let rep = TreeReport::of(&tree, &p);
             let (prims, accs) = gtu::update(&mut tree, &tris);
-            let view = Tree { nodes: &tree.nodes, prims: &prims, tris: &accs };
-            let cfg = TniConfig { stack_size: a.stack, prim_aabb: p.prim_aabb };
+            let view = Tree { nodes: &tree.nodes, prims: &prims, tris: &accs, verts: &[] };
+            let cfg = TniConfig { stack_size: a.stack, prim_aabb: p.prim_aabb, ..Default::default() };
             let st = wavefront::frame(&view, &cfg, &cam, light, a.depth, wavefront::Reflect::Forced).total();
             let (trv, ist) = (st.trv_per_ray(), st.ist_per_ray());
             let b = *base.get_or_insert((rep.avg_tris_per_leaf, build_ms, trv, ist));

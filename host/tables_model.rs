@@ -99,11 +99,12 @@ pub fn table4(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Value>>
                 width: w,
                 height: h,
                 depth,
-                tni: TniConfig { stack_size: a.stack, prim_aabb: true },
+                tni: TniConfig { stack_size: a.stack, prim_aabb: true, ..Default::default() },
                 kernel: KernelKind::Emulate,
                 unit: hw.unit_config(),
                 forced: true,
                 counters: true,
+                offset: Default::default(),
             };
             let input = FrameInput::new(s, fr.time, &fr.tris, &fr.topology, &tables, w, h);
             let img = CpuBackend.render(&input, &settings)?;
@@ -161,8 +162,8 @@ fn static_waves(a: &Args, s: &Scene, fr: &Frame) -> (Vec<Ray>, Vec<Ray>, Vec<Ray
     let (w, h) = a.size((1024, 768));
     let (eye, target, up, fov) = s.camera_at(fr.time);
     let primary = Pinhole::new(eye, target, up, fov, w, h).rays();
-    let tree = Tree { nodes: &fr.bvh.nodes, prims: &fr.prims, tris: &fr.accs };
-    let cfg = TniConfig { stack_size: a.stack, prim_aabb: true };
+    let tree = Tree { nodes: &fr.bvh.nodes, prims: &fr.prims, tris: &fr.accs, verts: &[] };
+    let cfg = TniConfig { stack_size: a.stack, prim_aabb: true, ..Default::default() };
     let hits: Vec<Option<Hit>> = trace_wave(&primary, RayKind::Closest, &tree, &cfg).into_iter().map(|r| r.0).collect();
     let (lo, hi) = (Vec3::from(fr.bvh.nodes[0].min), Vec3::from(fr.bvh.nodes[0].max));
     let cutoff = 0.1 * (hi - lo).length();
@@ -173,8 +174,8 @@ fn static_waves(a: &Args, s: &Scene, fr: &Frame) -> (Vec<Ray>, Vec<Ray>, Vec<Ray
 
 /// One wave on the emulated units, with `reuse` on or off.
 fn emulate_wave(rays: &[Ray], kind: RayKind, fr: &Frame, a: &Args, hw: &Hw, reuse: bool) -> WaveCounters {
-    let tree = Tree { nodes: &fr.bvh.nodes, prims: &fr.prims, tris: &fr.accs };
-    let cfg = TniConfig { stack_size: a.stack, prim_aabb: true };
+    let tree = Tree { nodes: &fr.bvh.nodes, prims: &fr.prims, tris: &fr.accs, verts: &[] };
+    let cfg = TniConfig { stack_size: a.stack, prim_aabb: true, ..Default::default() };
     let u = UnitConfig { reuse, ..hw.unit_config() };
     let (res, rep) = emulate(rays, kind, &tree, &cfg, &u);
     let (trv, ist) = res.iter().fold((0u64, 0u64), |(t, i), (_, s)| (t + s.trv_steps as u64, i + s.ist_steps as u64));

@@ -140,3 +140,65 @@ fn wald(o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax: f32, n_u: f32, n_v: f32, a:
     }
     return vec4<f32>(t, beta, gamma, 1.0);
 }
+
+// `x` as it is, hidden from the compiler by an xor with a uniform zero: a product passed through
+// it cannot be fused into an FMA with the add it feeds, so it is rounded on its own as in Rust.
+fn opaque_with(x: f32, zero: u32) -> f32 {
+    return bitcast<f32>(bitcast<u32>(x) ^ zero);
+}
+
+// The watertight test (Woop, Benthin, Wald 2013) on a triangle's vertices `a`, `b`, `c` and index
+// word `id_k`: (t, beta, gamma, 1) on a hit within (tmin, tmax), else w = 0. Twin:
+// `golden::ist::watertight`. Every product that feeds an add is `opaque`: an FMA there would
+// round the two triangles of a shared edge differently and open the very gaps this test closes.
+fn watertight(o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax: f32, a0: vec3<f32>, b0: vec3<f32>, c0: vec3<f32>, id_k: u32, zero: u32) -> vec4<f32> {
+    if ((id_k >> 30u) == 3u) {
+        return vec4<f32>(0.0);
+    }
+    let ad = abs(d);
+    var kz = 2u;
+    if (ad.x > ad.y) {
+        if (ad.x > ad.z) {
+            kz = 0u;
+        }
+    } else if (ad.y > ad.z) {
+        kz = 1u;
+    }
+    var kx = (kz + 1u) % 3u;
+    var ky = (kz + 2u) % 3u;
+    if (d[kz] < 0.0) {
+        let tmp = kx;
+        kx = ky;
+        ky = tmp;
+    }
+    let sx = d[kx] / d[kz];
+    let sy = d[ky] / d[kz];
+    let sz = 1.0 / d[kz];
+    let a = a0 - o;
+    let b = b0 - o;
+    let c = c0 - o;
+    let ax = a[kx] - opaque_with(sx * a[kz], zero);
+    let ay = a[ky] - opaque_with(sy * a[kz], zero);
+    let bx = b[kx] - opaque_with(sx * b[kz], zero);
+    let by = b[ky] - opaque_with(sy * b[kz], zero);
+    let cx = c[kx] - opaque_with(sx * c[kz], zero);
+    let cy = c[ky] - opaque_with(sy * c[kz], zero);
+    let u = opaque_with(cx * by, zero) - opaque_with(cy * bx, zero);
+    let wb = opaque_with(ax * cy, zero) - opaque_with(ay * cx, zero);
+    let wc = opaque_with(bx * ay, zero) - opaque_with(by * ax, zero);
+    if ((u < 0.0 || wb < 0.0 || wc < 0.0) && (u > 0.0 || wb > 0.0 || wc > 0.0)) {
+        return vec4<f32>(0.0);
+    }
+    let det = u + wb + wc;
+    if (det == 0.0) {
+        return vec4<f32>(0.0);
+    }
+    let az = sz * a[kz];
+    let bz = sz * b[kz];
+    let cz = sz * c[kz];
+    let t = (opaque_with(u * az, zero) + opaque_with(wb * bz, zero) + opaque_with(wc * cz, zero)) / det;
+    if (!(t > tmin && t < tmax)) {
+        return vec4<f32>(0.0);
+    }
+    return vec4<f32>(t, wb / det, wc / det, 1.0);
+}

@@ -19,7 +19,8 @@ struct GtuParams {
     zero: u32,
     // records: 1 to write every triangle, 0 to skip triangles of meshes marked unchanged.
     all: u32,
-    pad0: u32,
+    // records: 1 to write the watertight IST's TriVerts too.
+    verts: u32,
     pad1: u32,
     pad2: u32,
 }
@@ -37,6 +38,9 @@ struct GtuParams {
 @group(0) @binding(6) var<storage, read> moved: array<u32>;
 @group(0) @binding(7) var<storage, read_write> prims: array<PrimAabb>;
 @group(0) @binding(8) var<storage, read_write> tris: array<TriAccel>;
+// TriVerts (src/records/tri_verts.rs): A and the index word, B, C; as u32 so the id word is
+// stored bit for bit.
+@group(0) @binding(9) var<storage, read_write> verts: array<vec4<u32>>;
 
 const DEGENERATE_K: u32 = 3u;
 
@@ -131,4 +135,9 @@ fn records(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     prims[slot] = p;
     tris[slot] = t;
+    if (gp.verts != 0u) {
+        verts[3u * slot] = vec4<u32>(bitcast<vec3<u32>>(va), t.id_k);
+        verts[3u * slot + 1u] = vec4<u32>(bitcast<vec3<u32>>(vb), 0u);
+        verts[3u * slot + 2u] = vec4<u32>(bitcast<vec3<u32>>(vc), 0u);
+    }
 }

@@ -22,8 +22,10 @@ struct ShadeParams {
     forced: u32,
     // Primary wave: ray i shades pixel i with weight 1 (no path buffer).
     primary: u32,
-    pad0: u32,
-    pad1: u32,
+    // Secondary-ray origins: 0 Wächter-Binder's offset, 1 a fixed step of OFFSET_EPSILON.
+    offset: u32,
+    // Always 0 (`opaque_with`).
+    zero: u32,
     pad2: u32,
 }
 
@@ -80,7 +82,18 @@ fn offset_axis(p: f32, n: f32) -> f32 {
     return select(pi, p + (1.0 / 65536.0) * n, abs(p) < 1.0 / 32.0);
 }
 
+const OFFSET_EPSILON: f32 = 1e-4;
+
+// golden `Offset::apply`.
 fn offset_origin(p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
+    if (sp.offset == 1u) {
+        let z = sp.zero;
+        return vec3<f32>(
+            p.x + opaque_with(n.x * OFFSET_EPSILON, z),
+            p.y + opaque_with(n.y * OFFSET_EPSILON, z),
+            p.z + opaque_with(n.z * OFFSET_EPSILON, z),
+        );
+    }
     return vec3<f32>(offset_axis(p.x, n.x), offset_axis(p.y, n.y), offset_axis(p.z, n.z));
 }
 

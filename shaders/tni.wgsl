@@ -21,6 +21,9 @@
 
 override STACK_SIZE: u32 = 8u;
 override PRIM_AABB: bool = true;
+// The IST's test: Wald's on the TriAccel (false) or the watertight one on the TriVerts, which
+// the host then binds in place of the triAccels.
+override WATERTIGHT: bool = false;
 // The ray type of this dispatch: shadow rays stop at the first hit and use SATO order.
 override SHADOW: bool = false;
 override COUNT: bool = false;
@@ -60,7 +63,8 @@ struct Params {
     round_worst: u32,
     // The emulate kernel's iteration budget (the host lowers it when a dispatch was cut).
     budget: u32,
-    pad0: u32,
+    // Always 0 (the watertight IST's `opaque_with`).
+    zero: u32,
     pad1: u32,
 }
 
@@ -328,25 +332,37 @@ fn step_prim() {
         }
 }
 
-// IST: one Wald test. 1 IST step.
+// IST: one Wald test (or one watertight test). 1 IST step.
 fn step_ist() {
         let i = s.cursor;
-        if (!PRIM_AABB) {
-            ist_fetch1 = vec2<u32>(params.prim_base + i * 32u + 24u, 8u);
-        }
-        ist_fetch0 = vec2<u32>(params.tri_base + i * 32u, 32u);
         if (COUNT) {
             s.ist = s.ist + 1u;
             s.tri_f = s.tri_f + 1u;
         }
-        let p = load_prim(i);
-        let a = load_tri(i);
-        let w = wald(ray.origin, ray.dir, ray.tmin, s.tmax, p.n_u, p.n_v, a);
+        var w: vec4<f32>;
+        var id_k: u32;
+        if (WATERTIGHT) {
+            ist_fetch0 = vec2<u32>(params.tri_base + i * 48u, 48u);
+            let va = tris[3u * i];
+            let vb = tris[3u * i + 1u];
+            let vc = tris[3u * i + 2u];
+            id_k = bitcast<u32>(va.w);
+            w = watertight(ray.origin, ray.dir, ray.tmin, s.tmax, va.xyz, vb.xyz, vc.xyz, id_k, params.zero);
+        } else {
+            if (!PRIM_AABB) {
+                ist_fetch1 = vec2<u32>(params.prim_base + i * 32u + 24u, 8u);
+            }
+            ist_fetch0 = vec2<u32>(params.tri_base + i * 32u, 32u);
+            let p = load_prim(i);
+            let a = load_tri(i);
+            id_k = a.id_k;
+            w = wald(ray.origin, ray.dir, ray.tmin, s.tmax, p.n_u, p.n_v, a);
+        }
         if (w.w == 1.0) {
             s.has_hit = 1u;
             s.hit_t = w.x;
             s.hit_prim = i;
-            s.hit_id = a.id_k & 0x3fffffffu;
+            s.hit_id = id_k & 0x3fffffffu;
             s.hit_beta = w.y;
             s.hit_gamma = w.z;
             s.tmax = w.x;

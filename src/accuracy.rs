@@ -136,7 +136,7 @@ impl Backend for OracleBackend {
             slot[id as usize] = i as u32;
         }
         let f = ShadeScene {
-            tree: crate::golden::Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs },
+            tree: crate::golden::Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs, verts: &[] },
             tri_material: input.tri_material,
             materials: input.materials,
             light: input.light,

@@ -18,7 +18,7 @@ fn golden_hits_agree_with_the_oracle_off_edges() {
         let tris = s.triangles_at(t);
         let mut bvh = hart::bvh::build(&tris, &BuildParams::default());
         let (prims, accs) = gtu::update(&mut bvh, &tris);
-        let tree = Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs };
+        let tree = Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs, verts: &[] };
         let (eye, target, up, fov) = s.camera_at(t);
         let rays = Pinhole::new(eye, target, up, fov, 96, 60).rays();
         let cfg = TniConfig::default();
@@ -31,7 +31,7 @@ fn golden_hits_agree_with_the_oracle_off_edges() {
             .filter_map(|(r, h)| {
                 h.and_then(|h| {
                     let (p, n) = surface(r, &h, &tree);
-                    shadow_ray(p, n, light)
+                    shadow_ray(p, n, light, Default::default())
                 })
             })
             .collect();
@@ -56,6 +56,7 @@ fn golden_images_match_the_oracle_reference() {
         unit: Default::default(),
         forced: false,
         counters: false,
+        offset: Default::default(),
     };
     for name in hart::scene::spec::builtin_names() {
         let s = hart::scene::spec::load(name).unwrap();
@@ -81,7 +82,7 @@ fn the_harness_catches_planted_errors() {
     let tris = s.triangles_at(1.0);
     let mut bvh = hart::bvh::build(&tris, &BuildParams::default());
     let (prims, accs) = gtu::update(&mut bvh, &tris);
-    let tree = Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs };
+    let tree = Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs, verts: &[] };
     let (eye, target, up, fov) = s.camera_at(1.0);
     let rays = Pinhole::new(eye, target, up, fov, 48, 30).rays();
     let cfg = TniConfig::default();

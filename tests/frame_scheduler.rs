@@ -44,7 +44,7 @@ impl Refitted {
     }
 
     fn tree(&self) -> Tree<'_> {
-        Tree { nodes: &self.bvh.nodes, prims: &self.prims, tris: &self.accs }
+        Tree { nodes: &self.bvh.nodes, prims: &self.prims, tris: &self.accs, verts: &[] }
     }
 
     /// Wald's t for triangle `id` (scene order), if the ray hits it.
@@ -97,7 +97,7 @@ fn frame_rays(scene: &Scene, time: f32, fresh: &Refitted) -> FrameRays {
         .filter_map(|(r, h)| {
             h.and_then(|h| {
                 let (p, n) = surface(r, &h, &fresh.tree());
-                shadow_ray(p, n, light)
+                shadow_ray(p, n, light, Default::default())
             })
         })
         .collect();

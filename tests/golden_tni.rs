@@ -41,7 +41,7 @@ fn restart_trail_equals_full_stack_for_every_stack_size() {
             let want_s: Vec<_> =
                 shadow.par_iter().map(|r| reference::trace(r, RayKind::Shadow, &tree, p.prim_aabb)).collect();
             for stack_size in [0, 1, 2, 8] {
-                let cfg = TniConfig { stack_size, prim_aabb: p.prim_aabb };
+                let cfg = TniConfig { stack_size, prim_aabb: p.prim_aabb, ..Default::default() };
                 let restarts: u64 = closest
                     .par_iter()
                     .zip(&want_c)

@@ -188,11 +188,11 @@ fn secondary_ray_origins_leave_the_surface_at_every_scale() {
             // An incoming ray from a random side, the facing normal, and both secondary rays.
             let d_in = rng.unit_vector();
             let n = raygen::facing(raygen::normal(&p, &a), d_in);
-            let r = raygen::reflection_ray(q, n, d_in);
+            let r = raygen::reflection_ray(q, n, d_in, raygen::Offset::Robust);
             assert!(r.d().dot(n) > 0.0);
             assert!(ist::wald(&r, f32::INFINITY, &p, &a).is_none(), "reflection self-hit at scale {scale}");
             let light = q + (n + rng.in_unit_ball() * 0.5) * (10.0 * scale);
-            if let Some(s) = raygen::shadow_ray(q, n, light) {
+            if let Some(s) = raygen::shadow_ray(q, n, light, raygen::Offset::Robust) {
                 assert!(ist::wald(&s, s.tmax, &p, &a).is_none(), "shadow self-hit at scale {scale}");
             }
         }

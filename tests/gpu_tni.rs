@@ -14,7 +14,7 @@ mod common;
 use common::{camera_rays, Frame};
 use glam::Vec3;
 use hart::bvh::BuildParams;
-use hart::golden::{tni, unit, wavefront, Hit, Ray, RayKind, RayStats, TniConfig};
+use hart::golden::{tni, unit, wavefront, Hit, Ist, Ray, RayKind, RayStats, TniConfig};
 use hart::gpu::tni::{KernelKind, Tni};
 use hart::scene;
 
@@ -59,7 +59,7 @@ fn gpu_tni_equals_the_golden_model() {
         let gtree = tni_gpu.upload(&ctx, &tree).unwrap();
         for (wave, kind, rays) in waves(&s, &f, t) {
             for stack_size in [0, 1, 2, 8] {
-                let cfg = TniConfig { stack_size, prim_aabb: true };
+                let cfg = TniConfig { stack_size, prim_aabb: true, ..Default::default() };
                 let golden: Vec<(Option<Hit>, RayStats)> =
                     rays.iter().map(|r| tni::trace(*r, kind, &tree, &cfg, &mut ())).collect();
                 let em = tni_gpu.trace(&ctx, &gtree, &rays, kind, &cfg, KernelKind::Emulate, &ucfg, true).unwrap();
@@ -103,6 +103,45 @@ fn gpu_tni_equals_the_golden_model() {
     }
     eprintln!("{diverged_total} of {rays_total} rays diverged within the ulp bound");
     assert!(diverged_total * 1000 <= rays_total, "{diverged_total} of {rays_total} rays diverged");
+}
+
+/// The watertight IST: every product that feeds an add is kept from FMA contraction in the
+/// kernel, so emulate equals the golden model bit for bit (t included) on every ray, with the
+/// same step counts and cache counters; fast gives the same hits.
+#[test]
+fn gpu_watertight_ist_equals_the_golden_model() {
+    let Some(ctx) = common::gpu() else { return };
+    let mut tni_gpu = Tni::new(&ctx).unwrap();
+    let ucfg = unit::UnitConfig { units: 3, ..Default::default() };
+    for name in scene::spec::builtin_names() {
+        let s = scene::spec::load(name).unwrap();
+        let t = 0.25 * s.duration_s;
+        let f = Frame::of(&s, t, &BuildParams { parallel: true, ..BuildParams::default() });
+        let tree = f.tree();
+        let gtree = tni_gpu.upload(&ctx, &tree).unwrap();
+        for (wave, kind, rays) in waves(&s, &f, t) {
+            for (stack_size, prim_aabb) in [(8, true), (1, false)] {
+                let cfg = TniConfig { stack_size, prim_aabb, ist: Ist::Watertight };
+                let golden: Vec<(Option<Hit>, RayStats)> =
+                    rays.iter().map(|r| tni::trace(*r, kind, &tree, &cfg, &mut ())).collect();
+                let em = tni_gpu.trace(&ctx, &gtree, &rays, kind, &cfg, KernelKind::Emulate, &ucfg, true).unwrap();
+                let fast = tni_gpu.trace(&ctx, &gtree, &rays, kind, &cfg, KernelKind::Fast, &ucfg, false).unwrap();
+                let mut hits = 0;
+                for (i, (want, stats)) in golden.iter().enumerate() {
+                    let g = em.records[i].hit();
+                    let ctx_msg = || format!("{name} {wave} stack {stack_size}: ray {i}");
+                    assert_eq!(g.map(|h| (h.id, h.t.to_bits())), want.map(|h| (h.id, h.t.to_bits())), "{}", ctx_msg());
+                    assert_eq!(em.records[i].stats(), *stats, "{}", ctx_msg());
+                    let fh = fast.records[i].hit();
+                    assert_eq!(fh.map(|h| h.id), want.map(|h| h.id), "{} (fast)", ctx_msg());
+                    hits += want.is_some() as usize;
+                }
+                assert!(hits > 0, "{name} {wave}: no hits to compare");
+                let (_, twin) = unit::emulate(&rays, kind, &tree, &cfg, &ucfg);
+                assert_eq!(em.caches.unwrap(), twin, "{name} {wave} stack {stack_size}: cache counters");
+            }
+        }
+    }
 }
 
 #[test]

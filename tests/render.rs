@@ -27,6 +27,7 @@ fn settings(w: u32, h: u32, depth: u32) -> RenderSettings {
         unit: UnitConfig::default(),
         forced: false,
         counters: true,
+        offset: Default::default(),
     }
 }
 

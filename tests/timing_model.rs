@@ -123,7 +123,7 @@ fn larger_lru_caches_never_miss_more() {
     let tris = s.triangles_at(1.0);
     let mut bvh = hart::bvh::build(&tris, &hart::bvh::BuildParams::default());
     let (prims, accs) = hart::golden::gtu::update(&mut bvh, &tris);
-    let tree = hart::golden::Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs };
+    let tree = hart::golden::Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs, verts: &[] };
     let (eye, target, up, fov) = s.camera_at(1.0);
     let mut fetches: Vec<hart::golden::Fetch> = Vec::new();
     for r in hart::golden::raygen::Pinhole::new(eye, target, up, fov, 64, 40).rays() {
@@ -165,7 +165,7 @@ fn the_settings_file_drives_the_emulated_units() {
     let tris = s.triangles_at(1.0);
     let mut bvh = hart::bvh::build(&tris, &hart::bvh::BuildParams::default());
     let (prims, accs) = hart::golden::gtu::update(&mut bvh, &tris);
-    let tree = hart::golden::Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs };
+    let tree = hart::golden::Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs, verts: &[] };
     let (eye, target, up, fov) = s.camera_at(1.0);
     let rays = hart::golden::raygen::Pinhole::new(eye, target, up, fov, 96, 60).rays();
     let run = |hw: &Hw| {

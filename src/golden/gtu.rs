@@ -4,7 +4,7 @@
 //! `shaders/gtu_refit.wgsl` compute the same bits (`src/gpu/gtu.rs` is their host).
 
 use crate::bvh::{refit, Bvh};
-use crate::records::{records, PrimAabb, TriAccel};
+use crate::records::{records, PrimAabb, TriAccel, TriVerts};
 use glam::Vec3;
 use rayon::prelude::*;
 
@@ -37,4 +37,10 @@ pub fn refit_lists(bvh: &Bvh, moved: &[bool]) -> Vec<Vec<u32>> {
         }
     }
     bvh.levels.iter().map(|r| r.clone().filter(|&i| dirty[i as usize]).collect()).collect()
+}
+
+/// The watertight IST's vertex records in leaf order (only made when that IST is chosen).
+/// `accs` supplies each slot's index word, so degenerate triangles stay marked.
+pub fn tri_verts(tris: &[[Vec3; 3]], perm: &[u32], accs: &[TriAccel]) -> Vec<TriVerts> {
+    perm.par_iter().zip(accs.par_iter()).map(|(&id, a)| TriVerts::of(tris[id as usize], a)).collect()
 }

@@ -17,4 +17,4 @@ pub mod unit;
 pub mod wavefront;
 
 pub use ray::{Hit, Ray, RayKind};
-pub use tni::{Fetch, FetchUnit, RayStats, TniConfig, Tree};
+pub use tni::{Fetch, FetchUnit, Ist, RayStats, TniConfig, Tree};

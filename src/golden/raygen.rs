@@ -55,6 +55,47 @@ pub fn normal(p: &PrimAabb, a: &TriAccel) -> Vec3 {
     Vec3::from(n).normalize()
 }
 
+/// How a secondary ray's origin leaves the surface it starts on.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Offset {
+    /// [`offset_origin`]: a few ulps of the point's own coordinates (Wächter and Binder).
+    #[default]
+    Robust,
+    /// A fixed step of [`OFFSET_EPSILON`] along the normal: the common shortcut, which fails
+    /// where an ulp of the coordinates exceeds it (large scenes, far from the origin) and
+    /// steps through detail smaller than it (tiny scenes). Kept to measure that.
+    Epsilon,
+}
+
+/// The fixed step of [`Offset::Epsilon`], in scene units.
+pub const OFFSET_EPSILON: f32 = 1e-4;
+
+impl Offset {
+    pub fn name(self) -> &'static str {
+        match self {
+            Offset::Robust => "robust",
+            Offset::Epsilon => "epsilon",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Offset> {
+        match s {
+            "robust" => Some(Offset::Robust),
+            "epsilon" => Some(Offset::Epsilon),
+            _ => None,
+        }
+    }
+
+    /// The origin of a ray leaving `p` to the side of the facing normal `n`.
+    pub fn apply(self, p: Vec3, n: Vec3) -> Vec3 {
+        match self {
+            Offset::Robust => offset_origin(p, n),
+            Offset::Epsilon => p + n * OFFSET_EPSILON,
+        }
+    }
+}
+
 /// Moves a point off a surface along its normal by a few ulps of its own coordinates
 /// (Wächter and Binder, Ray Tracing Gems, ch. 6): robust at every scale, unlike a fixed
 /// epsilon. `n` must face the side the new ray leaves to.
@@ -91,16 +132,16 @@ pub fn facing(n: Vec3, dir: Vec3) -> Vec3 {
 
 /// A shadow ray from `p` (with facing normal `n`) to the light, or `None` when the surface faces
 /// away from the light. The light is at `t = 1`.
-pub fn shadow_ray(p: Vec3, n: Vec3, light: Vec3) -> Option<Ray> {
+pub fn shadow_ray(p: Vec3, n: Vec3, light: Vec3, offset: Offset) -> Option<Ray> {
     if n.dot(light - p) <= 0.0 {
         return None;
     }
-    let o = offset_origin(p, n);
+    let o = offset.apply(p, n);
     Some(Ray::new(o, light - o, 0.0, 1.0))
 }
 
 /// The mirror reflection of `dir` at `p` (facing normal `n`).
-pub fn reflection_ray(p: Vec3, n: Vec3, dir: Vec3) -> Ray {
+pub fn reflection_ray(p: Vec3, n: Vec3, dir: Vec3, offset: Offset) -> Ray {
     let r = dir - n * (2.0 * dir.dot(n));
-    Ray::new(offset_origin(p, n), r.normalize(), 0.0, f32::INFINITY)
+    Ray::new(offset.apply(p, n), r.normalize(), 0.0, f32::INFINITY)
 }

@@ -86,6 +86,8 @@ pub struct ShadeRules {
     /// light is in front, even when they cannot change the image. Off, rays that would carry
     /// zero weight are not emitted (DESIGN: skip what a scene does not need).
     pub forced: bool,
+    /// How secondary rays leave the surface.
+    pub offset: super::raygen::Offset,
 }
 
 /// Why rays were not emitted: the renderer's summary reports it.
@@ -146,7 +148,7 @@ pub fn shade_hit(ray: &Ray, hit: Option<Hit>, path: Path, sc: &ShadeScene, rules
     out.add = lw * AMBIENT;
     match sc.light {
         None => out.skips |= 1 << 1,
-        Some((l, intensity)) => match shadow_ray(p, n, l) {
+        Some((l, intensity)) => match shadow_ray(p, n, l, rules.offset) {
             None => out.skips |= 1,
             Some(s) => {
                 let to_l = (l - p).normalize();
@@ -166,8 +168,10 @@ pub fn shade_hit(ray: &Ray, hit: Option<Hit>, path: Path, sc: &ShadeScene, rules
         out.skips |= 1 << 4;
     } else {
         let rw = w * r;
-        out.reflection =
-            Emit { ray: reflection_ray(p, n, ray.d()), path: Path { weight: rw.to_array(), pixel: path.pixel } };
+        out.reflection = Emit {
+            ray: reflection_ray(p, n, ray.d(), rules.offset),
+            path: Path { weight: rw.to_array(), pixel: path.pixel },
+        };
     }
     out
 }

@@ -17,11 +17,11 @@
 //!
 //! Without primAABB tests (the 1:1 baseline) a leaf's triangles go straight to the IST.
 
-use super::ist::wald;
+use super::ist::{wald, watertight};
 use super::ray::{inv_dir, ray_box, Hit, Ray, RayKind};
 use super::trail::{RestartTrail, ShortStack, StackEntry};
 use crate::bvh::Node;
-use crate::records::{PrimAabb, TriAccel};
+use crate::records::{PrimAabb, TriAccel, TriVerts};
 
 /// The buffers the T&I unit reads: what the GTU wrote for this frame.
 #[derive(Clone, Copy)]
@@ -29,6 +29,36 @@ pub struct Tree<'a> {
     pub nodes: &'a [Node],
     pub prims: &'a [PrimAabb],
     pub tris: &'a [TriAccel],
+    /// The vertices in leaf order, for the watertight IST; empty when it is not used.
+    pub verts: &'a [TriVerts],
+}
+
+/// The IST unit's ray-triangle test.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Ist {
+    /// Wald 2004 on the `TriAccel` (the paper's IST): one plane equation, two line equations.
+    #[default]
+    Wald,
+    /// Woop, Benthin and Wald 2013 on the `TriVerts`: no ray leaks through shared edges.
+    Watertight,
+}
+
+impl Ist {
+    pub fn name(self) -> &'static str {
+        match self {
+            Ist::Wald => "wald",
+            Ist::Watertight => "watertight",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Ist> {
+        match s {
+            "wald" => Some(Ist::Wald),
+            "watertight" => Some(Ist::Watertight),
+            _ => None,
+        }
+    }
 }
 
 /// Settings of the traversal.
@@ -38,11 +68,13 @@ pub struct TniConfig {
     pub stack_size: usize,
     /// Ray-primAABB tests in leaves (HART) or straight to the IST (baseline).
     pub prim_aabb: bool,
+    /// The ray-triangle test; `Watertight` needs `Tree::verts`.
+    pub ist: Ist,
 }
 
 impl Default for TniConfig {
     fn default() -> Self {
-        TniConfig { stack_size: 8, prim_aabb: true }
+        TniConfig { stack_size: 8, prim_aabb: true, ist: Ist::Wald }
     }
 }
 
@@ -58,6 +90,8 @@ pub enum FetchUnit {
     /// The 8 B of Wald data in a primAABB record, read by the IST when there is no primAABB test
     /// to forward them (baseline only).
     IstPrimAabb,
+    /// One `TriVerts` record (48 B) through the IST L1, in place of the triAccel (watertight).
+    IstTriVerts,
 }
 
 /// One memory access: the unit, the byte offset in its buffer, and the size.
@@ -143,6 +177,7 @@ pub struct RayState {
     tmax: f32,
     pub stats: RayStats,
     prim_aabb: bool,
+    ist: Ist,
     root: Node,
 }
 
@@ -166,6 +201,7 @@ impl RayState {
             tmax: ray.tmax,
             stats: RayStats::default(),
             prim_aabb: cfg.prim_aabb,
+            ist: cfg.ist,
             root,
         };
         s.enter(root.link, root.meta, 0);
@@ -283,15 +319,25 @@ impl RayState {
             }
             State::Ist => {
                 let i = self.cursor;
-                if !self.prim_aabb {
-                    sink.fetch(Fetch { unit: FetchUnit::IstPrimAabb, addr: i * 32 + 24, bytes: 8 });
-                }
-                sink.fetch(Fetch { unit: FetchUnit::IstTriAccel, addr: i * 32, bytes: 32 });
                 self.stats.ist_steps += 1;
                 self.stats.tri_fetches += 1;
-                let (p, a) = (&tree.prims[i as usize], &tree.tris[i as usize]);
-                if let Some((t, beta, gamma)) = wald(&self.ray, self.tmax, p, a) {
-                    self.hit = Some(Hit { t, prim: i, id: a.id(), beta, gamma });
+                let (hit, id) = match self.ist {
+                    Ist::Wald => {
+                        if !self.prim_aabb {
+                            sink.fetch(Fetch { unit: FetchUnit::IstPrimAabb, addr: i * 32 + 24, bytes: 8 });
+                        }
+                        sink.fetch(Fetch { unit: FetchUnit::IstTriAccel, addr: i * 32, bytes: 32 });
+                        let (p, a) = (&tree.prims[i as usize], &tree.tris[i as usize]);
+                        (wald(&self.ray, self.tmax, p, a), a.id())
+                    }
+                    Ist::Watertight => {
+                        sink.fetch(Fetch { unit: FetchUnit::IstTriVerts, addr: i * 48, bytes: 48 });
+                        let v = &tree.verts[i as usize];
+                        (watertight(&self.ray, self.tmax, v), v.id())
+                    }
+                };
+                if let Some((t, beta, gamma)) = hit {
+                    self.hit = Some(Hit { t, prim: i, id, beta, gamma });
                     self.tmax = t;
                     if self.kind == RayKind::Shadow {
                         self.state = State::Shd;

@@ -107,7 +107,7 @@ impl AddressLayout {
         let base = match f.unit {
             FetchUnit::TrvNode => 0,
             FetchUnit::TrvPrimAabb | FetchUnit::IstPrimAabb => self.prim_base,
-            FetchUnit::IstTriAccel => self.tri_base,
+            FetchUnit::IstTriAccel | FetchUnit::IstTriVerts => self.tri_base,
         };
         (base + f.addr, f.bytes)
     }
@@ -158,7 +158,7 @@ impl FetchSink for StepFetches {
         let g = self.layout.unwrap().global(&f);
         match f.unit {
             FetchUnit::TrvNode | FetchUnit::TrvPrimAabb => self.trv = Some(g),
-            FetchUnit::IstTriAccel => self.ist[0] = Some(g),
+            FetchUnit::IstTriAccel | FetchUnit::IstTriVerts => self.ist[0] = Some(g),
             FetchUnit::IstPrimAabb => self.ist[1] = Some(g),
         }
     }

@@ -3,7 +3,7 @@
 //! gives the per-type ray counts and steps of Table 1; the renderer's shading builds on it.
 
 use super::ray::{Hit, Ray, RayKind};
-use super::raygen::{reflection_ray, shadow_ray, surface, Pinhole};
+use super::raygen::{reflection_ray, shadow_ray, surface, Offset, Pinhole};
 use super::tni::{trace, RayStats, TniConfig, Tree};
 use glam::Vec3;
 use rayon::prelude::*;
@@ -111,7 +111,8 @@ pub fn frame(
             })
             .collect();
         if let Some(l) = light {
-            let shadow: Vec<Ray> = hits.iter().filter_map(|&(p, n, _, _)| shadow_ray(p, n, l)).collect();
+            let shadow: Vec<Ray> =
+                hits.iter().filter_map(|&(p, n, _, _)| shadow_ray(p, n, l, Offset::Robust)).collect();
             for (h, s) in &trace_wave(&shadow, RayKind::Shadow, tree, cfg) {
                 stats.shadow.add(s, h.is_some());
             }
@@ -125,7 +126,7 @@ pub fn frame(
                 Reflect::Forced => true,
                 Reflect::Reflective(m) => m[id as usize],
             })
-            .map(|&(p, n, d, _)| reflection_ray(p, n, d))
+            .map(|&(p, n, d, _)| reflection_ray(p, n, d, Offset::Robust))
             .collect();
         if rays.is_empty() {
             break;
@@ -147,9 +148,9 @@ pub fn secondary(
         let Some(h) = h else { continue };
         let (p, n) = surface(r, h, tree);
         if let Some(l) = light {
-            shadow.extend(shadow_ray(p, n, l));
+            shadow.extend(shadow_ray(p, n, l, Offset::Robust));
         }
-        refl.push(reflection_ray(p, n, r.d()));
+        refl.push(reflection_ray(p, n, r.d(), Offset::Robust));
     }
     (shadow, refl)
 }

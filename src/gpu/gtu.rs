@@ -23,7 +23,9 @@ struct GtuParams {
     w: f32,
     zero: u32,
     all: u32,
-    pad: [u32; 3],
+    /// 1: also write the watertight IST's `TriVerts`.
+    verts: u32,
+    pad: [u32; 2],
 }
 
 /// What one update did.
@@ -87,6 +89,10 @@ pub struct GpuGtu {
     level_ranges: Vec<(u32, u32)>,
     topology: Option<(u64, Arc<Bvh>)>,
     tree: Option<GpuTree>,
+    /// Whether the records stage also writes `TriVerts` (only the watertight IST reads them).
+    want_verts: bool,
+    /// Bound in place of the `TriVerts` buffer when none is written.
+    no_verts: wgpu::Buffer,
 }
 
 fn uniform<T: bytemuck::Pod>(ctx: &GpuContext, v: &T) -> wgpu::Buffer {
@@ -131,6 +137,18 @@ impl GpuGtu {
                 message: format!("{} vertices exceed the adapter's storage binding limit of {} MiB", v0, limit >> 20),
             });
         }
+        if t0 as u64 * 32 > limit {
+            return Err(GpuError::Validation {
+                what: "gtu".into(),
+                message: format!(
+                    "{t0} triangles need {} MiB of triAccels, more than the adapter's storage binding limit of {} MiB \
+                     (at most {} triangles)",
+                    (t0 as u64 * 32) >> 20,
+                    limit >> 20,
+                    limit / 32
+                ),
+            });
+        }
         let ib = storage_buffer(ctx, "indices", indices.len() as u64 * 4);
         ctx.queue.write_buffer(&ib, 0, bytemuck::cast_slice(&indices));
         Ok(GpuGtu {
@@ -150,7 +168,18 @@ impl GpuGtu {
             level_ranges: Vec::new(),
             topology: None,
             tree: None,
+            want_verts: false,
+            no_verts: storage_buffer(ctx, "no triVerts", 48),
         })
+    }
+
+    /// Asks for the watertight IST's vertex records from the next update on (a change forces a
+    /// full recompute, as a new topology does).
+    pub fn set_watertight(&mut self, on: bool) {
+        if on != self.want_verts {
+            self.want_verts = on;
+            self.topology = None;
+        }
     }
 
     /// The tree of the last update.
@@ -187,9 +216,29 @@ impl GpuGtu {
             rep.upload_bytes += bvh.nodes.len() as u64 * 32 + tri_count as u64 * 4;
             let prims = storage_buffer(ctx, "primAABBs", tri_count as u64 * 32);
             let tris = storage_buffer(ctx, "triAccels", tri_count as u64 * 32);
-            let bytes = (bvh.nodes.len() as u64 + 2 * tri_count as u64) * 32;
-            self.tree =
-                Some(GpuTree { nodes, prims, tris, layout: AddressLayout::new(bvh.nodes.len(), tri_count), bytes });
+            let vbytes = if self.want_verts { tri_count as u64 * 48 } else { 0 };
+            let limit = ctx.summary.max_storage_buffer_binding_size;
+            if vbytes > limit {
+                return Err(GpuError::Validation {
+                    what: "gtu".into(),
+                    message: format!(
+                        "{tri_count} triangles need {} MiB of triVerts for the watertight IST, more than the \
+                         adapter's storage binding limit of {} MiB",
+                        vbytes >> 20,
+                        limit >> 20
+                    ),
+                });
+            }
+            let verts = self.want_verts.then(|| storage_buffer(ctx, "triVerts", vbytes));
+            let bytes = (bvh.nodes.len() as u64 + 2 * tri_count as u64) * 32 + vbytes;
+            self.tree = Some(GpuTree {
+                nodes,
+                prims,
+                tris,
+                verts,
+                layout: AddressLayout::new(bvh.nodes.len(), tri_count),
+                bytes,
+            });
             self.perm = Some(perm);
             self.topology = Some((id, bvh.clone()));
             rep.new_topology = true;
@@ -260,7 +309,8 @@ impl GpuGtu {
                                 w: s.w,
                                 zero: 0,
                                 all: 0,
-                                pad: [0; 3],
+                                verts: 0,
+                                pad: [0; 2],
                             },
                         );
                         self.interpolate.encode(
@@ -321,7 +371,8 @@ impl GpuGtu {
                     w: 0.0,
                     zero: 0,
                     all: new_topology as u32,
-                    pad: [0; 3],
+                    verts: tree.verts.is_some() as u32,
+                    pad: [0; 2],
                 },
             );
             self.records.encode(
@@ -335,6 +386,7 @@ impl GpuGtu {
                     (6, &self.moved),
                     (7, &tree.prims),
                     (8, &tree.tris),
+                    (9, tree.verts.as_ref().unwrap_or(&self.no_verts)),
                 ],
                 (tri_count as u32).div_ceil(256),
             );
@@ -388,5 +440,13 @@ impl GpuGtu {
         let n = self.topology.as_ref().map_or(0, |(_, b)| b.nodes.len()) as u64;
         let m = self.moved_host.len() as u64;
         Ok((read(ctx, &t.nodes, n * 32)?, read(ctx, &t.prims, m * 32)?, read(ctx, &t.tris, m * 32)?))
+    }
+
+    /// Reads the `TriVerts` back (for tests); empty when the watertight IST was not asked for.
+    pub fn read_verts(&self, ctx: &GpuContext) -> Result<Vec<crate::records::TriVerts>, GpuError> {
+        match self.tree.as_ref().and_then(|t| t.verts.as_ref()) {
+            Some(v) => super::tni::read(ctx, v, self.moved_host.len() as u64 * 48),
+            None => Ok(Vec::new()),
+        }
     }
 }

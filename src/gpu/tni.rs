@@ -4,7 +4,7 @@
 
 use super::{canary, shaders, validate_wgsl, GpuContext, GpuError};
 use crate::golden::ray::{Hit, Ray, RayKind};
-use crate::golden::tni::{RayStats, TniConfig, Tree};
+use crate::golden::tni::{Ist, RayStats, TniConfig, Tree};
 use crate::golden::unit::{AddressLayout, UnitConfig, UnitReport};
 use std::collections::HashMap;
 use wgpu::util::DeviceExt;
@@ -128,6 +128,8 @@ pub struct GpuTree {
     pub(crate) nodes: wgpu::Buffer,
     pub(crate) prims: wgpu::Buffer,
     pub(crate) tris: wgpu::Buffer,
+    /// The watertight IST's `TriVerts`, when it was asked for.
+    pub(crate) verts: Option<wgpu::Buffer>,
     pub(crate) layout: AddressLayout,
     pub bytes: u64,
 }
@@ -158,6 +160,7 @@ struct PipelineKey {
     shadow: bool,
     stack: u32,
     prim_aabb: bool,
+    watertight: bool,
     count: bool,
     trv_units: u32,
     slots: u32,
@@ -255,6 +258,7 @@ impl Tni {
             let values = [
                 ("STACK_SIZE", u(key.stack)),
                 ("PRIM_AABB", key.prim_aabb.to_string()),
+                ("WATERTIGHT", key.watertight.to_string()),
                 ("SHADOW", key.shadow.to_string()),
                 ("COUNT", key.count.to_string()),
                 ("BUDGET", u(key.fast_budget)),
@@ -318,12 +322,14 @@ impl Tni {
         };
         let (n, p, t) =
             (bytemuck::cast_slice(tree.nodes), bytemuck::cast_slice(tree.prims), bytemuck::cast_slice(tree.tris));
+        let v: &[u8] = bytemuck::cast_slice(tree.verts);
         Ok(GpuTree {
             nodes: mk("nodes", n)?,
             prims: mk("primAABBs", p)?,
             tris: mk("triAccels", t)?,
+            verts: if v.is_empty() { None } else { Some(mk("triVerts", v)?) },
             layout: AddressLayout::of(tree),
-            bytes: (n.len() + p.len() + t.len()) as u64,
+            bytes: (n.len() + p.len() + t.len() + v.len()) as u64,
         })
     }
 
@@ -423,6 +429,7 @@ impl Tni {
             shadow: kind == RayKind::Shadow,
             stack: cfg.stack_size as u32,
             prim_aabb: cfg.prim_aabb,
+            watertight: cfg.ist == Ist::Watertight,
             count: count || emulate,
             trv_units: unit.trv_units,
             slots: unit.slots,
@@ -459,8 +466,16 @@ impl Tni {
             wgpu::BufferUsages::empty(),
         );
         let counters = zeroed("cache counters", unit.units as u64 * 16 * 4, wgpu::BufferUsages::COPY_SRC);
+        // The watertight IST reads the vertex records where Wald's reads the triAccels.
+        let tri_records = match cfg.ist {
+            Ist::Wald => &tree.tris,
+            Ist::Watertight => tree.verts.as_ref().ok_or_else(|| GpuError::Validation {
+                what: "tni".into(),
+                message: "the watertight IST needs the tree's vertex records (TriVerts), which were not made".into(),
+            })?,
+        };
         let bufs =
-            [&uniform, &tree.nodes, &tree.prims, &tree.tris, rays, hits, &slots, &control, &tags, &counters, &stacks];
+            [&uniform, &tree.nodes, &tree.prims, tri_records, rays, hits, &slots, &control, &tags, &counters, &stacks];
         let entries: Vec<wgpu::BindGroupEntry> = bufs
             .iter()
             .enumerate()
@@ -517,7 +532,9 @@ impl Tni {
             batch = (batch * 2).min(16);
         };
         let gpu_ms = t0.elapsed().as_secs_f64() * 1e3;
-        canary::check_budget("tni", control_now[2], if emulate { budget } else { self.limits.fast_budget })?;
+        // Emulate stops before a round that is likely to pass the budget, so one round can still
+        // overshoot it, by at most `worst` (the host's bound on a round's iterations).
+        canary::check_budget("tni", control_now[2], if emulate { budget + worst } else { self.limits.fast_budget })?;
         let caches = if emulate {
             let c: Vec<u32> = read(ctx, &counters, unit.units as u64 * 64)?;
             let mut r = UnitReport::default();

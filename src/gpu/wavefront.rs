@@ -28,7 +28,9 @@ struct ShadeParams {
     last: u32,
     forced: u32,
     primary: u32,
-    pad: [u32; 3],
+    offset: u32,
+    zero: u32,
+    pad: u32,
 }
 
 /// The buffers of one frame size, kept between frames.
@@ -253,6 +255,7 @@ impl GpuBackend {
             self.gtu = Some((key, GpuGtu::new(&self.ctx, f.scene)?));
         }
         let (_, mut gtu) = self.gtu.take().expect("made above");
+        gtu.set_watertight(s.tni.ist == crate::golden::Ist::Watertight);
         let rep = gtu.update(&self.ctx, f.scene, f.time, f.topology.id, &f.topology.bvh);
         let gtu_stats = rep.map(|r| GtuStats {
             ms: r.ms,
@@ -317,7 +320,9 @@ impl GpuBackend {
                 last: last as u32,
                 forced: s.forced as u32,
                 primary: (bounce == 0) as u32,
-                pad: [0; 3],
+                offset: (s.offset == crate::golden::raygen::Offset::Epsilon) as u32,
+                zero: 0,
+                pad: 0,
             };
             let sp_buf = buffer_init(&self.ctx, "shade params", bytemuck::bytes_of(&sp), wgpu::BufferUsages::UNIFORM);
             let mut enc = self.ctx.device.create_command_encoder(&Default::default());

@@ -5,9 +5,11 @@
 
 mod prim_aabb;
 mod tri_accel;
+mod tri_verts;
 
 pub use prim_aabb::PrimAabb;
 pub use tri_accel::{TriAccel, DEGENERATE_K};
+pub use tri_verts::TriVerts;
 
 use glam::Vec3;
 

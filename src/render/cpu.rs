@@ -62,6 +62,10 @@ impl Backend for CpuBackend {
         let tg = Instant::now();
         let mut bvh = (*input.topology.bvh).clone();
         let (prims, accs) = gtu::geometry(input.tris, &bvh.perm);
+        let verts = match s.tni.ist {
+            crate::golden::Ist::Wald => Vec::new(),
+            crate::golden::Ist::Watertight => gtu::tri_verts(input.tris, &bvh.perm, &accs),
+        };
         let tr = Instant::now();
         crate::bvh::refit(&mut bvh, &prims);
         let gtu = GtuStats {
@@ -73,7 +77,7 @@ impl Backend for CpuBackend {
             upload_bytes: 0,
         };
         let f = &ShadeScene {
-            tree: crate::golden::Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs },
+            tree: crate::golden::Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs, verts: &verts },
             tri_material: input.tri_material,
             materials: input.materials,
             light: input.light,
@@ -112,7 +116,7 @@ pub fn wavefront(
         trace_ms += ms;
         let kind = if bounce == 0 { WaveKind::Primary } else { WaveKind::Reflection };
         waves.push(report(kind, bounce, &res, caches, s, ms));
-        let rules = ShadeRules { last, forced: s.forced };
+        let rules = ShadeRules { last, forced: s.forced, offset: s.offset };
         let shaded: Vec<Shaded> =
             rays.par_iter().zip(&res).zip(&paths).map(|((r, (h, _)), p)| shade_hit(r, *h, *p, f, rules)).collect();
         for (sh, p) in shaded.iter().zip(&paths) {

@@ -38,6 +38,8 @@ pub struct RenderSettings {
     pub forced: bool,
     /// Per-ray TRV/IST counters (always with `emulate`; with `fast` only when asked).
     pub counters: bool,
+    /// How secondary rays leave a surface.
+    pub offset: crate::golden::raygen::Offset,
 }
 
 impl RenderSettings {

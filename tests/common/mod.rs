@@ -21,7 +21,7 @@ pub fn gpu() -> Option<GpuContext> {
 use glam::Vec3;
 use hart::bvh::{self, BuildParams, Bvh};
 use hart::golden::{gtu, raygen, Ray};
-use hart::records::{PrimAabb, TriAccel};
+use hart::records::{PrimAabb, TriAccel, TriVerts};
 use hart::scene::{rng::Rng, Scene};
 
 /// A scene frame ready for the T&I unit: the tree (refitted), its records, and the scene-order
@@ -30,6 +30,8 @@ pub struct Frame {
     pub bvh: Bvh,
     pub prims: Vec<PrimAabb>,
     pub accs: Vec<TriAccel>,
+    /// The watertight IST's vertex records (tests make them for every frame).
+    pub verts: Vec<TriVerts>,
     pub tris: Vec<[Vec3; 3]>,
 }
 
@@ -37,7 +39,8 @@ impl Frame {
     pub fn new(tris: Vec<[Vec3; 3]>, p: &BuildParams) -> Frame {
         let mut bvh = bvh::build(&tris, p);
         let (prims, accs) = gtu::update(&mut bvh, &tris);
-        Frame { bvh, prims, accs, tris }
+        let verts = gtu::tri_verts(&tris, &bvh.perm, &accs);
+        Frame { bvh, prims, accs, verts, tris }
     }
 
     pub fn of(scene: &Scene, t: f32, p: &BuildParams) -> Frame {
@@ -45,7 +48,7 @@ impl Frame {
     }
 
     pub fn tree(&self) -> hart::golden::Tree<'_> {
-        hart::golden::Tree { nodes: &self.bvh.nodes, prims: &self.prims, tris: &self.accs }
+        hart::golden::Tree { nodes: &self.bvh.nodes, prims: &self.prims, tris: &self.accs, verts: &self.verts }
     }
 
     pub fn bounds(&self) -> (Vec3, Vec3) {
