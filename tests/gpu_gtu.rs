@@ -17,9 +17,12 @@ fn bits<T: bytemuck::Pod>(v: &[T]) -> &[u32] {
 #[test]
 fn gtu_kernels_equal_their_twins_bit_for_bit() {
     let Some(ctx) = common::gpu() else { return };
-    for name in hart::scene::spec::builtin_names() {
+    for (si, name) in hart::scene::spec::builtin_names().enumerate() {
         let scene = hart::scene::spec::load(name).unwrap();
         let mut g = GpuGtu::new(&ctx, &scene).unwrap();
+        // Half the scenes also write the watertight IST's vertex records.
+        let watertight = si % 2 == 1;
+        g.set_watertight(watertight);
         let p = BuildParams { parallel: true, ..BuildParams::default() };
         let mut topo: Option<(u64, Arc<Bvh>)> = None;
         // Frames 0..3 and 8 keep the frame-0 topology (partial refits, key changes); frame 12
@@ -39,6 +42,13 @@ fn gtu_kernels_equal_their_twins_bit_for_bit() {
             let first = |a: &[u32], b: &[u32]| a.iter().zip(b).position(|(x, y)| x != y);
             assert_eq!(first(bits(&gp), bits(&prims)), None, "{name} frame {f}: primAABBs ({rep:?})");
             assert_eq!(first(bits(&ga), bits(&accs)), None, "{name} frame {f}: triAccels");
+            let gv = g.read_verts(&ctx).unwrap();
+            if watertight {
+                let verts = gtu::tri_verts(&tris, &want.perm, &accs);
+                assert_eq!(first(bits(&gv), bits(&verts)), None, "{name} frame {f}: triVerts");
+            } else {
+                assert!(gv.is_empty(), "{name}: triVerts written without the watertight IST");
+            }
             let mut nn = nodes.clone();
             nn[1] = want.nodes[1]; // the padding node is never written
             assert_eq!(first(bits(&nn), bits(&want.nodes)), None, "{name} frame {f}: nodes");
