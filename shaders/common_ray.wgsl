@@ -114,27 +114,30 @@ fn ray_box(o: vec3<f32>, inv: vec3<f32>, par: vec3<bool>, tmin: f32, tmax: f32, 
     return vec2<f32>(near, far);
 }
 
-// Wald's test: (t, beta, gamma, 1) on a hit within (tmin, tmax), else w = 0.
-fn wald(o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax: f32, n_u: f32, n_v: f32, a: TriAccel) -> vec4<f32> {
+// Wald's test: (t, beta, gamma, 1) on a hit within (tmin, tmax), else w = 0. `zero` is a
+// uniform 0: the products that feed adds go through `opaque_with`, so no FMA contraction makes
+// the kernel round differently from its twin (which matters most far from the origin, where the
+// plane equation cancels).
+fn wald(o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax: f32, n_u: f32, n_v: f32, a: TriAccel, zero: u32) -> vec4<f32> {
     let k = a.id_k >> 30u;
     if (k == 3u) {
         return vec4<f32>(0.0);
     }
     let u = (k + 1u) % 3u;
     let v = (k + 2u) % 3u;
-    let denom = d[k] + n_u * d[u] + n_v * d[v];
-    let numer = a.n_d - o[k] - n_u * o[u] - n_v * o[v];
+    let denom = d[k] + opaque_with(n_u * d[u], zero) + opaque_with(n_v * d[v], zero);
+    let numer = a.n_d - o[k] - opaque_with(n_u * o[u], zero) - opaque_with(n_v * o[v], zero);
     let t = numer / denom;
     if (!(t > tmin && t < tmax)) {
         return vec4<f32>(0.0);
     }
-    let hu = o[u] + t * d[u];
-    let hv = o[v] + t * d[v];
-    let beta = hu * a.b_nu + hv * a.b_nv + a.b_d;
+    let hu = o[u] + opaque_with(t * d[u], zero);
+    let hv = o[v] + opaque_with(t * d[v], zero);
+    let beta = opaque_with(hu * a.b_nu, zero) + opaque_with(hv * a.b_nv, zero) + a.b_d;
     if (beta < 0.0) {
         return vec4<f32>(0.0);
     }
-    let gamma = hu * a.c_nu + hv * a.c_nv + a.c_d;
+    let gamma = opaque_with(hu * a.c_nu, zero) + opaque_with(hv * a.c_nv, zero) + a.c_d;
     if (gamma < 0.0 || beta + gamma > 1.0) {
         return vec4<f32>(0.0);
     }

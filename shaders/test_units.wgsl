@@ -16,6 +16,14 @@ struct WaldCase {
     acc: TriAccel,
 }
 
+// A ray and a TriVerts record (src/records/tri_verts.rs): A and the index word, B, C.
+struct WatertightCase {
+    ray: Ray,
+    a: vec4<f32>,
+    b: vec4<f32>,
+    c: vec4<f32>,
+}
+
 @group(0) @binding(0) var<storage, read> slab_in: array<SlabCase>;
 @group(0) @binding(1) var<storage, read> wald_in: array<WaldCase>;
 @group(0) @binding(2) var<storage, read> words_in: array<u32>;
@@ -43,7 +51,25 @@ fn test_wald(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let c = wald_in[i];
-    let r = wald(c.ray.origin, c.ray.dir, c.ray.tmin, c.ray.tmax, c.prim.n_u, c.prim.n_v, c.acc);
+    // words_in is a zero-filled buffer here: a zero the compiler cannot see.
+    let r = wald(c.ray.origin, c.ray.dir, c.ray.tmin, c.ray.tmax, c.prim.n_u, c.prim.n_v, c.acc, words_in[0]);
+    out[4u * i] = bitcast<u32>(r.x);
+    out[4u * i + 1u] = bitcast<u32>(r.y);
+    out[4u * i + 2u] = bitcast<u32>(r.z);
+    out[4u * i + 3u] = bitcast<u32>(r.w);
+}
+
+// The watertight cases come in `slab_in`'s binding, read as this other type.
+@group(0) @binding(5) var<storage, read> watertight_in: array<WatertightCase>;
+
+@compute @workgroup_size(64)
+fn test_watertight(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i >= arrayLength(&watertight_in)) {
+        return;
+    }
+    let c = watertight_in[i];
+    let r = watertight(c.ray.origin, c.ray.dir, c.ray.tmin, c.ray.tmax, c.a.xyz, c.b.xyz, c.c.xyz, bitcast<u32>(c.a.w), words_in[0]);
     out[4u * i] = bitcast<u32>(r.x);
     out[4u * i + 1u] = bitcast<u32>(r.y);
     out[4u * i + 2u] = bitcast<u32>(r.z);

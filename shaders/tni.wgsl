@@ -356,7 +356,7 @@ fn step_ist() {
             let p = load_prim(i);
             let a = load_tri(i);
             id_k = a.id_k;
-            w = wald(ray.origin, ray.dir, ray.tmin, s.tmax, p.n_u, p.n_v, a);
+            w = wald(ray.origin, ray.dir, ray.tmin, s.tmax, p.n_u, p.n_v, a, params.zero);
         }
         if (w.w == 1.0) {
             s.has_hit = 1u;

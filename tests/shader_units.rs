@@ -9,7 +9,7 @@ use hart::golden::ray::{inv_dir, ray_box_interval, Ray};
 use hart::golden::trail::{RestartTrail, ShortStack, StackEntry};
 use hart::golden::{ist, raygen};
 use hart::gpu::{shaders, Binding, GpuContext, Kernel};
-use hart::records::{records, PrimAabb, TriAccel};
+use hart::records::{records, PrimAabb, TriAccel, TriVerts};
 use hart::scene::rng::Rng;
 
 const N: usize = 10_000;
@@ -31,6 +31,12 @@ fn run(
     out_words: usize,
     tags: usize,
 ) -> Vec<u32> {
+    run6(ctx, entry, [slab, wald, words, &[]], out_words, tags)
+}
+
+/// `run` with the watertight cases (binding 5) as the fourth input.
+fn run6(ctx: &GpuContext, entry: &str, inputs: [&[u8]; 4], out_words: usize, tags: usize) -> Vec<u32> {
+    let [slab, wald, words, watertight] = inputs;
     let k = Kernel::new(ctx, entry, &shaders::test_units(), entry, &[]).unwrap();
     let out = vec![0u32; out_words];
     let tag = vec![0u32; tags.max(1)];
@@ -43,6 +49,7 @@ fn run(
                 read(words),
                 Binding::ReadWrite(bytemuck::cast_slice(&out)),
                 if tags > 0 { Binding::ReadWrite(bytemuck::cast_slice(&tag)) } else { Binding::Unused },
+                read(watertight),
             ],
             [(N as u32).div_ceil(64), 1, 1],
         )
@@ -128,6 +135,55 @@ fn ulps(a: f32, b: f32) -> u32 {
     (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs() as u32
 }
 
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct WatertightCase {
+    ray: Ray,
+    verts: TriVerts,
+}
+
+/// The watertight test is bit-exact with its twin: its kernel keeps every product that feeds an
+/// add from FMA contraction. Cases: random triangles (one in 50 degenerate, marked as the GTU
+/// marks them), rays aimed inside and around them, a third of them at a vertex or along an edge.
+#[test]
+fn watertight_test_matches_its_twin_bit_for_bit() {
+    let Some(ctx) = common::gpu() else { return };
+    let mut rng = Rng::new(23);
+    let cases: Vec<WatertightCase> = (0..N)
+        .map(|i| {
+            let c = Vec3::new(rng.range(-5.0, 5.0), rng.range(-5.0, 5.0), rng.range(-5.0, 5.0));
+            let mut v =
+                [0, 1, 2].map(|_| c + Vec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)));
+            if i % 50 == 0 {
+                v[2] = v[1];
+            }
+            let (_, acc) = records(v, i as u32);
+            let q = match i % 3 {
+                0 => v[i % 9 / 3],
+                1 => v[0] + (v[1] - v[0]) * rng.range(0.0, 1.0),
+                _ => v[0] + (v[1] - v[0]) * rng.range(-0.2, 1.0) + (v[2] - v[0]) * rng.range(-0.2, 1.0),
+            };
+            let o = Vec3::new(rng.range(-10.0, 10.0), rng.range(-10.0, 10.0), rng.range(-10.0, 10.0));
+            let tmax = if rng.f32() < 0.7 { f32::INFINITY } else { rng.range(0.0, 30.0) };
+            WatertightCase { ray: Ray::new(o, (q - o).normalize(), 0.0, tmax), verts: TriVerts::of(v, &acc) }
+        })
+        .collect();
+    let got = run6(&ctx, "test_watertight", [&[], &[], &[0u8; 16], bytemuck::cast_slice(&cases)], 4 * N, 0);
+    let mut hits = 0;
+    for (i, c) in cases.iter().enumerate() {
+        let want = ist::watertight(&c.ray, c.ray.tmax, &c.verts);
+        let g = &got[4 * i..4 * i + 4];
+        let w = match want {
+            Some((t, b, gm)) => [t.to_bits(), b.to_bits(), gm.to_bits(), 1f32.to_bits()],
+            None => [0; 4],
+        };
+        assert_eq!(g, w, "case {i}: {:?}", c.ray);
+        hits += want.is_some() as usize;
+    }
+    eprintln!("watertight: {hits} hits of {N}, all bit-exact");
+    assert!(hits > N / 4);
+}
+
 #[test]
 fn wald_test_matches_its_twin() {
     let Some(ctx) = common::gpu() else { return };
@@ -147,7 +203,7 @@ fn wald_test_matches_its_twin() {
             WaldCase { ray: Ray::new(o, (q - o).normalize(), 0.0, tmax), prim, acc }
         })
         .collect();
-    let got = run(&ctx, "test_wald", &[], bytemuck::cast_slice(&cases), &[], 4 * N, 0);
+    let got = run(&ctx, "test_wald", &[], bytemuck::cast_slice(&cases), &[0u8; 16], 4 * N, 0);
     let (mut hits, mut inexact, mut flipped, mut worst) = (0, 0, 0, 0);
     for (i, c) in cases.iter().enumerate() {
         let want = ist::wald(&c.ray, c.ray.tmax, &c.prim, &c.acc);

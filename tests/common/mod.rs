@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+pub mod stress;
+
 use hart::gpu::GpuContext;
 
 /// The GPU context for a GPU test. Without an adapter the test is skipped with a message —

@@ -1,0 +1,159 @@
+//! Shared pieces of the stress catalogue (`tests/stress_*.rs`): generated meshes, tracing a
+//! frame on the golden model and on the GPU, and the comparison of the two.
+
+use super::Frame;
+use glam::Vec3;
+use hart::golden::{tni, Hit, Ray, RayKind, RayStats, TniConfig};
+use hart::gpu::tni::{KernelKind, Tni};
+use hart::gpu::GpuContext;
+use rayon::prelude::*;
+use std::collections::HashMap;
+
+/// A closed icosphere: `subdiv` midpoint subdivisions of an icosahedron, vertices shared (each
+/// position is stored once, so neighbouring triangles see bit-identical shared vertices).
+pub fn icosphere(subdiv: u32, center: Vec3, radius: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let t = (1.0 + 5f32.sqrt()) / 2.0;
+    let mut v: Vec<Vec3> = [
+        (-1., t, 0.),
+        (1., t, 0.),
+        (-1., -t, 0.),
+        (1., -t, 0.),
+        (0., -1., t),
+        (0., 1., t),
+        (0., -1., -t),
+        (0., 1., -t),
+        (t, 0., -1.),
+        (t, 0., 1.),
+        (-t, 0., -1.),
+        (-t, 0., 1.),
+    ]
+    .iter()
+    .map(|&(x, y, z)| Vec3::new(x, y, z).normalize())
+    .collect();
+    let mut f: Vec<[u32; 3]> = vec![
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    for _ in 0..subdiv {
+        let mut mid: HashMap<(u32, u32), u32> = HashMap::new();
+        let mut m = |a: u32, b: u32, v: &mut Vec<Vec3>| {
+            *mid.entry((a.min(b), a.max(b))).or_insert_with(|| {
+                v.push(((v[a as usize] + v[b as usize]) * 0.5).normalize());
+                v.len() as u32 - 1
+            })
+        };
+        f = f
+            .iter()
+            .flat_map(|&[a, b, c]| {
+                let (ab, bc, ca) = (m(a, b, &mut v), m(b, c, &mut v), m(c, a, &mut v));
+                [[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]
+            })
+            .collect();
+    }
+    (v.iter().map(|p| center + *p * radius).collect(), f)
+}
+
+/// The triangles of an indexed mesh.
+pub fn soup(v: &[Vec3], f: &[[u32; 3]]) -> Vec<[Vec3; 3]> {
+    f.iter().map(|t| t.map(|i| v[i as usize])).collect()
+}
+
+pub type Traced = Vec<(Option<Hit>, RayStats)>;
+
+/// The golden model on every ray.
+pub fn golden(f: &Frame, rays: &[Ray], kind: RayKind, cfg: &TniConfig) -> Traced {
+    let tree = f.tree();
+    rays.par_iter().map(|r| tni::trace(*r, kind, &tree, cfg, &mut ())).collect()
+}
+
+/// The GPU T&I unit on every ray (`kernel` fast or emulate).
+pub fn gpu(
+    ctx: &GpuContext,
+    tni: &mut Tni,
+    f: &Frame,
+    rays: &[Ray],
+    kind: RayKind,
+    cfg: &TniConfig,
+    kernel: KernelKind,
+) -> Traced {
+    let gt = tni.upload(ctx, &f.tree()).unwrap();
+    let ucfg = hart::golden::unit::UnitConfig { units: 2, ..Default::default() };
+    let out = tni.trace(ctx, &gt, rays, kind, cfg, kernel, &ucfg, kernel == KernelKind::Emulate).unwrap();
+    out.records.iter().map(|r| (r.hit(), r.stats())).collect()
+}
+
+/// The GPU's hits equal the golden model's: the same triangle (for shadow rays the same
+/// occlusion) and the same t bit for bit with the watertight IST, whose kernel is kept from FMA
+/// contraction; within 4 ulps with Wald's (WGSL's division is within 2.5 ulps). With `emulate`,
+/// the step counters too.
+pub fn assert_gpu_equals_golden(
+    what: &str,
+    kind: RayKind,
+    cfg: &TniConfig,
+    want: &Traced,
+    got: &Traced,
+    counters: bool,
+) {
+    let exact = cfg.ist == hart::golden::Ist::Watertight;
+    for (i, ((w, ws), (g, gs))) in want.iter().zip(got).enumerate() {
+        let same = match (w, g) {
+            (None, None) => true,
+            (Some(_), Some(_)) if kind == RayKind::Shadow => true,
+            (Some(a), Some(b)) => {
+                let ulps = (a.t.to_bits() as i64 - b.t.to_bits() as i64).unsigned_abs();
+                a.id == b.id && if exact { ulps == 0 } else { ulps <= 4 }
+            }
+            _ => false,
+        };
+        assert!(same, "{what}: ray {i}: gpu {g:?} vs golden {w:?}");
+        if counters && exact {
+            assert_eq!(gs, ws, "{what}: ray {i}: counters");
+        }
+    }
+}
+
+/// Every hit has a finite t inside the ray's interval and finite barycentrics in [0, 1].
+pub fn assert_sane(what: &str, rays: &[Ray], hits: &Traced) {
+    for (i, (r, (h, _))) in rays.iter().zip(hits).enumerate() {
+        if let Some(h) = h {
+            assert!(h.t.is_finite() && h.t > r.tmin && h.t < r.tmax, "{what}: ray {i}: t {} out of range", h.t);
+            let ok = |x: f32| x.is_finite() && (-1e-6..=1.0 + 1e-6).contains(&x);
+            assert!(ok(h.beta) && ok(h.gamma), "{what}: ray {i}: barycentrics {} {}", h.beta, h.gamma);
+        }
+    }
+}
+
+/// Rays from `eye` through a `w`×`h` grid on the rectangle `corner + s·du + t·dv`.
+pub fn rays_through(eye: Vec3, corner: Vec3, du: Vec3, dv: Vec3, w: u32, h: u32) -> Vec<Ray> {
+    let mut rays = Vec::new();
+    for j in 0..h {
+        for i in 0..w {
+            let p = corner + du * ((i as f32 + 0.5) / w as f32) + dv * ((j as f32 + 0.5) / h as f32);
+            rays.push(Ray::new(eye, (p - eye).normalize(), 0.0, f32::INFINITY));
+        }
+    }
+    rays
+}
+
+/// Both ISTs with the default traversal.
+pub fn ist_configs() -> [TniConfig; 2] {
+    [TniConfig::default(), TniConfig { ist: hart::golden::Ist::Watertight, ..Default::default() }]
+}
