@@ -140,8 +140,17 @@ fn shade_one(i: u32) {
     } else {
         let m = materials[tri_material[h.id]];
         // golden `raygen::surface`: the hit point and the normal facing the ray.
-        let p = ray.origin + ray.dir * h.t;
-        var n = tri_normal(prims[h.prim], tris[h.prim]);
+        // golden `raygen::surface`: o + t d, then onto the triangle's plane along axis k.
+        var p = ray.origin + ray.dir * h.t;
+        let pa = prims[h.prim];
+        let ta = tris[h.prim];
+        let k = ta.id_k >> 30u;
+        if (k < 3u) {
+            let u = (k + 1u) % 3u;
+            let v = (k + 2u) % 3u;
+            p[k] = ta.n_d - opaque_with(pa.n_u * p[u], sp.zero) - opaque_with(pa.n_v * p[v], sp.zero);
+        }
+        var n = tri_normal(pa, ta);
         if (dot3(n, ray.dir) > 0.0) {
             n = -n;
         }

@@ -116,9 +116,22 @@ pub fn offset_origin(p: Vec3, n: Vec3) -> Vec3 {
 }
 
 /// Where a ray hit: the point and the geometric normal turned towards the ray.
+///
+/// The point is `o + t d` moved onto the triangle's plane along its projection axis `k` (the
+/// plane equation of the `TriAccel`: `p[k] = n_d - n_u p[u] - n_v p[v]`). An error in `t` then
+/// moves the point within the plane, not off it, so the few-ulp origin offset of secondary
+/// rays holds even where `t` is poor (Wald's test far from the origin). Degenerate triangles
+/// are never hit, so their `TriAccel` is never read here.
 pub fn surface(ray: &Ray, hit: &super::Hit, tree: &super::Tree) -> (Vec3, Vec3) {
     let i = hit.prim as usize;
-    (ray.o() + ray.d() * hit.t, facing(normal(&tree.prims[i], &tree.tris[i]), ray.d()))
+    let (p, a) = (&tree.prims[i], &tree.tris[i]);
+    let mut q = (ray.o() + ray.d() * hit.t).to_array();
+    let k = a.k() as usize;
+    if k < 3 {
+        let (u, v) = ((k + 1) % 3, (k + 2) % 3);
+        q[k] = a.n_d - p.n_u * q[u] - p.n_v * q[v];
+    }
+    (Vec3::from(q), facing(normal(p, a), ray.d()))
 }
 
 /// The geometric normal turned towards the side the ray came from.

@@ -73,7 +73,7 @@ pub struct GpuBackend {
     queues: Option<Queues>,
     materials: Option<Materials>,
     /// The GTU of the scene being rendered (keyed by the scene's address and size).
-    gtu: Option<((usize, usize), GpuGtu)>,
+    gtu: Option<((usize, u64), GpuGtu)>,
 }
 
 impl GpuBackend {
@@ -250,7 +250,9 @@ impl GpuBackend {
         let scope = self.ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
         self.materials(f.materials, f.tri_material);
         self.queues(pixels as u32);
-        let key = (f.scene as *const _ as usize, f.scene.triangle_count());
+        // The GTU's buffers belong to one scene: a different scene (even one at the same
+        // address, as a loop's scenes often are) gets new ones.
+        let key = (f.scene as *const _ as usize, crate::scene::hash::fingerprint(f.scene));
         if self.gtu.as_ref().is_none_or(|(k, _)| *k != key) {
             self.gtu = Some((key, GpuGtu::new(&self.ctx, f.scene)?));
         }

@@ -40,3 +40,25 @@ pub fn scene_hash(s: &Scene) -> u64 {
     }
     h
 }
+
+/// A cheap identity of a scene's geometry for caches that outlive a frame (the GPU backend's
+/// key-frame buffers): names, counts, times and flags of every mesh, and up to 64 evenly spaced
+/// vertices of each key frame and 64 triangles of each mesh. Two different scenes agree only if
+/// they differ nowhere in that sample, a far smaller risk than a reused address alone.
+pub fn fingerprint(s: &Scene) -> u64 {
+    fn sampled<T: bytemuck::Pod>(h: u64, v: &[T]) -> u64 {
+        let step = v.len().div_ceil(64).max(1);
+        v.iter().step_by(step).fold(fnv1a(h, &(v.len() as u64).to_le_bytes()), |h, x| fnv1a(h, bytemuck::bytes_of(x)))
+    }
+    let mut h = FNV_OFFSET;
+    for m in &s.meshes {
+        h = fnv1a(h, m.name.as_bytes());
+        h = sampled(h, &m.indices);
+        for k in &m.key_frames {
+            h = sampled(h, k);
+        }
+        h = fnv1a(h, bytemuck::cast_slice(&m.times));
+        h = fnv1a(h, &[(m.material as u8), m.is_static as u8, m.skin.is_some() as u8]);
+    }
+    h
+}
