@@ -141,9 +141,9 @@ impl GpuGtu {
             return Err(GpuError::Validation {
                 what: "gtu".into(),
                 message: format!(
-                    "{t0} triangles need {} MiB of triAccels, more than the adapter's storage binding limit of {} MiB \
-                     (at most {} triangles)",
-                    (t0 as u64 * 32) >> 20,
+                    "{t0} triangles need {:.1} MiB of triAccels, more than the adapter's storage binding limit of {} MiB \
+                     (at most {} triangles; splitting a tree across bindings is not implemented)",
+                    (t0 as u64 * 32) as f64 / (1u64 << 20) as f64,
                     limit >> 20,
                     limit / 32
                 ),
@@ -222,9 +222,9 @@ impl GpuGtu {
                 return Err(GpuError::Validation {
                     what: "gtu".into(),
                     message: format!(
-                        "{tri_count} triangles need {} MiB of triVerts for the watertight IST, more than the \
+                        "{tri_count} triangles need {:.1} MiB of triVerts for the watertight IST, more than the \
                          adapter's storage binding limit of {} MiB",
-                        vbytes >> 20,
+                        vbytes as f64 / (1u64 << 20) as f64,
                         limit >> 20
                     ),
                 });

@@ -332,6 +332,10 @@ fn load_unguarded(path: &str, animation: Option<&str>) -> Result<Scene, SceneErr
                 .ok_or_else(|| err(file, format!("{pname}: no positions")))?
                 .map(Vec3::from)
                 .collect();
+            // As stored: after the node transforms a NaN or inf spreads to other components.
+            if let Some((vi, p)) = positions.iter().enumerate().find(|(_, p)| !p.is_finite()) {
+                return Err(err(file, format!("{pname}: vertex {vi} is not finite: {:?}", p.to_array())));
+            }
             let flat: Vec<u32> = match r.read_indices() {
                 Some(ix) => ix.into_u32().collect(),
                 None => (0..positions.len() as u32).collect(),
@@ -452,6 +456,9 @@ fn load_unguarded(path: &str, animation: Option<&str>) -> Result<Scene, SceneErr
         light: None,
         duration_s: duration.max(1.0 / SAMPLE_RATE),
     };
+    // Indices and positions are checked before anything reads the triangles (the camera
+    // framing below does): the error then names the mesh and element instead of a panic.
+    scene.validate()?;
     // Camera and light: the file's when it has them, else framing the first pose.
     let (world0, _) = &poses[0];
     let tris = scene.triangles_at(0.0);

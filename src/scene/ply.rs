@@ -237,16 +237,19 @@ pub fn parse(data: &[u8], file: &str) -> Result<PlyMesh, SceneError> {
                         if !(0.0..=1e6).contains(&n) || n.fract() != 0.0 {
                             return Err(r.err(format!("element '{}' {i}: bad list length {n}", el.name)));
                         }
+                        let indices_list = is_face && (name == "vertex_indices" || name == "vertex_index");
                         poly.clear();
                         for _ in 0..n as usize {
                             let v = r.value(*item).ok_or_else(|| short(&r))?;
-                            poly.push(if v >= 0.0 && v.fract() == 0.0 && v < u32::MAX as f64 {
-                                v as u32
+                            if v >= 0.0 && v.fract() == 0.0 && v < u32::MAX as f64 {
+                                poly.push(v as u32);
+                            } else if indices_list {
+                                return Err(r.err(format!("face {i} has vertex index {v}: not a vertex number")));
                             } else {
-                                u32::MAX
-                            });
+                                poly.push(u32::MAX);
+                            }
                         }
-                        if is_face && (name == "vertex_indices" || name == "vertex_index") {
+                        if indices_list {
                             if poly.len() < 3 {
                                 return Err(r.err(format!("face {i} has {} vertices", poly.len())));
                             }
