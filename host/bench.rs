@@ -1,5 +1,6 @@
-//! `hart bench --trace`: traversal throughput (Mrays/s) of the `fast` and `emulate` kernels and
-//! of the golden model on all threads, per scene and ray type, in one run on one adapter.
+//! `hart bench`: without `--trace`, the time-against-error sweep (`bench_sweep`); with it,
+//! traversal throughput (Mrays/s) of the `fast` and `emulate` kernels and of the golden model on
+//! all threads, per scene and ray type, in one run on one adapter.
 
 use hart::bvh::{build, BuildParams};
 use hart::golden::{gtu, raygen, unit::UnitConfig, wavefront, RayKind, TniConfig, Tree};
@@ -12,32 +13,60 @@ use std::time::Instant;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Trace throughput (the only benchmark so far; the time-against-error sweep is to come).
+    /// Trace throughput per kernel instead of the time-against-error sweep.
     #[arg(long)]
     trace: bool,
-    /// One scene (name or .toml); all four built-ins when left out.
+    /// One scene (name or file). The sweep: cloth by default; --trace: all four built-ins.
     #[arg(long)]
     scene: Option<String>,
     #[arg(long)]
     json: bool,
-    #[arg(long, default_value_t = 1920)]
-    width: u32,
-    #[arg(long, default_value_t = 1200)]
-    height: u32,
+    /// Default 480 for the sweep, 1920 for --trace.
+    #[arg(long)]
+    width: Option<u32>,
+    /// Default 300 for the sweep, 1200 for --trace.
+    #[arg(long)]
+    height: Option<u32>,
+    /// --trace: short-stack entries.
     #[arg(long, default_value_t = 8)]
     stack: usize,
-    /// Emulated T&I units (GPU workgroups of the emulate kernel).
+    /// --trace: emulated T&I units (GPU workgroups of the emulate kernel).
     #[arg(long, default_value_t = 6)]
     units: u32,
+    /// The sweep: where bench.csv and bench.png go.
+    #[arg(long, default_value = "bench")]
+    out: std::path::PathBuf,
+    /// The sweep: frames per configuration (the first is not timed).
+    #[arg(long, default_value_t = 8)]
+    frames: u32,
+    /// The sweep: reflection bounces.
+    #[arg(long, default_value_t = 2)]
+    depth: u32,
+    /// The sweep: one IST for every configuration (both by default).
+    #[arg(long, value_enum)]
+    ist: Option<hart::golden::Ist>,
+    /// The sweep: move the scene (geometry, camera, light) by this much along (1, 1, 1), to see
+    /// what distance from the origin does to each configuration's accuracy.
+    #[arg(long, default_value_t = 0.0)]
+    far: f32,
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     if !a.trace {
-        return Ok(crate::usage_error(
-            "only `hart bench --trace` exists so far (the time-against-error sweep is not there yet)",
-        ));
+        return crate::bench_sweep::run(crate::bench_sweep::Args {
+            scene: a.scene.unwrap_or_else(|| "cloth".into()),
+            out: a.out,
+            json: a.json,
+            width: a.width.unwrap_or(480),
+            height: a.height.unwrap_or(300),
+            frames: a.frames,
+            depth: a.depth,
+            ist: a.ist,
+            far: a.far,
+        });
     }
-    if a.width == 0 || a.height == 0 || a.width > 8192 || a.height > 8192 || a.stack > 16 {
+    let (width, height) = (a.width.unwrap_or(1920), a.height.unwrap_or(1200));
+    if width == 0 || height == 0 || width > 8192 || height > 8192 || a.stack > 16 {
         return Ok(crate::usage_error("resolution must be 1..=8192 and --stack 0..=16"));
     }
     let names: Vec<String> = match &a.scene {
@@ -63,7 +92,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         let tree = Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs, verts: &[] };
         let gtree = tni.upload(&ctx, &tree)?;
         let (eye, target, up, fov) = s.camera_at(t);
-        let primary = raygen::Pinhole::new(eye, target, up, fov, a.width, a.height).rays();
+        let primary = raygen::Pinhole::new(eye, target, up, fov, width, height).rays();
         let hits = wavefront::trace_wave(&primary, RayKind::Closest, &tree, &cfg);
         let (shadow, reflection) =
             wavefront::secondary(&primary, &hits, &tree, s.light.map(|l| glam::Vec3::from(l.position)));
@@ -107,7 +136,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     }
     pb.finish_and_clear();
     if a.json {
-        let v = serde_json::json!({ "adapter": ctx.summary.to_string(), "width": a.width, "height": a.height, "stack": a.stack, "rows": rows });
+        let v = serde_json::json!({ "adapter": ctx.summary.to_string(), "width": width, "height": height, "stack": a.stack, "rows": rows });
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!("adapter: {}", ctx.summary);

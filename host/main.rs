@@ -1,6 +1,8 @@
 //! The `hart` command line (DESIGN §9).
 
 mod bench;
+mod bench_plot;
+mod bench_sweep;
 mod demo;
 mod info;
 mod render;
@@ -29,7 +31,8 @@ enum Command {
     /// The paper's tables on the built-in scenes: 1 (ray-primAABB scheme), 4, 6 and 7 (estimated
     /// hardware performance) and 8 (tree sizes).
     Tables(tables::Args),
-    /// Benchmarks: `--trace` for traversal throughput per kernel, scene and ray type.
+    /// Benchmarks: run time against error over a sweep of configurations (bench.csv, bench.png),
+    /// or with `--trace` traversal throughput per kernel, scene and ray type.
     Bench(bench::Args),
     /// The interactive window: the scene as the emulator traces it, with live statistics.
     Demo(demo::Args),

@@ -102,8 +102,57 @@ fn bench_trace_json_has_every_kernel_and_ray_type() {
             assert!(r["mrays_per_s"].as_f64().unwrap() > 0.0);
         }
     }
-    let (code, _, err) = hart(&["bench"]);
+    let (code, _, err) = hart(&["bench", "--frames", "1"]);
     assert_eq!(code, 2, "{err}");
+}
+
+/// Issue 7's must-show: `hart bench --scene cloth --json` lists every configuration with its
+/// frame time and error fields (and writes bench.csv and bench.png); with `--ist watertight` no
+/// configuration disagrees with the oracle away from an edge on primary rays. Moved 1e5 from the
+/// origin, where Wald's test does disagree, so the second half can fail.
+#[test]
+fn bench_sweep_lists_every_configuration_with_time_and_error() {
+    if std::env::var("CI").is_err() && hart::gpu::GpuContext::new().is_err() {
+        eprintln!("skipping: no GPU adapter");
+        return;
+    }
+    let d = scratch("bench_sweep");
+    let dir = d.to_str().unwrap();
+    let small = ["--width", "96", "--height", "60", "--frames", "2", "--out", dir];
+    let v = json(&[&["bench", "--scene", "cloth", "--json"], &small[..]].concat());
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 14, "HART's configuration and one per varied setting, both ISTs");
+    for r in rows {
+        for f in ["frame_ms", "trace_ms", "gtu_ms", "shade_ms"] {
+            assert!(r[f].as_f64().is_some_and(|x| x > 0.0), "{f}: {r}");
+        }
+        for f in ["id_mismatch", "id_mismatch_off_edge", "hit_miss", "differing_pixels"] {
+            assert!(r[f].as_u64().is_some(), "{f}: {r}");
+        }
+        for f in ["t_rel_err_max", "rmse"] {
+            assert!(r[f].as_f64().is_some_and(|x| x >= 0.0), "{f}: {r}");
+        }
+        assert!(r["psnr"].is_null() || r["psnr"].as_f64().is_some(), "{r}");
+        for k in ["kt_ki", "prim_aabb", "stack", "rebuild", "ist", "offset"] {
+            assert!(!r["config"][k].is_null(), "config.{k}: {r}");
+        }
+    }
+    let csv = std::fs::read_to_string(d.join("bench.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 15, "a header and a line per configuration");
+    let png = std::fs::read(d.join("bench.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    let far = ["--far", "1e5"];
+    let wt = json(&[&["bench", "--scene", "cloth", "--json", "--ist", "watertight"], &small[..], &far[..]].concat());
+    let rows = wt["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 13);
+    for r in rows {
+        assert_eq!(r["config"]["ist"], "watertight");
+        assert_eq!(r["id_mismatch_off_edge"], 0, "{r}");
+        assert_eq!(r["hit_miss"], 0, "{r}");
+    }
+    let wald = json(&[&["bench", "--scene", "cloth", "--json", "--ist", "wald"], &small[..], &far[..]].concat());
+    let misses: u64 = wald["rows"].as_array().unwrap().iter().map(|r| r["hit_miss"].as_u64().unwrap()).sum();
+    assert!(misses > 0, "Wald's test far from the origin: the comparison above can fail");
 }
 
 /// A fresh folder under the target directory for one test's outputs.

@@ -163,6 +163,37 @@ impl Scene {
         self.meshes.iter().map(|m| m.sample(t)).collect()
     }
 
+    /// The scene moved by `by`: geometry, camera and light (for measuring what distance from the
+    /// origin does to f32 arithmetic). A skinned mesh cannot be moved this way (its joints
+    /// would need it too): the error names it.
+    pub fn translated(&self, by: Vec3) -> Result<Scene, SceneError> {
+        let mut s = self.clone();
+        for m in &mut s.meshes {
+            if m.skin.is_some() {
+                return Err(SceneError::Invalid {
+                    scene: self.name.clone(),
+                    what: format!("mesh '{}' is skinned and cannot be translated", m.name),
+                });
+            }
+            for k in &mut m.key_frames {
+                k.iter_mut().for_each(|p| *p += by);
+            }
+        }
+        let mv = |p: &mut [f32; 3]| *p = (Vec3::from(*p) + by).to_array();
+        mv(&mut s.camera.eye);
+        mv(&mut s.camera.target);
+        for k in &mut s.camera.keys {
+            mv(&mut k.eye);
+            mv(&mut k.target);
+        }
+        if let Some(l) = &mut s.light {
+            mv(&mut l.position);
+        }
+        s.name = format!("{} moved by {by}", self.name);
+        s.validate()?;
+        Ok(s)
+    }
+
     /// The material of every triangle, in the order of [`Scene::triangles_at`].
     pub fn triangle_materials(&self) -> Vec<u32> {
         let mut out = Vec::with_capacity(self.triangle_count());

@@ -1,0 +1,474 @@
+//! `hart bench` (issue 7): run time against error. Each configuration renders the same frames
+//! of one scene on the GPU backend, timed by stage, and its last frame is measured against the
+//! f64 watertight oracle: the primary rays' hits (`accuracy::hit_accuracy`) and the image
+//! against an oracle-shaded reference (`accuracy::image_error`). The sweep varies one setting
+//! at a time around HART's configuration (5:1, primAABB tests, stack 8, async rebuilds, Wald's
+//! IST, the robust offset). Output: a table, the Pareto front of frame time against image
+//! error, `bench.csv`, `bench.png` (`bench_plot`) and, with `--json`, the rows on stdout.
+
+use crate::bench_plot;
+use hart::accuracy::{hit_accuracy, image_error, HitAccuracy, ImageError, OracleBackend};
+use hart::bvh::BuildParams;
+use hart::frame::{frame_time, Rebuild, Scheduler, SchedulerConfig};
+use hart::golden::raygen::Offset;
+use hart::golden::{gtu, tni, Ist, RayKind, TniConfig, Tree};
+use hart::gpu::tni::KernelKind;
+use hart::gpu::wavefront::GpuBackend;
+use hart::gpu::GpuContext;
+use hart::render::{output, shade_materials, Backend, FrameInput, RenderSettings};
+use hart::scene::{self, Scene};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+/// What `hart bench` without `--trace` was asked for (flags in `bench::Args`).
+pub struct Args {
+    pub scene: String,
+    /// Where bench.csv and bench.png go.
+    pub out: PathBuf,
+    pub json: bool,
+    pub width: u32,
+    pub height: u32,
+    /// Frames per configuration; the first (pipeline compilation) is not timed.
+    pub frames: u32,
+    pub depth: u32,
+    /// One IST for every configuration (the sweep then leaves out its IST axis); both if `None`.
+    pub ist: Option<Ist>,
+    /// Moves the scene this far from the origin along (1, 1, 1).
+    pub far: f32,
+}
+
+/// One point of the sweep.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Config {
+    pub kt_ki: f32,
+    pub prim_aabb: bool,
+    pub stack: usize,
+    pub rebuild: Rebuild,
+    pub ist: Ist,
+    pub offset: Offset,
+}
+
+impl Config {
+    const HART: Config = Config {
+        kt_ki: 5.0,
+        prim_aabb: true,
+        stack: 8,
+        rebuild: Rebuild::Async,
+        ist: Ist::Wald,
+        offset: Offset::Robust,
+    };
+
+    /// What differs from HART's configuration, for tables and plot labels.
+    pub fn label(&self) -> String {
+        let h = Config { ist: self.ist, ..Config::HART };
+        let mut parts = Vec::new();
+        if self.kt_ki != h.kt_ki {
+            parts.push(format!("KT:KI {}", self.kt_ki));
+        }
+        if !self.prim_aabb {
+            parts.push("no primAABB".into());
+        }
+        if self.stack != h.stack {
+            parts.push(format!("stack {}", self.stack));
+        }
+        if self.rebuild != h.rebuild {
+            parts.push(format!("{:?}", self.rebuild).to_lowercase());
+        }
+        if self.offset != h.offset {
+            parts.push(format!("offset {}", self.offset.name()));
+        }
+        let base = if parts.is_empty() { "HART".to_string() } else { parts.join(", ") };
+        format!("{base} ({})", self.ist.name())
+    }
+}
+
+/// The configurations: HART's, then each axis of issue 7 varied alone (KT:KI 1, 2, 5, 10;
+/// primAABB on/off; stack 0, 1, 2, 4, 8; the four rebuild policies; both ISTs; both offsets).
+pub fn sweep(ist: Option<Ist>) -> Vec<Config> {
+    let ists: Vec<Ist> = ist.map_or(vec![Ist::Wald, Ist::Watertight], |i| vec![i]);
+    let mut v = Vec::new();
+    for &ist in &ists {
+        let h = Config { ist, ..Config::HART };
+        v.push(h);
+        if ist != ists[0] {
+            continue; // the second IST: HART's configuration only (the IST axis)
+        }
+        v.extend([1.0, 2.0, 10.0].map(|kt_ki| Config { kt_ki, ..h }));
+        v.push(Config { prim_aabb: false, ..h });
+        v.extend([0, 1, 2, 4].map(|stack| Config { stack, ..h }));
+        v.extend([Rebuild::Sync, Rebuild::Refit, Rebuild::Heuristic].map(|rebuild| Config { rebuild, ..h }));
+        v.push(Config { offset: Offset::Epsilon, ..h });
+    }
+    v
+}
+
+/// One configuration's result.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Row {
+    pub config: Config,
+    pub label: String,
+    /// Medians over the timed frames, in ms: the whole frame on the host, and its stages. `build_ms`
+    /// is the rebuild time inside the frame (`sync`); `worker_build_ms` that of the builds that
+    /// arrived from the builder thread (`async`, `heuristic`), which the frame does not wait for.
+    pub frame_ms: f64,
+    pub build_ms: f64,
+    pub worker_build_ms: f64,
+    pub gtu_ms: f64,
+    pub trace_ms: f64,
+    pub shade_ms: f64,
+    /// Primary rays of the last frame (golden model, which equals the GPU kernels).
+    pub trv_per_ray: f64,
+    pub ist_per_ray: f64,
+    pub hit_miss: u64,
+    pub id_mismatch: u64,
+    pub id_mismatch_off_edge: u64,
+    pub t_rel_err_max: f64,
+    pub t_rel_err_p99: f64,
+    /// The last frame against the oracle's image (8-bit sRGB). PSNR is `null` when equal.
+    pub rmse: f64,
+    pub psnr: Option<f64>,
+    pub differing_pixels: u64,
+    pub pareto: bool,
+}
+
+/// Marks the rows no other row beats in both frame time and image error.
+pub fn mark_pareto(rows: &mut [Row]) {
+    let pts: Vec<(f64, f64)> = rows.iter().map(|r| (r.frame_ms, r.rmse)).collect();
+    for (i, r) in rows.iter_mut().enumerate() {
+        let (t, e) = pts[i];
+        r.pareto = !pts.iter().enumerate().any(|(j, &(t2, e2))| j != i && t2 <= t && e2 <= e && (t2 < t || e2 < e));
+    }
+}
+
+struct Measured {
+    ms: [f64; 6],
+    acc: HitAccuracy,
+    img: ImageError,
+    trv: f64,
+    ist: f64,
+}
+
+fn settings(a: &Args, c: &Config) -> RenderSettings {
+    RenderSettings {
+        width: a.width,
+        height: a.height,
+        depth: a.depth,
+        tni: TniConfig { stack_size: c.stack, prim_aabb: c.prim_aabb, ist: c.ist },
+        kernel: KernelKind::Fast,
+        unit: Default::default(),
+        forced: false,
+        counters: false,
+        offset: c.offset,
+    }
+}
+
+/// Renders `a.frames` frames with configuration `c` and measures the last one.
+fn measure(
+    a: &Args,
+    s: &Scene,
+    c: &Config,
+    gpu: &mut GpuBackend,
+    reference: &mut Option<hart::render::FrameImage>,
+) -> anyhow::Result<Measured> {
+    let st = settings(a, c);
+    let params = BuildParams { parallel: true, prim_aabb: c.prim_aabb, ..BuildParams::ratio(c.kt_ki) };
+    let mut sched = Scheduler::new(SchedulerConfig { policy: c.rebuild, params, heuristic_ratio: 1.2 });
+    let tables = shade_materials(s);
+    let mut timed: Vec<[f64; 6]> = Vec::new();
+    let mut last = None;
+    for f in 0..a.frames {
+        let t0 = Instant::now();
+        let time = frame_time(f);
+        let tris = s.triangles_at(time);
+        let plan = sched.frame(f, &tris, &s.signature(time));
+        let input = FrameInput::new(s, time, &tris, &plan.topology, &tables, a.width, a.height);
+        let img = gpu.render(&input, &st)?;
+        let frame_ms = t0.elapsed().as_secs_f64() * 1e3;
+        if f > 0 {
+            let (inline, worker) =
+                if c.rebuild == Rebuild::Sync { (plan.rebuild_ms, 0.0) } else { (0.0, plan.rebuild_ms) };
+            timed.push([frame_ms, inline, img.gtu.ms, img.trace_ms, img.shade_ms, worker]);
+        }
+        if f + 1 == a.frames {
+            // The last frame: its tree on the CPU (the GPU GTU's twin), the primary rays through
+            // it, and the reference image (made once: it depends on the frame, not the config).
+            let mut bvh = (*plan.topology.bvh).clone();
+            let (prims, accs) = gtu::update(&mut bvh, &tris);
+            let verts = if c.ist == Ist::Watertight { gtu::tri_verts(&tris, &bvh.perm, &accs) } else { Vec::new() };
+            let tree = Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs, verts: &verts };
+            let rays = input.cam.rays();
+            let traced: Vec<_> =
+                rays.par_iter().map(|r| tni::trace(*r, RayKind::Closest, &tree, &st.tni, &mut ())).collect();
+            let hits: Vec<_> = traced.iter().map(|t| t.0).collect();
+            let acc = hit_accuracy(&rays, RayKind::Closest, &hits, &bvh.nodes, &bvh.perm, &tris);
+            let n = traced.len().max(1) as f64;
+            let trv = traced.iter().map(|t| t.1.trv_steps as f64).sum::<f64>() / n;
+            let ist = traced.iter().map(|t| t.1.ist_steps as f64).sum::<f64>() / n;
+            if reference.is_none() {
+                let ref_settings = settings(a, &Config::HART);
+                *reference = Some(OracleBackend.render(&input, &ref_settings)?);
+            }
+            let img_err = image_error(&img, reference.as_ref().expect("made above"));
+            last = Some((acc, img_err, trv, ist));
+        }
+    }
+    let (acc, img, trv, ist) = last.expect("at least one frame");
+    // Medians: a software adapter's frame times have outliers several times the typical one.
+    let median = |i: usize| {
+        let mut v: Vec<f64> = timed.iter().map(|t| t[i]).collect();
+        v.sort_by(f64::total_cmp);
+        let m = v.len() / 2;
+        if v.len() % 2 == 1 {
+            v[m]
+        } else {
+            0.5 * (v[m - 1] + v[m])
+        }
+    };
+    Ok(Measured { ms: std::array::from_fn(median), acc, img, trv, ist })
+}
+
+pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+    if a.frames < 2 || a.frames > 10_000 {
+        return Ok(crate::usage_error("--frames must be 2..=10000 (the first frame is not timed)"));
+    }
+    if a.width == 0 || a.height == 0 || a.width > 8192 || a.height > 8192 || a.depth > 8 {
+        return Ok(crate::usage_error("resolution must be 1..=8192 and --depth 0..=8"));
+    }
+    let s = match scene::spec::load(&a.scene).and_then(|s| {
+        if a.far != 0.0 {
+            s.translated(glam::Vec3::splat(a.far))
+        } else {
+            Ok(s)
+        }
+    }) {
+        Ok(s) => s,
+        Err(e) => return Ok(crate::usage_error(e)),
+    };
+    if let Err(e) = output::prepare_dir(&a.out) {
+        return Ok(crate::usage_error(e));
+    }
+    let ctx = GpuContext::new()?;
+    let adapter = ctx.summary.to_string();
+    let mut gpu = GpuBackend::new(ctx)?;
+    let configs = sweep(a.ist);
+    eprintln!(
+        "hart bench: {} ({} triangles), {}x{}, depth {}, {} frames per configuration, {} configurations, on {adapter}",
+        s.name,
+        s.triangle_count(),
+        a.width,
+        a.height,
+        a.depth,
+        a.frames,
+        configs.len()
+    );
+    let pb = ProgressBar::new(configs.len() as u64);
+    pb.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} {msg} [{elapsed} < {eta}]").unwrap());
+    let mut reference = None;
+    let mut rows = Vec::new();
+    for c in &configs {
+        pb.set_message(c.label());
+        let m = measure(&a, &s, c, &mut gpu, &mut reference)?;
+        rows.push(Row {
+            config: *c,
+            label: c.label(),
+            frame_ms: m.ms[0],
+            build_ms: m.ms[1],
+            worker_build_ms: m.ms[5],
+            gtu_ms: m.ms[2],
+            trace_ms: m.ms[3],
+            shade_ms: m.ms[4],
+            trv_per_ray: m.trv,
+            ist_per_ray: m.ist,
+            hit_miss: m.acc.hit_miss,
+            id_mismatch: m.acc.id_mismatch,
+            id_mismatch_off_edge: m.acc.id_mismatch_off_edge,
+            t_rel_err_max: m.acc.t_rel_err_max,
+            t_rel_err_p99: m.acc.t_rel_err_p99,
+            rmse: m.img.rmse,
+            psnr: m.img.psnr.is_finite().then_some(m.img.psnr),
+            differing_pixels: m.img.differing_pixels,
+            pareto: false,
+        });
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    mark_pareto(&mut rows);
+
+    let csv = to_csv(&rows);
+    let png = bench_plot::plot(&rows, &format!("{} {}x{}, {adapter}", s.name, a.width, a.height))
+        .map_err(|e| anyhow::anyhow!("bench.png: {e}"))?;
+    for (name, bytes) in [("bench.csv", csv.as_bytes()), ("bench.png", &png[..])] {
+        if let Err(e) = output::write_atomic(&a.out.join(name), bytes) {
+            return Ok(crate::usage_error(e));
+        }
+    }
+    if a.json {
+        let v = serde_json::json!({
+            "adapter": adapter,
+            "scene": s.name,
+            "width": a.width,
+            "height": a.height,
+            "depth": a.depth,
+            "frames": a.frames,
+            "far": a.far,
+            "rows": rows,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        print_table(&rows);
+        println!("wrote {} and {}", a.out.join("bench.csv").display(), a.out.join("bench.png").display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_table(rows: &[Row]) {
+    println!(
+        "{:<34} {:>8} {:>7} {:>7} {:>7} {:>8} {:>7} {:>7} {:>6} {:>7} {:>8} {:>9} {:>6} {:>6}",
+        "configuration",
+        "frame ms",
+        "build",
+        "worker",
+        "gtu",
+        "trace",
+        "shade",
+        "TRV/ray",
+        "miss",
+        "id diff",
+        "off-edge",
+        "t err max",
+        "RMSE",
+        "PSNR"
+    );
+    let line = |r: &Row| {
+        println!(
+            "{:<34} {:>8.1} {:>7.1} {:>7.1} {:>7.1} {:>8.1} {:>7.1} {:>7.2} {:>6} {:>7} {:>8} {:>9.1e} {:>6.3} {:>6}",
+            format!("{}{}", if r.pareto { "* " } else { "  " }, r.label),
+            r.frame_ms,
+            r.build_ms,
+            r.worker_build_ms,
+            r.gtu_ms,
+            r.trace_ms,
+            r.shade_ms,
+            r.trv_per_ray,
+            r.hit_miss,
+            r.id_mismatch,
+            r.id_mismatch_off_edge,
+            r.t_rel_err_max,
+            r.rmse,
+            r.psnr.map_or("inf".into(), |p| format!("{p:.1}")),
+        )
+    };
+    rows.iter().for_each(line);
+    println!("\nPareto front (frame time against image RMSE; * above):");
+    let mut front: Vec<&Row> = rows.iter().filter(|r| r.pareto).collect();
+    front.sort_by(|a, b| a.frame_ms.total_cmp(&b.frame_ms));
+    for r in front {
+        println!("  {:<34} {:>8.1} ms  RMSE {:.3}", r.label, r.frame_ms, r.rmse);
+    }
+    println!(
+        "Times: medians over the frames after the first, on this adapter (the emulator's speed, not HART's); \
+         `build` is a rebuild inside the frame (sync), `worker` one on the builder thread that the frame did not wait for. \
+         Errors: the last frame's primary rays and image against the f64 watertight oracle; `off-edge` counts \
+         disagreements away from every edge."
+    );
+}
+
+fn to_csv(rows: &[Row]) -> String {
+    let mut s = String::from(
+        "label,kt_ki,prim_aabb,stack,rebuild,ist,offset,frame_ms,build_ms,worker_build_ms,gtu_ms,trace_ms,shade_ms,trv_per_ray,\
+         ist_per_ray,hit_miss,id_mismatch,id_mismatch_off_edge,t_rel_err_max,t_rel_err_p99,rmse,psnr,differing_pixels,pareto\n",
+    );
+    for r in rows {
+        let c = &r.config;
+        s.push_str(&format!(
+            "\"{}\",{},{},{},{},{},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{},{},{},{:e},{:e},{:.5},{},{},{}\n",
+            r.label,
+            c.kt_ki,
+            c.prim_aabb,
+            c.stack,
+            format!("{:?}", c.rebuild).to_lowercase(),
+            c.ist.name(),
+            c.offset.name(),
+            r.frame_ms,
+            r.build_ms,
+            r.worker_build_ms,
+            r.gtu_ms,
+            r.trace_ms,
+            r.shade_ms,
+            r.trv_per_ray,
+            r.ist_per_ray,
+            r.hit_miss,
+            r.id_mismatch,
+            r.id_mismatch_off_edge,
+            r.t_rel_err_max,
+            r.t_rel_err_p99,
+            r.rmse,
+            r.psnr.map_or("inf".into(), |p| format!("{p:.2}")),
+            r.differing_pixels,
+            r.pareto
+        ));
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(t: f64, e: f64) -> Row {
+        Row {
+            config: Config::HART,
+            label: String::new(),
+            frame_ms: t,
+            build_ms: 0.0,
+            worker_build_ms: 0.0,
+            gtu_ms: 0.0,
+            trace_ms: 0.0,
+            shade_ms: 0.0,
+            trv_per_ray: 0.0,
+            ist_per_ray: 0.0,
+            hit_miss: 0,
+            id_mismatch: 0,
+            id_mismatch_off_edge: 0,
+            t_rel_err_max: 0.0,
+            t_rel_err_p99: 0.0,
+            rmse: e,
+            psnr: None,
+            differing_pixels: 0,
+            pareto: false,
+        }
+    }
+
+    #[test]
+    fn the_pareto_front_keeps_only_unbeaten_rows() {
+        let mut rows = vec![row(1.0, 5.0), row(2.0, 1.0), row(3.0, 1.0), row(2.0, 6.0), row(0.5, 9.0), row(2.0, 1.0)];
+        mark_pareto(&mut rows);
+        let front: Vec<bool> = rows.iter().map(|r| r.pareto).collect();
+        // (3, 1) is beaten by (2, 1) and (2, 6) by (1, 5); two equal rows do not beat each other.
+        assert_eq!(front, [true, true, false, false, true, true]);
+    }
+
+    #[test]
+    fn the_sweep_covers_every_axis_of_issue_7() {
+        let all = sweep(None);
+        let has = |f: &dyn Fn(&Config) -> bool| all.iter().any(f);
+        for k in [1.0, 2.0, 5.0, 10.0] {
+            assert!(has(&|c| c.kt_ki == k));
+        }
+        for s in [0, 1, 2, 4, 8] {
+            assert!(has(&|c| c.stack == s));
+        }
+        for r in [Rebuild::Sync, Rebuild::Async, Rebuild::Refit, Rebuild::Heuristic] {
+            assert!(has(&|c| c.rebuild == r));
+        }
+        assert!(has(&|c| !c.prim_aabb) && has(&|c| c.prim_aabb));
+        assert!(has(&|c| c.ist == Ist::Watertight) && has(&|c| c.ist == Ist::Wald));
+        assert!(has(&|c| c.offset == Offset::Epsilon) && has(&|c| c.offset == Offset::Robust));
+        assert!(sweep(Some(Ist::Watertight)).iter().all(|c| c.ist == Ist::Watertight));
+        let labels: std::collections::HashSet<String> = all.iter().map(Config::label).collect();
+        assert_eq!(labels.len(), all.len(), "labels tell the configurations apart");
+    }
+}
