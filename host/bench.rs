@@ -21,10 +21,10 @@ pub struct Args {
     scene: Option<String>,
     #[arg(long)]
     json: bool,
-    /// Default 480 for the sweep, 1920 for --trace.
+    /// Default 960 for the sweep, 1920 for --trace.
     #[arg(long)]
     width: Option<u32>,
-    /// Default 300 for the sweep, 1200 for --trace.
+    /// Default 600 for the sweep, 1200 for --trace.
     #[arg(long)]
     height: Option<u32>,
     /// --trace: short-stack entries.
@@ -37,7 +37,7 @@ pub struct Args {
     #[arg(long, default_value = "bench")]
     out: std::path::PathBuf,
     /// The sweep: frames per configuration (the first is not timed).
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = 16)]
     frames: u32,
     /// The sweep: reflection bounces.
     #[arg(long, default_value_t = 2)]
@@ -57,8 +57,8 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             scene: a.scene.unwrap_or_else(|| "cloth".into()),
             out: a.out,
             json: a.json,
-            width: a.width.unwrap_or(480),
-            height: a.height.unwrap_or(300),
+            width: a.width.unwrap_or(960),
+            height: a.height.unwrap_or(600),
             frames: a.frames,
             depth: a.depth,
             ist: a.ist,
