@@ -33,6 +33,10 @@ pub struct Args {
     /// --trace: emulated T&I units (GPU workgroups of the emulate kernel).
     #[arg(long, default_value_t = 6)]
     units: u32,
+    /// --trace: runs per measurement; the fastest counts (a shared or software adapter's times
+    /// have outliers well above the typical run).
+    #[arg(long, default_value_t = 3)]
+    repeat: u32,
     /// The sweep: where bench.csv and bench.png go.
     #[arg(long, default_value = "bench")]
     out: std::path::PathBuf,
@@ -66,8 +70,8 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         });
     }
     let (width, height) = (a.width.unwrap_or(1920), a.height.unwrap_or(1200));
-    if width == 0 || height == 0 || width > 8192 || height > 8192 || a.stack > 16 {
-        return Ok(crate::usage_error("resolution must be 1..=8192 and --stack 0..=16"));
+    if width == 0 || height == 0 || width > 8192 || height > 8192 || a.stack > 16 || !(1..=100).contains(&a.repeat) {
+        return Ok(crate::usage_error("resolution must be 1..=8192, --stack 0..=16 and --repeat 1..=100"));
     }
     let names: Vec<String> = match &a.scene {
         Some(s) => vec![s.clone()],
@@ -107,19 +111,24 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             }
             for kernel in ["fast", "emulate", "golden"] {
                 pb.set_message(format!("{} {ray_type} {kernel}", s.name));
-                let (ms, e2e_ms) = if kernel == "golden" {
-                    let t0 = Instant::now();
-                    let _ = wavefront::trace_wave(rays, kind, &tree, &cfg);
-                    let ms = t0.elapsed().as_secs_f64() * 1e3;
-                    (ms, ms)
-                } else {
-                    let k = if kernel == "fast" { KernelKind::Fast } else { KernelKind::Emulate };
+                let (mut ms, mut e2e_ms) = (f64::MAX, f64::MAX);
+                if kernel != "golden" {
                     // Warm-up on a few rays: compiles the pipeline.
+                    let k = if kernel == "fast" { KernelKind::Fast } else { KernelKind::Emulate };
                     tni.trace(&ctx, &gtree, &rays[..rays.len().min(4096)], kind, &cfg, k, &ucfg, false)?;
+                }
+                for _ in 0..a.repeat {
                     let t0 = Instant::now();
-                    let out = tni.trace(&ctx, &gtree, rays, kind, &cfg, k, &ucfg, false)?;
-                    (out.gpu_ms, t0.elapsed().as_secs_f64() * 1e3)
-                };
+                    let kernel_ms = if kernel == "golden" {
+                        let _ = wavefront::trace_wave(rays, kind, &tree, &cfg);
+                        t0.elapsed().as_secs_f64() * 1e3
+                    } else {
+                        let k = if kernel == "fast" { KernelKind::Fast } else { KernelKind::Emulate };
+                        tni.trace(&ctx, &gtree, rays, kind, &cfg, k, &ucfg, false)?.gpu_ms
+                    };
+                    ms = ms.min(kernel_ms);
+                    e2e_ms = e2e_ms.min(t0.elapsed().as_secs_f64() * 1e3);
+                }
                 rows.push(serde_json::json!({
                     "scene": s.name,
                     "ray_type": ray_type,
@@ -136,7 +145,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     }
     pb.finish_and_clear();
     if a.json {
-        let v = serde_json::json!({ "adapter": ctx.summary.to_string(), "width": width, "height": height, "stack": a.stack, "rows": rows });
+        let v = serde_json::json!({ "adapter": ctx.summary.to_string(), "width": width, "height": height, "stack": a.stack, "repeat": a.repeat, "rows": rows });
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!("adapter: {}", ctx.summary);
@@ -157,7 +166,9 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             );
         }
         println!(
-            "Mrays/s: the kernel's dispatches until every ray is done; end-to-end adds ray upload and hit readback."
+            "Mrays/s: the kernel's dispatches until every ray is done; end-to-end adds ray upload and hit readback. \
+             Fastest of {} runs.",
+            a.repeat
         );
     }
     Ok(ExitCode::SUCCESS)
