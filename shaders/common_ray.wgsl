@@ -144,6 +144,19 @@ fn wald(o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax: f32, n_u: f32, n_v: f32, a:
     return vec4<f32>(t, beta, gamma, 1.0);
 }
 
+// The axis of the largest of three non-negative values (ties as `golden::ray::max_axis`).
+fn max_axis(a: vec3<f32>) -> u32 {
+    var k = 2u;
+    if (a.x > a.y) {
+        if (a.x > a.z) {
+            k = 0u;
+        }
+    } else if (a.y > a.z) {
+        k = 1u;
+    }
+    return k;
+}
+
 // `x` as it is, hidden from the compiler by an xor with a uniform zero: a product passed through
 // it cannot be fused into an FMA with the add it feeds, so it is rounded on its own as in Rust.
 fn opaque_with(x: f32, zero: u32) -> f32 {
@@ -158,15 +171,7 @@ fn watertight(o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax: f32, a0: vec3<f32>, b
     if ((id_k >> 30u) == 3u) {
         return vec4<f32>(0.0);
     }
-    let ad = abs(d);
-    var kz = 2u;
-    if (ad.x > ad.y) {
-        if (ad.x > ad.z) {
-            kz = 0u;
-        }
-    } else if (ad.y > ad.z) {
-        kz = 1u;
-    }
+    let kz = max_axis(abs(d));
     var kx = (kz + 1u) % 3u;
     var ky = (kz + 2u) % 3u;
     if (d[kz] < 0.0) {

@@ -96,15 +96,7 @@ fn records(@builtin(global_invocation_id) gid: vec3<u32>) {
         opaque(c.z * b.x) - opaque(c.x * b.z),
         opaque(c.x * b.y) - opaque(c.y * b.x),
     );
-    let an = abs(n);
-    var k = 2u;
-    if (an.x > an.y) {
-        if (an.x > an.z) {
-            k = 0u;
-        }
-    } else if (an.y > an.z) {
-        k = 1u;
-    }
+    let k = max_axis(abs(n));
     let u = (k + 1u) % 3u;
     let w = (k + 2u) % 3u;
     let nk = n[k];

@@ -3,7 +3,9 @@
 
 mod common;
 
-use common::stress::{assert_gpu_equals_golden, assert_sane, golden, gpu, icosphere, ist_configs, rays_through, soup};
+use common::stress::{
+    assert_gpu_equals_golden, assert_sane, golden, gpu, icosphere, ist_configs, rays_through, soup, square_rays,
+};
 use common::Frame;
 use glam::Vec3;
 use hart::accuracy::hit_accuracy;
@@ -82,7 +84,7 @@ fn degenerate_triangles_are_never_hit() {
     }
     let f = Frame::new(tris, &params());
     assert!(degenerate.iter().all(|&id| f.accs[f.bvh.perm.iter().position(|&p| p == id).unwrap()].is_degenerate()));
-    let rays = rays_through(Vec3::new(0.1, 0.2, 3.0), Vec3::new(-1.0, -1.0, 0.0), Vec3::X * 2.0, Vec3::Y * 2.0, 96, 96);
+    let rays = square_rays(Vec3::new(0.1, 0.2, 3.0), Vec3::ZERO, 1.0, 96);
     let mut dev = device();
     for cfg in ist_configs() {
         let (acc, g) = run(&format!("degenerate {:?}", cfg.ist), &f, &rays, RayKind::Closest, &cfg, &mut dev);
@@ -114,14 +116,7 @@ fn far_tiny_and_huge_geometry() {
         let (v, idx) = icosphere(3, c, radius);
         let f = Frame::new(soup(&v, &idx), &params());
         let eye = c + Vec3::new(0.3, 0.2, 3.0) * radius;
-        let rays = rays_through(
-            eye,
-            c - Vec3::new(1.2, 1.2, 0.0) * radius,
-            Vec3::X * 2.4 * radius,
-            Vec3::Y * 2.4 * radius,
-            64,
-            64,
-        );
+        let rays = square_rays(eye, c, 1.2 * radius, 64);
         for cfg in ist_configs() {
             let what = format!("offset {offset:e} radius {radius:e} {:?}", cfg.ist);
             let (acc, g) = run(&what, &f, &rays, RayKind::Closest, &cfg, &mut dev);
@@ -245,7 +240,7 @@ fn a_stack_of_one_overflows_and_the_trail_recovers() {
         })
         .collect();
     let f = Frame::new(tris, &params());
-    let rays = rays_through(Vec3::new(0.0, 0.0, 4.0), Vec3::new(-1.0, -1.0, 0.0), Vec3::X * 2.0, Vec3::Y * 2.0, 48, 48);
+    let rays = square_rays(Vec3::new(0.0, 0.0, 4.0), Vec3::ZERO, 1.0, 48);
     let mut dev = device();
     let deep = golden(&f, &rays, RayKind::Closest, &TniConfig::default());
     let cfg = TniConfig { stack_size: 1, ..Default::default() };

@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::stress::{assert_gpu_equals_golden, assert_sane, golden, gpu, icosphere, ist_configs, rays_through};
+use common::stress::{assert_gpu_equals_golden, assert_sane, golden, gpu, icosphere, ist_configs, square_rays};
 use common::Frame;
 use glam::Vec3;
 use hart::accuracy::hit_accuracy;
@@ -80,7 +80,7 @@ fn collapsing_and_exploding_key_frames() {
         let (c, r) = ((lo + hi) * 0.5, ((hi - lo) * 0.5).max_element());
         let r = if r > 0.0 { r } else { 1.0 };
         let eye = c + Vec3::new(0.1, 0.2, 3.0) * r;
-        let rays = rays_through(eye, c - Vec3::new(1.2, 1.2, 0.0) * r, Vec3::X * 2.4 * r, Vec3::Y * 2.4 * r, 48, 48);
+        let rays = square_rays(eye, c, 1.2 * r, 48);
         let mut with_dev = dev.as_ref().zip(tni.as_mut());
         for cfg in ist_configs() {
             let what = format!("t {t} {:?}", cfg.ist);

@@ -9,7 +9,7 @@
 
 mod common;
 
-use common::stress::{golden, gpu, icosphere, ist_configs, rays_through, soup};
+use common::stress::{golden, gpu, icosphere, ist_configs, soup, square_rays};
 use common::Frame;
 use glam::Vec3;
 use hart::bvh::BuildParams;
@@ -50,14 +50,7 @@ fn secondary_rays_never_meet_their_own_convex_surface_with_the_robust_offset() {
         let f = Frame::new(soup(&v, &idx), &BuildParams::default());
         let eye = Vec3::from(s.camera.eye);
         let light = Vec3::from(s.light.as_ref().unwrap().position);
-        let primary = rays_through(
-            eye,
-            c - Vec3::new(1.1, 1.1, 0.0) * radius,
-            Vec3::X * 2.2 * radius,
-            Vec3::Y * 2.2 * radius,
-            64,
-            64,
-        );
+        let primary = square_rays(eye, c, 1.1 * radius, 64);
         for cfg in ist_configs() {
             let hits = golden(&f, &primary, RayKind::Closest, &cfg);
             // Only primary hits on the oracle's triangle are followed: far from the origin

@@ -50,18 +50,7 @@ pub struct Shear {
 
 #[inline]
 pub fn shear(d: [f32; 3]) -> Shear {
-    let a = d.map(f32::abs);
-    let kz = if a[0] > a[1] {
-        if a[0] > a[2] {
-            0
-        } else {
-            2
-        }
-    } else if a[1] > a[2] {
-        1
-    } else {
-        2
-    };
+    let kz = super::ray::max_axis(d.map(f32::abs));
     let (mut kx, mut ky) = ((kz + 1) % 3, (kz + 2) % 3);
     if d[kz] < 0.0 {
         std::mem::swap(&mut kx, &mut ky);

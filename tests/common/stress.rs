@@ -153,6 +153,12 @@ pub fn rays_through(eye: Vec3, corner: Vec3, du: Vec3, dv: Vec3, w: u32, h: u32)
     rays
 }
 
+/// `n`×`n` rays from `eye` through the square of half-size `half` around `c` in the plane
+/// z = c.z (the view of a sphere or a box the tests place there).
+pub fn square_rays(eye: Vec3, c: Vec3, half: f32, n: u32) -> Vec<Ray> {
+    rays_through(eye, c - Vec3::new(half, half, 0.0), Vec3::X * (2.0 * half), Vec3::Y * (2.0 * half), n, n)
+}
+
 /// Both ISTs with the default traversal.
 pub fn ist_configs() -> [TniConfig; 2] {
     [TniConfig::default(), TniConfig { ist: hart::golden::Ist::Watertight, ..Default::default() }]
