@@ -266,6 +266,8 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
                 "kt_ki": kt,
                 "prim_aabb": !a.no_prim_aabb,
                 "stack": a.stack,
+                "ist": a.ist,
+                "offset": a.offset,
                 "rebuild": a.rebuild,
                 "rebuild_ratio": a.rebuild_ratio,
                 "kernel": a.kernel,
