@@ -53,6 +53,10 @@ pub struct Args {
     /// what distance from the origin does to each configuration's accuracy.
     #[arg(long, default_value_t = 0.0)]
     far: f32,
+    /// The sweep: every combination of the axes (640 configurations; about 8 s each at the
+    /// default size here) instead of one axis at a time.
+    #[arg(long)]
+    full: bool,
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
@@ -67,6 +71,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             depth: a.depth,
             ist: a.ist,
             far: a.far,
+            full: a.full,
         });
     }
     let (width, height) = (a.width.unwrap_or(1920), a.height.unwrap_or(1200));

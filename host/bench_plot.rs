@@ -76,9 +76,15 @@ fn panel<DB: DrawingBackend>(
         front.sort_by(|a, b| a.0.total_cmp(&b.0));
         chart.draw_series(LineSeries::new(front, RED.stroke_width(2))).map_err(e)?;
     }
+    // A full sweep has hundreds of points: then only the Pareto front's are labelled.
+    let label_all = rows.len() <= 40;
     for (r, &(x, y)) in rows.iter().zip(&pts) {
         let colour = if pareto && r.pareto { RED } else { BLUE };
-        let label = r.label.replace(" (wald)", "").replace(" (watertight)", " [wt]");
+        let label = if label_all || (pareto && r.pareto) {
+            r.label.replace(" (wald)", "").replace(" (watertight)", " [wt]")
+        } else {
+            String::new()
+        };
         // Labels run upwards from their point: points crowd along the time axis, rarely above
         // each other.
         let point = EmptyElement::at((x, y))

@@ -38,6 +38,8 @@ pub struct Args {
     pub ist: Option<Ist>,
     /// Moves the scene this far from the origin along (1, 1, 1).
     pub far: f32,
+    /// Every combination of the axes, not one axis at a time.
+    pub full: bool,
 }
 
 /// One point of the sweep.
@@ -101,6 +103,27 @@ pub fn sweep(ist: Option<Ist>) -> Vec<Config> {
         v.extend([0, 1, 2, 4].map(|stack| Config { stack, ..h }));
         v.extend([Rebuild::Sync, Rebuild::Refit, Rebuild::Heuristic].map(|rebuild| Config { rebuild, ..h }));
         v.push(Config { offset: Offset::Epsilon, ..h });
+    }
+    v
+}
+
+/// Every combination of the axes instead (640 configurations, 320 with `--ist`): for long runs at
+/// a small size.
+pub fn full_sweep(ist: Option<Ist>) -> Vec<Config> {
+    let ists: Vec<Ist> = ist.map_or(vec![Ist::Wald, Ist::Watertight], |i| vec![i]);
+    let mut v = Vec::new();
+    for kt_ki in [1.0, 2.0, 5.0, 10.0] {
+        for prim_aabb in [true, false] {
+            for stack in [0, 1, 2, 4, 8] {
+                for rebuild in [Rebuild::Sync, Rebuild::Async, Rebuild::Refit, Rebuild::Heuristic] {
+                    for &ist in &ists {
+                        for offset in [Offset::Robust, Offset::Epsilon] {
+                            v.push(Config { kt_ki, prim_aabb, stack, rebuild, ist, offset });
+                        }
+                    }
+                }
+            }
+        }
     }
     v
 }
@@ -253,7 +276,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let ctx = GpuContext::new()?;
     let adapter = ctx.summary.to_string();
     let mut gpu = GpuBackend::new(ctx)?;
-    let configs = sweep(a.ist);
+    let configs = if a.full { full_sweep(a.ist) } else { sweep(a.ist) };
     eprintln!(
         "hart bench: {} ({} triangles), {}x{}, depth {}, {} frames per configuration, {} configurations, on {adapter}",
         s.name,
@@ -325,8 +348,9 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
 }
 
 fn print_table(rows: &[Row]) {
+    let w = rows.iter().map(|r| r.label.len()).max().unwrap_or(0).max(13) + 2;
     println!(
-        "{:<34} {:>8} {:>7} {:>7} {:>7} {:>8} {:>7} {:>7} {:>6} {:>7} {:>8} {:>9} {:>6} {:>6}",
+        "{:<w$} {:>8} {:>7} {:>7} {:>7} {:>8} {:>7} {:>7} {:>6} {:>7} {:>8} {:>9} {:>6} {:>6}",
         "configuration",
         "frame ms",
         "build",
@@ -344,7 +368,7 @@ fn print_table(rows: &[Row]) {
     );
     let line = |r: &Row| {
         println!(
-            "{:<34} {:>8.1} {:>7.1} {:>7.1} {:>7.1} {:>8.1} {:>7.1} {:>7.2} {:>6} {:>7} {:>8} {:>9.1e} {:>6.3} {:>6}",
+            "{:<w$} {:>8.1} {:>7.1} {:>7.1} {:>7.1} {:>8.1} {:>7.1} {:>7.2} {:>6} {:>7} {:>8} {:>9.1e} {:>6.3} {:>6}",
             format!("{}{}", if r.pareto { "* " } else { "  " }, r.label),
             r.frame_ms,
             r.build_ms,
@@ -366,7 +390,7 @@ fn print_table(rows: &[Row]) {
     let mut front: Vec<&Row> = rows.iter().filter(|r| r.pareto).collect();
     front.sort_by(|a, b| a.frame_ms.total_cmp(&b.frame_ms));
     for r in front {
-        println!("  {:<34} {:>8.1} ms  RMSE {:.3}", r.label, r.frame_ms, r.rmse);
+        println!("  {:<w$} {:>8.1} ms  RMSE {:.3}", r.label, r.frame_ms, r.rmse);
     }
     println!(
         "Times: medians over the frames after the first, on this adapter (the emulator's speed, not HART's); \
@@ -468,6 +492,9 @@ mod tests {
         assert!(has(&|c| c.ist == Ist::Watertight) && has(&|c| c.ist == Ist::Wald));
         assert!(has(&|c| c.offset == Offset::Epsilon) && has(&|c| c.offset == Offset::Robust));
         assert!(sweep(Some(Ist::Watertight)).iter().all(|c| c.ist == Ist::Watertight));
+        let full = full_sweep(None);
+        assert_eq!(full.len(), 4 * 2 * 5 * 4 * 2 * 2);
+        assert!(all.iter().all(|c| full.contains(c)), "the one-axis sweep is part of the full one");
         let labels: std::collections::HashSet<String> = all.iter().map(Config::label).collect();
         assert_eq!(labels.len(), all.len(), "labels tell the configurations apart");
     }
