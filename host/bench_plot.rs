@@ -1,12 +1,13 @@
-//! `bench.png`: the sweep of `hart bench` as two scatter plots, each configuration a labelled
-//! point: frame time against image error (the Pareto front drawn and its points in red), and
-//! trace time against the primary rays' disagreements with the oracle.
+//! `bench.png`: the sweep of `hart bench` as three scatter plots, each configuration a labelled
+//! point: this adapter's frame time and HART's estimated frame time against image error (each
+//! with its Pareto front drawn and its points in red), and trace time against the primary rays'
+//! disagreements with the oracle.
 
 use crate::bench_sweep::Row;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
-const W: u32 = 1600;
+const W: u32 = 2400;
 const H: u32 = 720;
 
 /// The plot as PNG bytes.
@@ -19,25 +20,32 @@ pub fn plot(rows: &[Row], title: &str) -> Result<Vec<u8>, String> {
         let e = |x: DrawingAreaErrorKind<_>| format!("{x:?}");
         root.fill(&WHITE).map_err(e)?;
         let root = root.titled(title, ("sans-serif", 22)).map_err(e)?;
-        let (left, right) = root.split_horizontally(W / 2);
+        let areas = root.split_evenly((1, 3));
         let disagreements = |r: &Row| (r.hit_miss + r.id_mismatch) as f64;
+        let rmse = "RMSE vs oracle image (8-bit)";
+        let emulator = "emulator frame time against image error";
         panel(
-            &left,
+            &areas[0],
             rows,
-            "frame time against image error",
-            "frame ms",
-            "RMSE vs oracle image (8-bit)",
+            emulator,
+            "frame ms (this adapter)",
+            rmse,
             |r| (r.frame_ms, r.rmse),
-            true,
+            |r| Some(r.pareto),
         )?;
+        let hart = "HART's estimated frame time against image error";
+        let model = "frame ms (timing model, last frame)";
+        panel(&areas[1], rows, hart, model, rmse, |r| (r.hw_frame_ms, r.rmse), |r| Some(r.pareto_hw))?;
+        let hits = "primary rays disagreeing with the oracle";
+        let trace = "trace ms per frame (this adapter)";
         panel(
-            &right,
+            &areas[2],
             rows,
             "trace time against hit errors",
-            "trace ms per frame",
-            "primary rays disagreeing with the oracle",
+            trace,
+            hits,
             |r| (r.trace_ms, disagreements(r)),
-            false,
+            |_| None,
         )?;
         root.present().map_err(e)?;
     }
@@ -51,8 +59,9 @@ fn panel<DB: DrawingBackend>(
     x_desc: &str,
     y_desc: &str,
     xy: impl Fn(&Row) -> (f64, f64),
-    pareto: bool,
+    front: impl Fn(&Row) -> Option<bool>,
 ) -> Result<(), String> {
+    let pareto = rows.first().is_some_and(|r| front(r).is_some());
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("{x:?}");
     let pts: Vec<(f64, f64)> = rows.iter().map(&xy).collect();
     let (x0, x1) = pts.iter().fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.0), b.max(p.0)));
@@ -72,15 +81,16 @@ fn panel<DB: DrawingBackend>(
         .map_err(e)?;
     chart.configure_mesh().x_desc(x_desc).y_desc(y_desc).label_style(("sans-serif", 13)).draw().map_err(e)?;
     if pareto {
-        let mut front: Vec<(f64, f64)> = rows.iter().filter(|r| r.pareto).map(&xy).collect();
-        front.sort_by(|a, b| a.0.total_cmp(&b.0));
-        chart.draw_series(LineSeries::new(front, RED.stroke_width(2))).map_err(e)?;
+        let mut line: Vec<(f64, f64)> = rows.iter().filter(|r| front(r) == Some(true)).map(&xy).collect();
+        line.sort_by(|a, b| a.0.total_cmp(&b.0));
+        chart.draw_series(LineSeries::new(line, RED.stroke_width(2))).map_err(e)?;
     }
     // A full sweep has hundreds of points: then only the Pareto front's are labelled.
     let label_all = rows.len() <= 40;
     for (r, &(x, y)) in rows.iter().zip(&pts) {
-        let colour = if pareto && r.pareto { RED } else { BLUE };
-        let label = if label_all || (pareto && r.pareto) {
+        let on_front = front(r) == Some(true);
+        let colour = if on_front { RED } else { BLUE };
+        let label = if label_all || on_front {
             r.label.replace(" (wald)", "").replace(" (watertight)", " [wt]")
         } else {
             String::new()

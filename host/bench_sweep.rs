@@ -154,20 +154,39 @@ pub struct Row {
     pub rmse: f64,
     pub psnr: Option<f64>,
     pub differing_pixels: u64,
+    /// HART's estimated time for the last frame (`hart::model` on the golden model's emulated
+    /// unit, caches included, with `hw/hart.toml`'s defaults) and its bottleneck.
+    pub hw_frame_ms: f64,
+    pub hw_bottleneck: String,
+    /// On the Pareto front of frame time (this adapter's) against image error.
     pub pareto: bool,
+    /// On the Pareto front of HART's estimated frame time against image error.
+    pub pareto_hw: bool,
 }
 
-/// Marks the rows no other row beats in both frame time and image error.
+/// Which of the points no other point beats in both coordinates (smaller is better).
+pub fn pareto(pts: &[(f64, f64)]) -> Vec<bool> {
+    pts.iter()
+        .enumerate()
+        .map(|(i, &(t, e))| {
+            !pts.iter().enumerate().any(|(j, &(t2, e2))| j != i && t2 <= t && e2 <= e && (t2 < t || e2 < e))
+        })
+        .collect()
+}
+
+/// Marks the Pareto fronts of image error against this adapter's frame time and HART's.
 pub fn mark_pareto(rows: &mut [Row]) {
-    let pts: Vec<(f64, f64)> = rows.iter().map(|r| (r.frame_ms, r.rmse)).collect();
-    for (i, r) in rows.iter_mut().enumerate() {
-        let (t, e) = pts[i];
-        r.pareto = !pts.iter().enumerate().any(|(j, &(t2, e2))| j != i && t2 <= t && e2 <= e && (t2 < t || e2 < e));
+    let front = pareto(&rows.iter().map(|r| (r.frame_ms, r.rmse)).collect::<Vec<_>>());
+    let front_hw = pareto(&rows.iter().map(|r| (r.hw_frame_ms, r.rmse)).collect::<Vec<_>>());
+    for ((r, f), h) in rows.iter_mut().zip(front).zip(front_hw) {
+        r.pareto = f;
+        r.pareto_hw = h;
     }
 }
 
 struct Measured {
     ms: [f64; 6],
+    hw: hart::model::timing::FrameEstimate,
     acc: HitAccuracy,
     img: ImageError,
     trv: f64,
@@ -235,10 +254,17 @@ fn measure(
                 *reference = Some(OracleBackend.render(&input, &ref_settings)?);
             }
             let img_err = image_error(&img, reference.as_ref().expect("made above"));
-            last = Some((acc, img_err, trv, ist));
+            // HART's estimate: the frame again on the golden model's emulated unit (equal to
+            // the emulate kernel, and faster here), through the timing model.
+            let hw = hart::model::Hw::default();
+            let em = RenderSettings { kernel: KernelKind::Emulate, counters: true, unit: hw.unit_config(), ..st };
+            let counted = hart::render::cpu::CpuBackend.render(&input, &em)?;
+            let g = crate::tables_model::gtu_counters(s, &plan.topology.bvh);
+            let est = crate::tables_model::estimate(&hw, &counted, &g);
+            last = Some((acc, img_err, trv, ist, est));
         }
     }
-    let (acc, img, trv, ist) = last.expect("at least one frame");
+    let (acc, img, trv, ist, hw) = last.expect("at least one frame");
     // Medians: a software adapter's frame times have outliers several times the typical one.
     let median = |i: usize| {
         let mut v: Vec<f64> = timed.iter().map(|t| t[i]).collect();
@@ -250,7 +276,7 @@ fn measure(
             0.5 * (v[m - 1] + v[m])
         }
     };
-    Ok(Measured { ms: std::array::from_fn(median), acc, img, trv, ist })
+    Ok(Measured { ms: std::array::from_fn(median), hw, acc, img, trv, ist })
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
@@ -313,7 +339,10 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             rmse: m.img.rmse,
             psnr: m.img.psnr.is_finite().then_some(m.img.psnr),
             differing_pixels: m.img.differing_pixels,
+            hw_frame_ms: 1e3 / m.hw.fps,
+            hw_bottleneck: m.hw.bottleneck.to_string(),
             pareto: false,
+            pareto_hw: false,
         });
         pb.inc(1);
     }
@@ -350,8 +379,9 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
 fn print_table(rows: &[Row]) {
     let w = rows.iter().map(|r| r.label.len()).max().unwrap_or(0).max(13) + 2;
     println!(
-        "{:<w$} {:>8} {:>7} {:>7} {:>7} {:>8} {:>7} {:>7} {:>6} {:>7} {:>8} {:>9} {:>6} {:>6}",
+        "{:<w$} {:>8} {:>8} {:>7} {:>7} {:>7} {:>8} {:>7} {:>7} {:>6} {:>7} {:>8} {:>9} {:>6} {:>6}",
         "configuration",
+        "HART ms",
         "frame ms",
         "build",
         "worker",
@@ -368,8 +398,9 @@ fn print_table(rows: &[Row]) {
     );
     let line = |r: &Row| {
         println!(
-            "{:<w$} {:>8.1} {:>7.1} {:>7.1} {:>7.1} {:>8.1} {:>7.1} {:>7.2} {:>6} {:>7} {:>8} {:>9.1e} {:>6.3} {:>6}",
+            "{:<w$} {:>8.3} {:>8.1} {:>7.1} {:>7.1} {:>7.1} {:>8.1} {:>7.1} {:>7.2} {:>6} {:>7} {:>8} {:>9.1e} {:>6.3} {:>6}",
             format!("{}{}", if r.pareto { "* " } else { "  " }, r.label),
+            r.hw_frame_ms,
             r.frame_ms,
             r.build_ms,
             r.worker_build_ms,
@@ -392,9 +423,16 @@ fn print_table(rows: &[Row]) {
     for r in front {
         println!("  {:<w$} {:>8.1} ms  RMSE {:.3}", r.label, r.frame_ms, r.rmse);
     }
+    println!("Pareto front of HART's estimated frame time (hw/hart.toml) against image RMSE:");
+    let mut front: Vec<&Row> = rows.iter().filter(|r| r.pareto_hw).collect();
+    front.sort_by(|a, b| a.hw_frame_ms.total_cmp(&b.hw_frame_ms));
+    for r in front {
+        println!("  {:<w$} {:>8.3} ms ({}-bound)  RMSE {:.3}", r.label, r.hw_frame_ms, r.hw_bottleneck, r.rmse);
+    }
     println!(
         "Times: medians over the frames after the first, on this adapter (the emulator's speed, not HART's); \
-         `build` is a rebuild inside the frame (sync), `worker` one on the builder thread that the frame did not wait for. \
+         `build` is a rebuild inside the frame (sync), `worker` one on the builder thread that the frame did not wait for; \
+         `HART ms` is the timing model's estimate for the hardware (last frame). \
          Errors: the last frame's primary rays and image against the f64 watertight oracle; `off-edge` counts \
          disagreements away from every edge."
     );
@@ -402,13 +440,13 @@ fn print_table(rows: &[Row]) {
 
 fn to_csv(rows: &[Row]) -> String {
     let mut s = String::from(
-        "label,kt_ki,prim_aabb,stack,rebuild,ist,offset,frame_ms,build_ms,worker_build_ms,gtu_ms,trace_ms,shade_ms,trv_per_ray,\
-         ist_per_ray,hit_miss,id_mismatch,id_mismatch_off_edge,t_rel_err_max,t_rel_err_p99,rmse,psnr,differing_pixels,pareto\n",
+        "label,kt_ki,prim_aabb,stack,rebuild,ist,offset,hw_frame_ms,hw_bottleneck,frame_ms,build_ms,worker_build_ms,gtu_ms,trace_ms,shade_ms,trv_per_ray,\
+         ist_per_ray,hit_miss,id_mismatch,id_mismatch_off_edge,t_rel_err_max,t_rel_err_p99,rmse,psnr,differing_pixels,pareto,pareto_hw\n",
     );
     for r in rows {
         let c = &r.config;
         s.push_str(&format!(
-            "\"{}\",{},{},{},{},{},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{},{},{},{:e},{:e},{:.5},{},{},{}\n",
+            "\"{}\",{},{},{},{},{},{},{:.4},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{},{},{},{:e},{:e},{:.5},{},{},{},{}\n",
             r.label,
             c.kt_ki,
             c.prim_aabb,
@@ -416,6 +454,8 @@ fn to_csv(rows: &[Row]) -> String {
             format!("{:?}", c.rebuild).to_lowercase(),
             c.ist.name(),
             c.offset.name(),
+            r.hw_frame_ms,
+            r.hw_bottleneck,
             r.frame_ms,
             r.build_ms,
             r.worker_build_ms,
@@ -432,7 +472,8 @@ fn to_csv(rows: &[Row]) -> String {
             r.rmse,
             r.psnr.map_or("inf".into(), |p| format!("{p:.2}")),
             r.differing_pixels,
-            r.pareto
+            r.pareto,
+            r.pareto_hw
         ));
     }
     s
@@ -462,7 +503,10 @@ mod tests {
             rmse: e,
             psnr: None,
             differing_pixels: 0,
+            hw_frame_ms: t,
+            hw_bottleneck: String::new(),
             pareto: false,
+            pareto_hw: false,
         }
     }
 

@@ -70,7 +70,7 @@ fn middle_frame(s: &Scene) -> Frame {
 }
 
 /// The GTU's work on a frame: the triangles of moving meshes and the nodes above them.
-fn gtu_counters(s: &Scene, bvh: &hart::bvh::Bvh) -> GtuCounters {
+pub(crate) fn gtu_counters(s: &Scene, bvh: &hart::bvh::Bvh) -> GtuCounters {
     let moved: Vec<bool> =
         s.meshes.iter().flat_map(|m| std::iter::repeat_n(!m.is_static, m.triangle_count())).collect();
     let lists = refit_lists(bvh, &moved);
@@ -83,6 +83,19 @@ fn gtu_counters(s: &Scene, bvh: &hart::bvh::Bvh) -> GtuCounters {
 
 fn counters(hw: &Hw, rays: u64, trv: u64, ist: u64, caches: UnitReport) -> WaveCounters {
     WaveCounters { rays, trv_steps: trv, ist_steps: ist, caches, block_bytes: hw.caches.trv_l1.block_bytes }
+}
+
+/// The timing model's estimate of a frame rendered with counters and caches (`emulate`).
+pub(crate) fn estimate(hw: &Hw, img: &hart::render::FrameImage, g: &GtuCounters) -> timing::FrameEstimate {
+    let waves: Vec<WaveCounters> = img
+        .waves
+        .iter()
+        .map(|w| {
+            let st = w.stats.unwrap_or_default();
+            counters(hw, w.rays, st.trv_steps, st.ist_steps, w.caches.unwrap_or_default())
+        })
+        .collect();
+    timing::frame(hw, &waves, g)
 }
 
 pub fn table4(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Value>> {
@@ -108,15 +121,7 @@ pub fn table4(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Value>>
             };
             let input = FrameInput::new(s, fr.time, &fr.tris, &fr.topology, &tables, w, h);
             let img = CpuBackend.render(&input, &settings)?;
-            let waves: Vec<WaveCounters> = img
-                .waves
-                .iter()
-                .map(|w| {
-                    let st = w.stats.unwrap_or_default();
-                    counters(hw, w.rays, st.trv_steps, st.ist_steps, w.caches.unwrap_or_default())
-                })
-                .collect();
-            let est = timing::frame(hw, &waves, &g);
+            let est = estimate(hw, &img, &g);
             let c = img.caches().unwrap_or_default();
             let t = img.totals().unwrap_or_default();
             let paper = PAPER_TABLE4.iter().find(|r| r.0 == s.name && r.1 == depth);

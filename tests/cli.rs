@@ -123,7 +123,7 @@ fn bench_sweep_lists_every_configuration_with_time_and_error() {
     let rows = v["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 14, "HART's configuration and one per varied setting, both ISTs");
     for r in rows {
-        for f in ["frame_ms", "trace_ms", "gtu_ms", "shade_ms"] {
+        for f in ["frame_ms", "trace_ms", "gtu_ms", "shade_ms", "hw_frame_ms"] {
             assert!(r[f].as_f64().is_some_and(|x| x > 0.0), "{f}: {r}");
         }
         for f in ["id_mismatch", "id_mismatch_off_edge", "hit_miss", "differing_pixels"] {
