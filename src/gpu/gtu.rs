@@ -6,7 +6,7 @@
 //! [`GpuTree`] the T&I unit reads directly; nothing comes back to the host.
 
 use super::tni::GpuTree;
-use super::{buffer_init, shaders, storage_buffer, GpuContext, GpuError, Kernel};
+use super::{buffer_init, check_binding, shaders, storage_buffer, GpuContext, GpuError, Kernel};
 use crate::bvh::{Bvh, Node};
 use crate::golden::gtu::refit_lists;
 use crate::golden::unit::AddressLayout;
@@ -129,26 +129,10 @@ impl GpuGtu {
             v0 += m.vertex_count() as u32;
             t0 += m.triangle_count() as u32;
         }
-        let limit = ctx.summary.max_storage_buffer_binding_size;
+        check_binding(ctx, "gtu", "positions", v0 as u64, 12, "vertices")?;
+        check_binding(ctx, "gtu", "indices", t0 as u64, 12, "triangles")?;
+        check_binding(ctx, "gtu", "triAccels", t0 as u64, 32, "triangles")?;
         let vbytes = v0 as u64 * 12;
-        if vbytes > limit || indices.len() as u64 * 4 > limit {
-            return Err(GpuError::Validation {
-                what: "gtu".into(),
-                message: format!("{} vertices exceed the adapter's storage binding limit of {} MiB", v0, limit >> 20),
-            });
-        }
-        if t0 as u64 * 32 > limit {
-            return Err(GpuError::Validation {
-                what: "gtu".into(),
-                message: format!(
-                    "{t0} triangles need {:.1} MiB of triAccels, more than the adapter's storage binding limit of {} MiB \
-                     (at most {} triangles; splitting a tree across bindings is not implemented)",
-                    (t0 as u64 * 32) as f64 / (1u64 << 20) as f64,
-                    limit >> 20,
-                    limit / 32
-                ),
-            });
-        }
         let ib = storage_buffer(ctx, "indices", indices.len() as u64 * 4);
         ctx.queue.write_buffer(&ib, 0, bytemuck::cast_slice(&indices));
         Ok(GpuGtu {
@@ -217,17 +201,8 @@ impl GpuGtu {
             let prims = storage_buffer(ctx, "primAABBs", tri_count as u64 * 32);
             let tris = storage_buffer(ctx, "triAccels", tri_count as u64 * 32);
             let vbytes = if self.want_verts { tri_count as u64 * 48 } else { 0 };
-            let limit = ctx.summary.max_storage_buffer_binding_size;
-            if vbytes > limit {
-                return Err(GpuError::Validation {
-                    what: "gtu".into(),
-                    message: format!(
-                        "{tri_count} triangles need {:.1} MiB of triVerts for the watertight IST, more than the \
-                         adapter's storage binding limit of {} MiB",
-                        vbytes as f64 / (1u64 << 20) as f64,
-                        limit >> 20
-                    ),
-                });
+            if self.want_verts {
+                check_binding(ctx, "gtu", "triVerts (watertight IST)", tri_count as u64, 48, "triangles")?;
             }
             let verts = self.want_verts.then(|| storage_buffer(ctx, "triVerts", vbytes));
             let bytes = (bvh.nodes.len() as u64 + 2 * tri_count as u64) * 32 + vbytes;

@@ -28,6 +28,33 @@ pub fn storage_buffer(ctx: &GpuContext, label: &str, bytes: u64) -> wgpu::Buffer
     })
 }
 
+/// Checks that `count` items of `item_bytes` each, the buffer `buffer` of the unit `unit`, fit
+/// one storage binding of this adapter; the error says how much they need and how many fit.
+pub fn check_binding(
+    ctx: &GpuContext,
+    unit: &str,
+    buffer: &str,
+    count: u64,
+    item_bytes: u64,
+    items: &str,
+) -> Result<(), GpuError> {
+    let limit = ctx.summary.max_storage_buffer_binding_size;
+    let bytes = count * item_bytes;
+    if bytes <= limit {
+        return Ok(());
+    }
+    Err(GpuError::Validation {
+        what: unit.into(),
+        message: format!(
+            "{count} {items} need {:.1} MiB of {buffer}, more than the adapter's storage binding limit of {} MiB \
+             (at most {} {items}; splitting a buffer across bindings is not implemented)",
+            bytes as f64 / (1u64 << 20) as f64,
+            limit >> 20,
+            limit / item_bytes
+        ),
+    })
+}
+
 /// A buffer holding `data`, padded to 16 bytes.
 pub fn buffer_init(ctx: &GpuContext, label: &str, data: &[u8], usage: wgpu::BufferUsages) -> wgpu::Buffer {
     let padded;

@@ -2,7 +2,7 @@
 //! records as-is (DESIGN §3), traces waves of rays of one type with the `fast` or `emulate`
 //! kernel, and re-dispatches within the iteration budget until every ray is finished.
 
-use super::{canary, shaders, validate_wgsl, GpuContext, GpuError};
+use super::{canary, check_binding, shaders, validate_wgsl, GpuContext, GpuError};
 use crate::golden::ray::{Hit, Ray, RayKind};
 use crate::golden::tni::{Ist, RayStats, TniConfig, Tree};
 use crate::golden::unit::{AddressLayout, UnitConfig, UnitReport};
@@ -302,18 +302,8 @@ impl Tni {
 
     /// Uploads a frame's tree and records. Buffers over the adapter's binding limit are an error.
     pub fn upload(&self, ctx: &GpuContext, tree: &Tree) -> Result<GpuTree, GpuError> {
-        let limit = ctx.summary.max_storage_buffer_binding_size;
         let mk = |what: &str, data: &[u8]| -> Result<wgpu::Buffer, GpuError> {
-            if data.len() as u64 > limit {
-                return Err(GpuError::Validation {
-                    what: what.into(),
-                    message: format!(
-                        "{} MiB exceeds the adapter's storage binding limit of {} MiB",
-                        data.len() >> 20,
-                        limit >> 20
-                    ),
-                });
-            }
+            check_binding(ctx, "tni", what, data.len() as u64, 1, "bytes")?;
             Ok(ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some(what),
                 contents: data,
