@@ -239,7 +239,7 @@ fn measure(
             // it, and the reference image (made once: it depends on the frame, not the config).
             let mut bvh = (*plan.topology.bvh).clone();
             let (prims, accs) = gtu::update(&mut bvh, &tris);
-            let verts = if c.ist == Ist::Watertight { gtu::tri_verts(&tris, &bvh.perm, &accs) } else { Vec::new() };
+            let verts = gtu::verts_for(c.ist, &tris, &bvh.perm, &accs);
             let tree = Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs, verts: &verts };
             let rays = input.cam.rays();
             let traced: Vec<_> =

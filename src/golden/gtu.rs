@@ -39,8 +39,17 @@ pub fn refit_lists(bvh: &Bvh, moved: &[bool]) -> Vec<Vec<u32>> {
     bvh.levels.iter().map(|r| r.clone().filter(|&i| dirty[i as usize]).collect()).collect()
 }
 
-/// The watertight IST's vertex records in leaf order (only made when that IST is chosen).
-/// `accs` supplies each slot's index word, so degenerate triangles stay marked.
+/// The watertight IST's vertex records in leaf order. `accs` supplies each slot's index word,
+/// so degenerate triangles stay marked.
 pub fn tri_verts(tris: &[[Vec3; 3]], perm: &[u32], accs: &[TriAccel]) -> Vec<TriVerts> {
     perm.par_iter().zip(accs.par_iter()).map(|(&id, a)| TriVerts::of(tris[id as usize], a)).collect()
+}
+
+/// The vertex records `ist` reads: [`tri_verts`] for the watertight IST, none for Wald's (the
+/// GTU makes them only when asked).
+pub fn verts_for(ist: crate::golden::Ist, tris: &[[Vec3; 3]], perm: &[u32], accs: &[TriAccel]) -> Vec<TriVerts> {
+    match ist {
+        crate::golden::Ist::Wald => Vec::new(),
+        crate::golden::Ist::Watertight => tri_verts(tris, perm, accs),
+    }
 }

@@ -79,14 +79,6 @@ impl Offset {
         }
     }
 
-    pub fn parse(s: &str) -> Option<Offset> {
-        match s {
-            "robust" => Some(Offset::Robust),
-            "epsilon" => Some(Offset::Epsilon),
-            _ => None,
-        }
-    }
-
     /// The origin of a ray leaving `p` to the side of the facing normal `n`.
     pub fn apply(self, p: Vec3, n: Vec3) -> Vec3 {
         match self {

@@ -51,14 +51,6 @@ impl Ist {
             Ist::Watertight => "watertight",
         }
     }
-
-    pub fn parse(s: &str) -> Option<Ist> {
-        match s {
-            "wald" => Some(Ist::Wald),
-            "watertight" => Some(Ist::Watertight),
-            _ => None,
-        }
-    }
 }
 
 /// Settings of the traversal.

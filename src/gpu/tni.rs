@@ -75,7 +75,9 @@ struct Params {
     unit_words: u32,
     round_worst: u32,
     budget: u32,
-    pad: [u32; 2],
+    /// Always 0: the uniform zero that keeps the IST's products out of FMA contraction.
+    zero: u32,
+    pad: u32,
 }
 
 /// Bytes per slot state (`Slot` in tni.wgsl, 112 bytes) and per short stack (`ShortStack`,
@@ -412,7 +414,8 @@ impl Tni {
             // Typical rounds take a small part of the worst case: a quarter as the floor.
             round_worst: worst / 4,
             budget,
-            pad: [0; 2],
+            zero: 0,
+            pad: 0,
         };
         let key = PipelineKey {
             kernel,

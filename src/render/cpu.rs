@@ -62,10 +62,7 @@ impl Backend for CpuBackend {
         let tg = Instant::now();
         let mut bvh = (*input.topology.bvh).clone();
         let (prims, accs) = gtu::geometry(input.tris, &bvh.perm);
-        let verts = match s.tni.ist {
-            crate::golden::Ist::Wald => Vec::new(),
-            crate::golden::Ist::Watertight => gtu::tri_verts(input.tris, &bvh.perm, &accs),
-        };
+        let verts = gtu::verts_for(s.tni.ist, input.tris, &bvh.perm, &accs);
         let tr = Instant::now();
         crate::bvh::refit(&mut bvh, &prims);
         let gtu = GtuStats {
