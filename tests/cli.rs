@@ -1,5 +1,7 @@
 //! The command-line contract (DESIGN §9) as a user calls it.
 
+mod common;
+
 use serde_json::Value;
 use std::process::Command;
 
@@ -116,7 +118,7 @@ fn bench_sweep_lists_every_configuration_with_time_and_error() {
         eprintln!("skipping: no GPU adapter");
         return;
     }
-    let d = scratch("bench_sweep");
+    let d = common::scratch("bench_sweep");
     let dir = d.to_str().unwrap();
     let small = ["--width", "96", "--height", "60", "--frames", "2", "--out", dir];
     let v = json(&[&["bench", "--scene", "cloth", "--json"], &small[..]].concat());
@@ -155,14 +157,6 @@ fn bench_sweep_lists_every_configuration_with_time_and_error() {
     assert!(misses > 0, "Wald's test far from the origin: the comparison above can fail");
 }
 
-/// A fresh folder under the target directory for one test's outputs.
-fn scratch(name: &str) -> std::path::PathBuf {
-    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 fn decode(p: &std::path::Path) -> image::RgbImage {
     image::open(p).unwrap_or_else(|e| panic!("{}: {e}", p.display())).to_rgb8()
 }
@@ -171,7 +165,7 @@ fn decode(p: &std::path::Path) -> image::RgbImage {
 /// command on the CPU and on the GPU gives the same pixels (except counted ulp cases, ≤ 0.1%).
 #[test]
 fn render_writes_frames_and_stats_on_both_backends() {
-    let d = scratch("render_both");
+    let d = common::scratch("render_both");
     let mut images = Vec::new();
     for backend in ["cpu", "gpu"] {
         let (out, stats) = (d.join(backend), d.join(format!("{backend}.json")));
@@ -231,7 +225,7 @@ fn render_writes_frames_and_stats_on_both_backends() {
 
 #[test]
 fn render_with_emulate_reports_cache_rates() {
-    let d = scratch("render_emulate");
+    let d = common::scratch("render_emulate");
     let stats = d.join("s.json");
     let (code, _, err) = hart(&[
         "render",
@@ -265,7 +259,7 @@ fn render_with_emulate_reports_cache_rates() {
 
 #[test]
 fn render_rejects_bad_requests_with_code_2() {
-    let d = scratch("render_bad");
+    let d = common::scratch("render_bad");
     let file = d.join("a_file");
     std::fs::write(&file, b"x").unwrap();
     let out = d.join("o");
@@ -300,7 +294,7 @@ fn render_rejects_bad_requests_with_code_2() {
 /// The loaders' must-show: a skinned glTF and a PLY key-frame pair render, framed and lit.
 #[test]
 fn render_gltf_and_ply_sequences() {
-    let d = scratch("render_assets");
+    let d = common::scratch("render_assets");
     for (scene, out) in [("../shared/assets/gltf/Fox.glb", "f"), ("../shared/assets/ply/rod_twist_*.ply", "r")] {
         let o = d.join(out);
         let (code, _, err) = hart(&[

@@ -3,6 +3,8 @@
 //! frame. Allowed difference: pixels where a hit moved by an ulp (≤ 0.1%, as between the
 //! backends); with lavapipe there are none. With the overlay, the picture has the panel.
 
+mod common;
+
 use std::process::Command;
 
 fn xvfb() -> bool {
@@ -15,13 +17,6 @@ fn xvfb() -> bool {
         eprintln!("skipping the demo test: no xvfb-run");
     }
     ok
-}
-
-fn scratch(name: &str) -> std::path::PathBuf {
-    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
 }
 
 fn run(args: &[&str], xvfb: bool) -> (i32, String) {
@@ -41,7 +36,7 @@ fn the_demo_screenshot_is_the_headless_render() {
     if !xvfb() {
         return;
     }
-    let d = scratch("demo");
+    let d = common::scratch("demo");
     let shot = d.join("s.png");
     let size = ["--width", "320", "--height", "200"];
     let mut a =

@@ -149,16 +149,9 @@ fn load_err(p: &str) -> String {
     }
 }
 
-fn scratch(name: &str) -> std::path::PathBuf {
-    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 #[test]
 fn broken_gltf_and_obj_files_are_clear_errors() {
-    let d = scratch("gltf_errors");
+    let d = common::scratch("gltf_errors");
     let text = std::fs::read_to_string(SKIN).unwrap();
     let cases = [
         ("missing_buffer.gltf", text.replacen("data:application/gltf-buffer;base64,", "missing.bin#", 1), "buffers"),
@@ -200,7 +193,7 @@ fn broken_gltf_and_obj_files_are_clear_errors() {
 /// Random byte mutations of real glTF, GLB and OBJ files: every one loads or is an error.
 #[test]
 fn mutated_files_never_panic() {
-    let d = scratch("gltf_fuzz");
+    let d = common::scratch("gltf_fuzz");
     let mut rng = Rng::new(77);
     let seeds: Vec<(&str, Vec<u8>)> = vec![
         ("gltf", std::fs::read(SKIN).unwrap()),
@@ -239,7 +232,7 @@ fn mutated_files_never_panic() {
 /// A file's own perspective camera and point light (KHR_lights_punctual) are used.
 #[test]
 fn the_files_camera_and_light_are_used() {
-    let d = scratch("gltf_camera");
+    let d = common::scratch("gltf_camera");
     let json = r#"{
       "asset": { "version": "2.0" },
       "extensionsUsed": ["KHR_lights_punctual"],

@@ -3,54 +3,14 @@
 
 mod common;
 
-use common::stress::{
-    assert_gpu_equals_golden, assert_sane, golden, gpu, icosphere, ist_configs, rays_through, soup, square_rays,
-};
+use common::stress::{check, device, golden, icosphere, ist_configs, rays_through, soup, square_rays};
 use common::Frame;
 use glam::Vec3;
-use hart::accuracy::hit_accuracy;
 use hart::bvh::{BuildParams, TRAIL_WIDTH};
 use hart::golden::{Ist, Ray, RayKind, TniConfig};
-use hart::gpu::tni::{KernelKind, Tni};
 
 fn params() -> BuildParams {
     BuildParams { parallel: true, ..BuildParams::default() }
-}
-
-/// Traces `rays` on `f` with `cfg` on the golden model, checks the hits are sane and, with a GPU,
-/// that emulate and fast give the same; returns the golden hits' accuracy against the oracle.
-fn run(
-    what: &str,
-    f: &Frame,
-    rays: &[Ray],
-    kind: RayKind,
-    cfg: &TniConfig,
-    dev: &mut Option<(hart::gpu::GpuContext, Tni)>,
-) -> (hart::accuracy::HitAccuracy, common::stress::Traced) {
-    let g = golden(f, rays, kind, cfg);
-    assert_sane(what, rays, &g);
-    if let Some((ctx, tni)) = dev.as_mut() {
-        for kernel in [KernelKind::Emulate, KernelKind::Fast] {
-            let got = gpu(ctx, tni, f, rays, kind, cfg, kernel);
-            assert_gpu_equals_golden(
-                &format!("{what} ({kernel:?})"),
-                kind,
-                cfg,
-                &g,
-                &got,
-                kernel == KernelKind::Emulate,
-            );
-        }
-    }
-    let hits: Vec<_> = g.iter().map(|(h, _)| *h).collect();
-    (hit_accuracy(rays, kind, &hits, &f.bvh.nodes, &f.bvh.perm, &f.tris), g)
-}
-
-fn device() -> Option<(hart::gpu::GpuContext, Tni)> {
-    common::gpu().map(|ctx| {
-        let tni = Tni::new(&ctx).unwrap();
-        (ctx, tni)
-    })
 }
 
 /// Degenerate triangles (a point, three collinear points, a repeated vertex; exact in f32, so
@@ -87,7 +47,7 @@ fn degenerate_triangles_are_never_hit() {
     let rays = square_rays(Vec3::new(0.1, 0.2, 3.0), Vec3::ZERO, 1.0, 96);
     let mut dev = device();
     for cfg in ist_configs() {
-        let (acc, g) = run(&format!("degenerate {:?}", cfg.ist), &f, &rays, RayKind::Closest, &cfg, &mut dev);
+        let (acc, g) = check(&format!("degenerate {:?}", cfg.ist), &f, &rays, RayKind::Closest, &cfg, &mut dev);
         let hit_ids: Vec<u32> = g.iter().filter_map(|(h, _)| h.map(|h| h.id)).collect();
         assert!(hit_ids.len() > rays.len() * 9 / 10, "the grid is hit");
         assert!(hit_ids.iter().all(|id| !degenerate.contains(id)), "{:?}: a degenerate triangle was hit", cfg.ist);
@@ -119,7 +79,7 @@ fn far_tiny_and_huge_geometry() {
         let rays = square_rays(eye, c, 1.2 * radius, 64);
         for cfg in ist_configs() {
             let what = format!("offset {offset:e} radius {radius:e} {:?}", cfg.ist);
-            let (acc, g) = run(&what, &f, &rays, RayKind::Closest, &cfg, &mut dev);
+            let (acc, g) = check(&what, &f, &rays, RayKind::Closest, &cfg, &mut dev);
             let hits = g.iter().filter(|(h, _)| h.is_some()).count();
             eprintln!("{what}: {hits} hits, {acc:?}");
             assert!(hits > rays.len() / 3, "{what}: the sphere is hit");
@@ -179,7 +139,7 @@ fn axis_parallel_rays() {
     for cfg in ist_configs() {
         for kind in [RayKind::Closest, RayKind::Shadow] {
             let what = format!("axis-parallel {:?} {kind:?}", cfg.ist);
-            let (acc, g) = run(&what, &f, &rays, kind, &cfg, &mut dev);
+            let (acc, g) = check(&what, &f, &rays, kind, &cfg, &mut dev);
             let misses = g.iter().filter(|(h, _)| h.is_none()).count();
             eprintln!("{what}: {misses} misses, {acc:?}");
             assert_eq!(acc.id_mismatch_off_edge, 0, "{what}: {acc:?}");
@@ -219,7 +179,7 @@ fn a_tree_deeper_than_the_trail_is_capped() {
         for stack_size in [0, 1, 8] {
             let cfg = TniConfig { stack_size, ..Default::default() };
             let what = format!("deep tree, cap {max_depth}, stack {stack_size}");
-            let (acc, _) = run(&what, &f, &rays, RayKind::Closest, &cfg, &mut dev);
+            let (acc, _) = check(&what, &f, &rays, RayKind::Closest, &cfg, &mut dev);
             eprintln!("{what}: depth {}, {acc:?}", f.bvh.depth());
             assert_eq!(acc.id_mismatch_off_edge + acc.hit_miss, 0, "{what}: {acc:?}");
         }
@@ -244,7 +204,7 @@ fn a_stack_of_one_overflows_and_the_trail_recovers() {
     let mut dev = device();
     let deep = golden(&f, &rays, RayKind::Closest, &TniConfig::default());
     let cfg = TniConfig { stack_size: 1, ..Default::default() };
-    let (acc, one) = run("stack 1", &f, &rays, RayKind::Closest, &cfg, &mut dev);
+    let (acc, one) = check("stack 1", &f, &rays, RayKind::Closest, &cfg, &mut dev);
     let discards: u64 = one.iter().map(|(_, s)| s.discards as u64).sum();
     let restarts: u64 = one.iter().map(|(_, s)| s.restarts as u64).sum();
     let pushes_overflowed = one.iter().filter(|(_, s)| s.discards > 0).count();

@@ -11,7 +11,7 @@ mod common;
 use glam::Vec3;
 use hart::gpu::gtu::GpuGtu;
 use hart::scene::{Camera, Material, Mesh, Scene};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 /// A flat grid of `2 n m` triangles.
@@ -63,17 +63,12 @@ fn more_than_4m_triangles_are_refused_with_a_clear_error() {
     );
 }
 
-fn scratch() -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join("stress_input");
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// `hart render` on `file`: the exit status and stderr.
+/// `hart render` on `file` (frames into `file`'s folder): the exit status and stderr.
 fn render(file: &Path) -> (Option<i32>, String) {
+    let out_dir = file.with_extension("out");
     let out = Command::new(env!("CARGO_BIN_EXE_hart"))
         .args(["render", "--scene", file.to_str().unwrap(), "--frames", "1", "--width", "8", "--height", "8"])
-        .args(["--backend", "cpu", "--out", scratch().join("out").to_str().unwrap()])
+        .args(["--backend", "cpu", "--out", out_dir.to_str().unwrap()])
         .output()
         .unwrap();
     (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
@@ -111,7 +106,7 @@ fn gltf(p: [[f32; 3]; 3], idx: [u16; 3]) -> String {
 
 #[test]
 fn non_finite_and_out_of_range_input_is_a_clear_error_in_every_format() {
-    let d = scratch();
+    let d = common::scratch("stress_input");
     let ply = |verts: &str, faces: &str| {
         format!(
             "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n\

@@ -7,14 +7,12 @@
 
 mod common;
 
-use common::stress::{assert_gpu_equals_golden, assert_sane, golden, gpu, icosphere, ist_configs, square_rays};
+use common::stress::{check, device, icosphere, ist_configs, square_rays};
 use common::Frame;
 use glam::Vec3;
-use hart::accuracy::hit_accuracy;
 use hart::bvh::{build, BuildParams};
 use hart::golden::{gtu, RayKind};
 use hart::gpu::gtu::GpuGtu;
-use hart::gpu::tni::{KernelKind, Tni};
 use hart::scene::{Camera, Material, Mesh, Scene};
 use std::sync::Arc;
 
@@ -46,13 +44,12 @@ fn collapsing_and_exploding_key_frames() {
     };
     scene.validate().unwrap();
     let topology = Arc::new(build(&scene.triangles_at(0.0), &BuildParams::default()));
-    let dev = common::gpu();
-    let mut g_gtu = dev.as_ref().map(|ctx| {
+    let mut dev = device();
+    let mut g_gtu = dev.as_ref().map(|(ctx, _)| {
         let mut g = GpuGtu::new(ctx, &scene).unwrap();
         g.set_watertight(true);
         g
     });
-    let mut tni = dev.as_ref().map(|ctx| Tni::new(ctx).unwrap());
     for t in [0.0f32, 0.5, 0.999, 1.0, 1.5, 2.0] {
         let tris = scene.triangles_at(t);
         let mut bvh = (*topology).clone();
@@ -66,7 +63,7 @@ fn collapsing_and_exploding_key_frames() {
             assert_eq!(bvh.nodes[0].min, point.to_array(), "t 1: the root box is the point");
             assert_eq!(bvh.nodes[0].max, point.to_array());
         }
-        if let (Some(ctx), Some(g)) = (dev.as_ref(), g_gtu.as_mut()) {
+        if let (Some((ctx, _)), Some(g)) = (dev.as_ref(), g_gtu.as_mut()) {
             g.update(ctx, &scene, t, 0, &topology).unwrap();
             let (gn, gp, ga) = g.read_tree(ctx).unwrap();
             assert_eq!(bits(&gp), bits(&prims), "t {t}: GPU primAABBs");
@@ -81,32 +78,16 @@ fn collapsing_and_exploding_key_frames() {
         let r = if r > 0.0 { r } else { 1.0 };
         let eye = c + Vec3::new(0.1, 0.2, 3.0) * r;
         let rays = square_rays(eye, c, 1.2 * r, 48);
-        let mut with_dev = dev.as_ref().zip(tni.as_mut());
         for cfg in ist_configs() {
             let what = format!("t {t} {:?}", cfg.ist);
-            let g = golden(&f, &rays, RayKind::Closest, &cfg);
-            assert_sane(&what, &rays, &g);
+            let (acc, g) = check(&what, &f, &rays, RayKind::Closest, &cfg, &mut dev);
             let hits = g.iter().filter(|(h, _)| h.is_some()).count();
-            let acc = hit_accuracy(
-                &rays,
-                RayKind::Closest,
-                &g.iter().map(|x| x.0).collect::<Vec<_>>(),
-                &f.bvh.nodes,
-                &f.bvh.perm,
-                &f.tris,
-            );
             eprintln!("{what}: {hits} hits, {acc:?}");
             assert_eq!(acc.id_mismatch_off_edge, 0, "{what}: {acc:?}");
             if t == 1.0 {
                 assert_eq!(hits, 0, "{what}: the collapsed mesh was hit");
             } else {
                 assert!(hits > rays.len() / 10, "{what}: the sphere is hit");
-            }
-            if let Some((ctx, tni)) = with_dev.as_mut() {
-                for kernel in [KernelKind::Emulate, KernelKind::Fast] {
-                    let got = gpu(ctx, tni, &f, &rays, RayKind::Closest, &cfg, kernel);
-                    assert_gpu_equals_golden(&what, RayKind::Closest, &cfg, &g, &got, kernel == KernelKind::Emulate);
-                }
             }
         }
     }

@@ -5,6 +5,14 @@ pub mod stress;
 
 use hart::gpu::GpuContext;
 
+/// A fresh folder under the target directory for one test's outputs.
+pub fn scratch(name: &str) -> std::path::PathBuf {
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
 /// The GPU context for a GPU test. Without an adapter the test is skipped with a message —
 /// except under `CI=true`, where a missing adapter fails it (tools/test.sh installs lavapipe).
 pub fn gpu() -> Option<GpuContext> {

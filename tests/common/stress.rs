@@ -3,6 +3,7 @@
 
 use super::Frame;
 use glam::Vec3;
+use hart::accuracy::{hit_accuracy, HitAccuracy};
 use hart::golden::{tni, Hit, Ray, RayKind, RayStats, TniConfig};
 use hart::gpu::tni::{KernelKind, Tni};
 use hart::gpu::GpuContext;
@@ -128,6 +129,37 @@ pub fn assert_gpu_equals_golden(
             assert_eq!(gs, ws, "{what}: ray {i}: counters");
         }
     }
+}
+
+/// The GPU and its T&I unit, when there is an adapter (`super::gpu`'s rules).
+pub fn device() -> Option<(GpuContext, Tni)> {
+    super::gpu().map(|ctx| {
+        let tni = Tni::new(&ctx).unwrap();
+        (ctx, tni)
+    })
+}
+
+/// Traces `rays` on `f` with `cfg` on the golden model, checks the hits are sane and, with a GPU,
+/// that emulate and fast give the same; returns the golden hits' accuracy against the oracle.
+pub fn check(
+    what: &str,
+    f: &Frame,
+    rays: &[Ray],
+    kind: RayKind,
+    cfg: &TniConfig,
+    dev: &mut Option<(GpuContext, Tni)>,
+) -> (HitAccuracy, Traced) {
+    let g = golden(f, rays, kind, cfg);
+    assert_sane(what, rays, &g);
+    if let Some((ctx, tni)) = dev.as_mut() {
+        for kernel in [KernelKind::Emulate, KernelKind::Fast] {
+            let got = gpu(ctx, tni, f, rays, kind, cfg, kernel);
+            let counters = kernel == KernelKind::Emulate;
+            assert_gpu_equals_golden(&format!("{what} ({kernel:?})"), kind, cfg, &g, &got, counters);
+        }
+    }
+    let hits: Vec<_> = g.iter().map(|(h, _)| *h).collect();
+    (hit_accuracy(rays, kind, &hits, &f.bvh.nodes, &f.bvh.perm, &f.tris), g)
 }
 
 /// Every hit has a finite t inside the ray's interval and finite barycentrics in [0, 1].
