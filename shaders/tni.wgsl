@@ -1,15 +1,21 @@
 // The T&I unit (paper §3.4, Fig. 6; DESIGN §5-§7): RD, TRV and IST as persistent threads.
 // Twin: src/golden/tni.rs (the FSM, step for step) and src/golden/unit.rs (the emulated unit:
-// ray slots, lock-step rounds, caches). Prepended on the host: common_ray.wgsl,
-// common_trail.wgsl, cache.wgsl.
+// ray slots, lock-step rounds, its round log). Prepended on the host: common_ray.wgsl,
+// common_trail.wgsl.
 //
 // Two entry points from one source:
 // - `trace_fast`: one ray slot per invocation, rays fetched dynamically from a global queue;
 //   no caches, no counters (unless COUNT).
 // - `trace_emulate`: a workgroup is one T&I unit of TRV_UNITS x SLOTS ray slots; every round
-//   each busy slot makes one pipeline pass, then the caches see the round's accesses in slot
-//   order; empty slots are refilled in slot order from the unit's own ray sequence (chunks of
-//   `chunk` rays dealt round-robin to the units). Counters are a function of the input only.
+//   each busy slot makes one pipeline pass and writes the round's accesses to the unit's round
+//   log; empty slots are refilled in slot order from the unit's own ray sequence (chunks of
+//   `chunk` rays dealt round-robin to the units). `replay_caches` (tni_caches.wgsl) then feeds
+//   the logged rounds to the unit's caches in the defined order. Counters are a function of the
+//   input only.
+//
+// Why the caches are a kernel of their own: llvmpipe (Mesa 22.3) runs both sides of every `if`
+// with the lanes masked off, so code that a few invocations of 512 run costs every SIMD batch
+// of the workgroup every round. Inside this kernel the cache phases took half its time.
 //
 // Both keep every slot's state in `slots` between dispatches and stop within an iteration
 // budget, so llvmpipe's cap of 65,535 loop iterations per invocation is never reached; the
@@ -32,17 +38,7 @@ override COUNT: bool = false;
 override BUDGET: u32 = 32768u;
 override TRV_UNITS: u32 = 16u;
 override SLOTS: u32 = 32u;
-override BANKS: u32 = 8u;
 override FAST_WG: u32 = 64u;
-// The cache geometry (sets, ways, block size as a shift), constants of the pipeline so that the
-// tag loops unroll and the set index is a mask.
-override L1_SETS: u32 = 128u;
-override L1_WAYS: u32 = 2u;
-override L2_SETS: u32 = 2048u;
-override L2_WAYS: u32 = 4u;
-override IST_SETS: u32 = 1024u;
-override IST_WAYS: u32 = 2u;
-override BLOCK_SHIFT: u32 = 6u;
 override FAST_BATCH: u32 = 16u;
 
 const SATO: u32 = 0x80000000u;
@@ -65,7 +61,8 @@ struct Params {
     budget: u32,
     // Always 0 (the watertight IST's `opaque_with`).
     zero: u32,
-    pad1: u32,
+    // Rounds the round log holds per T&I unit: an emulate dispatch stops after as many.
+    round_cap: u32,
 }
 
 // Everything a ray slot holds; kept in `slots` between dispatches. `ray` is the ray index + 1
@@ -93,7 +90,8 @@ struct Slot {
     prim_f: u32,
     tri_f: u32,
     discards: u32,
-    last_block: u32,
+    // Emulate: the slot's ray started since its last round-log record.
+    fresh: u32,
     // Fast kernel: the rest of this slot's batch of rays, [next, end).
     next: u32,
     end_batch: u32,
@@ -118,24 +116,15 @@ struct Slot {
 // round loop is uniform, so the first two differ, or the third falls short of the dispatches
 // times the invocations, only for a driver that cut a loop short (llvmpipe's loop cap: on it a SIMD batch whose
 // lanes run different loops counts all of them, more than `iters` sees) or left a batch
-// behind at a barrier; the host then retries with a smaller budget.
+// behind at a barrier; the host then retries with a smaller budget. Then per unit the rounds
+// in its round log and the rounds `replay_caches` has consumed (`log_rounds_word`), and the
+// replay's own guard words.
 @group(0) @binding(7) var<storage, read_write> control: array<atomic<u32>>;
-@group(0) @binding(8) var<storage, read_write> cache_tags: array<u32>;
-// Per T&I unit, 16 words: see `C_*`.
-@group(0) @binding(9) var<storage, read_write> counters: array<atomic<u32>>;
+// Per T&I unit, `round_cap` rounds of one record per slot: see `log_record`.
+@group(0) @binding(8) var<storage, read_write> round_log: array<vec4<u32>>;
 // Each slot's short stack, kept apart from `slots` so that the slot state is a small struct of
 // scalars the compiler can keep in registers.
-@group(0) @binding(10) var<storage, read_write> stacks: array<ShortStack>;
-
-const C_L1_HIT: u32 = 0u;
-const C_L1_MISS: u32 = 1u;
-const C_REUSE: u32 = 2u;
-const C_L2_HIT: u32 = 3u;
-const C_L2_MISS: u32 = 4u;
-const C_L2_CONFLICT: u32 = 5u;
-const C_IST_HIT: u32 = 6u;
-const C_IST_MISS: u32 = 7u;
-const C_ROUNDS: u32 = 8u;
+@group(0) @binding(9) var<storage, read_write> stacks: array<ShortStack>;
 
 var<private> s: Slot;
 // The slot's short stack (in `stacks` between dispatches). A variable of its own: naga 30's
@@ -149,16 +138,6 @@ var<private> trv_fetch: vec2<u32>;
 var<private> ist_fetch0: vec2<u32>;
 var<private> ist_fetch1: vec2<u32>;
 var<private> iters: u32;
-// This invocation's cache counters in this dispatch (see C_*).
-var<private> c_l1_hit: u32;
-var<private> c_l1_miss: u32;
-var<private> c_reuse: u32;
-var<private> c_l2_hit: u32;
-var<private> c_l2_miss: u32;
-var<private> c_l2_conflict: u32;
-var<private> c_ist_hit: u32;
-var<private> c_ist_miss: u32;
-var<private> c_rounds: u32;
 // Rays this invocation finished in this dispatch (added to control[1] once, at the end).
 var<private> finished: u32;
 // The stack capacity as a run-time value (the stack functions take it as an argument).
@@ -256,6 +235,7 @@ fn start_ray(index: u32) {
     s.prim_f = 0u;
     s.tri_f = 0u;
     s.discards = 0u;
+    s.fresh = 1u;
     stk.top = 0u;
     stk.len = 0u;
     let root = load_node(0u);
@@ -473,43 +453,39 @@ fn trace_fast(@builtin(global_invocation_id) gid: vec3<u32>) {
 
 // ---- The emulated T&I unit ----------------------------------------------------------------
 
-// At most 512 ray slots per T&I unit (the paper's 16 x 32): what fits lavapipe's 32 KiB of
-// workgroup storage with the request arrays below.
+// At most 512 ray slots per T&I unit (the paper's 16 x 32).
 const MAX_WG: u32 = 512u;
 // One bit per slot: empty at the start of this round (set by the slots, cleared by the refill).
 var<workgroup> empty_mask: array<atomic<u32>, 16>;
 var<workgroup> assign: array<u32, MAX_WG>;
 var<workgroup> wg_cursor: u32;
-// Per slot: its reuse block and this round's fetches.
-var<workgroup> last_block: array<u32, MAX_WG>;
-var<workgroup> trv_req: array<vec2<u32>, MAX_WG>;
-var<workgroup> ist_req: array<vec4<u32>, MAX_WG>;
-// Per TRV unit, in slot order: its L2 requests (blocks) and its IST accesses (address, bytes).
-var<workgroup> l2_list: array<u32, 1024>;
-var<workgroup> ist_list: array<vec2<u32>, 1024>;
-var<workgroup> list_len: array<vec2<u32>, 64>;
-// Per TRV unit, where each bank's requests start in its bank-sorted `l2_list` part: one byte
-// per bank (at most 64 requests), 16 banks in 4 words.
-var<workgroup> l2_seg: array<u32, 256>;
-var<workgroup> wg_iters: atomic<u32>;
-var<workgroup> wg_round_max: atomic<u32>;
 var<workgroup> wg_flag: u32;
-// `wg_flag` when the dispatch's budget is spent.
+// `wg_flag` when the dispatch's budget or the round log is spent.
 const STOP: u32 = 0xffffffffu;
+
+// Control words of unit u: the rounds in its round log, and how many of them `replay_caches`
+// has fed to the caches (the two are equal when the log may be written again).
+fn log_rounds_word(u: u32) -> u32 {
+    return 4u + 4u * params.units + u;
+}
+
+fn log_done_word(u: u32) -> u32 {
+    return 4u + 5u * params.units + u;
+}
+
+// A slot's round-log record: the byte addresses of its TRV fetch and its two IST fetches, and
+// their sizes in bytes (0: none) packed with the `fresh` bit (a new ray in the slot, which
+// ends its cache-data reuse): x = TRV address, y = IST address, z = IST primAABB address,
+// w = TRV bytes | IST bytes << 8 | primAABB bytes << 16 | fresh << 24.
+fn log_record() -> vec4<u32> {
+    let w = trv_fetch.y | (ist_fetch0.y << 8u) | (ist_fetch1.y << 16u) | (s.fresh << 24u);
+    return vec4<u32>(trv_fetch.x, ist_fetch0.x, ist_fetch1.x, w);
+}
 
 // The j-th ray of unit u: chunks of `chunk` rays, dealt round-robin.
 fn unit_ray(u: u32, j: u32) -> u32 {
     let c = u + (j / params.chunk) * params.units;
     return c * params.chunk + j % params.chunk;
-}
-
-fn l2_seg_start(t: u32, bank: u32) -> u32 {
-    return (l2_seg[4u * t + (bank >> 2u)] >> (8u * (bank & 3u))) & 0xffu;
-}
-
-fn access(base: u32, sets: u32, ways: u32, block: u32) -> bool {
-    iters = iters + 2u * ways;
-    return cache_access(base, sets, ways, block);
 }
 
 // The dealer (invocation 0 of a T&I unit): the unit's next rays go to the slots whose bits are
@@ -555,27 +531,28 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     let unit = wid.x;
     let n = TRV_UNITS * SLOTS;
     let slot = unit * n + lid;
+    let guard = 4u + params.units + 3u * unit;
+    // The round log still holds rounds the caches have not seen: wait for `replay_caches`
+    // (the host dispatches it after every emulate dispatch).
+    if (lid == 0u) {
+        wg_flag = select(0u, 1u, atomicLoad(&control[log_done_word(unit)]) != atomicLoad(&control[log_rounds_word(unit)]));
+    }
+    if (workgroupUniformLoad(&wg_flag) != 0u) {
+        atomicAdd(&control[guard + 2u], 1u);
+        return;
+    }
     stack_cap = STACK_SIZE;
     s = slots[slot];
     stk = stacks[slot];
     if (s.ray != 0u) {
         resume_ray();
     }
-    last_block[lid] = s.last_block;
     finished = 0u;
-    if (lid == 0u) {
-        atomicStore(&wg_iters, 0u);
-    }
     if (lid < 16u) {
         atomicStore(&empty_mask[lid], 0u);
     }
     workgroupBarrier();
     iters = 0u;
-    // Tag regions of this unit: TRV L1 per TRV unit, then the IST L1, then the L2.
-    let l1_words = L1_SETS * L1_WAYS;
-    let ist_base = unit * params.unit_words + TRV_UNITS * l1_words;
-    let l2_base = ist_base + IST_SETS * IST_WAYS;
-    let shift = BLOCK_SHIFT;
     var cursor = atomicLoad(&control[4u + unit]);
     var rounds = 0u;
     // Prologue: the slots empty at the start of the dispatch get their rays.
@@ -591,213 +568,71 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     cursor = wg_cursor;
     if (first_empty && assign[lid] != 0u) {
         start_ray(assign[lid] - 1u);
-        last_block[lid] = 0xffffffffu;
     }
     var round_start = iters;
-    // A round: every busy slot makes one pipeline pass; then the caches see the round's
-    // accesses in slot order while the dealer hands the slots that are free after this round
-    // their next rays. Two barriers a round: after the passes, and the load of `wg_flag`.
+    var round_max = 0u;
+    let log_base = unit * params.round_cap * n + lid;
+    // A round: every busy slot makes one pipeline pass and logs its accesses, while the dealer
+    // hands the slots that are free after this round their next rays.
     loop {
         if (flag == 0u) {
             break;
         }
         iters = iters + 1u;
-        // Every busy slot makes one pipeline pass.
-        trv_req[lid] = vec2<u32>(0u);
-        ist_req[lid] = vec4<u32>(0u);
+        trv_fetch = vec2<u32>(0u);
+        ist_fetch0 = vec2<u32>(0u);
+        ist_fetch1 = vec2<u32>(0u);
         if (s.ray != 0u) {
             step();
-            trv_req[lid] = trv_fetch;
-            ist_req[lid] = vec4<u32>(ist_fetch0, ist_fetch1);
         }
+        round_log[log_base + rounds * n] = log_record();
+        s.fresh = 0u;
         // Free after this round: idle, or finishing now.
         let leaving = s.ray == 0u || s.state == ST_SHD;
         if (leaving) {
             atomicOr(&empty_mask[lid >> 5u], 1u << (lid & 31u));
         }
-        // Loop counts so far, for the dealer's budget check.
-        atomicMax(&wg_iters, iters);
-        atomicMax(&wg_round_max, iters - round_start);
-        round_start = iters;
+        if (s.ray != 0u && s.state == ST_SHD) {
+            finish_ray();
+        }
+        rounds = rounds + 1u;
         workgroupBarrier();
 
-        // TRV L1, one per TRV unit: its slots' accesses in slot order, with cache-data reuse.
-        // The same invocation lists its slots' L2 requests and IST accesses in slot order, so
-        // that the L2 banks and the IST L1 below walk lists rather than every slot.
-        if (lid < TRV_UNITS) {
-            let l1_base = unit * params.unit_words + lid * l1_words;
-            var nl2 = 0u;
-            var nist = 0u;
-            for (var j = 0u; j < SLOTS; j = j + 1u) {
-                iters = iters + 1u;
-                let k = lid * SLOTS + j;
-                let q = ist_req[k];
-                if (q.y != 0u) {
-                    ist_list[2u * lid * SLOTS + nist] = q.xy;
-                    nist = nist + 1u;
-                }
-                if (q.w != 0u) {
-                    ist_list[2u * lid * SLOTS + nist] = q.zw;
-                    nist = nist + 1u;
-                }
-                let f = trv_req[k];
-                if (f.y == 0u) {
-                    continue;
-                }
-                let b0 = f.x >> shift;
-                let b1 = (f.x + f.y - 1u) >> shift;
-                for (var b = b0; b <= b1; b = b + 1u) {
-                    iters = iters + 1u;
-                    if (params.reuse != 0u && b == last_block[k]) {
-                        c_reuse = c_reuse + 1u;
-                        c_l1_hit = c_l1_hit + 1u;
-                    } else if (access(l1_base, L1_SETS, L1_WAYS, b)) {
-                        c_l1_hit = c_l1_hit + 1u;
-                    } else {
-                        c_l1_miss = c_l1_miss + 1u;
-                        l2_list[2u * lid * SLOTS + nl2] = b;
-                        nl2 = nl2 + 1u;
-                    }
-                }
-                last_block[k] = b1;
-            }
-            list_len[lid] = vec2<u32>(nl2, nist);
-            // Sort this TRV unit's L2 requests by bank, stably (slot order within a bank), so
-            // each bank below walks only its own requests. This unit's part of `trv_req` is no
-            // longer needed this round: it holds the unsorted copy.
-            let base = 2u * lid * SLOTS;
-            var cnt: array<u32, 16>;
-            for (var i = 0u; i < nl2; i = i + 1u) {
-                iters = iters + 1u;
-                let b = l2_list[base + i];
-                let q = (b % L2_SETS) % BANKS;
-                cnt[q] = cnt[q] + 1u;
-                let p = lid * SLOTS + (i >> 1u);
-                if ((i & 1u) == 0u) {
-                    trv_req[p].x = b;
-                } else {
-                    trv_req[p].y = b;
-                }
-            }
-            var start: array<u32, 16>;
-            var packed = array<u32, 4>(0u, 0u, 0u, 0u);
-            var acc = 0u;
-            for (var q = 0u; q < BANKS; q = q + 1u) {
-                iters = iters + 1u;
-                start[q] = acc;
-                packed[q >> 2u] = packed[q >> 2u] | (acc << (8u * (q & 3u)));
-                acc = acc + cnt[q];
-            }
-            for (var w = 0u; w < 4u; w = w + 1u) {
-                l2_seg[4u * lid + w] = packed[w];
-            }
-            for (var i = 0u; i < nl2; i = i + 1u) {
-                iters = iters + 1u;
-                let v = trv_req[lid * SLOTS + (i >> 1u)];
-                let b = select(v.x, v.y, (i & 1u) == 1u);
-                let q = (b % L2_SETS) % BANKS;
-                l2_list[base + start[q]] = b;
-                start[q] = start[q] + 1u;
-            }
-        }
-        // Stop before a round is likely to run past the budget: twice the longest round so far,
-        // or `round_worst`'s bound scaled down (the host detects and retries a dispatch that
-        // was cut anyway). Else deal the next round's rays.
+        // Stop when the round log is full, or before a round is likely to run past the budget:
+        // twice the longest round so far, or `round_worst`'s bound scaled down (the host
+        // detects and retries a dispatch that was cut anyway). Else deal the next round's rays.
+        // Invocation 0 counts the most loop iterations: every invocation's, and the dealer's.
         if (lid == 0u) {
-            if (atomicLoad(&wg_iters) + max(2u * atomicLoad(&wg_round_max), params.round_worst) > params.budget) {
+            round_max = max(round_max, iters - round_start);
+            round_start = iters;
+            let spent = iters + max(2u * round_max, params.round_worst) > params.budget;
+            if (spent || rounds == params.round_cap) {
                 wg_flag = STOP;
             } else {
                 deal(unit, n, cursor);
             }
         }
         flag = workgroupUniformLoad(&wg_flag);
-
-        // IST L1: the IST's accesses, TRV unit by TRV unit, i.e. in slot order.
-        if (lid == TRV_UNITS) {
-            for (var t = 0u; t < TRV_UNITS; t = t + 1u) {
-                iters = iters + 1u;
-                let m = list_len[t].y;
-                for (var i = 0u; i < m; i = i + 1u) {
-                    iters = iters + 1u;
-                    let a = ist_list[2u * t * SLOTS + i];
-                    let b0 = a.x >> shift;
-                    let b1 = (a.x + a.y - 1u) >> shift;
-                    for (var b = b0; b <= b1; b = b + 1u) {
-                        iters = iters + 1u;
-                        if (access(ist_base, IST_SETS, IST_WAYS, b)) {
-                            c_ist_hit = c_ist_hit + 1u;
-                        } else {
-                            c_ist_miss = c_ist_miss + 1u;
-                        }
-                    }
-                }
-            }
-        }
-
-        // TRV L2: each bank (sets modulo BANKS) sees its requests in slot order; a bank that
-        // gets more than one request in a round has conflicts.
-        if (lid < BANKS) {
-            var seen = 0u;
-            for (var t = 0u; t < TRV_UNITS; t = t + 1u) {
-                iters = iters + 1u;
-                let s0 = l2_seg_start(t, lid);
-                var s1 = list_len[t].x;
-                if (lid + 1u < BANKS) {
-                    s1 = l2_seg_start(t, lid + 1u);
-                }
-                for (var i = s0; i < s1; i = i + 1u) {
-                    iters = iters + 1u;
-                    let b = l2_list[2u * t * SLOTS + i];
-                    seen = seen + 1u;
-                    if (access(l2_base, L2_SETS, L2_WAYS, b)) {
-                        c_l2_hit = c_l2_hit + 1u;
-                    } else {
-                        c_l2_miss = c_l2_miss + 1u;
-                    }
-                }
-            }
-            if (seen > 1u) {
-                c_l2_conflict = c_l2_conflict + seen - 1u;
-            }
-        }
-        if (lid == 0u) {
-            c_rounds = c_rounds + 1u;
-        }
-
-        if (s.ray != 0u && s.state == ST_SHD) {
-            finish_ray();
-        }
-        rounds = rounds + 1u;
         if (flag == STOP) {
             break;
         }
         cursor = wg_cursor;
         if (leaving && assign[lid] != 0u) {
             start_ray(assign[lid] - 1u);
-            last_block[lid] = 0xffffffffu;
         }
     }
-    s.last_block = last_block[lid];
     stacks[slot] = stk;
     slots[slot] = s;
     if (lid == 0u) {
         atomicStore(&control[4u + unit], cursor);
+        atomicStore(&control[log_done_word(unit)], 0u);
+        atomicStore(&control[log_rounds_word(unit)], rounds);
     }
     atomicAdd(&control[1], finished);
-    let guard = 4u + params.units + 3u * unit;
     atomicAdd(&control[guard], rounds);
     if (lid == 0u) {
         atomicAdd(&control[guard + 1u], rounds * n);
     }
     atomicAdd(&control[guard + 2u], 1u);
-    // Each invocation's own counts, added once: order-independent sums, so deterministic.
-    let cb = unit * 16u;
-    let own = array<u32, 9>(c_l1_hit, c_l1_miss, c_reuse, c_l2_hit, c_l2_miss, c_l2_conflict, c_ist_hit, c_ist_miss, c_rounds);
-    for (var i = 0u; i < 9u; i = i + 1u) {
-        if (own[i] != 0u) {
-            atomicAdd(&counters[cb + i], own[i]);
-        }
-    }
-
     atomicMax(&control[2], iters);
 }

@@ -144,6 +144,48 @@ fn gpu_watertight_ist_equals_the_golden_model() {
     }
 }
 
+/// Unit shapes other than the paper's: the cache replay's invocations for the TRV L1s, the IST
+/// lanes and the L2 banks then share SIMD batches in other ways (12 TRV units: IST lanes 12-19
+/// beside L1 lanes 8-11; one TRV unit: every role in one batch; 64 TRV units: 9 batches), and
+/// 32-byte blocks make every fetch span two. Per-ray counters and cache counters still equal
+/// the twin's exactly.
+#[test]
+fn other_unit_shapes_equal_the_twin() {
+    use hart::golden::cache::CacheConfig;
+    let Some(ctx) = common::gpu() else { return };
+    let s = scene::spec::load("dragon").unwrap();
+    let f = Frame::of(&s, 1.0, &BuildParams::default());
+    let tree = f.tree();
+    let rays = camera_rays(&s, 1.0, 96, 60);
+    let mut g = Tni::new(&ctx).unwrap();
+    let gt = g.upload(&ctx, &tree).unwrap();
+    let cfg = TniConfig::default();
+    let small = |c: CacheConfig| CacheConfig { size_bytes: c.size_bytes / 8, block_bytes: 32, ..c };
+    for ucfg in [
+        unit::UnitConfig { units: 2, trv_units: 12, slots: 8, l2_banks: 4, ..Default::default() },
+        unit::UnitConfig {
+            units: 2,
+            trv_units: 1,
+            slots: 96,
+            l2_banks: 16,
+            trv_l1: small(CacheConfig::TRV_L1),
+            trv_l2: small(CacheConfig::TRV_L2),
+            ist_l1: small(CacheConfig::IST_L1),
+            ..Default::default()
+        },
+        unit::UnitConfig { units: 1, trv_units: 64, slots: 8, ..Default::default() },
+    ] {
+        let what = format!("{} units of {} x {}", ucfg.units, ucfg.trv_units, ucfg.slots);
+        let em = g.trace(&ctx, &gt, &rays, RayKind::Closest, &cfg, KernelKind::Emulate, &ucfg, true).unwrap();
+        let (twin, report) = unit::emulate(&rays, RayKind::Closest, &tree, &cfg, &ucfg);
+        for (i, (_, stats)) in twin.iter().enumerate() {
+            assert_eq!(em.records[i].stats(), *stats, "{what}: ray {i}");
+        }
+        assert!(report.trv_l2.accesses() > 0 && report.ist_l1.accesses() > 0, "{what}: {report:?}");
+        assert_eq!(em.caches.unwrap(), report, "{what}: cache counters");
+    }
+}
+
 #[test]
 fn counters_are_deterministic_across_runs() {
     let Some(ctx) = common::gpu() else { return };
@@ -177,7 +219,7 @@ fn bad_unit_configurations_are_errors() {
     let rays = camera_rays(&s, 1.0, 8, 8);
     for bad in [
         unit::UnitConfig { slots: 64, ..Default::default() }, // 1024 slots
-        unit::UnitConfig { slots: 1, ..Default::default() },  // no invocation left for the IST L1
+        unit::UnitConfig { trv_units: 65, slots: 4, ..Default::default() }, // more TRV L1s than the replay has lists for
         unit::UnitConfig { l2_banks: 32, ..Default::default() },
         unit::UnitConfig {
             trv_l1: hart::golden::cache::CacheConfig { block_bytes: 48, ..hart::golden::cache::CacheConfig::TRV_L1 },
@@ -219,5 +261,7 @@ fn a_budget_over_the_loop_cap_is_caught_on_every_kernel() {
     // With the default limits both succeed, and the retry path is exercised by a budget that is
     // too large but retried.
     g.limits = hart::gpu::tni::Limits { emulate_budget: 200_000, ..Default::default() };
-    assert!(g.trace(&ctx, &gt, &few, RayKind::Closest, &cfg, KernelKind::Emulate, &ucfg, true).is_ok());
+    if let Err(e) = g.trace(&ctx, &gt, &few, RayKind::Closest, &cfg, KernelKind::Emulate, &ucfg, true) {
+        panic!("emulate with a retried budget: {e}");
+    }
 }

@@ -1,11 +1,12 @@
-//! The emulated T&I unit, the twin of `trace_emulate` in `shaders/tni.wgsl`: T&I units of
+//! The emulated T&I unit, the twin of `trace_emulate` in `shaders/tni.wgsl` (the rounds) and
+//! of `replay_caches` in `shaders/tni_caches.wgsl` ([`UnitCaches`]): T&I units of
 //! `trv_units × slots` ray slots, each ray a fixed function of its index away from its unit and
 //! slot; lock-step rounds in which every busy slot makes one pass through the TRV pipeline and,
-//! if it is (or has just become) in IST, one through the IST pipeline; then the caches see
-//! the round's accesses in a defined order — each TRV unit's L1 its slots in order (with
-//! cache-data reuse), the IST L1 all slots in order, each L2 bank its requests in slot order —
-//! and empty slots are refilled in slot order. Hit rates are therefore a function of the input
-//! alone, equal on every adapter and every run.
+//! if it is (or has just become) in IST, one through the IST pipeline and records its accesses
+//! ([`RoundRecord`]); then the caches see the round's accesses in a defined order — each TRV
+//! unit's L1 its slots in order (with cache-data reuse), the IST L1 all slots in order, each L2
+//! bank its requests in slot order — and empty slots are refilled in slot order. Hit rates are
+//! therefore a function of the input alone, equal on every adapter and every run.
 
 use super::cache::{Cache, CacheConfig, CacheStats};
 use super::ray::{Hit, Ray, RayKind};
@@ -58,12 +59,7 @@ impl UnitConfig {
         if self.units == 0 || n == 0 || n > 512 || self.chunk == 0 || self.l2_banks == 0 {
             return Err(format!("{} TRV units x {} slots: 1..=512 slots per T&I unit", self.trv_units, self.slots));
         }
-        // The emulate kernel's IST L1 is played by the invocation after the TRV units' ones,
-        // which exists only with at least two slots per TRV unit.
-        if self.slots < 2 {
-            return Err(format!("{} slot per TRV unit: at least 2", self.slots));
-        }
-        // The emulate kernel's per-TRV-unit lists and per-bank segments are sized for these.
+        // The cache replay's per-TRV-unit lists and per-bank segments are sized for these.
         if self.trv_units > 64 || self.l2_banks > 16 {
             return Err(format!(
                 "{} TRV units and {} L2 banks: at most 64 TRV units and 16 banks per T&I unit",
@@ -145,27 +141,121 @@ impl UnitReport {
     }
 }
 
-/// The accesses of one step, split by unit.
-#[derive(Default)]
+/// One slot's record in a round of the round log (`log_record` in tni.wgsl): its accesses in
+/// the round, split by unit, as (global address, bytes), and whether a new ray started in the
+/// slot since its last record.
+#[derive(Clone, Copy, Default)]
+pub struct RoundRecord {
+    pub trv: Option<(u32, u32)>,
+    /// The triangle record's access, then the primAABB's (n_u, n_v) without PRIM.
+    pub ist: [Option<(u32, u32)>; 2],
+    pub fresh: bool,
+}
+
+/// Collects the accesses of one step into a record.
 struct StepFetches {
-    trv: Option<(u32, u32)>,
-    ist: [Option<(u32, u32)>; 2],
-    layout: Option<AddressLayout>,
+    record: RoundRecord,
+    layout: AddressLayout,
 }
 
 impl FetchSink for StepFetches {
     fn fetch(&mut self, f: Fetch) {
-        let g = self.layout.unwrap().global(&f);
+        let g = self.layout.global(&f);
+        let r = &mut self.record;
         match f.unit {
-            FetchUnit::TrvNode | FetchUnit::TrvPrimAabb => self.trv = Some(g),
-            FetchUnit::IstTriAccel | FetchUnit::IstTriVerts => self.ist[0] = Some(g),
-            FetchUnit::IstPrimAabb => self.ist[1] = Some(g),
+            FetchUnit::TrvNode | FetchUnit::TrvPrimAabb => r.trv = Some(g),
+            FetchUnit::IstTriAccel | FetchUnit::IstTriVerts => r.ist[0] = Some(g),
+            FetchUnit::IstPrimAabb => r.ist[1] = Some(g),
         }
     }
 }
 
 fn blocks((addr, bytes): (u32, u32), shift: u32) -> std::ops::RangeInclusive<u32> {
     (addr >> shift)..=((addr + bytes - 1) >> shift)
+}
+
+/// The caches of one emulated T&I unit, fed a round of records at a time: the twin of
+/// `replay_caches` (tni_caches.wgsl). The order is the defined one: each TRV L1 its slots in
+/// slot order (with cache-data reuse), the IST L1 every slot's blocks in slot order, each L2
+/// bank the L1 misses of its sets in slot order. (The kernel splits the IST L1's walk by set
+/// class over eight invocations; sets are independent, so the hits are the same.)
+pub struct UnitCaches {
+    shift: u32,
+    slots: usize,
+    banks: u32,
+    reuse: bool,
+    l1: Vec<Cache>,
+    ist: Cache,
+    l2: Cache,
+    /// Per slot, the block its last TRV fetch ended in.
+    last_block: Vec<u32>,
+    pub report: UnitReport,
+}
+
+impl UnitCaches {
+    pub fn new(ucfg: &UnitConfig) -> Self {
+        UnitCaches {
+            shift: ucfg.trv_l1.block_bytes.trailing_zeros(),
+            slots: ucfg.slots as usize,
+            banks: ucfg.l2_banks,
+            reuse: ucfg.reuse,
+            l1: (0..ucfg.trv_units).map(|_| Cache::new(&ucfg.trv_l1)).collect(),
+            ist: Cache::new(&ucfg.ist_l1),
+            l2: Cache::new(&ucfg.trv_l2),
+            last_block: vec![u32::MAX; ucfg.slots_per_unit() as usize],
+            report: UnitReport::default(),
+        }
+    }
+
+    /// One round: `records` has one record per slot of the unit, in slot order.
+    pub fn round(&mut self, records: &[RoundRecord]) {
+        let (shift, rep) = (self.shift, &mut self.report);
+        let mut l2_req = vec![[None::<u32>; 2]; records.len()];
+        for (t, cache) in self.l1.iter_mut().enumerate() {
+            for j in 0..self.slots {
+                let k = t * self.slots + j;
+                if records[k].fresh {
+                    self.last_block[k] = u32::MAX;
+                }
+                let Some(f) = records[k].trv else { continue };
+                let bs = blocks(f, shift);
+                let (b0, b1) = (*bs.start(), *bs.end());
+                for b in bs {
+                    if self.reuse && b == self.last_block[k] {
+                        rep.reuse_hits += 1;
+                        rep.trv_l1.record(true);
+                    } else if cache.access(b) {
+                        rep.trv_l1.record(true);
+                    } else {
+                        rep.trv_l1.record(false);
+                        l2_req[k][(b != b0) as usize] = Some(b);
+                    }
+                }
+                self.last_block[k] = b1;
+            }
+        }
+        for r in records {
+            for a in r.ist.iter().flatten() {
+                for b in blocks(*a, shift) {
+                    rep.ist_l1.record(self.ist.access(b));
+                }
+            }
+        }
+        for bank in 0..self.banks {
+            let mut seen = 0;
+            for req in &l2_req {
+                for &b in req.iter().flatten() {
+                    if (b % self.l2.sets) % self.banks != bank {
+                        continue;
+                    }
+                    seen += 1;
+                    rep.trv_l2.record(self.l2.access(b));
+                }
+            }
+            rep.l2_conflicts += seen.max(1) - 1;
+        }
+        rep.rounds += 1;
+    }
 }
 
 /// A finished ray: its index, hit and counters.
@@ -193,6 +283,8 @@ pub fn emulate(
     (out, rep)
 }
 
+/// One T&I unit's rounds (the twin of `trace_emulate`): refill the empty slots in slot order,
+/// one pipeline pass per busy slot, the round's records to the caches.
 fn run_unit(
     u: u32,
     rays: &[Ray],
@@ -203,13 +295,9 @@ fn run_unit(
     layout: AddressLayout,
 ) -> (Vec<RayResult>, UnitReport) {
     let n = ucfg.slots_per_unit() as usize;
-    let shift = ucfg.trv_l1.block_bytes.trailing_zeros();
     let mut slots: Vec<Option<(u32, RayState)>> = vec![None; n];
-    let mut last_block = vec![u32::MAX; n];
-    let mut l1: Vec<Cache> = (0..ucfg.trv_units).map(|_| Cache::new(&ucfg.trv_l1)).collect();
-    let mut ist = Cache::new(&ucfg.ist_l1);
-    let mut l2 = Cache::new(&ucfg.trv_l2);
-    let mut rep = UnitReport::default();
+    let mut fresh = vec![false; n];
+    let mut caches = UnitCaches::new(ucfg);
     let mut out = Vec::new();
     let mut cursor = 0u32;
     let count = rays.len() as u32;
@@ -219,7 +307,7 @@ fn run_unit(
             if slots[k].is_none() {
                 if let Some(r) = ucfg.unit_ray(u, cursor + rank, count) {
                     slots[k] = Some((r, RayState::new(rays[r as usize], kind, tree, cfg)));
-                    last_block[k] = u32::MAX;
+                    fresh[k] = true;
                 }
                 rank += 1;
             }
@@ -228,58 +316,19 @@ fn run_unit(
         if slots.iter().all(Option::is_none) {
             break;
         }
-        let fetches: Vec<StepFetches> = slots
+        let records: Vec<RoundRecord> = slots
             .iter_mut()
-            .map(|s| {
-                let mut f = StepFetches { layout: Some(layout), ..Default::default() };
+            .zip(fresh.iter_mut())
+            .map(|(s, fresh)| {
+                let mut f = StepFetches { record: RoundRecord { fresh: *fresh, ..Default::default() }, layout };
+                *fresh = false;
                 if let Some((_, st)) = s {
                     st.round(tree, &mut f);
                 }
-                f
+                f.record
             })
             .collect();
-        let mut l2_req = vec![[None::<u32>; 2]; n];
-        for (t, cache) in l1.iter_mut().enumerate() {
-            for j in 0..ucfg.slots as usize {
-                let k = t * ucfg.slots as usize + j;
-                let Some(f) = fetches[k].trv else { continue };
-                let bs = blocks(f, shift);
-                let (b0, b1) = (*bs.start(), *bs.end());
-                for b in bs {
-                    if ucfg.reuse && b == last_block[k] {
-                        rep.reuse_hits += 1;
-                        rep.trv_l1.record(true);
-                    } else if cache.access(b) {
-                        rep.trv_l1.record(true);
-                    } else {
-                        rep.trv_l1.record(false);
-                        l2_req[k][(b != b0) as usize] = Some(b);
-                    }
-                }
-                last_block[k] = b1;
-            }
-        }
-        for f in &fetches {
-            for a in f.ist.iter().flatten() {
-                for b in blocks(*a, shift) {
-                    rep.ist_l1.record(ist.access(b));
-                }
-            }
-        }
-        for bank in 0..ucfg.l2_banks {
-            let mut seen = 0;
-            for req in &l2_req {
-                for &b in req.iter().flatten() {
-                    if (b % l2.sets) % ucfg.l2_banks != bank {
-                        continue;
-                    }
-                    seen += 1;
-                    rep.trv_l2.record(l2.access(b));
-                }
-            }
-            rep.l2_conflicts += seen.max(1) - 1;
-        }
-        rep.rounds += 1;
+        caches.round(&records);
         for s in slots.iter_mut() {
             if s.as_ref().is_some_and(|(_, st)| st.done()) {
                 let (r, st) = s.take().unwrap();
@@ -287,5 +336,5 @@ fn run_unit(
             }
         }
     }
-    (out, rep)
+    (out, caches.report)
 }

@@ -22,6 +22,7 @@ pub mod shaders {
     pub const CACHE: &str = include_str!("../../shaders/cache.wgsl");
     pub const TEST_UNITS: &str = include_str!("../../shaders/test_units.wgsl");
     pub const TNI: &str = include_str!("../../shaders/tni.wgsl");
+    pub const TNI_CACHES: &str = include_str!("../../shaders/tni_caches.wgsl");
     pub const RAYGEN: &str = include_str!("../../shaders/raygen.wgsl");
     pub const COMMON_PATH: &str = include_str!("../../shaders/common_path.wgsl");
     pub const SHADE: &str = include_str!("../../shaders/shade.wgsl");
@@ -39,7 +40,11 @@ pub mod shaders {
 
     /// The T&I kernels.
     pub fn tni() -> String {
-        compose(&[COMMON_RAY, COMMON_TRAIL, CACHE, TNI])
+        compose(&[COMMON_RAY, COMMON_TRAIL, TNI])
+    }
+
+    pub fn tni_caches() -> String {
+        compose(&[CACHE, TNI_CACHES])
     }
 
     /// The ray-generation kernel.

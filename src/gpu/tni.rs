@@ -1,6 +1,8 @@
-//! The T&I unit on the GPU: the host side of `shaders/tni.wgsl`. Uploads a frame's tree and
-//! records as-is (DESIGN §3), traces waves of rays of one type with the `fast` or `emulate`
-//! kernel, and re-dispatches within the iteration budget until every ray is finished.
+//! The T&I unit on the GPU: the host side of `shaders/tni.wgsl` and `shaders/tni_caches.wgsl`.
+//! Uploads a frame's tree and records as-is (DESIGN §3), traces waves of rays of one type with
+//! the `fast` or `emulate` kernel, and re-dispatches within the iteration budget until every
+//! ray is finished. `emulate` is two kernels in turn: `trace_emulate` runs the T&I units'
+//! rounds into a round log, `replay_caches` feeds the logged rounds to the emulated caches.
 
 use super::{canary, check_binding, shaders, validate_wgsl, GpuContext, GpuError};
 use crate::golden::ray::{Hit, Ray, RayKind};
@@ -77,8 +79,31 @@ struct Params {
     budget: u32,
     /// Always 0: the uniform zero that keeps the IST's products out of FMA contraction.
     zero: u32,
-    pad: u32,
+    round_cap: u32,
 }
+
+/// `CacheParams` in tni_caches.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct CacheParams {
+    units: u32,
+    reuse: u32,
+    unit_words: u32,
+    budget: u32,
+    round_worst: u32,
+    round_cap: u32,
+    pad: [u32; 2],
+}
+
+/// Bytes of one round-log record (a slot's accesses in one round, `log_record` in tni.wgsl).
+const LOG_RECORD_BYTES: u64 = 16;
+/// Rounds an emulate dispatch runs at most: the round log's length. At 48 KiB a round for the
+/// paper's six units of 512 slots, 128 rounds take 6 MiB; longer logs gain nothing measurable.
+const ROUND_CAP: u32 = 128;
+/// `replay_caches` dispatches after each `trace_emulate` one: a replay stops within its budget
+/// and the next one goes on, and `trace_emulate` waits (returns at once) while its log is not
+/// consumed, so the count only trades idle dispatches against waiting ones.
+const REPLAYS_PER_ROUND_LOG: u32 = 2;
 
 /// Bytes per slot state (`Slot` in tni.wgsl, 112 bytes) and per short stack (`ShortStack`,
 /// 272 bytes), with headroom.
@@ -88,11 +113,12 @@ const STACK_BYTES: u64 = 288;
 const FAST_WG: u32 = 64;
 /// Iteration budgets per invocation and dispatch, under llvmpipe's cap.
 pub const FAST_BUDGET: u32 = 60_000;
-/// The emulate kernel's budget as its own `iters` counts. On Mesa 22.3's llvmpipe a dispatch
-/// was cut (a SIMD batch lost) at about 16,000 counted iterations with an earlier structure of
-/// this kernel and at about 40,000 with the present one, so llvmpipe counts more than the
-/// loops an invocation runs itself; 24,000 keeps a margin. A cut dispatch is detected (the
-/// guard words) and the wave traced again with half the budget, down to the minimum.
+/// `trace_emulate`'s budget as its own `iters` counts (`replay_caches` runs on twice this, as
+/// it counts an upper bound of llvmpipe's count). On Mesa 22.3's llvmpipe a dispatch was cut (a
+/// SIMD batch lost) at about 16,000 counted iterations with an early structure of the kernel and
+/// at about 40,000 when it still held the cache phases, so llvmpipe counts more than the loops
+/// an invocation runs itself; 24,000 keeps a margin. A cut dispatch is detected (the guard
+/// words) and the wave traced again with half the budget, down to the minimum.
 pub const EMULATE_BUDGET: u32 = 24_000;
 const MIN_EMULATE_BUDGET: u32 = 1_000;
 
@@ -166,19 +192,38 @@ struct PipelineKey {
     count: bool,
     trv_units: u32,
     slots: u32,
+    fast_budget: u32,
+}
+
+/// The settings a `replay_caches` pipeline is specialised for.
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+struct CacheKey {
+    trv_units: u32,
+    slots: u32,
     banks: u32,
     /// (sets, ways) of the TRV L1, TRV L2 and IST L1, and the block shift.
     caches: [(u32, u32); 3],
     block_shift: u32,
-    fast_budget: u32,
 }
 
-/// The T&I unit: pipelines (one per setting, made on first use) and the bind group layout.
+impl CacheKey {
+    /// Invocations per workgroup: one per TRV L1, the eight IST lanes (`IST_LANES`), and the L2
+    /// banks among them, in whole SIMD batches of 8: with 17 invocations llvmpipe lost the
+    /// seventeenth (its end was never counted).
+    fn workgroup(&self) -> u32 {
+        (self.trv_units + 8).max(self.banks).next_multiple_of(8)
+    }
+}
+
+/// The T&I unit: pipelines (one per setting, made on first use) and the bind group layouts.
 pub struct Tni {
     pub limits: Limits,
     layout: wgpu::BindGroupLayout,
     pipeline_layout: wgpu::PipelineLayout,
     pipelines: HashMap<PipelineKey, wgpu::ComputePipeline>,
+    cache_layout: wgpu::BindGroupLayout,
+    cache_pipeline_layout: wgpu::PipelineLayout,
+    cache_pipelines: HashMap<CacheKey, wgpu::ComputePipeline>,
 }
 
 /// Rewrites every `override NAME: T = default;` of `src` into `const NAME: T = value;` with the
@@ -214,6 +259,19 @@ pub fn specialise(src: &str, values: &[(&str, String)]) -> Result<String, GpuErr
     Ok(out)
 }
 
+fn uniform(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
 fn storage(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
@@ -231,27 +289,87 @@ impl Tni {
     pub fn new(ctx: &GpuContext) -> Result<Tni, GpuError> {
         // naga first, for a message that names the line.
         validate_wgsl("tni.wgsl", &shaders::tni())?;
+        validate_wgsl("tni_caches.wgsl", &shaders::tni_caches())?;
         let dev = &ctx.device;
-        let mut entries = vec![wgpu::BindGroupLayoutEntry {
-            binding: 0,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Uniform,
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        }];
+        let layout_of = |label: &str, entries: &[wgpu::BindGroupLayoutEntry]| {
+            let layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(label), entries });
+            let pipeline = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some(label),
+                bind_group_layouts: &[Some(&layout)],
+                immediate_size: 0,
+            });
+            (layout, pipeline)
+        };
+        // tni.wgsl: params; nodes, primAABBs, triAccels (or triVerts), rays; hits, slots,
+        // control, round log, stacks.
+        let mut entries = vec![uniform(0)];
         entries.extend((1..=4).map(|b| storage(b, true)));
-        entries.extend((5..=10).map(|b| storage(b, false)));
-        let layout =
-            dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("tni"), entries: &entries });
-        let pipeline_layout = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("tni"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
+        entries.extend((5..=9).map(|b| storage(b, false)));
+        let (layout, pipeline_layout) = layout_of("tni", &entries);
+        // tni_caches.wgsl: params; round log; control, tags, counters, reuse blocks.
+        let mut entries = vec![uniform(0), storage(1, true)];
+        entries.extend((2..=5).map(|b| storage(b, false)));
+        let (cache_layout, cache_pipeline_layout) = layout_of("tni caches", &entries);
+        Ok(Tni {
+            limits: Limits::default(),
+            layout,
+            pipeline_layout,
+            pipelines: HashMap::new(),
+            cache_layout,
+            cache_pipeline_layout,
+            cache_pipelines: HashMap::new(),
+        })
+    }
+
+    /// Compiles `src` (after `specialise`) into a pipeline for `entry`.
+    fn compile(
+        ctx: &GpuContext,
+        what: &str,
+        src: String,
+        layout: &wgpu::PipelineLayout,
+        entry: &str,
+    ) -> Result<wgpu::ComputePipeline, GpuError> {
+        validate_wgsl(&format!("{what} (specialised)"), &src)?;
+        let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = ctx.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(what),
+            source: wgpu::ShaderSource::Wgsl(src.into()),
         });
-        Ok(Tni { limits: Limits::default(), layout, pipeline_layout, pipelines: HashMap::new() })
+        let p = ctx.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(what),
+            layout: Some(layout),
+            module: &module,
+            entry_point: Some(entry),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Validation { what: format!("{what} pipeline"), message: e.to_string() });
+        }
+        Ok(p)
+    }
+
+    fn cache_pipeline(&mut self, ctx: &GpuContext, key: CacheKey) -> Result<&wgpu::ComputePipeline, GpuError> {
+        if !self.cache_pipelines.contains_key(&key) {
+            let u = |x: u32| format!("{x}u");
+            let values = [
+                ("TRV_UNITS", u(key.trv_units)),
+                ("SLOTS", u(key.slots)),
+                ("BANKS", u(key.banks)),
+                ("CACHE_WG", u(key.workgroup())),
+                ("L1_SETS", u(key.caches[0].0)),
+                ("L1_WAYS", u(key.caches[0].1)),
+                ("L2_SETS", u(key.caches[1].0)),
+                ("L2_WAYS", u(key.caches[1].1)),
+                ("IST_SETS", u(key.caches[2].0)),
+                ("IST_WAYS", u(key.caches[2].1)),
+                ("BLOCK_SHIFT", u(key.block_shift)),
+            ];
+            let src = specialise(&shaders::tni_caches(), &values)?;
+            let p = Self::compile(ctx, "tni_caches.wgsl", src, &self.cache_pipeline_layout, "replay_caches")?;
+            self.cache_pipelines.insert(key, p);
+        }
+        Ok(&self.cache_pipelines[&key])
     }
 
     fn pipeline(&mut self, ctx: &GpuContext, key: PipelineKey) -> Result<&wgpu::ComputePipeline, GpuError> {
@@ -266,37 +384,14 @@ impl Tni {
                 ("BUDGET", u(key.fast_budget)),
                 ("TRV_UNITS", u(key.trv_units)),
                 ("SLOTS", u(key.slots)),
-                ("BANKS", u(key.banks)),
                 ("FAST_WG", u(FAST_WG)),
-                ("L1_SETS", u(key.caches[0].0)),
-                ("L1_WAYS", u(key.caches[0].1)),
-                ("L2_SETS", u(key.caches[1].0)),
-                ("L2_WAYS", u(key.caches[1].1)),
-                ("IST_SETS", u(key.caches[2].0)),
-                ("IST_WAYS", u(key.caches[2].1)),
-                ("BLOCK_SHIFT", u(key.block_shift)),
             ];
             let src = specialise(&shaders::tni(), &values)?;
-            validate_wgsl("tni.wgsl (specialised)", &src)?;
-            let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
-            let module = ctx.device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some("tni"),
-                source: wgpu::ShaderSource::Wgsl(src.into()),
-            });
-            let p = ctx.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some("tni"),
-                layout: Some(&self.pipeline_layout),
-                module: &module,
-                entry_point: Some(match key.kernel {
-                    KernelKind::Fast => "trace_fast",
-                    KernelKind::Emulate => "trace_emulate",
-                }),
-                compilation_options: Default::default(),
-                cache: None,
-            });
-            if let Some(e) = pollster::block_on(scope.pop()) {
-                return Err(GpuError::Validation { what: "tni pipeline".into(), message: e.to_string() });
-            }
+            let entry = match key.kernel {
+                KernelKind::Fast => "trace_fast",
+                KernelKind::Emulate => "trace_emulate",
+            };
+            let p = Self::compile(ctx, "tni.wgsl", src, &self.pipeline_layout, entry)?;
             self.pipelines.insert(key, p);
         }
         Ok(&self.pipelines[&key])
@@ -391,17 +486,35 @@ impl Tni {
         let l1_words = unit.trv_l1.tag_words();
         let unit_words = unit.trv_units * l1_words + unit.ist_l1.tag_words() + unit.trv_l2.tag_words();
         let slots_per_unit = unit.slots_per_unit();
-        let worst = {
-            // Loop iterations one invocation can spend in a round at worst, counted as
-            // trace_emulate counts them: the round itself, the scan, and for the invocations
-            // that play a TRV L1 and an L2 bank, or the IST L1, their loops over the slots
-            // (two accesses per slot at most, `2 × ways` per cache access).
-            let scan = unit.trv_units + 2 * unit.slots; // refill: prefix and ranking
-            let l1 = unit.slots * (1 + 2 * (1 + 2 * unit.trv_l1.ways));
-            let l2 = unit.trv_units + 2 * slots_per_unit * (1 + 2 * unit.trv_l2.ways);
-            let ist = unit.trv_units + 2 * slots_per_unit * (1 + 2 * (1 + 2 * unit.ist_l1.ways));
-            1 + scan + (l1 + l2).max(ist)
+        // Loop iterations a round can take at worst, counted as the kernels count them.
+        // trace_emulate: the round itself and the dealer's walk over the empty slots.
+        // replay_caches (its "Counting loop iterations"): the round and the sections' bounds,
+        // with two accesses per slot at most, `2 × ways` passes per cache access and
+        // `max_blocks` blocks per access.
+        let trace_worst = 1 + unit.trv_units + 2 * unit.slots;
+        let replay_worst = {
+            let shift = unit.trv_l1.block_bytes.trailing_zeros();
+            let max_blocks = |bytes: u32| ((bytes - 1) >> shift) + 2;
+            let ticks = |ways: u32| 2 * ways + 1;
+            let l1 = unit.slots * (1 + max_blocks(64) * (1 + ticks(unit.trv_l1.ways)))
+                + 2 * (2 + 4) * unit.slots
+                + unit.l2_banks
+                + 8
+                + 14;
+            let ist = unit.trv_units * (1 + 4 * unit.slots * (1 + ticks(unit.ist_l1.ways)));
+            let l2 = unit.trv_units * (1 + 2 * unit.slots * (1 + ticks(unit.trv_l2.ways)));
+            1 + l1 + ist + l2
         };
+        // The replay counts its loops as an upper bound of llvmpipe's count (trace_emulate's
+        // count is its own invocation's, lower than llvmpipe's), so it may run on twice the budget.
+        let replay_budget = 2 * budget;
+        // The round log: `round_cap` rounds of every slot of every unit, within the adapter's
+        // binding limit.
+        let round_bytes = unit.units as u64 * slots_per_unit as u64 * LOG_RECORD_BYTES;
+        let round_cap = (ctx.summary.max_storage_buffer_binding_size / round_bytes).min(ROUND_CAP as u64) as u32;
+        if emulate {
+            check_binding(ctx, "tni", "round log", round_cap.max(1) as u64, round_bytes, "rounds")?;
+        }
 
         let params = Params {
             ray_count,
@@ -412,10 +525,19 @@ impl Tni {
             tri_base: tree.layout.tri_base,
             unit_words,
             // Typical rounds take a small part of the worst case: a quarter as the floor.
-            round_worst: worst / 4,
+            round_worst: trace_worst / 4,
             budget,
             zero: 0,
-            pad: 0,
+            round_cap,
+        };
+        let cache_params = CacheParams {
+            units: unit.units,
+            reuse: unit.reuse as u32,
+            unit_words,
+            budget: replay_budget,
+            round_worst: replay_worst / 4,
+            round_cap,
+            pad: [0; 2],
         };
         let key = PipelineKey {
             kernel,
@@ -426,10 +548,14 @@ impl Tni {
             count: count || emulate,
             trv_units: unit.trv_units,
             slots: unit.slots,
+            fast_budget: self.limits.fast_budget,
+        };
+        let cache_key = CacheKey {
+            trv_units: unit.trv_units,
+            slots: unit.slots,
             banks: unit.l2_banks,
             caches: [unit.trv_l1, unit.trv_l2, unit.ist_l1].map(|c| (c.sets(), c.ways)),
             block_shift: unit.trv_l1.block_bytes.trailing_zeros(),
-            fast_budget: self.limits.fast_budget,
         };
         // Fast: enough slots to keep every core busy, not more than the rays.
         let fast_groups = (n as u32).div_ceil(FAST_WG).min(256);
@@ -442,23 +568,26 @@ impl Tni {
                 mapped_at_creation: false,
             })
         };
-        let uniform = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("tni params"),
-            contents: bytemuck::bytes_of(&params),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
+        let uniform_of = |what: &str, bytes: &[u8]| {
+            dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(what),
+                contents: bytes,
+                usage: wgpu::BufferUsages::UNIFORM,
+            })
+        };
+        let uniform = uniform_of("tni params", bytemuck::bytes_of(&params));
         let slots = zeroed("slots", slot_count as u64 * SLOT_BYTES, wgpu::BufferUsages::empty());
         let stacks = zeroed("stacks", slot_count as u64 * STACK_BYTES, wgpu::BufferUsages::empty());
-        let control_words = 4 + 4 * unit.units as u64;
+        // Words 0..4, then per unit: ray cursor, three trace guards, log rounds, log consumed,
+        // three replay guards (see tni.wgsl's `control`).
+        let control_words = 4 + 9 * unit.units as u64;
         let control = zeroed("control", control_words * 4, wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST);
-        let guards = |u: u32| 4 + unit.units + 3 * u;
+        let trace_guards = |u: u32| (4 + unit.units + 3 * u) as usize;
+        let log_words = |u: u32| ((4 + 4 * unit.units + u) as usize, (4 + 5 * unit.units + u) as usize);
+        let replay_guards = |u: u32| (4 + 6 * unit.units + 3 * u) as usize;
+        let round_log =
+            zeroed("round log", if emulate { round_cap as u64 * round_bytes } else { 16 }, wgpu::BufferUsages::empty());
 
-        let tags = zeroed(
-            "cache tags",
-            if emulate { unit.units as u64 * unit_words as u64 * 4 } else { 16 },
-            wgpu::BufferUsages::empty(),
-        );
-        let counters = zeroed("cache counters", unit.units as u64 * 16 * 4, wgpu::BufferUsages::COPY_SRC);
         // The watertight IST reads the vertex records where Wald's reads the triAccels.
         let tri_records = match cfg.ist {
             Ist::Wald => &tree.tris,
@@ -467,23 +596,40 @@ impl Tni {
                 message: "the watertight IST needs the tree's vertex records (TriVerts), which were not made".into(),
             })?,
         };
-        let bufs =
-            [&uniform, &tree.nodes, &tree.prims, tri_records, rays, hits, &slots, &control, &tags, &counters, &stacks];
-        let entries: Vec<wgpu::BindGroupEntry> = bufs
-            .iter()
-            .enumerate()
-            .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
-            .collect();
-        let group = dev.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("tni"),
-            layout: &self.layout,
-            entries: &entries,
-        });
+        let bind = |label: &str, layout: &wgpu::BindGroupLayout, bufs: &[&wgpu::Buffer]| {
+            let entries: Vec<wgpu::BindGroupEntry> = bufs
+                .iter()
+                .enumerate()
+                .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
+                .collect();
+            dev.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(label), layout, entries: &entries })
+        };
+        let group = bind(
+            "tni",
+            &self.layout,
+            &[&uniform, &tree.nodes, &tree.prims, tri_records, rays, hits, &slots, &control, &round_log, &stacks],
+        );
         let pipeline = self.pipeline(ctx, key)?.clone();
         let groups = if emulate { unit.units } else { fast_groups };
+        // The caches' replay (emulate only).
+        let replay = if emulate {
+            let tags = zeroed("cache tags", unit.units as u64 * unit_words as u64 * 4, wgpu::BufferUsages::empty());
+            let counters = zeroed("cache counters", unit.units as u64 * 16 * 4, wgpu::BufferUsages::COPY_SRC);
+            let reuse = zeroed("reuse blocks", slot_count as u64 * 4, wgpu::BufferUsages::empty());
+            let cache_uniform = uniform_of("tni cache params", bytemuck::bytes_of(&cache_params));
+            let group = bind(
+                "tni caches",
+                &self.cache_layout,
+                &[&cache_uniform, &round_log, &control, &tags, &counters, &reuse],
+            );
+            Some((self.cache_pipeline(ctx, cache_key)?.clone(), group, counters))
+        } else {
+            None
+        };
 
         let t0 = std::time::Instant::now();
         let mut dispatches = 0u32;
+        let mut replays = 0u32;
         let mut batch = 1u32;
         let control_now = loop {
             let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("tni") });
@@ -493,27 +639,45 @@ impl Tni {
                 pass.set_pipeline(&pipeline);
                 pass.set_bind_group(0, &group, &[]);
                 pass.dispatch_workgroups(groups, 1, 1);
-            }
-            dispatches += batch;
-            ctx.queue.submit([enc.finish()]);
-            let c: Vec<u32> = read(ctx, &control, control_words * 4)?;
-            if emulate {
-                for u in 0..unit.units {
-                    let g = guards(u) as usize;
-                    let (all, first, ended) = (c[g], c[g + 1], c[g + 2]);
-                    if all != first || ended != dispatches * slots_per_unit {
-                        return Err(GpuError::LoopCut {
-                            kernel: "tni (emulate)".into(),
-                            detail: format!(
-                                "T&I unit {u}: {ended} of {} invocation ends over {dispatches} dispatches, {all} rounds \
-                                 run against {first} expected, with a budget of {budget} iterations",
-                                dispatches * slots_per_unit
-                            ),
-                        });
+                if let Some((p, g, _)) = &replay {
+                    pass.set_pipeline(p);
+                    pass.set_bind_group(0, g, &[]);
+                    for _ in 0..REPLAYS_PER_ROUND_LOG {
+                        pass.dispatch_workgroups(unit.units, 1, 1);
                     }
                 }
             }
-            if c[1] >= ray_count {
+            dispatches += batch;
+            if replay.is_some() {
+                replays += batch * REPLAYS_PER_ROUND_LOG;
+            }
+            ctx.queue.submit([enc.finish()]);
+            let c: Vec<u32> = read(ctx, &control, control_words * 4)?;
+            let mut logs_consumed = true;
+            if emulate {
+                let cut = |u: u32, what: &str, g: usize, runs: u32, per_run: u32| {
+                    let (all, first, ended) = (c[g], c[g + 1], c[g + 2]);
+                    (all != first || ended != runs * per_run).then(|| GpuError::LoopCut {
+                        kernel: format!("tni (emulate, {what})"),
+                        detail: format!(
+                            "T&I unit {u}: {ended} of {} invocation ends over {runs} dispatches, {all} rounds run \
+                             against {first} expected, with a budget of {budget} iterations",
+                            runs * per_run
+                        ),
+                    })
+                };
+                for u in 0..unit.units {
+                    if let Some(e) = cut(u, "trace_emulate", trace_guards(u), dispatches, slots_per_unit) {
+                        return Err(e);
+                    }
+                    if let Some(e) = cut(u, "replay_caches", replay_guards(u), replays, cache_key.workgroup()) {
+                        return Err(e);
+                    }
+                    let (logged, consumed) = log_words(u);
+                    logs_consumed &= c[logged] == c[consumed];
+                }
+            }
+            if c[1] >= ray_count && logs_consumed {
                 break c;
             }
             if dispatches > 100_000 {
@@ -527,26 +691,41 @@ impl Tni {
         let gpu_ms = t0.elapsed().as_secs_f64() * 1e3;
         // Emulate stops before a round that is likely to pass the budget, so one round can still
         // overshoot it, by at most `worst` (the host's bound on a round's iterations).
-        canary::check_budget("tni", control_now[2], if emulate { budget + worst } else { self.limits.fast_budget })?;
-        let caches = if emulate {
-            let c: Vec<u32> = read(ctx, &counters, unit.units as u64 * 64)?;
-            let mut r = UnitReport::default();
-            for u in c.chunks_exact(16) {
-                r.trv_l1.hits += u[0] as u64;
-                r.trv_l1.misses += u[1] as u64;
-                r.reuse_hits += u[2] as u64;
-                r.trv_l2.hits += u[3] as u64;
-                r.trv_l2.misses += u[4] as u64;
-                r.l2_conflicts += u[5] as u64;
-                r.ist_l1.hits += u[6] as u64;
-                r.ist_l1.misses += u[7] as u64;
-                r.rounds += u[8] as u64;
+        // The replay's count is an upper bound of llvmpipe's: at the cap it may not have been cut,
+        // but it is treated as cut (and retried), never trusted.
+        if emulate && control_now[2] >= canary::LOOP_CAP {
+            return Err(GpuError::LoopCut {
+                kernel: "tni (emulate)".into(),
+                detail: format!(
+                    "a count of {} loop iterations reached llvmpipe's cap of {} with a budget of {budget}",
+                    control_now[2],
+                    canary::LOOP_CAP
+                ),
+            });
+        }
+        let limit =
+            if emulate { (budget + trace_worst).max(replay_budget + replay_worst) } else { self.limits.fast_budget };
+        canary::check_budget("tni", control_now[2], limit)?;
+        let caches = match &replay {
+            Some((_, _, counters)) => {
+                let c: Vec<u32> = read(ctx, counters, unit.units as u64 * 64)?;
+                let mut r = UnitReport::default();
+                for u in c.chunks_exact(16) {
+                    r.trv_l1.hits += u[0] as u64;
+                    r.trv_l1.misses += u[1] as u64;
+                    r.reuse_hits += u[2] as u64;
+                    r.trv_l2.hits += u[3] as u64;
+                    r.trv_l2.misses += u[4] as u64;
+                    r.l2_conflicts += u[5] as u64;
+                    r.ist_l1.hits += u[6] as u64;
+                    r.ist_l1.misses += u[7] as u64;
+                    r.rounds += u[8] as u64;
+                }
+                Some(r)
             }
-            Some(r)
-        } else {
-            None
+            None => None,
         };
-        Ok(WaveOutput { caches, dispatches, max_iterations: control_now[2], gpu_ms })
+        Ok(WaveOutput { caches, dispatches: dispatches + replays, max_iterations: control_now[2], gpu_ms })
     }
 }
 

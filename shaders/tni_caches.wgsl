@@ -1,0 +1,377 @@
+// The emulated T&I unit's caches (paper §4.2; DESIGN §6): the TRV L1 of each TRV unit (with
+// cache-data reuse), the IST L1 and the banked TRV L2, fed the rounds that `trace_emulate`
+// (tni.wgsl) logged, round by round in the defined order:
+// - each TRV L1 sees its slots' TRV fetches in slot order;
+// - the IST L1 sees every slot's IST fetches in slot order;
+// - each L2 bank (sets modulo BANKS) sees the TRV L1 misses of its sets in slot order; a bank
+//   that gets more than one request in a round has conflicts.
+// Twin: `UnitCaches` in src/golden/unit.rs. Prepended on the host: cache.wgsl.
+//
+// A workgroup replays one T&I unit: invocation t < TRV_UNITS plays TRV L1 t, the IST_LANES
+// invocations from TRV_UNITS share the IST L1 (each the sets of one class, set % IST_LANES:
+// sets are independent, so the order within each set is the defined one), b < BANKS plays L2
+// bank b. It keeps to as few invocations as that because llvmpipe runs every SIMD batch
+// through all of the code.
+
+override TRV_UNITS: u32 = 16u;
+override SLOTS: u32 = 32u;
+override BANKS: u32 = 8u;
+override CACHE_WG: u32 = 24u;
+const IST_LANES: u32 = 8u;
+// The cache geometry (sets, ways, block size as a shift), constants of the pipeline so that the
+// tag loops unroll and the set index is a mask.
+override L1_SETS: u32 = 128u;
+override L1_WAYS: u32 = 2u;
+override L2_SETS: u32 = 2048u;
+override L2_WAYS: u32 = 4u;
+override IST_SETS: u32 = 1024u;
+override IST_WAYS: u32 = 2u;
+override BLOCK_SHIFT: u32 = 6u;
+
+struct CacheParams {
+    units: u32,
+    reuse: u32,
+    // Tag words per T&I unit.
+    unit_words: u32,
+    // The iteration budget of one invocation in one dispatch, and a floor for the margin a
+    // round keeps below it.
+    budget: u32,
+    round_worst: u32,
+    // Rounds the round log holds per T&I unit.
+    round_cap: u32,
+    pad0: u32,
+    pad1: u32,
+}
+
+@group(0) @binding(0) var<uniform> params: CacheParams;
+// Written by trace_emulate: see `log_record` in tni.wgsl.
+@group(0) @binding(1) var<storage, read> round_log: array<vec4<u32>>;
+// tni.wgsl's control words: [2] largest loop count; per unit u the rounds logged
+// (4 + 4 units + u), the rounds replayed (4 + 5 units + u), and three guard words from
+// 4 + 6 units + 3 u (as trace_emulate's: rounds run by all, by the first times the
+// invocations, invocations that reached the end).
+@group(0) @binding(2) var<storage, read_write> control: array<atomic<u32>>;
+@group(0) @binding(3) var<storage, read_write> cache_tags: array<u32>;
+// Per T&I unit, 16 words: see `C_*`.
+@group(0) @binding(4) var<storage, read_write> counters: array<atomic<u32>>;
+// Per slot, the block its last TRV fetch ended in (cache-data reuse), between dispatches.
+@group(0) @binding(5) var<storage, read_write> reuse_blocks: array<u32>;
+
+const C_L1_HIT: u32 = 0u;
+const C_L1_MISS: u32 = 1u;
+const C_REUSE: u32 = 2u;
+const C_L2_HIT: u32 = 3u;
+const C_L2_MISS: u32 = 4u;
+const C_L2_CONFLICT: u32 = 5u;
+const C_IST_HIT: u32 = 6u;
+const C_IST_MISS: u32 = 7u;
+const C_ROUNDS: u32 = 8u;
+
+const MAX_SLOTS: u32 = 512u;
+// Per slot: its reuse block.
+var<workgroup> last_block: array<u32, MAX_SLOTS>;
+// Per TRV unit, in slot order: its L2 requests (blocks; two per slot at most) and its IST
+// blocks (four per slot at most), as they come and then sorted stably by L2 bank and by IST
+// class.
+var<workgroup> l2_list: array<u32, 1024>;
+var<workgroup> l2_unsorted: array<u32, 1024>;
+var<workgroup> ist_list: array<u32, 2048>;
+var<workgroup> ist_unsorted: array<u32, 2048>;
+// Per TRV unit: its L2 requests and IST blocks, and the largest bank's and class's share.
+var<workgroup> list_len: array<vec4<u32>, 64>;
+// Per TRV unit, where each bank's requests start in its sorted `l2_list` part, 16 bits per
+// bank, 16 banks in 8 words; and where each IST class's blocks start in its `ist_list` part,
+// 8 classes in 4 words.
+var<workgroup> l2_seg: array<u32, 512>;
+var<workgroup> ist_seg: array<u32, 256>;
+// This round's loop iterations per section (TRV L1, IST L1, L2), as llvmpipe counts them: see
+// "Counting loop iterations" below.
+var<workgroup> wg_ticks: array<atomic<u32>, 3>;
+var<workgroup> wg_range: vec2<u32>;
+var<workgroup> wg_flag: u32;
+
+// Counting loop iterations. llvmpipe caps the loop iterations of each SIMD batch (all loops
+// together), and it runs every loop of the kernel in every batch: at least one pass when no
+// lane of the batch takes it, else as many as its busiest lane. So a batch's count in a round
+// is at most the sum over the sections of the largest count any invocation has in that
+// section, where a count takes one pass for every loop it skips and a bound, the same for
+// every lane, wherever lanes of one batch could loop differently. The invocations add their
+// section counts with atomicMax and invocation 0 keeps the sum: the budget check's count, an
+// upper bound for every batch, so that the replay's budget can come close to the cap.
+
+// Blocks an access of `bytes` bytes spans at most.
+fn max_blocks(bytes: u32) -> u32 {
+    return ((bytes - 1u) >> BLOCK_SHIFT) + 2u;
+}
+
+// Passes one cache access can take: the tag search and the LRU shift, at most `ways` each,
+// and the pass that leaves a loop.
+fn access_ticks(ways: u32) -> u32 {
+    return 2u * ways + 1u;
+}
+
+fn l2_seg_start(t: u32, bank: u32) -> u32 {
+    return (l2_seg[8u * t + (bank >> 1u)] >> (16u * (bank & 1u))) & 0xffffu;
+}
+
+fn ist_seg_start(t: u32, cls: u32) -> u32 {
+    return (ist_seg[4u * t + (cls >> 1u)] >> (16u * (cls & 1u))) & 0xffffu;
+}
+
+// Sorts a TRV unit's `len` L2 requests from `base` in `l2_unsorted` into `l2_list`, stably by
+// bank (set % BANKS), and writes where each bank starts, 16 bits each, to `l2_seg` from
+// `seg_at`. Returns the largest bank's count. `sort_by_class_ist` does the same for the IST
+// blocks by class (set % IST_LANES). Stable, so each bank and class keeps slot order.
+fn sort_by_class_l2(base: u32, len: u32, seg_at: u32) -> u32 {
+    var cnt: array<u32, 16>;
+    for (var i = 0u; i < len; i = i + 1u) {
+        let q = (l2_unsorted[base + i] % L2_SETS) % BANKS;
+        cnt[q] = cnt[q] + 1u;
+    }
+    var start: array<u32, 16>;
+    var packed: array<u32, 8>;
+    var acc = 0u;
+    var most = 0u;
+    for (var q = 0u; q < BANKS; q = q + 1u) {
+        start[q] = acc;
+        packed[q >> 1u] = packed[q >> 1u] | (acc << (16u * (q & 1u)));
+        acc = acc + cnt[q];
+        most = max(most, cnt[q]);
+    }
+    for (var w = 0u; w < 8u; w = w + 1u) {
+        l2_seg[seg_at + w] = packed[w];
+    }
+    for (var i = 0u; i < len; i = i + 1u) {
+        let b = l2_unsorted[base + i];
+        let q = (b % L2_SETS) % BANKS;
+        l2_list[base + start[q]] = b;
+        start[q] = start[q] + 1u;
+    }
+    return most;
+}
+
+fn sort_by_class_ist(base: u32, len: u32, seg_at: u32) -> u32 {
+    var cnt: array<u32, 8>;
+    for (var i = 0u; i < len; i = i + 1u) {
+        let q = (ist_unsorted[base + i] % IST_SETS) % IST_LANES;
+        cnt[q] = cnt[q] + 1u;
+    }
+    var start: array<u32, 8>;
+    var packed: array<u32, 4>;
+    var acc = 0u;
+    var most = 0u;
+    for (var q = 0u; q < IST_LANES; q = q + 1u) {
+        start[q] = acc;
+        packed[q >> 1u] = packed[q >> 1u] | (acc << (16u * (q & 1u)));
+        acc = acc + cnt[q];
+        most = max(most, cnt[q]);
+    }
+    for (var w = 0u; w < 4u; w = w + 1u) {
+        ist_seg[seg_at + w] = packed[w];
+    }
+    for (var i = 0u; i < len; i = i + 1u) {
+        let b = ist_unsorted[base + i];
+        let q = (b % IST_SETS) % IST_LANES;
+        ist_list[base + start[q]] = b;
+        start[q] = start[q] + 1u;
+    }
+    return most;
+}
+
+@compute @workgroup_size(CACHE_WG)
+fn replay_caches(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3<u32>) {
+    let unit = wid.x;
+    let n = TRV_UNITS * SLOTS;
+    let units = params.units;
+    if (lid == 0u) {
+        wg_range = vec2<u32>(atomicLoad(&control[4u + 5u * units + unit]), atomicLoad(&control[4u + 4u * units + unit]));
+    }
+    if (lid < 3u) {
+        atomicStore(&wg_ticks[lid], 0u);
+    }
+    let range = workgroupUniformLoad(&wg_range);
+    // The loops before and after the rounds: the reuse blocks in and out, the counters out.
+    var iters = 2u * SLOTS + 9u;
+    var round_max = 0u;
+    var c = array<u32, 9>(0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u);
+    // Tag regions of this unit: TRV L1 per TRV unit, then the IST L1, then the L2.
+    let l1_words = L1_SETS * L1_WAYS;
+    let ist_base = unit * params.unit_words + TRV_UNITS * l1_words;
+    let l2_base = ist_base + IST_SETS * IST_WAYS;
+    let shift = BLOCK_SHIFT;
+    let reuse = params.reuse != 0u;
+    if (lid < TRV_UNITS) {
+        for (var j = 0u; j < SLOTS; j = j + 1u) {
+            last_block[lid * SLOTS + j] = reuse_blocks[unit * n + lid * SLOTS + j];
+        }
+    }
+    var round = range.x;
+    var rounds = 0u;
+    loop {
+        if (round >= range.y) {
+            break;
+        }
+        let log_base = (unit * params.round_cap + round) * n;
+        // TRV L1, one per TRV unit: its slots' accesses in slot order, with cache-data reuse.
+        // The same invocation lists its slots' L2 requests and IST accesses in slot order, so
+        // that the L2 banks and the IST L1 below walk lists rather than every slot.
+        if (lid < TRV_UNITS) {
+            let l1_base = unit * params.unit_words + lid * l1_words;
+            let base = 2u * lid * SLOTS;
+            let ist_at = 4u * lid * SLOTS;
+            var nl2 = 0u;
+            var nist = 0u;
+            for (var j = 0u; j < SLOTS; j = j + 1u) {
+                let k = lid * SLOTS + j;
+                let r = round_log[log_base + k];
+                // The IST's blocks: the triangle record's, then the primAABB's (n_u, n_v).
+                let ist_bytes = (r.w >> 8u) & 0xffu;
+                if (ist_bytes != 0u) {
+                    let b0 = r.y >> shift;
+                    let b1 = (r.y + ist_bytes - 1u) >> shift;
+                    ist_unsorted[ist_at + nist] = b0;
+                    nist = nist + 1u;
+                    if (b1 != b0) {
+                        ist_unsorted[ist_at + nist] = b1;
+                        nist = nist + 1u;
+                    }
+                }
+                let prim_bytes = (r.w >> 16u) & 0xffu;
+                if (prim_bytes != 0u) {
+                    let b0 = r.z >> shift;
+                    let b1 = (r.z + prim_bytes - 1u) >> shift;
+                    ist_unsorted[ist_at + nist] = b0;
+                    nist = nist + 1u;
+                    if (b1 != b0) {
+                        ist_unsorted[ist_at + nist] = b1;
+                        nist = nist + 1u;
+                    }
+                }
+                if ((r.w >> 24u) != 0u) {
+                    last_block[k] = 0xffffffffu;
+                }
+                let trv_bytes = r.w & 0xffu;
+                if (trv_bytes == 0u) {
+                    continue;
+                }
+                let b0 = r.x >> shift;
+                let b1 = (r.x + trv_bytes - 1u) >> shift;
+                for (var b = b0; b <= b1; b = b + 1u) {
+                    if (reuse && b == last_block[k]) {
+                        c[C_REUSE] = c[C_REUSE] + 1u;
+                        c[C_L1_HIT] = c[C_L1_HIT] + 1u;
+                    } else if (cache_access(l1_base, L1_SETS, L1_WAYS, b)) {
+                        c[C_L1_HIT] = c[C_L1_HIT] + 1u;
+                    } else {
+                        c[C_L1_MISS] = c[C_L1_MISS] + 1u;
+                        l2_unsorted[base + nl2] = b;
+                        nl2 = nl2 + 1u;
+                    }
+                }
+                last_block[k] = b1;
+            }
+            // Sorted by L2 bank and IST class, so that each bank and each IST lane below walks
+            // only its own part.
+            let l2_most = sort_by_class_l2(base, nl2, 8u * lid);
+            let ist_most = sort_by_class_ist(ist_at, nist, 4u * lid);
+            list_len[lid] = vec4<u32>(nl2, nist, l2_most, ist_most);
+            // The slot loop, with a bound per slot (lanes of a batch fetch different blocks);
+            // the sorts' loops over this unit's blocks, their class and packing loops.
+            let per_slot = 1u + max_blocks(64u) * (1u + access_ticks(L1_WAYS));
+            atomicMax(&wg_ticks[0], SLOTS * per_slot + 2u * max(nl2, 1u) + 2u * max(nist, 1u) + BANKS + IST_LANES + 14u);
+        }
+        workgroupBarrier();
+
+        // IST L1: each IST lane its class's blocks, TRV unit by TRV unit, i.e. in slot order.
+        if (lid >= TRV_UNITS && lid < TRV_UNITS + IST_LANES) {
+            let cls = lid - TRV_UNITS;
+            // Bounded by the largest class of each TRV unit: the IST lanes share a batch.
+            var ticks = 0u;
+            for (var t = 0u; t < TRV_UNITS; t = t + 1u) {
+                ticks = ticks + 1u + max(list_len[t].w, 1u) * (1u + access_ticks(IST_WAYS));
+                let s0 = ist_seg_start(t, cls);
+                var s1 = list_len[t].y;
+                if (cls + 1u < IST_LANES) {
+                    s1 = ist_seg_start(t, cls + 1u);
+                }
+                for (var i = s0; i < s1; i = i + 1u) {
+                    if (cache_access(ist_base, IST_SETS, IST_WAYS, ist_list[4u * t * SLOTS + i])) {
+                        c[C_IST_HIT] = c[C_IST_HIT] + 1u;
+                    } else {
+                        c[C_IST_MISS] = c[C_IST_MISS] + 1u;
+                    }
+                }
+            }
+            atomicMax(&wg_ticks[1], ticks);
+        }
+
+        // TRV L2: each bank sees its requests in slot order.
+        if (lid < BANKS) {
+            var seen = 0u;
+            // Bounded by the largest bank of each TRV unit: the banks share a batch.
+            var ticks = 0u;
+            for (var t = 0u; t < TRV_UNITS; t = t + 1u) {
+                ticks = ticks + 1u + max(list_len[t].z, 1u) * (1u + access_ticks(L2_WAYS));
+                let s0 = l2_seg_start(t, lid);
+                var s1 = list_len[t].x;
+                if (lid + 1u < BANKS) {
+                    s1 = l2_seg_start(t, lid + 1u);
+                }
+                for (var i = s0; i < s1; i = i + 1u) {
+                    let b = l2_list[2u * t * SLOTS + i];
+                    seen = seen + 1u;
+                    if (cache_access(l2_base, L2_SETS, L2_WAYS, b)) {
+                        c[C_L2_HIT] = c[C_L2_HIT] + 1u;
+                    } else {
+                        c[C_L2_MISS] = c[C_L2_MISS] + 1u;
+                    }
+                }
+            }
+            if (seen > 1u) {
+                c[C_L2_CONFLICT] = c[C_L2_CONFLICT] + seen - 1u;
+            }
+            atomicMax(&wg_ticks[2], ticks);
+        }
+        if (lid == 0u) {
+            c[C_ROUNDS] = c[C_ROUNDS] + 1u;
+        }
+        round = round + 1u;
+        rounds = rounds + 1u;
+        workgroupBarrier();
+        // Stop before a round is likely to run past the budget: twice the longest round so
+        // far, or `round_worst`'s bound scaled down; the host dispatches the replay again
+        // until the log is consumed.
+        if (lid == 0u) {
+            let ticks = 1u + atomicExchange(&wg_ticks[0], 0u) + atomicExchange(&wg_ticks[1], 0u) + atomicExchange(&wg_ticks[2], 0u);
+            iters = iters + ticks;
+            round_max = max(round_max, ticks);
+            let spent = iters + max(2u * round_max, params.round_worst) > params.budget;
+            wg_flag = select(0u, 1u, spent);
+        }
+        if (workgroupUniformLoad(&wg_flag) != 0u) {
+            break;
+        }
+    }
+    if (lid < TRV_UNITS) {
+        for (var j = 0u; j < SLOTS; j = j + 1u) {
+            reuse_blocks[unit * n + lid * SLOTS + j] = last_block[lid * SLOTS + j];
+        }
+    }
+    let guard = 4u + 6u * units + 3u * unit;
+    if (lid == 0u) {
+        atomicStore(&control[4u + 5u * units + unit], round);
+        atomicAdd(&control[guard + 1u], rounds * CACHE_WG);
+    }
+    atomicAdd(&control[guard], rounds);
+    atomicAdd(&control[guard + 2u], 1u);
+    // Each invocation's own counts, added once: order-independent sums, so deterministic.
+    let cb = unit * 16u;
+    for (var i = 0u; i < 9u; i = i + 1u) {
+        if (c[i] != 0u) {
+            atomicAdd(&counters[cb + i], c[i]);
+        }
+    }
+    if (lid == 0u) {
+        atomicMax(&control[2], iters);
+    }
+}
