@@ -70,20 +70,19 @@ const C_ROUNDS: u32 = 8u;
 const MAX_SLOTS: u32 = 512u;
 // Per slot: its reuse block.
 var<workgroup> last_block: array<u32, MAX_SLOTS>;
-// Per TRV unit, in slot order: its L2 requests (blocks; two per slot at most) and its IST
-// blocks (four per slot at most), as they come and then sorted stably by L2 bank and by IST
-// class.
-var<workgroup> l2_list: array<u32, 1024>;
-var<workgroup> l2_unsorted: array<u32, 1024>;
-var<workgroup> ist_list: array<u32, 2048>;
-var<workgroup> ist_unsorted: array<u32, 2048>;
+// Per TRV unit t, in slot order: its L2 requests (blocks; two per slot at most) from
+// 2 SLOTS t, and its IST blocks (four per slot at most) from IST_LISTS + 4 SLOTS t; as they
+// come in `unsorted`, then sorted stably by L2 bank and by IST class in `lists`.
+const IST_LISTS: u32 = 1024u;
+var<workgroup> lists: array<u32, 3072>;
+var<workgroup> unsorted: array<u32, 3072>;
 // Per TRV unit: its L2 requests and IST blocks, and the largest bank's and class's share.
 var<workgroup> list_len: array<vec4<u32>, 64>;
-// Per TRV unit, where each bank's requests start in its sorted `l2_list` part, 16 bits per
-// bank, 16 banks in 8 words; and where each IST class's blocks start in its `ist_list` part,
-// 8 classes in 4 words.
-var<workgroup> l2_seg: array<u32, 512>;
-var<workgroup> ist_seg: array<u32, 256>;
+// Per TRV unit t, where each bank's requests start in its part of `lists`, 16 bits per bank,
+// 16 banks in 8 words from 8 t; and where each IST class's blocks start, 8 classes in 4 words
+// from IST_SEGS + 4 t.
+const IST_SEGS: u32 = 512u;
+var<workgroup> segs: array<u32, 768>;
 // This round's loop iterations per section (TRV L1, IST L1, L2), as llvmpipe counts them: see
 // "Counting loop iterations" below.
 var<workgroup> wg_ticks: array<atomic<u32>, 3>;
@@ -110,69 +109,37 @@ fn access_ticks(ways: u32) -> u32 {
     return 2u * ways + 1u;
 }
 
-fn l2_seg_start(t: u32, bank: u32) -> u32 {
-    return (l2_seg[8u * t + (bank >> 1u)] >> (16u * (bank & 1u))) & 0xffffu;
+// Where class `q` starts in the sorted list whose segment words start at `at`.
+fn seg_start(at: u32, q: u32) -> u32 {
+    return (segs[at + (q >> 1u)] >> (16u * (q & 1u))) & 0xffffu;
 }
 
-fn ist_seg_start(t: u32, cls: u32) -> u32 {
-    return (ist_seg[4u * t + (cls >> 1u)] >> (16u * (cls & 1u))) & 0xffffu;
-}
-
-// Sorts a TRV unit's `len` L2 requests from `base` in `l2_unsorted` into `l2_list`, stably by
-// bank (set % BANKS), and writes where each bank starts, 16 bits each, to `l2_seg` from
-// `seg_at`. Returns the largest bank's count. `sort_by_class_ist` does the same for the IST
-// blocks by class (set % IST_LANES). Stable, so each bank and class keeps slot order.
-fn sort_by_class_l2(base: u32, len: u32, seg_at: u32) -> u32 {
+// Sorts the `len` blocks from `base` in `unsorted` into `lists`, stably by class ((block %
+// sets) % classes: the L2 bank, or the IST lane), and writes where each class starts to `segs`
+// from `seg_at`. Stable, so each class keeps slot order. Returns the largest class's count.
+fn sort_by_class(base: u32, len: u32, sets: u32, classes: u32, seg_at: u32) -> u32 {
     var cnt: array<u32, 16>;
     for (var i = 0u; i < len; i = i + 1u) {
-        let q = (l2_unsorted[base + i] % L2_SETS) % BANKS;
+        let q = (unsorted[base + i] % sets) % classes;
         cnt[q] = cnt[q] + 1u;
     }
     var start: array<u32, 16>;
     var packed: array<u32, 8>;
     var acc = 0u;
     var most = 0u;
-    for (var q = 0u; q < BANKS; q = q + 1u) {
+    for (var q = 0u; q < classes; q = q + 1u) {
         start[q] = acc;
         packed[q >> 1u] = packed[q >> 1u] | (acc << (16u * (q & 1u)));
         acc = acc + cnt[q];
         most = max(most, cnt[q]);
     }
-    for (var w = 0u; w < 8u; w = w + 1u) {
-        l2_seg[seg_at + w] = packed[w];
+    for (var w = 0u; w < (classes + 1u) / 2u; w = w + 1u) {
+        segs[seg_at + w] = packed[w];
     }
     for (var i = 0u; i < len; i = i + 1u) {
-        let b = l2_unsorted[base + i];
-        let q = (b % L2_SETS) % BANKS;
-        l2_list[base + start[q]] = b;
-        start[q] = start[q] + 1u;
-    }
-    return most;
-}
-
-fn sort_by_class_ist(base: u32, len: u32, seg_at: u32) -> u32 {
-    var cnt: array<u32, 8>;
-    for (var i = 0u; i < len; i = i + 1u) {
-        let q = (ist_unsorted[base + i] % IST_SETS) % IST_LANES;
-        cnt[q] = cnt[q] + 1u;
-    }
-    var start: array<u32, 8>;
-    var packed: array<u32, 4>;
-    var acc = 0u;
-    var most = 0u;
-    for (var q = 0u; q < IST_LANES; q = q + 1u) {
-        start[q] = acc;
-        packed[q >> 1u] = packed[q >> 1u] | (acc << (16u * (q & 1u)));
-        acc = acc + cnt[q];
-        most = max(most, cnt[q]);
-    }
-    for (var w = 0u; w < 4u; w = w + 1u) {
-        ist_seg[seg_at + w] = packed[w];
-    }
-    for (var i = 0u; i < len; i = i + 1u) {
-        let b = ist_unsorted[base + i];
-        let q = (b % IST_SETS) % IST_LANES;
-        ist_list[base + start[q]] = b;
+        let b = unsorted[base + i];
+        let q = (b % sets) % classes;
+        lists[base + start[q]] = b;
         start[q] = start[q] + 1u;
     }
     return most;
@@ -218,7 +185,7 @@ fn replay_caches(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
         if (lid < TRV_UNITS) {
             let l1_base = unit * params.unit_words + lid * l1_words;
             let base = 2u * lid * SLOTS;
-            let ist_at = 4u * lid * SLOTS;
+            let ist_at = IST_LISTS + 4u * lid * SLOTS;
             var nl2 = 0u;
             var nist = 0u;
             for (var j = 0u; j < SLOTS; j = j + 1u) {
@@ -229,10 +196,10 @@ fn replay_caches(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
                 if (ist_bytes != 0u) {
                     let b0 = r.y >> shift;
                     let b1 = (r.y + ist_bytes - 1u) >> shift;
-                    ist_unsorted[ist_at + nist] = b0;
+                    unsorted[ist_at + nist] = b0;
                     nist = nist + 1u;
                     if (b1 != b0) {
-                        ist_unsorted[ist_at + nist] = b1;
+                        unsorted[ist_at + nist] = b1;
                         nist = nist + 1u;
                     }
                 }
@@ -240,10 +207,10 @@ fn replay_caches(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
                 if (prim_bytes != 0u) {
                     let b0 = r.z >> shift;
                     let b1 = (r.z + prim_bytes - 1u) >> shift;
-                    ist_unsorted[ist_at + nist] = b0;
+                    unsorted[ist_at + nist] = b0;
                     nist = nist + 1u;
                     if (b1 != b0) {
-                        ist_unsorted[ist_at + nist] = b1;
+                        unsorted[ist_at + nist] = b1;
                         nist = nist + 1u;
                     }
                 }
@@ -264,7 +231,7 @@ fn replay_caches(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
                         c[C_L1_HIT] = c[C_L1_HIT] + 1u;
                     } else {
                         c[C_L1_MISS] = c[C_L1_MISS] + 1u;
-                        l2_unsorted[base + nl2] = b;
+                        unsorted[base + nl2] = b;
                         nl2 = nl2 + 1u;
                     }
                 }
@@ -272,13 +239,14 @@ fn replay_caches(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
             }
             // Sorted by L2 bank and IST class, so that each bank and each IST lane below walks
             // only its own part.
-            let l2_most = sort_by_class_l2(base, nl2, 8u * lid);
-            let ist_most = sort_by_class_ist(ist_at, nist, 4u * lid);
+            let l2_most = sort_by_class(base, nl2, L2_SETS, BANKS, 8u * lid);
+            let ist_most = sort_by_class(ist_at, nist, IST_SETS, IST_LANES, IST_SEGS + 4u * lid);
             list_len[lid] = vec4<u32>(nl2, nist, l2_most, ist_most);
             // The slot loop, with a bound per slot (lanes of a batch fetch different blocks);
-            // the sorts' loops over this unit's blocks, their class and packing loops.
+            // the sorts' loops over this unit's blocks, their class and packing loops, and one
+            // leaving pass per loop.
             let per_slot = 1u + max_blocks(64u) * (1u + access_ticks(L1_WAYS));
-            atomicMax(&wg_ticks[0], SLOTS * per_slot + 2u * max(nl2, 1u) + 2u * max(nist, 1u) + BANKS + IST_LANES + 14u);
+            atomicMax(&wg_ticks[0], SLOTS * per_slot + 2u * max(nl2, 1u) + 2u * max(nist, 1u) + BANKS + IST_LANES + 24u);
         }
         workgroupBarrier();
 
@@ -289,13 +257,13 @@ fn replay_caches(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
             var ticks = 0u;
             for (var t = 0u; t < TRV_UNITS; t = t + 1u) {
                 ticks = ticks + 1u + max(list_len[t].w, 1u) * (1u + access_ticks(IST_WAYS));
-                let s0 = ist_seg_start(t, cls);
+                let s0 = seg_start(IST_SEGS + 4u * t, cls);
                 var s1 = list_len[t].y;
                 if (cls + 1u < IST_LANES) {
-                    s1 = ist_seg_start(t, cls + 1u);
+                    s1 = seg_start(IST_SEGS + 4u * t, cls + 1u);
                 }
                 for (var i = s0; i < s1; i = i + 1u) {
-                    if (cache_access(ist_base, IST_SETS, IST_WAYS, ist_list[4u * t * SLOTS + i])) {
+                    if (cache_access(ist_base, IST_SETS, IST_WAYS, lists[IST_LISTS + 4u * t * SLOTS + i])) {
                         c[C_IST_HIT] = c[C_IST_HIT] + 1u;
                     } else {
                         c[C_IST_MISS] = c[C_IST_MISS] + 1u;
@@ -312,13 +280,13 @@ fn replay_caches(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
             var ticks = 0u;
             for (var t = 0u; t < TRV_UNITS; t = t + 1u) {
                 ticks = ticks + 1u + max(list_len[t].z, 1u) * (1u + access_ticks(L2_WAYS));
-                let s0 = l2_seg_start(t, lid);
+                let s0 = seg_start(8u * t, lid);
                 var s1 = list_len[t].x;
                 if (lid + 1u < BANKS) {
-                    s1 = l2_seg_start(t, lid + 1u);
+                    s1 = seg_start(8u * t, lid + 1u);
                 }
                 for (var i = s0; i < s1; i = i + 1u) {
-                    let b = l2_list[2u * t * SLOTS + i];
+                    let b = lists[2u * t * SLOTS + i];
                     seen = seen + 1u;
                     if (cache_access(l2_base, L2_SETS, L2_WAYS, b)) {
                         c[C_L2_HIT] = c[C_L2_HIT] + 1u;

@@ -500,7 +500,7 @@ impl Tni {
                 + 2 * (2 + 4) * unit.slots
                 + unit.l2_banks
                 + 8
-                + 14;
+                + 24;
             let ist = unit.trv_units * (1 + 4 * unit.slots * (1 + ticks(unit.ist_l1.ways)));
             let l2 = unit.trv_units * (1 + 2 * unit.slots * (1 + ticks(unit.trv_l2.ways)));
             1 + l1 + ist + l2
