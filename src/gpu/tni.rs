@@ -103,7 +103,7 @@ const ROUND_CAP: u32 = 128;
 /// `replay_caches` dispatches after each `trace_emulate` one: a replay stops within its budget
 /// and the next one goes on, and `trace_emulate` waits (returns at once) while its log is not
 /// consumed, so the count only trades idle dispatches against waiting ones.
-const REPLAYS_PER_ROUND_LOG: u32 = 3;
+const REPLAYS_PER_ROUND_LOG: u32 = 2;
 
 /// Bytes per slot state (`Slot` in tni.wgsl, 112 bytes) and per short stack (`ShortStack`,
 /// 272 bytes), with headroom.
