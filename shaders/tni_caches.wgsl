@@ -109,6 +109,25 @@ fn access_ticks(ways: u32) -> u32 {
     return 2u * ways + 1u;
 }
 
+// Appends the blocks of an access of `bytes` bytes at `addr` (none when `bytes` is 0) to the
+// list at `at` in `unsorted`, which holds `len`. Returns the new length. At most two blocks
+// for the IST's records: triAccels (32 B) on 32-byte boundaries, TriVerts (48 B) on 16-byte
+// ones, the primAABB's 8 bytes, and blocks of at least 32 B (the twin walks every block, so the
+// GPU tests would show a third).
+fn push_blocks(at: u32, len: u32, addr: u32, bytes: u32) -> u32 {
+    if (bytes == 0u) {
+        return len;
+    }
+    let b0 = addr >> BLOCK_SHIFT;
+    let b1 = (addr + bytes - 1u) >> BLOCK_SHIFT;
+    unsorted[at + len] = b0;
+    if (b1 == b0) {
+        return len + 1u;
+    }
+    unsorted[at + len + 1u] = b1;
+    return len + 2u;
+}
+
 // Where class `q` starts in the sorted list whose segment words start at `at`.
 fn seg_start(at: u32, q: u32) -> u32 {
     return (segs[at + (q >> 1u)] >> (16u * (q & 1u))) & 0xffffu;
@@ -192,28 +211,8 @@ fn replay_caches(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
                 let k = lid * SLOTS + j;
                 let r = round_log[log_base + k];
                 // The IST's blocks: the triangle record's, then the primAABB's (n_u, n_v).
-                let ist_bytes = (r.w >> 8u) & 0xffu;
-                if (ist_bytes != 0u) {
-                    let b0 = r.y >> shift;
-                    let b1 = (r.y + ist_bytes - 1u) >> shift;
-                    unsorted[ist_at + nist] = b0;
-                    nist = nist + 1u;
-                    if (b1 != b0) {
-                        unsorted[ist_at + nist] = b1;
-                        nist = nist + 1u;
-                    }
-                }
-                let prim_bytes = (r.w >> 16u) & 0xffu;
-                if (prim_bytes != 0u) {
-                    let b0 = r.z >> shift;
-                    let b1 = (r.z + prim_bytes - 1u) >> shift;
-                    unsorted[ist_at + nist] = b0;
-                    nist = nist + 1u;
-                    if (b1 != b0) {
-                        unsorted[ist_at + nist] = b1;
-                        nist = nist + 1u;
-                    }
-                }
+                nist = push_blocks(ist_at, nist, r.y, (r.w >> 8u) & 0xffu);
+                nist = push_blocks(ist_at, nist, r.z, (r.w >> 16u) & 0xffu);
                 if ((r.w >> 24u) != 0u) {
                     last_block[k] = 0xffffffffu;
                 }
