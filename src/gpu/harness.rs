@@ -77,6 +77,36 @@ pub fn validate_wgsl(what: &str, src: &str) -> Result<(), GpuError> {
     Ok(())
 }
 
+/// Compiles `entry` of `source` into a pipeline, with `layout` or the one wgpu derives.
+/// Validation errors come back as [`GpuError::Validation`] with naga's message, not as a panic.
+pub fn compile(
+    ctx: &GpuContext,
+    label: &str,
+    source: &str,
+    entry: &str,
+    layout: Option<&wgpu::PipelineLayout>,
+    constants: &[(&str, f64)],
+) -> Result<wgpu::ComputePipeline, GpuError> {
+    validate_wgsl(label, source)?;
+    let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let shader = ctx.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(label),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    });
+    let pipeline = ctx.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(label),
+        layout,
+        module: &shader,
+        entry_point: Some(entry),
+        compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
+        cache: None,
+    });
+    if let Some(e) = pollster::block_on(scope.pop()) {
+        return Err(GpuError::Validation { what: label.into(), message: e.to_string() });
+    }
+    Ok(pipeline)
+}
+
 /// A compiled compute pipeline.
 pub struct Kernel {
     pipeline: wgpu::ComputePipeline,
@@ -93,24 +123,7 @@ impl Kernel {
         entry: &str,
         constants: &[(&str, f64)],
     ) -> Result<Kernel, GpuError> {
-        validate_wgsl(label, source)?;
-
-        let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let shader = ctx.device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some(label),
-            source: wgpu::ShaderSource::Wgsl(source.into()),
-        });
-        let pipeline = ctx.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some(label),
-            layout: None,
-            module: &shader,
-            entry_point: Some(entry),
-            compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
-            cache: None,
-        });
-        if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(GpuError::Validation { what: label.into(), message: e.to_string() });
-        }
+        let pipeline = compile(ctx, label, source, entry, None, constants)?;
         Ok(Kernel { pipeline, label: label.into() })
     }
 

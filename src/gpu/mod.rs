@@ -11,7 +11,7 @@ pub mod tni;
 pub mod wavefront;
 
 pub use context::{choose as choose_adapter, enumerate as enumerate_adapters, AdapterSummary, GpuContext, GpuError};
-pub use harness::{buffer_init, check_binding, storage_buffer, validate_wgsl, Binding, Kernel};
+pub use harness::{buffer_init, check_binding, compile, storage_buffer, validate_wgsl, Binding, Kernel};
 
 /// WGSL sources, compiled into the binary so it runs from any folder.
 pub mod shaders {

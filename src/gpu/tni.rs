@@ -4,7 +4,7 @@
 //! ray is finished. `emulate` is two kernels in turn: `trace_emulate` runs the T&I units'
 //! rounds into a round log, `replay_caches` feeds the logged rounds to the emulated caches.
 
-use super::{canary, check_binding, shaders, validate_wgsl, GpuContext, GpuError};
+use super::{canary, check_binding, compile, shaders, validate_wgsl, GpuContext, GpuError};
 use crate::golden::ray::{Hit, Ray, RayKind};
 use crate::golden::tni::{Ist, RayStats, TniConfig, Tree};
 use crate::golden::unit::{AddressLayout, UnitConfig, UnitReport};
@@ -321,34 +321,6 @@ impl Tni {
         })
     }
 
-    /// Compiles `src` (after `specialise`) into a pipeline for `entry`.
-    fn compile(
-        ctx: &GpuContext,
-        what: &str,
-        src: String,
-        layout: &wgpu::PipelineLayout,
-        entry: &str,
-    ) -> Result<wgpu::ComputePipeline, GpuError> {
-        validate_wgsl(&format!("{what} (specialised)"), &src)?;
-        let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let module = ctx.device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some(what),
-            source: wgpu::ShaderSource::Wgsl(src.into()),
-        });
-        let p = ctx.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some(what),
-            layout: Some(layout),
-            module: &module,
-            entry_point: Some(entry),
-            compilation_options: Default::default(),
-            cache: None,
-        });
-        if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(GpuError::Validation { what: format!("{what} pipeline"), message: e.to_string() });
-        }
-        Ok(p)
-    }
-
     fn cache_pipeline(&mut self, ctx: &GpuContext, key: CacheKey) -> Result<&wgpu::ComputePipeline, GpuError> {
         if !self.cache_pipelines.contains_key(&key) {
             let u = |x: u32| format!("{x}u");
@@ -366,7 +338,14 @@ impl Tni {
                 ("BLOCK_SHIFT", u(key.block_shift)),
             ];
             let src = specialise(&shaders::tni_caches(), &values)?;
-            let p = Self::compile(ctx, "tni_caches.wgsl", src, &self.cache_pipeline_layout, "replay_caches")?;
+            let p = compile(
+                ctx,
+                "tni_caches.wgsl (specialised)",
+                &src,
+                "replay_caches",
+                Some(&self.cache_pipeline_layout),
+                &[],
+            )?;
             self.cache_pipelines.insert(key, p);
         }
         Ok(&self.cache_pipelines[&key])
@@ -391,7 +370,7 @@ impl Tni {
                 KernelKind::Fast => "trace_fast",
                 KernelKind::Emulate => "trace_emulate",
             };
-            let p = Self::compile(ctx, "tni.wgsl", src, &self.pipeline_layout, entry)?;
+            let p = compile(ctx, "tni.wgsl (specialised)", &src, entry, Some(&self.pipeline_layout), &[])?;
             self.pipelines.insert(key, p);
         }
         Ok(&self.pipelines[&key])
