@@ -90,8 +90,6 @@ struct Slot {
     prim_f: u32,
     tri_f: u32,
     discards: u32,
-    // Emulate: the slot's ray started since its last round-log record.
-    fresh: u32,
     // Fast kernel: the rest of this slot's batch of rays, [next, end).
     next: u32,
     end_batch: u32,
@@ -235,7 +233,6 @@ fn start_ray(index: u32) {
     s.prim_f = 0u;
     s.tri_f = 0u;
     s.discards = 0u;
-    s.fresh = 1u;
     stk.top = 0u;
     stk.len = 0u;
     let root = load_node(0u);
@@ -474,11 +471,11 @@ fn log_done_word(u: u32) -> u32 {
 }
 
 // A slot's round-log record: the byte addresses of its TRV fetch and its two IST fetches, and
-// their sizes in bytes (0: none) packed with the `fresh` bit (a new ray in the slot, which
-// ends its cache-data reuse): x = TRV address, y = IST address, z = IST primAABB address,
-// w = TRV bytes | IST bytes << 8 | primAABB bytes << 16 | fresh << 24.
-fn log_record() -> vec4<u32> {
-    let w = trv_fetch.y | (ist_fetch0.y << 8u) | (ist_fetch1.y << 16u) | (s.fresh << 24u);
+// their sizes in bytes (0: none) packed with the `fresh` bit (the ray's first round, which
+// ends the slot's cache-data reuse): x = TRV address, y = IST address, z = IST primAABB
+// address, w = TRV bytes | IST bytes << 8 | primAABB bytes << 16 | fresh << 24.
+fn log_record(fresh: bool) -> vec4<u32> {
+    let w = trv_fetch.y | (ist_fetch0.y << 8u) | (ist_fetch1.y << 16u) | (select(0u, 1u, fresh) << 24u);
     return vec4<u32>(trv_fetch.x, ist_fetch0.x, ist_fetch1.x, w);
 }
 
@@ -582,11 +579,13 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
         trv_fetch = vec2<u32>(0u);
         ist_fetch0 = vec2<u32>(0u);
         ist_fetch1 = vec2<u32>(0u);
+        // A ray's first round is the one before which it has made no step (every pass of a
+        // busy slot makes a TRV or an IST step; emulate always counts them).
+        let fresh = s.ray != 0u && s.trv + s.ist == 0u;
         if (s.ray != 0u) {
             step();
         }
-        round_log[log_base + rounds * n] = log_record();
-        s.fresh = 0u;
+        round_log[log_base + rounds * n] = log_record(fresh);
         // Free after this round: idle, or finishing now.
         let leaving = s.ray == 0u || s.state == ST_SHD;
         if (leaving) {

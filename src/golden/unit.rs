@@ -142,8 +142,8 @@ impl UnitReport {
 }
 
 /// One slot's record in a round of the round log (`log_record` in tni.wgsl): its accesses in
-/// the round, split by unit, as (global address, bytes), and whether a new ray started in the
-/// slot since its last record.
+/// the round, split by unit, as (global address, bytes), and whether this is its ray's first
+/// round.
 #[derive(Clone, Copy, Default)]
 pub struct RoundRecord {
     pub trv: Option<(u32, u32)>,
@@ -296,7 +296,6 @@ fn run_unit(
 ) -> (Vec<RayResult>, UnitReport) {
     let n = ucfg.slots_per_unit() as usize;
     let mut slots: Vec<Option<(u32, RayState)>> = vec![None; n];
-    let mut fresh = vec![false; n];
     let mut caches = UnitCaches::new(ucfg);
     let mut out = Vec::new();
     let mut cursor = 0u32;
@@ -307,7 +306,6 @@ fn run_unit(
             if slots[k].is_none() {
                 if let Some(r) = ucfg.unit_ray(u, cursor + rank, count) {
                     slots[k] = Some((r, RayState::new(rays[r as usize], kind, tree, cfg)));
-                    fresh[k] = true;
                 }
                 rank += 1;
             }
@@ -318,11 +316,11 @@ fn run_unit(
         }
         let records: Vec<RoundRecord> = slots
             .iter_mut()
-            .zip(fresh.iter_mut())
-            .map(|(s, fresh)| {
-                let mut f = StepFetches { record: RoundRecord { fresh: *fresh, ..Default::default() }, layout };
-                *fresh = false;
+            .map(|s| {
+                let mut f = StepFetches { record: RoundRecord::default(), layout };
                 if let Some((_, st)) = s {
+                    // The ray's first round: every round makes a TRV or an IST step.
+                    f.record.fresh = st.stats.trv_steps + st.stats.ist_steps == 0;
                     st.round(tree, &mut f);
                 }
                 f.record

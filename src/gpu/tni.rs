@@ -105,7 +105,7 @@ const ROUND_CAP: u32 = 128;
 /// consumed, so the count only trades idle dispatches against waiting ones.
 const REPLAYS_PER_ROUND_LOG: u32 = 2;
 
-/// Bytes per slot state (`Slot` in tni.wgsl, 112 bytes) and per short stack (`ShortStack`,
+/// Bytes per slot state (`Slot` in tni.wgsl, 108 bytes) and per short stack (`ShortStack`,
 /// 272 bytes), with headroom.
 const SLOT_BYTES: u64 = 128;
 const STACK_BYTES: u64 = 288;
