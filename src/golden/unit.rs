@@ -302,13 +302,11 @@ fn run_unit(
     let count = rays.len() as u32;
     loop {
         let mut rank = 0;
-        for k in 0..n {
-            if slots[k].is_none() {
-                if let Some(r) = ucfg.unit_ray(u, cursor + rank, count) {
-                    slots[k] = Some((r, RayState::new(rays[r as usize], kind, tree, cfg)));
-                }
-                rank += 1;
+        for slot in slots.iter_mut().filter(|s| s.is_none()) {
+            if let Some(r) = ucfg.unit_ray(u, cursor + rank, count) {
+                *slot = Some((r, RayState::new(rays[r as usize], kind, tree, cfg)));
             }
+            rank += 1;
         }
         cursor += rank;
         if slots.iter().all(Option::is_none) {
