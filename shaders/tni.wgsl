@@ -1,7 +1,7 @@
 // The T&I unit (paper §3.4, Fig. 6; DESIGN §5-§7): RD, TRV and IST as persistent threads.
 // Twin: src/golden/tni.rs (the FSM, step for step) and src/golden/unit.rs (the emulated unit:
 // ray slots, lock-step rounds, its round log). Prepended on the host: common_ray.wgsl,
-// common_trail.wgsl.
+// common_trail.wgsl, tni_control.wgsl.
 //
 // Two entry points from one source:
 // - `trace_fast`: one ray slot per invocation, rays fetched dynamically from a global queue;
@@ -107,16 +107,7 @@ struct Slot {
 @group(0) @binding(4) var<storage, read> rays: array<Ray>;
 @group(0) @binding(5) var<storage, read_write> hits: array<HitRecord>;
 @group(0) @binding(6) var<storage, read_write> slots: array<Slot>;
-// [0] fast queue head, [1] finished rays, [2] largest loop count of an invocation,
-// [3] unused, [4 + u] per T&I unit: next position in its ray sequence, then per unit three
-// guard words summed over dispatches: the rounds all its invocations ran, the rounds its
-// first invocation ran times the invocations, and how many invocations reached the end. The
-// round loop is uniform, so the first two differ, or the third falls short of the dispatches
-// times the invocations, only for a driver that cut a loop short (llvmpipe's loop cap: on it a SIMD batch whose
-// lanes run different loops counts all of them, more than `iters` sees) or left a batch
-// behind at a barrier; the host then retries with a smaller budget. Then per unit the rounds
-// in its round log and the rounds `replay_caches` has consumed (`log_rounds_word`), and the
-// replay's own guard words.
+// See tni_control.wgsl.
 @group(0) @binding(7) var<storage, read_write> control: array<atomic<u32>>;
 // Per T&I unit, `round_cap` rounds of one record per slot: see `log_record`.
 @group(0) @binding(8) var<storage, read_write> round_log: array<vec4<u32>>;
@@ -460,16 +451,6 @@ var<workgroup> wg_flag: u32;
 // `wg_flag` when the dispatch's budget or the round log is spent.
 const STOP: u32 = 0xffffffffu;
 
-// Control words of unit u: the rounds in its round log, and how many of them `replay_caches`
-// has fed to the caches (the two are equal when the log may be written again).
-fn log_rounds_word(u: u32) -> u32 {
-    return 4u + 4u * params.units + u;
-}
-
-fn log_done_word(u: u32) -> u32 {
-    return 4u + 5u * params.units + u;
-}
-
 // A slot's round-log record: the byte addresses of its TRV fetch and its two IST fetches, and
 // their sizes in bytes (0: none) packed with the `fresh` bit (the ray's first round, which
 // ends the slot's cache-data reuse): x = TRV address, y = IST address, z = IST primAABB
@@ -528,11 +509,12 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     let unit = wid.x;
     let n = TRV_UNITS * SLOTS;
     let slot = unit * n + lid;
-    let guard = 4u + params.units + 3u * unit;
+    let units = params.units;
+    let guard = ctl_trace_guard(units, unit);
     // The round log still holds rounds the caches have not seen: wait for `replay_caches`
     // (the host dispatches it after every emulate dispatch).
     if (lid == 0u) {
-        wg_flag = select(0u, 1u, atomicLoad(&control[log_done_word(unit)]) != atomicLoad(&control[log_rounds_word(unit)]));
+        wg_flag = select(0u, 1u, atomicLoad(&control[ctl_log_done(units, unit)]) != atomicLoad(&control[ctl_log_rounds(units, unit)]));
     }
     if (workgroupUniformLoad(&wg_flag) != 0u) {
         atomicAdd(&control[guard + 2u], 1u);
@@ -550,7 +532,7 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     }
     workgroupBarrier();
     iters = 0u;
-    var cursor = atomicLoad(&control[4u + unit]);
+    var cursor = atomicLoad(&control[ctl_cursor(units, unit)]);
     var rounds = 0u;
     // Prologue: the slots empty at the start of the dispatch get their rays.
     let first_empty = s.ray == 0u;
@@ -623,9 +605,9 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     stacks[slot] = stk;
     slots[slot] = s;
     if (lid == 0u) {
-        atomicStore(&control[4u + unit], cursor);
-        atomicStore(&control[log_done_word(unit)], 0u);
-        atomicStore(&control[log_rounds_word(unit)], rounds);
+        atomicStore(&control[ctl_cursor(units, unit)], cursor);
+        atomicStore(&control[ctl_log_done(units, unit)], 0u);
+        atomicStore(&control[ctl_log_rounds(units, unit)], rounds);
     }
     atomicAdd(&control[1], finished);
     atomicAdd(&control[guard], rounds);

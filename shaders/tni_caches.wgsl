@@ -5,7 +5,8 @@
 // - the IST L1 sees every slot's IST fetches in slot order;
 // - each L2 bank (sets modulo BANKS) sees the TRV L1 misses of its sets in slot order; a bank
 //   that gets more than one request in a round has conflicts.
-// Twin: `UnitCaches` in src/golden/unit.rs. Prepended on the host: cache.wgsl.
+// Twin: `UnitCaches` in src/golden/unit.rs. Prepended on the host: cache.wgsl,
+// tni_control.wgsl.
 //
 // A workgroup replays one T&I unit: invocation t < TRV_UNITS plays TRV L1 t, the IST_LANES
 // invocations from TRV_UNITS share the IST L1 (each the sets of one class, set % IST_LANES:
@@ -46,10 +47,7 @@ struct CacheParams {
 @group(0) @binding(0) var<uniform> params: CacheParams;
 // Written by trace_emulate: see `log_record` in tni.wgsl.
 @group(0) @binding(1) var<storage, read> round_log: array<vec4<u32>>;
-// tni.wgsl's control words: [2] largest loop count; per unit u the rounds logged
-// (4 + 4 units + u), the rounds replayed (4 + 5 units + u), and three guard words from
-// 4 + 6 units + 3 u (as trace_emulate's: rounds run by all, by the first times the
-// invocations, invocations that reached the end).
+// See tni_control.wgsl.
 @group(0) @binding(2) var<storage, read_write> control: array<atomic<u32>>;
 @group(0) @binding(3) var<storage, read_write> cache_tags: array<u32>;
 // Per T&I unit, 16 words: see `C_*`.
@@ -170,7 +168,7 @@ fn replay_caches(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     let n = TRV_UNITS * SLOTS;
     let units = params.units;
     if (lid == 0u) {
-        wg_range = vec2<u32>(atomicLoad(&control[4u + 5u * units + unit]), atomicLoad(&control[4u + 4u * units + unit]));
+        wg_range = vec2<u32>(atomicLoad(&control[ctl_log_done(units, unit)]), atomicLoad(&control[ctl_log_rounds(units, unit)]));
     }
     if (lid < 3u) {
         atomicStore(&wg_ticks[lid], 0u);
@@ -324,9 +322,9 @@ fn replay_caches(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
             reuse_blocks[unit * n + lid * SLOTS + j] = last_block[lid * SLOTS + j];
         }
     }
-    let guard = 4u + 6u * units + 3u * unit;
+    let guard = ctl_replay_guard(units, unit);
     if (lid == 0u) {
-        atomicStore(&control[4u + 5u * units + unit], round);
+        atomicStore(&control[ctl_log_done(units, unit)], round);
         atomicAdd(&control[guard + 1u], rounds * CACHE_WG);
     }
     atomicAdd(&control[guard], rounds);

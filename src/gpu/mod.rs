@@ -23,6 +23,7 @@ pub mod shaders {
     pub const TEST_UNITS: &str = include_str!("../../shaders/test_units.wgsl");
     pub const TNI: &str = include_str!("../../shaders/tni.wgsl");
     pub const TNI_CACHES: &str = include_str!("../../shaders/tni_caches.wgsl");
+    pub const TNI_CONTROL: &str = include_str!("../../shaders/tni_control.wgsl");
     pub const RAYGEN: &str = include_str!("../../shaders/raygen.wgsl");
     pub const COMMON_PATH: &str = include_str!("../../shaders/common_path.wgsl");
     pub const SHADE: &str = include_str!("../../shaders/shade.wgsl");
@@ -40,11 +41,11 @@ pub mod shaders {
 
     /// The T&I kernels.
     pub fn tni() -> String {
-        compose(&[COMMON_RAY, COMMON_TRAIL, TNI])
+        compose(&[COMMON_RAY, COMMON_TRAIL, TNI_CONTROL, TNI])
     }
 
     pub fn tni_caches() -> String {
-        compose(&[CACHE, TNI_CACHES])
+        compose(&[CACHE, TNI_CONTROL, TNI_CACHES])
     }
 
     /// The ray-generation kernel.

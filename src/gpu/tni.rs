@@ -558,7 +558,7 @@ impl Tni {
         let slots = zeroed("slots", slot_count as u64 * SLOT_BYTES, wgpu::BufferUsages::empty());
         let stacks = zeroed("stacks", slot_count as u64 * STACK_BYTES, wgpu::BufferUsages::empty());
         // Words 0..4, then per unit: ray cursor, three trace guards, log rounds, log consumed,
-        // three replay guards (see tni.wgsl's `control`).
+        // three replay guards (shaders/tni_control.wgsl).
         let control_words = 4 + 9 * unit.units as u64;
         let control = zeroed("control", control_words * 4, wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST);
         let trace_guards = |u: u32| (4 + unit.units + 3 * u) as usize;
