@@ -417,16 +417,18 @@ fn print_table(rows: &[Row]) {
         )
     };
     rows.iter().for_each(line);
+    // A Pareto front's rows, fastest first.
+    let front = |on: fn(&Row) -> bool, ms: fn(&Row) -> f64| {
+        let mut f: Vec<&Row> = rows.iter().filter(|r| on(r)).collect();
+        f.sort_by(|a, b| ms(a).total_cmp(&ms(b)));
+        f
+    };
     println!("\nPareto front (frame time against image RMSE; * above):");
-    let mut front: Vec<&Row> = rows.iter().filter(|r| r.pareto).collect();
-    front.sort_by(|a, b| a.frame_ms.total_cmp(&b.frame_ms));
-    for r in front {
+    for r in front(|r| r.pareto, |r| r.frame_ms) {
         println!("  {:<w$} {:>8.1} ms  RMSE {:.3}", r.label, r.frame_ms, r.rmse);
     }
     println!("Pareto front of HART's estimated frame time (hw/hart.toml) against image RMSE:");
-    let mut front: Vec<&Row> = rows.iter().filter(|r| r.pareto_hw).collect();
-    front.sort_by(|a, b| a.hw_frame_ms.total_cmp(&b.hw_frame_ms));
-    for r in front {
+    for r in front(|r| r.pareto_hw, |r| r.hw_frame_ms) {
         println!("  {:<w$} {:>8.3} ms ({}-bound)  RMSE {:.3}", r.label, r.hw_frame_ms, r.hw_bottleneck, r.rmse);
     }
     println!(
