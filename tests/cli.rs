@@ -36,7 +36,7 @@ fn scenes_json_lists_the_four_scenes() {
     }
     let one = json(&["scenes", "--json", "--file", "scenes/cloth.toml"]);
     assert_eq!(one["scenes"][0]["hash"], rows[0]["hash"]);
-    let ply = json(&["scenes", "--json", "--file", "../shared/assets/ply/cloth_funnel_*.ply"]);
+    let ply = json(&["scenes", "--json", "--file", "tests/data/ply/cloth_funnel_*.ply"]);
     assert_eq!(
         (ply["scenes"][0]["triangles"].as_u64(), ply["scenes"][0]["key_frames"].as_u64()),
         (Some(18_484), Some(2))
@@ -295,7 +295,7 @@ fn render_rejects_bad_requests_with_code_2() {
 #[test]
 fn render_gltf_and_ply_sequences() {
     let d = common::scratch("render_assets");
-    for (scene, out) in [("../shared/assets/gltf/Fox.glb", "f"), ("../shared/assets/ply/rod_twist_*.ply", "r")] {
+    for (scene, out) in [("tests/data/gltf/Fox.glb", "f"), ("tests/data/ply/cloth_funnel_*.ply", "r")] {
         let o = d.join(out);
         let (code, _, err) = hart(&[
             "render",

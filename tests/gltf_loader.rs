@@ -11,9 +11,11 @@ use hart::gpu::gtu::GpuGtu;
 use hart::scene::{gltf, rng::Rng, spec};
 use std::sync::Arc;
 
-const FOX: &str = "../shared/assets/gltf/Fox.glb";
-const MORPH: &str = "../shared/assets/gltf/MorphStressTest.gltf";
-const SKIN: &str = "../shared/assets/gltf/SimpleSkin.gltf";
+// Copies of the shared sample assets with their licences (tests/data/README.md); paths relative
+// to the package root, where cargo runs the tests.
+const FOX: &str = "tests/data/gltf/Fox.glb";
+const MORPH: &str = "tests/data/gltf/MorphStressTest.gltf";
+const SKIN: &str = "tests/data/gltf/SimpleSkin.gltf";
 
 fn bounds(p: &[Vec3]) -> (Vec3, Vec3) {
     p.iter().fold((Vec3::MAX, Vec3::MIN), |(l, h), q| (l.min(*q), h.max(*q)))

@@ -1,43 +1,72 @@
-//! The PLY reader on the real key-frame pairs in ../shared/assets/ply (counts from its README),
-//! and its error paths on generated files.
+//! The PLY reader on real key-frame pairs (counts from the assets' README): cloth_funnel from
+//! `tests/data/`, the larger pairs from `../shared/assets/` when present (required under
+//! `CI=true`); and its error paths on generated files.
+
+mod common;
 
 use glam::Vec3;
 use hart::scene::ply;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
+/// A PLY file of `tests/data/ply/`.
 fn asset(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/assets/ply").join(name)
+    common::data("ply").join(name)
+}
+
+/// The key-frame pair `a`, `b` loads with `tris` triangles and `verts` vertices, two distinct
+/// key frames, and interpolates between them.
+fn check_pair(pa: PathBuf, pb: PathBuf, tris: usize, verts: usize) {
+    let a = pa.display().to_string();
+    let m = ply::key_frames(&[&pa, &pb], 1.0 / 30.0, 0).unwrap();
+    assert_eq!((m.triangle_count(), m.vertex_count()), (tris, verts), "{a}");
+    assert_eq!(m.key_frames.len(), 2);
+    assert_ne!(m.key_frames[0], m.key_frames[1], "{a}: the two frames are identical");
+    // Interpolated halfway: every vertex between its two key positions.
+    let mid = m.positions_at(0.5 / 30.0);
+    for ((p, a), b) in mid.iter().zip(&m.key_frames[0]).zip(&m.key_frames[1]) {
+        assert!(p.cmpge(a.min(*b) - 1e-6).all() && p.cmple(a.max(*b) + 1e-6).all());
+    }
+    let lo = m.key_frames[0].iter().fold(Vec3::MAX, |l, p| l.min(*p));
+    let hi = m.key_frames[0].iter().fold(Vec3::MIN, |h, p| h.max(*p));
+    assert!((hi - lo).max_element() > 0.0);
 }
 
 #[test]
-fn real_key_frame_pairs_load_with_their_stated_counts() {
-    // (first, second, triangles, vertices): binary LE with doubles, and BE floats with colours.
+fn the_cloth_funnel_pair_loads_with_its_stated_counts() {
+    // Binary little endian with double coordinates.
+    check_pair(asset("cloth_funnel_227.ply"), asset("cloth_funnel_228.ply"), 18_484, 9_450);
+}
+
+#[test]
+fn the_larger_shared_pairs_load_with_their_stated_counts() {
+    // Binary LE with doubles, and big endian floats with colours.
     for (a, b, tris, verts) in [
-        ("cloth_funnel_227.ply", "cloth_funnel_228.ply", 18_484, 9_450),
         ("rod_twist_3036.ply", "rod_twist_3037.ply", 79_864, 39_940),
         ("nbody_balls_18.ply", "nbody_balls_19.ply", 146_480, 73_960),
     ] {
-        let (pa, pb) = (asset(a), asset(b));
-        let m = ply::key_frames(&[&pa, &pb], 1.0 / 30.0, 0).unwrap();
-        assert_eq!((m.triangle_count(), m.vertex_count()), (tris, verts), "{a}");
-        assert_eq!(m.key_frames.len(), 2);
-        assert_ne!(m.key_frames[0], m.key_frames[1], "{a}: the two frames are identical");
-        // Interpolated halfway: every vertex between its two key positions.
-        let mid = m.positions_at(0.5 / 30.0);
-        for ((p, a), b) in mid.iter().zip(&m.key_frames[0]).zip(&m.key_frames[1]) {
-            assert!(p.cmpge(a.min(*b) - 1e-6).all() && p.cmple(a.max(*b) + 1e-6).all());
-        }
-        let lo = m.key_frames[0].iter().fold(Vec3::MAX, |l, p| l.min(*p));
-        let hi = m.key_frames[0].iter().fold(Vec3::MIN, |h, p| h.max(*p));
-        assert!((hi - lo).max_element() > 0.0);
+        let (Some(pa), Some(pb)) =
+            (common::shared_asset(&format!("ply/{a}")), common::shared_asset(&format!("ply/{b}")))
+        else {
+            return;
+        };
+        check_pair(pa, pb, tris, verts);
     }
 }
 
 #[test]
 fn topology_mismatch_names_the_file() {
-    let (a, b) = (asset("cloth_funnel_227.ply"), asset("rod_twist_3036.ply"));
-    let e = ply::key_frames(&[&a, &b], 0.1, 0).unwrap_err().to_string();
-    assert!(e.contains("rod_twist_3036.ply") && e.contains("topology"), "{e}");
+    // The same file with its last face dropped: another topology.
+    let d = common::scratch("ply_topology");
+    let full = std::fs::read(asset("cloth_funnel_228.ply")).unwrap();
+    let text = String::from_utf8_lossy(&full[..400]).into_owned();
+    let header_end = text.find("end_header\n").unwrap() + "end_header\n".len();
+    let header = text[..header_end].replace("element face 18484", "element face 18483");
+    let mut other = header.into_bytes();
+    other.extend(&full[header_end..full.len() - 13]); // one face: a count byte and three i32
+    let b = d.join("cloth_funnel_short.ply");
+    std::fs::write(&b, other).unwrap();
+    let e = ply::key_frames(&[&asset("cloth_funnel_227.ply"), &b], 0.1, 0).unwrap_err().to_string();
+    assert!(e.contains("cloth_funnel_short.ply") && e.contains("topology"), "{e}");
 }
 
 fn ascii(body: &str) -> Vec<u8> {
@@ -93,7 +122,7 @@ property float z\nelement face 1\nproperty list uchar uint vertex_indices\nend_h
 #[test]
 fn mutated_files_never_panic() {
     let mut rng = hart::scene::rng::Rng::new(77);
-    let real = std::fs::read(asset("nbody_balls_18.ply")).unwrap();
+    let real = std::fs::read(asset("cloth_funnel_227.ply")).unwrap();
     let corpus = [ascii("0 0 0 9\n1 0 0 9\n1 1 0 9\n0 1 0 9\n4 0 1 2 3\n"), real[..4096.min(real.len())].to_vec()];
     let (mut ok, mut err) = (0, 0);
     for i in 0..3000 {
@@ -123,13 +152,13 @@ fn mutated_files_never_panic() {
 
 #[test]
 fn ply_patterns_load_as_framed_lit_scenes() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/assets/ply");
-    let pattern = format!("{}/rod_twist_*.ply", dir.display());
+    let dir = common::data("ply");
+    let pattern = format!("{}/cloth_funnel_*.ply", dir.display());
     let files = hart::scene::sequence::expand(&pattern).unwrap();
     let names: Vec<String> = files.iter().map(|f| f.file_name().unwrap().to_string_lossy().into_owned()).collect();
-    assert_eq!(names, ["rod_twist_3036.ply", "rod_twist_3037.ply"]);
+    assert_eq!(names, ["cloth_funnel_227.ply", "cloth_funnel_228.ply"]);
     let s = hart::scene::spec::load(&pattern).unwrap();
-    assert_eq!((s.triangle_count(), s.vertex_count(), s.key_frame_count()), (79_864, 39_940, 2));
+    assert_eq!((s.triangle_count(), s.vertex_count(), s.key_frame_count()), (18_484, 9_450, 2));
     assert!(s.light.is_some());
     // The camera looks at the centre of the mesh's bounds from outside them.
     let (eye, target, _, _) = s.camera_at(0.0);

@@ -13,6 +13,26 @@ pub fn scratch(name: &str) -> std::path::PathBuf {
     d
 }
 
+/// A file of `tests/data/` (copied into the repository with its licence: see its README).
+pub fn data(rel: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(rel)
+}
+
+/// A file of the project's shared assets (`../shared/assets/`), too large to copy into the
+/// repository. Without it the test is skipped with a message — except under `CI=true`, where
+/// CI lays the assets beside the clone and a missing one fails the test.
+pub fn shared_asset(rel: &str) -> Option<std::path::PathBuf> {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/assets").join(rel);
+    if p.exists() {
+        return Some(p);
+    }
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("CI=true and the shared asset {} is missing", p.display());
+    }
+    eprintln!("skipping: {} is not present", p.display());
+    None
+}
+
 /// The GPU context for a GPU test. Without an adapter the test is skipped with a message —
 /// except under `CI=true`, where a missing adapter fails it (tools/test.sh installs lavapipe).
 pub fn gpu() -> Option<GpuContext> {
@@ -82,4 +102,64 @@ pub fn random_rays(lo: Vec3, hi: Vec3, n: usize, seed: u64) -> Vec<Ray> {
             Ray::new(o, rng.unit_vector(), 0.0, f32::INFINITY)
         })
         .collect()
+}
+
+// ---- Comparing the GPU with its twin ----------------------------------------------------------
+
+use hart::golden::{Hit, RayStats};
+
+/// Off llvmpipe, how far a hit's t may be from the twin's, in ulps. WGSL lets a GPU divide within
+/// 2.5 ulp of IEEE and fuse a multiply-add (naga emits no NoContraction), and a real GPU's
+/// reciprocal and square root may round differently; llvmpipe does none of these to our
+/// kernels (every product that feeds an add is kept from contraction, and its divisions are
+/// IEEE), so on llvmpipe every comparison is exact. Where a t moved, the traversal may differ
+/// from there on, so counters are compared only on the rays whose hits are bit-exact.
+pub const OTHER_GPU_T_ULPS: u32 = 4;
+
+/// Whether this adapter must equal the twins bit for bit.
+pub fn exact(ctx: &GpuContext) -> bool {
+    ctx.summary.is_llvmpipe()
+}
+
+fn ulps(a: f32, b: f32) -> u32 {
+    (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs() as u32
+}
+
+/// A hit's bits: triangle (leaf slot and scene id), t and barycentrics.
+pub fn hit_bits(h: Option<Hit>) -> Option<(u32, u32, u32, u32, u32)> {
+    h.map(|h| (h.prim, h.id, h.t.to_bits(), h.beta.to_bits(), h.gamma.to_bits()))
+}
+
+/// The GPU's hits and counters against the twin's, ray by ray. With `exact`, every hit equals
+/// the twin's bit for bit (triangle, t, barycentrics) and, with `counters`, every ray's
+/// counters too. Otherwise a hit must be the same triangle with t within
+/// [`OTHER_GPU_T_ULPS`], and counters must agree where the hit is bit-exact. Returns whether
+/// every ray was bit-exact (then cache counters must agree too).
+pub fn assert_rays_equal(
+    what: &str,
+    exact: bool,
+    want: &[(Option<Hit>, RayStats)],
+    got: &[(Option<Hit>, RayStats)],
+    counters: bool,
+) -> bool {
+    assert_eq!(want.len(), got.len(), "{what}: ray counts");
+    let mut all = true;
+    for (i, ((w, ws), (g, gs))) in want.iter().zip(got).enumerate() {
+        let bit_exact = hit_bits(*w) == hit_bits(*g);
+        if exact {
+            assert_eq!(hit_bits(*g), hit_bits(*w), "{what}: ray {i}: gpu {g:?} vs twin {w:?}");
+        } else if !bit_exact {
+            let close = match (w, g) {
+                (None, None) => true,
+                (Some(a), Some(b)) => a.id == b.id && ulps(a.t, b.t) <= OTHER_GPU_T_ULPS,
+                _ => false,
+            };
+            assert!(close, "{what}: ray {i}: gpu {g:?} vs twin {w:?}");
+        }
+        if counters && (exact || bit_exact) {
+            assert_eq!(gs, ws, "{what}: ray {i}: counters (hit {w:?})");
+        }
+        all &= bit_exact;
+    }
+    all
 }
