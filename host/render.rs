@@ -2,7 +2,7 @@
 //! optionally the `--stats` JSON, and ends with a summary table.
 
 use hart::bvh::BuildParams;
-use hart::frame::{frame_time, FramePlan, Rebuild, Scheduler, SchedulerConfig, FPS};
+use hart::frame::{frame_time, Rebuild, Scheduler, SchedulerConfig, FPS};
 use hart::golden::raygen::Offset;
 use hart::golden::shade::Skips;
 use hart::golden::unit::UnitConfig;
@@ -11,9 +11,8 @@ use hart::gpu::tni::KernelKind;
 use hart::gpu::wavefront::GpuBackend;
 use hart::gpu::GpuContext;
 use hart::render::cpu::CpuBackend;
-use hart::render::{
-    output, pixel_differences, shade_materials, Backend, FrameImage, FrameInput, RenderSettings, WaveKind,
-};
+use hart::render::stats::{FrameStats, StatsConfig, StatsFile, StatsSummary};
+use hart::render::{output, pixel_differences, shade_materials, Backend, FrameInput, RenderSettings};
 use hart::scene;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -105,17 +104,6 @@ fn parse_ratio(s: &str) -> Result<f32, String> {
 
 fn gpu_backend() -> anyhow::Result<GpuBackend> {
     Ok(GpuBackend::new(GpuContext::new()?)?)
-}
-
-/// One frame's numbers for the table and the JSON.
-struct FrameRow {
-    json: serde_json::Value,
-    rays: u64,
-    trv: Option<f64>,
-    ist: Option<f64>,
-    hit_rates: Option<[f64; 3]>,
-    ms: [f64; 5],
-    age: u32,
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
@@ -237,7 +225,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         }
         let frame_ms = t0.elapsed().as_secs_f64() * 1e3;
         skips.merge(&img.skips);
-        rows.push(frame_row(f, time, &plan, &img, frame_ms, diffs.last().copied()));
+        rows.push(FrameStats::of(f, time, &plan, &img, frame_ms, diffs.last().copied()));
         pb.set_message(format!("{:.0} ms", frame_ms));
         pb.inc(1);
     }
@@ -248,53 +236,30 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     println!("wrote {} frames to {}", a.frames, a.out.display());
 
     if let Some(p) = &a.stats {
-        let n = rows.len() as f64;
-        let mean = |i: usize| rows.iter().map(|r| r.ms[i]).sum::<f64>() / n;
-        let mean_opt = |f: &dyn Fn(&FrameRow) -> Option<f64>| -> Option<f64> {
-            let v: Option<Vec<f64>> = rows.iter().map(f).collect();
-            v.map(|v| v.iter().sum::<f64>() / n)
+        let v = StatsFile {
+            config: StatsConfig {
+                scene: s.name.clone(),
+                triangles: s.triangle_count(),
+                frames: a.frames,
+                fps: FPS,
+                width: a.width,
+                height: a.height,
+                depth: a.depth,
+                kt_ki: kt,
+                prim_aabb: !a.no_prim_aabb,
+                stack: a.stack,
+                ist: a.ist,
+                offset: a.offset,
+                rebuild: a.rebuild,
+                rebuild_ratio: a.rebuild_ratio,
+                kernel: a.kernel,
+                backend: backend.label(),
+                force_reflection: a.force_reflection,
+                units: a.units,
+            },
+            summary: StatsSummary::of(&rows, wall_s),
+            frames: rows,
         };
-        let v = serde_json::json!({
-            "config": {
-                "scene": s.name,
-                "triangles": s.triangle_count(),
-                "frames": a.frames,
-                "fps": FPS,
-                "width": a.width,
-                "height": a.height,
-                "depth": a.depth,
-                "kt_ki": kt,
-                "prim_aabb": !a.no_prim_aabb,
-                "stack": a.stack,
-                "ist": a.ist,
-                "offset": a.offset,
-                "rebuild": a.rebuild,
-                "rebuild_ratio": a.rebuild_ratio,
-                "kernel": a.kernel,
-                "backend": backend.label(),
-                "force_reflection": a.force_reflection,
-                "units": a.units,
-            },
-            "frames": rows.iter().map(|r| r.json.clone()).collect::<Vec<_>>(),
-            "summary": {
-                "frames": a.frames,
-                "rays": rows.iter().map(|r| r.rays).sum::<u64>(),
-                "rays_per_frame": rows.iter().map(|r| r.rays).sum::<u64>() as f64 / n,
-                "trv_steps_per_ray": mean_opt(&|r| r.trv),
-                "ist_steps_per_ray": mean_opt(&|r| r.ist),
-                "l1_hit_rate": mean_opt(&|r| r.hit_rates.map(|h| h[0])),
-                "l2_hit_rate": mean_opt(&|r| r.hit_rates.map(|h| h[1])),
-                "ist_hit_rate": mean_opt(&|r| r.hit_rates.map(|h| h[2])),
-                "rebuild_ms": mean(0),
-                "gtu_ms": mean(1),
-                "trace_ms": mean(2),
-                "shade_ms": mean(3),
-                "frame_ms": mean(4),
-                "fps": 1e3 / mean(4),
-                "wall_s": wall_s,
-                "skipped": skips,
-            },
-        });
         if let Err(e) = output::write_atomic(p, serde_json::to_string_pretty(&v)?.as_bytes()) {
             return Ok(crate::usage_error(e));
         }
@@ -307,58 +272,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn frame_row(
-    f: u32,
-    time: f32,
-    plan: &FramePlan,
-    img: &FrameImage,
-    frame_ms: f64,
-    diff: Option<(usize, u8)>,
-) -> FrameRow {
-    let totals = img.totals();
-    let caches = img.caches();
-    let trv = totals.map(|t| t.trv_per_ray());
-    let ist = totals.map(|t| t.ist_per_ray());
-    let hit_rates = caches.map(|c| [c.trv_l1.hit_rate(), c.trv_l2.hit_rate(), c.ist_l1.hit_rate()]);
-    let ms = [plan.rebuild_ms, img.gtu.ms, img.trace_ms, img.shade_ms, frame_ms];
-    let json = serde_json::json!({
-        "frame": f,
-        "time_s": time,
-        "rays": img.rays(),
-        "primary_rays": img.rays_of(WaveKind::Primary),
-        "shadow_rays": img.rays_of(WaveKind::Shadow),
-        "reflection_rays": img.rays_of(WaveKind::Reflection),
-        "trv_steps_per_ray": trv,
-        "ist_steps_per_ray": ist,
-        "l1_hit_rate": hit_rates.map(|h| h[0]),
-        "l2_hit_rate": hit_rates.map(|h| h[1]),
-        "ist_hit_rate": hit_rates.map(|h| h[2]),
-        "reuse_hits": caches.map(|c| c.reuse_hits),
-        "l2_bank_conflicts": caches.map(|c| c.l2_conflicts),
-        "memory_bytes": caches.map(|c| c.memory_bytes(64)),
-        "bvh_age_frames": plan.bvh_age_frames,
-        "bvh_nodes": plan.topology.bvh.node_count(),
-        "bvh_levels": plan.topology.bvh.levels.len(),
-        "rebuilt": plan.rebuilt,
-        "rebuild_scheduled": plan.scheduled,
-        "sah_ratio": plan.sah_ratio,
-        "messages": plan.messages,
-        "rebuild_ms": plan.rebuild_ms,
-        "gtu_ms": img.gtu.ms,
-        "gtu": img.gtu,
-        "upload_bytes": img.gtu.upload_bytes,
-        "trace_ms": img.trace_ms,
-        "shade_ms": img.shade_ms,
-        "frame_ms": frame_ms,
-        "skipped": img.skips,
-        "waves": img.waves,
-        "cross_check_pixels_differing": diff.map(|d| d.0),
-        "cross_check_max_channel_difference": diff.map(|d| d.1),
-    });
-    FrameRow { json, rays: img.rays(), trv, ist, hit_rates, ms, age: plan.bvh_age_frames }
-}
-
-fn print_summary(rows: &[FrameRow], skips: &Skips, frames: u32, wall_s: f64, emulate: bool, diffs: &[(usize, u8)]) {
+fn print_summary(rows: &[FrameStats], skips: &Skips, frames: u32, wall_s: f64, emulate: bool, diffs: &[(usize, u8)]) {
     let opt = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$}"));
     print!("{:>5} {:>10} {:>8} {:>8}", "frame", "rays", "TRV/ray", "IST/ray");
     if emulate {
@@ -385,26 +299,23 @@ fn print_summary(rows: &[FrameRow], skips: &Skips, frames: u32, wall_s: f64, emu
                 1e3 / ms[4]
             );
         };
-    for (i, r) in rows.iter().enumerate() {
-        line(i.to_string(), r.rays as f64, r.trv, r.ist, r.hit_rates, r.ms, r.age as f64);
+    for r in rows {
+        let age = r.bvh_age_frames as f64;
+        line(
+            r.frame.to_string(),
+            r.rays as f64,
+            r.trv_steps_per_ray,
+            r.ist_steps_per_ray,
+            r.hit_rates(),
+            r.stage_ms(),
+            age,
+        );
     }
-    let n = rows.len() as f64;
-    let mean_ms = std::array::from_fn(|i| rows.iter().map(|r| r.ms[i]).sum::<f64>() / n);
-    let mean = |f: &dyn Fn(&FrameRow) -> Option<f64>| rows.iter().map(f).sum::<Option<f64>>().map(|s| s / n);
-    let hr = rows
-        .iter()
-        .map(|r| r.hit_rates)
-        .collect::<Option<Vec<_>>>()
-        .map(|v| std::array::from_fn(|i| v.iter().map(|h| h[i]).sum::<f64>() / n));
-    line(
-        "mean".into(),
-        rows.iter().map(|r| r.rays).sum::<u64>() as f64 / n,
-        mean(&|r| r.trv),
-        mean(&|r| r.ist),
-        hr,
-        mean_ms,
-        rows.iter().map(|r| r.age as f64).sum::<f64>() / n,
-    );
+    let m = StatsSummary::of(rows, wall_s);
+    let hr = m.l1_hit_rate.zip(m.l2_hit_rate).zip(m.ist_hit_rate).map(|((a, b), c)| [a, b, c]);
+    let ms = [m.rebuild_ms, m.gtu_ms, m.trace_ms, m.shade_ms, m.frame_ms];
+    let age = rows.iter().map(|r| r.bvh_age_frames as f64).sum::<f64>() / rows.len().max(1) as f64;
+    line("mean".into(), m.rays_per_frame, m.trv_steps_per_ray, m.ist_steps_per_ray, hr, ms, age);
     println!(
         "{frames} frames in {wall_s:.1} s. Skipped: {} shadow rays facing away from the light, {} without a light, \
          {} of zero weight; {} reflection rays from non-reflective surfaces, {} at the depth limit.",
@@ -414,7 +325,7 @@ fn print_summary(rows: &[FrameRow], skips: &Skips, frames: u32, wall_s: f64, emu
         skips.reflection_not_reflective,
         skips.reflection_depth
     );
-    if !rows.is_empty() && rows[0].trv.is_none() {
+    if rows.first().is_some_and(|r| r.trv_steps_per_ray.is_none()) {
         println!("Counters off (kernel fast without --stats): TRV/IST steps not counted.");
     }
     if !diffs.is_empty() {

@@ -1,7 +1,8 @@
 // Ray generation (a programmable shader of paper §3.1): pinhole primary rays, one per pixel,
 // row by row. Twin: `Pinhole::ray` in src/golden/raygen.rs, the same operations in the same
-// order (a GPU may fuse the multiply-adds; the test states the bound). Prepended on the host:
-// common_ray.wgsl (`Ray`, `inf`).
+// order, every product that feeds an add kept from FMA contraction (`opaque_with` and the
+// uniform `zero`), so the two agree bit for bit. Prepended on the host: common_ray.wgsl
+// (`Ray`, `inf`, `opaque_with`).
 
 struct Camera {
     eye: vec3<f32>,
@@ -10,7 +11,8 @@ struct Camera {
     height: u32,
     // Right and up, scaled by the half extents of the image plane at distance 1.
     right: vec3<f32>,
-    pad0: u32,
+    // Always 0 (`opaque_with`).
+    zero: u32,
     up: vec3<f32>,
     pad1: u32,
 }
@@ -28,8 +30,16 @@ fn raygen(@builtin(global_invocation_id) gid: vec3<u32>) {
     let y = i / cam.width;
     let px = (f32(x) + 0.5) / f32(cam.width) * 2.0 - 1.0;
     let py = 1.0 - (f32(y) + 0.5) / f32(cam.height) * 2.0;
-    let d = cam.fwd + cam.right * px + cam.up * py;
+    let z = cam.zero;
+    let rx = cam.right * px;
+    let uy = cam.up * py;
+    let d = vec3<f32>(
+        cam.fwd.x + opaque_with(rx.x, z) + opaque_with(uy.x, z),
+        cam.fwd.y + opaque_with(rx.y, z) + opaque_with(uy.y, z),
+        cam.fwd.z + opaque_with(rx.z, z) + opaque_with(uy.z, z),
+    );
     // glam's normalize: d times the reciprocal of its length.
-    let dir = d * (1.0 / sqrt(d.x * d.x + d.y * d.y + d.z * d.z));
+    let len2 = opaque_with(d.x * d.x, z) + opaque_with(d.y * d.y, z) + opaque_with(d.z * d.z, z);
+    let dir = d * (1.0 / sqrt(len2));
     rays[i] = Ray(cam.eye, 0.0, dir, inf());
 }

@@ -127,7 +127,7 @@ var<private> trv_fetch: vec2<u32>;
 var<private> ist_fetch0: vec2<u32>;
 var<private> ist_fetch1: vec2<u32>;
 var<private> iters: u32;
-// Rays this invocation finished in this dispatch (added to control[1] once, at the end).
+// Rays this invocation finished in this dispatch (added to control[CTL_FINISHED] once, at the end).
 var<private> finished: u32;
 // The stack capacity as a run-time value (the stack functions take it as an argument).
 var<private> stack_cap: u32;
@@ -416,7 +416,7 @@ fn trace_fast(@builtin(global_invocation_id) gid: vec3<u32>) {
             var next = s.next;
             var end = s.end_batch;
             if (next >= end) {
-                next = atomicAdd(&control[0], FAST_BATCH);
+                next = atomicAdd(&control[CTL_QUEUE], FAST_BATCH);
                 end = min(next + FAST_BATCH, params.ray_count);
             }
             if (next >= params.ray_count) {
@@ -435,8 +435,8 @@ fn trace_fast(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     stacks[slot] = stk;
     slots[slot] = s;
-    atomicAdd(&control[1], finished);
-    atomicMax(&control[2], iters);
+    atomicAdd(&control[CTL_FINISHED], finished);
+    atomicMax(&control[CTL_LOOPS], iters);
 }
 
 // ---- The emulated T&I unit ----------------------------------------------------------------
@@ -609,11 +609,11 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
         atomicStore(&control[ctl_log_done(units, unit)], 0u);
         atomicStore(&control[ctl_log_rounds(units, unit)], rounds);
     }
-    atomicAdd(&control[1], finished);
+    atomicAdd(&control[CTL_FINISHED], finished);
     atomicAdd(&control[guard], rounds);
     if (lid == 0u) {
         atomicAdd(&control[guard + 1u], rounds * n);
     }
     atomicAdd(&control[guard + 2u], 1u);
-    atomicMax(&control[2], iters);
+    atomicMax(&control[CTL_LOOPS], iters);
 }

@@ -50,7 +50,7 @@ struct CacheParams {
 // See tni_control.wgsl.
 @group(0) @binding(2) var<storage, read_write> control: array<atomic<u32>>;
 @group(0) @binding(3) var<storage, read_write> cache_tags: array<u32>;
-// Per T&I unit, 16 words: see `C_*`.
+// Per T&I unit, C_STRIDE words: see `C_*`.
 @group(0) @binding(4) var<storage, read_write> counters: array<atomic<u32>>;
 // Per slot, the block its last TRV fetch ended in (cache-data reuse), between dispatches.
 @group(0) @binding(5) var<storage, read_write> reuse_blocks: array<u32>;
@@ -64,6 +64,9 @@ const C_L2_CONFLICT: u32 = 5u;
 const C_IST_HIT: u32 = 6u;
 const C_IST_MISS: u32 = 7u;
 const C_ROUNDS: u32 = 8u;
+// Counters in use, and words per T&I unit. The host's copy is `gpu::tni::counter`.
+const C_COUNT: u32 = 9u;
+const C_STRIDE: u32 = 16u;
 
 const MAX_SLOTS: u32 = 512u;
 // Per slot: its reuse block.
@@ -177,7 +180,7 @@ fn replay_caches(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     // The loops before and after the rounds: the reuse blocks in and out, the counters out.
     var iters = 2u * SLOTS + 9u;
     var round_max = 0u;
-    var c = array<u32, 9>(0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u);
+    var c: array<u32, C_COUNT>;
     // Tag regions of this unit: TRV L1 per TRV unit, then the IST L1, then the L2.
     let l1_words = L1_SETS * L1_WAYS;
     let ist_base = unit * params.unit_words + TRV_UNITS * l1_words;
@@ -330,13 +333,13 @@ fn replay_caches(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     atomicAdd(&control[guard], rounds);
     atomicAdd(&control[guard + 2u], 1u);
     // Each invocation's own counts, added once: order-independent sums, so deterministic.
-    let cb = unit * 16u;
-    for (var i = 0u; i < 9u; i = i + 1u) {
+    let cb = unit * C_STRIDE;
+    for (var i = 0u; i < C_COUNT; i = i + 1u) {
         if (c[i] != 0u) {
             atomicAdd(&counters[cb + i], c[i]);
         }
     }
     if (lid == 0u) {
-        atomicMax(&control[2], iters);
+        atomicMax(&control[CTL_LOOPS], iters);
     }
 }

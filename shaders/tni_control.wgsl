@@ -10,27 +10,42 @@
 // short (llvmpipe's loop cap) or left a batch behind at a barrier; the host then retries with
 // a smaller budget.
 
+// The header words, and where each per-unit section starts, in multiples of `units`. The host's
+// copy of this layout is `gpu::tni::control` (tests/layout_contract.rs compares the two).
+const CTL_QUEUE: u32 = 0u;
+const CTL_FINISHED: u32 = 1u;
+const CTL_LOOPS: u32 = 2u;
+const CTL_HEADER: u32 = 4u;
+const CTL_CURSOR: u32 = 0u;
+const CTL_TRACE_GUARD: u32 = 1u;
+const CTL_LOG_ROUNDS: u32 = 4u;
+const CTL_LOG_DONE: u32 = 5u;
+const CTL_REPLAY_GUARD: u32 = 6u;
+const CTL_SECTIONS: u32 = 9u;
+// Words per guard: rounds run, first invocation's rounds × invocations, invocations ended.
+const CTL_GUARD_WORDS: u32 = 3u;
+
 // The unit's next position in its ray sequence.
 fn ctl_cursor(units: u32, u: u32) -> u32 {
-    return 4u + u;
+    return CTL_HEADER + CTL_CURSOR * units + u;
 }
 
 // trace_emulate's guard words.
 fn ctl_trace_guard(units: u32, u: u32) -> u32 {
-    return 4u + units + 3u * u;
+    return CTL_HEADER + CTL_TRACE_GUARD * units + CTL_GUARD_WORDS * u;
 }
 
 // The rounds in the unit's round log, and how many of them replay_caches has fed to the caches
 // (the two are equal when the log may be written again).
 fn ctl_log_rounds(units: u32, u: u32) -> u32 {
-    return 4u + 4u * units + u;
+    return CTL_HEADER + CTL_LOG_ROUNDS * units + u;
 }
 
 fn ctl_log_done(units: u32, u: u32) -> u32 {
-    return 4u + 5u * units + u;
+    return CTL_HEADER + CTL_LOG_DONE * units + u;
 }
 
 // replay_caches' guard words.
 fn ctl_replay_guard(units: u32, u: u32) -> u32 {
-    return 4u + 6u * units + 3u * u;
+    return CTL_HEADER + CTL_REPLAY_GUARD * units + CTL_GUARD_WORDS * u;
 }

@@ -1,28 +1,22 @@
-//! The T&I unit on the GPU against the golden model, on every built-in scene (reduced image
-//! sizes), stack sizes 0, 1, 2 and 8, and primary, shadow and reflection rays:
-//! - `emulate` gives each ray the golden model's triangle, t and TRV/IST step counts;
-//! - `fast` gives the same hits;
-//! - the emulated caches' hits and misses equal those of the CPU twin of the unit fed with the
-//!   golden model's address trace in the same order.
+//! The T&I unit on the GPU against its twins, on every built-in scene (reduced image sizes),
+//! stacks 0, 1, 2 and 8, primary, shadow and reflection rays, Wald's IST with and without
+//! primAABB tests and the watertight IST, cache-data reuse on and off:
+//! - `emulate` and `fast` (counting) give each ray the golden model's hit (triangle, t,
+//!   barycentrics) and TRV/IST counters;
+//! - the emulated caches' counters equal those of the CPU twin of the unit (`unit::emulate`).
 //!
-//! t may differ from the golden model's within the division's ulp bound (WGSL allows 2.5 ulp),
-//! and where such a difference changes the traversal the ray is counted; such rays must stay
-//! under 0.1% (on lavapipe there are none at these sizes).
+//! On llvmpipe all of it is bit for bit; on another GPU a t may move within
+//! `common::OTHER_GPU_T_ULPS` (see there why).
 
 mod common;
 
-use common::{camera_rays, Frame};
+use common::{assert_rays_equal, camera_rays, Frame};
 use glam::Vec3;
 use hart::bvh::BuildParams;
 use hart::golden::{tni, unit, wavefront, Hit, Ist, Ray, RayKind, RayStats, TniConfig};
-use hart::gpu::tni::{KernelKind, Tni};
+use hart::gpu::tni::{KernelKind, Tni, TraceOutput};
+use hart::gpu::GpuContext;
 use hart::scene;
-
-const T_ULPS: u32 = 4;
-
-fn ulps(a: f32, b: f32) -> u32 {
-    (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs() as u32
-}
 
 /// Primary rays, and shadow and reflection rays from their hits.
 fn waves(s: &scene::Scene, f: &Frame, t: f32) -> Vec<(&'static str, RayKind, Vec<Ray>)> {
@@ -37,20 +31,20 @@ fn waves(s: &scene::Scene, f: &Frame, t: f32) -> Vec<(&'static str, RayKind, Vec
     ]
 }
 
-fn same_hit(g: Option<Hit>, w: Option<Hit>) -> bool {
-    match (g, w) {
-        (None, None) => true,
-        (Some(a), Some(b)) => a.id == b.id && ulps(a.t, b.t) <= T_ULPS,
-        _ => false,
-    }
+fn traced(out: &TraceOutput) -> Vec<(Option<Hit>, RayStats)> {
+    out.records.iter().map(|r| (r.hit(), r.stats())).collect()
 }
 
-#[test]
-fn gpu_tni_equals_the_golden_model() {
+/// Every scene, wave and stack size with `ist`, with and without primAABB tests: emulate and
+/// fast against the golden model, and the caches against the unit's twin.
+fn kernels_equal_their_twins(ist: Ist) {
     let Some(ctx) = common::gpu() else { return };
+    let exact = common::exact(&ctx);
     let mut tni_gpu = Tni::new(&ctx).unwrap();
     let ucfg = unit::UnitConfig { units: 3, ..Default::default() };
-    let (mut rays_total, mut diverged_total) = (0usize, 0usize);
+    let mut compared = 0usize;
+    // Hits per wave type over all scenes: each must have some, or nothing was compared.
+    let mut hits: std::collections::BTreeMap<&str, usize> = Default::default();
     for name in scene::spec::builtin_names() {
         let s = scene::spec::load(name).unwrap();
         let t = 0.5 * s.duration_s;
@@ -59,86 +53,68 @@ fn gpu_tni_equals_the_golden_model() {
         let gtree = tni_gpu.upload(&ctx, &tree).unwrap();
         for (wave, kind, rays) in waves(&s, &f, t) {
             for stack_size in [0, 1, 2, 8] {
-                let cfg = TniConfig { stack_size, prim_aabb: true, ..Default::default() };
-                let golden: Vec<(Option<Hit>, RayStats)> =
-                    rays.iter().map(|r| tni::trace(*r, kind, &tree, &cfg, &mut ())).collect();
-                let em = tni_gpu.trace(&ctx, &gtree, &rays, kind, &cfg, KernelKind::Emulate, &ucfg, true).unwrap();
-                let fast = tni_gpu.trace(&ctx, &gtree, &rays, kind, &cfg, KernelKind::Fast, &ucfg, false).unwrap();
-                let mut diverged = 0;
-                for (i, (want, stats)) in golden.iter().enumerate() {
-                    let (g, gs) = (em.records[i].hit(), em.records[i].stats());
-                    let ok_hit = match kind {
-                        RayKind::Closest => same_hit(g, *want),
-                        RayKind::Shadow => g.is_some() == want.is_some(),
-                    };
-                    if !ok_hit || gs != *stats {
-                        // Allowed only as the consequence of a t within the ulp bound.
-                        diverged += 1;
-                        assert!(
-                            g.zip(*want).is_some_and(|(a, b)| ulps(a.t, b.t) <= T_ULPS) || ok_hit,
-                            "{name} {wave} stack {stack_size}: ray {i}: emulate {g:?} {gs:?} vs golden {want:?} {stats:?}"
-                        );
+                for prim_aabb in [true, false] {
+                    let cfg = TniConfig { stack_size, prim_aabb, ist };
+                    let what = format!("{name} {wave} {ist:?} stack {stack_size} primAABB {prim_aabb}");
+                    let golden: Vec<(Option<Hit>, RayStats)> =
+                        rays.iter().map(|r| tni::trace(*r, kind, &tree, &cfg, &mut ())).collect();
+                    *hits.entry(wave).or_default() += golden.iter().filter(|(h, _)| h.is_some()).count();
+                    let trace = |g: &mut Tni, k| g.trace(&ctx, &gtree, &rays, kind, &cfg, k, &ucfg, true).unwrap();
+                    let em = trace(&mut tni_gpu, KernelKind::Emulate);
+                    let fast = trace(&mut tni_gpu, KernelKind::Fast);
+                    let all = assert_rays_equal(&format!("{what} (emulate)"), exact, &golden, &traced(&em), true);
+                    assert_rays_equal(&format!("{what} (fast)"), exact, &golden, &traced(&fast), true);
+                    let (_, twin) = unit::emulate(&rays, kind, &tree, &cfg, &ucfg);
+                    let caches = em.caches.unwrap();
+                    if exact || all {
+                        assert_eq!(caches, twin, "{what}: cache counters differ from the twin");
                     }
-                    let fh = fast.records[i].hit();
-                    let ok_fast = match kind {
-                        RayKind::Closest => same_hit(fh, *want),
-                        RayKind::Shadow => fh.is_some() == want.is_some(),
-                    };
-                    assert!(
-                        ok_fast || same_hit(fh, g),
-                        "{name} {wave} stack {stack_size}: ray {i}: fast {fh:?} vs golden {want:?}"
-                    );
+                    assert!(caches.trv_l1.accesses() > 0 && caches.rounds > 0, "{what}: {caches:?}");
+                    compared += rays.len();
                 }
-                rays_total += rays.len();
-                diverged_total += diverged;
-                // The caches: the CPU twin of the unit on the golden model's traces.
-                let (_, twin) = unit::emulate(&rays, kind, &tree, &cfg, &ucfg);
-                let caches = em.caches.unwrap();
-                if diverged == 0 {
-                    assert_eq!(caches, twin, "{name} {wave} stack {stack_size}: cache counters differ from the twin");
-                }
-                assert!(caches.trv_l1.accesses() > 0 && caches.rounds > 0);
             }
         }
     }
-    eprintln!("{diverged_total} of {rays_total} rays diverged within the ulp bound");
-    assert!(diverged_total * 1000 <= rays_total, "{diverged_total} of {rays_total} rays diverged");
+    eprintln!("{ist:?}: {compared} rays compared, hits per wave type {hits:?} (exact: {exact})");
+    assert!(hits.len() == 3 && hits.values().all(|&n| n > 0), "{hits:?}");
 }
 
-/// The watertight IST: every product that feeds an add is kept from FMA contraction in the
-/// kernel, so emulate equals the golden model bit for bit (t included) on every ray, with the
-/// same step counts and cache counters; fast gives the same hits.
 #[test]
-fn gpu_watertight_ist_equals_the_golden_model() {
+fn wald_kernels_equal_their_twins() {
+    kernels_equal_their_twins(Ist::Wald);
+}
+
+#[test]
+fn watertight_kernels_equal_their_twins() {
+    kernels_equal_their_twins(Ist::Watertight);
+}
+
+/// Without cache-data reuse: every scene and wave, both ISTs, at the paper's stack; the caches
+/// equal the twin's with reuse off, and reuse's hits are gone.
+#[test]
+fn caches_without_reuse_equal_the_twin() {
     let Some(ctx) = common::gpu() else { return };
-    let mut tni_gpu = Tni::new(&ctx).unwrap();
-    let ucfg = unit::UnitConfig { units: 3, ..Default::default() };
+    let exact = common::exact(&ctx);
+    let mut g = Tni::new(&ctx).unwrap();
+    let ucfg = unit::UnitConfig { units: 3, reuse: false, ..Default::default() };
     for name in scene::spec::builtin_names() {
         let s = scene::spec::load(name).unwrap();
-        let t = 0.25 * s.duration_s;
+        let t = 0.5 * s.duration_s;
         let f = Frame::of(&s, t, &BuildParams { parallel: true, ..BuildParams::default() });
         let tree = f.tree();
-        let gtree = tni_gpu.upload(&ctx, &tree).unwrap();
+        let gtree = g.upload(&ctx, &tree).unwrap();
         for (wave, kind, rays) in waves(&s, &f, t) {
-            for (stack_size, prim_aabb) in [(8, true), (1, false)] {
-                let cfg = TniConfig { stack_size, prim_aabb, ist: Ist::Watertight };
-                let golden: Vec<(Option<Hit>, RayStats)> =
-                    rays.iter().map(|r| tni::trace(*r, kind, &tree, &cfg, &mut ())).collect();
-                let em = tni_gpu.trace(&ctx, &gtree, &rays, kind, &cfg, KernelKind::Emulate, &ucfg, true).unwrap();
-                let fast = tni_gpu.trace(&ctx, &gtree, &rays, kind, &cfg, KernelKind::Fast, &ucfg, false).unwrap();
-                let mut hits = 0;
-                for (i, (want, stats)) in golden.iter().enumerate() {
-                    let g = em.records[i].hit();
-                    let ctx_msg = || format!("{name} {wave} stack {stack_size}: ray {i}");
-                    assert_eq!(g.map(|h| (h.id, h.t.to_bits())), want.map(|h| (h.id, h.t.to_bits())), "{}", ctx_msg());
-                    assert_eq!(em.records[i].stats(), *stats, "{}", ctx_msg());
-                    let fh = fast.records[i].hit();
-                    assert_eq!(fh.map(|h| h.id), want.map(|h| h.id), "{} (fast)", ctx_msg());
-                    hits += want.is_some() as usize;
+            for ist in [Ist::Wald, Ist::Watertight] {
+                let cfg = TniConfig { ist, ..Default::default() };
+                let what = format!("{name} {wave} {ist:?} without reuse");
+                let em = g.trace(&ctx, &gtree, &rays, kind, &cfg, KernelKind::Emulate, &ucfg, true).unwrap();
+                let (twin_rays, twin) = unit::emulate(&rays, kind, &tree, &cfg, &ucfg);
+                let all = assert_rays_equal(&what, exact, &twin_rays, &traced(&em), true);
+                let caches = em.caches.unwrap();
+                if exact || all {
+                    assert_eq!(caches, twin, "{what}: cache counters");
                 }
-                assert!(hits > 0, "{name} {wave}: no hits to compare");
-                let (_, twin) = unit::emulate(&rays, kind, &tree, &cfg, &ucfg);
-                assert_eq!(em.caches.unwrap(), twin, "{name} {wave} stack {stack_size}: cache counters");
+                assert_eq!(caches.reuse_hits, 0, "{what}");
             }
         }
     }

@@ -124,17 +124,6 @@ struct WaldCase {
     acc: TriAccel,
 }
 
-/// Not bit-exact, for two reasons outside our control: WGSL allows division 2.5 ulp off IEEE,
-/// and drivers may fuse a multiply and an add into an FMA (SPIR-V from naga carries no
-/// NoContraction; llvmpipe does fuse, and differently in different expressions). So t may be a
-/// few ulps off and the barycentrics, dot products of the hit point, ~1e-6 off. The slab test
-/// has no multiply feeding an add and stays bit-exact.
-const WALD_T_ULPS: u32 = 3;
-
-fn ulps(a: f32, b: f32) -> u32 {
-    (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs() as u32
-}
-
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct WatertightCase {
@@ -184,9 +173,14 @@ fn watertight_test_matches_its_twin_bit_for_bit() {
     assert!(hits > N / 4);
 }
 
+/// Wald's test keeps every product that feeds an add from FMA contraction (`opaque_with`), so on
+/// llvmpipe it is bit-exact with its twin: t, barycentrics and hit or miss. Another GPU may
+/// divide within WGSL's 2.5 ulp: there t may be `common::OTHER_GPU_T_ULPS` off, the
+/// barycentrics follow t, and a hit at an edge may flip.
 #[test]
 fn wald_test_matches_its_twin() {
     let Some(ctx) = common::gpu() else { return };
+    let exact = common::exact(&ctx);
     let mut rng = Rng::new(22);
     let cases: Vec<WaldCase> = (0..N)
         .map(|i| {
@@ -204,32 +198,30 @@ fn wald_test_matches_its_twin() {
         })
         .collect();
     let got = run(&ctx, "test_wald", &[], bytemuck::cast_slice(&cases), &[0u8; 16], 4 * N, 0);
-    let (mut hits, mut inexact, mut flipped, mut worst) = (0, 0, 0, 0);
+    let (mut hits, mut inexact, mut flipped) = (0, 0, 0);
     for (i, c) in cases.iter().enumerate() {
         let want = ist::wald(&c.ray, c.ray.tmax, &c.prim, &c.acc);
         let g = &got[4 * i..4 * i + 4];
-        let ghit = f32::from_bits(g[3]) == 1.0;
-        match want {
-            Some((t, b, gm)) if ghit => {
-                hits += 1;
-                let d = ulps(f32::from_bits(g[0]), t);
-                worst = worst.max(d);
-                assert!(d <= WALD_T_ULPS, "case {i}: t {} vs {t} ({d} ulp)", f32::from_bits(g[0]));
-                if d > 0 || g[1] != b.to_bits() || g[2] != gm.to_bits() {
+        let w = match want {
+            Some((t, b, gm)) => [t.to_bits(), b.to_bits(), gm.to_bits(), 1f32.to_bits()],
+            None => [0; 4],
+        };
+        hits += want.is_some() as usize;
+        if exact {
+            assert_eq!(g, w, "case {i}: {:?}", c.ray);
+        } else if g != w {
+            let ghit = f32::from_bits(g[3]) == 1.0;
+            match want {
+                Some((t, _, _)) if ghit => {
+                    let d = (g[0] as i64 - t.to_bits() as i64).unsigned_abs();
+                    assert!(d <= common::OTHER_GPU_T_ULPS as u64, "case {i}: t {} vs {t}", f32::from_bits(g[0]));
                     inexact += 1;
-                    assert!(
-                        (f32::from_bits(g[1]) - b).abs() < 1e-5 && (f32::from_bits(g[2]) - gm).abs() < 1e-5,
-                        "case {i}"
-                    );
                 }
+                _ => flipped += 1,
             }
-            None if !ghit => {}
-            // A t a few ulps away can fall on the other side of an edge test: only with a
-            // barycentric at the edge.
-            _ => flipped += 1,
         }
     }
-    eprintln!("wald: {hits} hits, {inexact} not bit-exact (t at most {worst} ulp off), {flipped} hit/miss flips");
+    eprintln!("wald: {hits} hits of {N}; {inexact} not bit-exact, {flipped} hit/miss flips (exact: {exact})");
     assert!(hits > N / 4);
     assert!(flipped <= N / 1000, "{flipped} hit/miss flips");
 }

@@ -4,17 +4,21 @@
 /// Bit of `meta` that holds the SATO order: set when the right child comes first for shadow rays.
 pub const SATO_BIT: u32 = 1 << 31;
 
-/// 32 bytes: AABB (24 B) + links (8 B).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct Node {
-    pub min: [f32; 3], // 12 B
-    pub max: [f32; 3], // 12 B
-    /// Inner node: index of the left child (the right is `link + 1`). Leaf: first primitive in
-    /// leaf order.
-    pub link: u32, // 4 B
-    /// Bits 0..31: primitive count (0 for an inner node). Bit 31: SATO order (inner nodes).
-    pub meta: u32, // 4 B
+crate::wgsl_struct! {
+    /// 32 bytes: AABB (24 B) + links (8 B).
+    #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+    pub struct Node {
+        @wgsl [lo_x, lo_y, lo_z]
+        pub min: [f32; 3], // 12 B
+        @wgsl [hi_x, hi_y, hi_z]
+        pub max: [f32; 3], // 12 B
+        /// Inner node: index of the left child (the right is `link + 1`). Leaf: first primitive in
+        /// leaf order.
+        pub link: u32, // 4 B
+        /// Bits 0..31: primitive count (0 for an inner node). Bit 31: SATO order (inner nodes).
+        @wgsl [info]
+        pub meta: u32, // 4 B
+    }
 }
 
 const _: () = assert!(std::mem::size_of::<Node>() == 32);

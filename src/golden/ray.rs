@@ -9,14 +9,15 @@ pub enum RayKind {
     Shadow,
 }
 
-/// A ray with its valid interval `(tmin, tmax)`; hits need `tmin < t < tmax`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct Ray {
-    pub origin: [f32; 3],
-    pub tmin: f32,
-    pub dir: [f32; 3],
-    pub tmax: f32,
+crate::wgsl_struct! {
+    /// A ray with its valid interval `(tmin, tmax)`; hits need `tmin < t < tmax`.
+    #[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+    pub struct Ray {
+        pub origin: [f32; 3],
+        pub tmin: f32,
+        pub dir: [f32; 3],
+        pub tmax: f32,
+    }
 }
 
 const _: () = assert!(std::mem::size_of::<Ray>() == 32);

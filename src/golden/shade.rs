@@ -16,12 +16,13 @@ use super::raygen::{reflection_ray, shadow_ray, surface};
 use super::tni::Tree;
 use glam::Vec3;
 
-/// Which pixel a ray shades and with what weight. 16 bytes (`Path` in shade.wgsl).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct Path {
-    pub weight: [f32; 3],
-    pub pixel: u32,
+crate::wgsl_struct! {
+    /// Which pixel a ray shades and with what weight. 16 bytes (`Path` in shade.wgsl).
+    #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+    pub struct Path {
+        pub weight: [f32; 3],
+        pub pixel: u32,
+    }
 }
 
 const _: () = assert!(std::mem::size_of::<Path>() == 16);
@@ -29,14 +30,15 @@ const _: () = assert!(std::mem::size_of::<Path>() == 16);
 /// The pixel of an empty [`Emit`] slot.
 pub const NO_PIXEL: u32 = u32::MAX;
 
-/// A ray a shader emits, with its path: 48 bytes (`Emit` in shade.wgsl). Shading writes one per
-/// input ray and kind, empty (`path.pixel == NO_PIXEL`) when there is none; compaction keeps the
-/// others in order.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct Emit {
-    pub ray: Ray,
-    pub path: Path,
+crate::wgsl_struct! {
+    /// A ray a shader emits, with its path: 48 bytes (`Emit` in shade.wgsl). Shading writes one per
+    /// input ray and kind, empty (`path.pixel == NO_PIXEL`) when there is none; compaction keeps the
+    /// others in order.
+    #[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+    pub struct Emit {
+        pub ray: Ray,
+        pub path: Path,
+    }
 }
 
 const _: () = assert!(std::mem::size_of::<Emit>() == 48);
@@ -52,12 +54,13 @@ impl Emit {
     }
 }
 
-/// One material as the shader reads it: 16 bytes (`ShadeMaterial` in shade.wgsl).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct ShadeMaterial {
-    pub base: [f32; 3],
-    pub reflectivity: f32,
+crate::wgsl_struct! {
+    /// One material as the shader reads it: 16 bytes (`ShadeMaterial` in shade.wgsl).
+    #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+    pub struct ShadeMaterial {
+        pub base: [f32; 3],
+        pub reflectivity: f32,
+    }
 }
 
 /// The ambient share of the base colour, lit without a shadow ray (so shadows are not black).

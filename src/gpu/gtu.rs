@@ -14,18 +14,20 @@ use crate::scene::{KeySample, Scene};
 use std::sync::Arc;
 use std::time::Instant;
 
-/// `GtuParams` in gtu_geometry.wgsl.
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct GtuParams {
-    first: u32,
-    count: u32,
-    w: f32,
-    zero: u32,
-    all: u32,
-    /// 1: also write the watertight IST's `TriVerts`.
-    verts: u32,
-    pad: [u32; 2],
+crate::wgsl_struct! {
+    /// `GtuParams` in gtu_geometry.wgsl.
+    #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+    pub(crate) struct GtuParams {
+        first: u32,
+        count: u32,
+        w: f32,
+        zero: u32,
+        all: u32,
+        /// 1: also write the watertight IST's `TriVerts`.
+        verts: u32,
+        pad1: u32,
+        pad2: u32,
+    }
 }
 
 /// What one update did.
@@ -285,7 +287,8 @@ impl GpuGtu {
                                 zero: 0,
                                 all: 0,
                                 verts: 0,
-                                pad: [0; 2],
+                                pad1: 0,
+                                pad2: 0,
                             },
                         );
                         self.interpolate.encode(
@@ -347,7 +350,8 @@ impl GpuGtu {
                     zero: 0,
                     all: new_topology as u32,
                     verts: tree.verts.is_some() as u32,
-                    pad: [0; 2],
+                    pad1: 0,
+                    pad2: 0,
                 },
             );
             self.records.encode(

@@ -6,6 +6,7 @@ mod context;
 pub mod display;
 pub mod gtu;
 mod harness;
+pub mod layout;
 pub mod raygen;
 pub mod tni;
 pub mod wavefront;

@@ -4,18 +4,21 @@ use super::{shaders, Binding, GpuContext, GpuError, Kernel};
 use crate::golden::raygen::Pinhole;
 use crate::golden::Ray;
 
-/// `Camera` in raygen.wgsl.
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-pub(crate) struct CameraUniform {
-    eye: [f32; 3],
-    width: u32,
-    fwd: [f32; 3],
-    height: u32,
-    right: [f32; 3],
-    pad0: u32,
-    up: [f32; 3],
-    pad1: u32,
+crate::wgsl_struct! {
+    @wgsl Camera;
+    /// `Camera` in raygen.wgsl.
+    #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+    pub(crate) struct CameraUniform {
+        eye: [f32; 3],
+        width: u32,
+        fwd: [f32; 3],
+        height: u32,
+        right: [f32; 3],
+        /// Always 0: the uniform zero that keeps the products out of FMA contraction.
+        zero: u32,
+        up: [f32; 3],
+        pad1: u32,
+    }
 }
 
 impl CameraUniform {
@@ -26,7 +29,7 @@ impl CameraUniform {
             fwd: cam.fwd.to_array(),
             height: cam.height,
             right: cam.right.to_array(),
-            pad0: 0,
+            zero: 0,
             up: cam.up.to_array(),
             pad1: 0,
         }

@@ -13,6 +13,7 @@ use wgpu::util::DeviceExt;
 
 /// Which kernel traces.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
 pub enum KernelKind {
     /// No caches, no counters, rays fetched dynamically: for speed.
     Fast,
@@ -20,22 +21,23 @@ pub enum KernelKind {
     Emulate,
 }
 
-/// Per-ray result as the kernel writes it (`HitRecord` in tni.wgsl), 48 bytes.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct HitRecord {
-    pub t: f32,
-    pub prim: u32,
-    pub id: u32,
-    pub beta: f32,
-    pub gamma: f32,
-    pub trv: u32,
-    pub ist: u32,
-    pub restarts: u32,
-    pub node_fetches: u32,
-    pub prim_fetches: u32,
-    pub tri_fetches: u32,
-    pub discards: u32,
+crate::wgsl_struct! {
+    /// Per-ray result as the kernel writes it (`HitRecord` in tni.wgsl), 48 bytes.
+    #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+    pub struct HitRecord {
+        pub t: f32,
+        pub prim: u32,
+        pub id: u32,
+        pub beta: f32,
+        pub gamma: f32,
+        pub trv: u32,
+        pub ist: u32,
+        pub restarts: u32,
+        pub node_fetches: u32,
+        pub prim_fetches: u32,
+        pub tri_fetches: u32,
+        pub discards: u32,
+    }
 }
 
 const _: () = assert!(std::mem::size_of::<HitRecord>() == 48);
@@ -64,35 +66,89 @@ impl HitRecord {
     }
 }
 
-/// `Params` in tni.wgsl.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
-struct Params {
-    ray_count: u32,
-    units: u32,
-    chunk: u32,
-    reuse: u32,
-    prim_base: u32,
-    tri_base: u32,
-    unit_words: u32,
-    round_worst: u32,
-    budget: u32,
-    /// Always 0: the uniform zero that keeps the IST's products out of FMA contraction.
-    zero: u32,
-    round_cap: u32,
+crate::wgsl_struct! {
+    /// `Params` in tni.wgsl.
+    #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+    pub(crate) struct Params {
+        ray_count: u32,
+        units: u32,
+        chunk: u32,
+        reuse: u32,
+        prim_base: u32,
+        tri_base: u32,
+        unit_words: u32,
+        round_worst: u32,
+        budget: u32,
+        /// Always 0: the uniform zero that keeps the IST's products out of FMA contraction.
+        zero: u32,
+        round_cap: u32,
+    }
 }
 
-/// `CacheParams` in tni_caches.wgsl.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
-struct CacheParams {
-    units: u32,
-    reuse: u32,
-    unit_words: u32,
-    budget: u32,
-    round_worst: u32,
-    round_cap: u32,
-    pad: [u32; 2],
+crate::wgsl_struct! {
+    /// `CacheParams` in tni_caches.wgsl.
+    #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+    pub(crate) struct CacheParams {
+        units: u32,
+        reuse: u32,
+        unit_words: u32,
+        budget: u32,
+        round_worst: u32,
+        round_cap: u32,
+        pad0: u32,
+        pad1: u32,
+    }
+}
+
+/// The control words the T&I kernels share with the host: `CTL_*` and `ctl_*` in
+/// `shaders/tni_control.wgsl` (tests/layout_contract.rs compares the two).
+pub mod control {
+    /// Header words: the fast kernel's queue head, finished rays, the largest loop count.
+    pub const QUEUE: u32 = 0;
+    pub const FINISHED: u32 = 1;
+    pub const LOOPS: u32 = 2;
+    /// Words before the per-unit sections.
+    pub const HEADER: u32 = 4;
+    /// Where each per-unit section starts, in multiples of the unit count.
+    pub const CURSOR: u32 = 0;
+    pub const TRACE_GUARD: u32 = 1;
+    pub const LOG_ROUNDS: u32 = 4;
+    pub const LOG_DONE: u32 = 5;
+    pub const REPLAY_GUARD: u32 = 6;
+    pub const SECTIONS: u32 = 9;
+    /// Words per guard: rounds run, first invocation's rounds × invocations, invocations ended.
+    pub const GUARD_WORDS: u32 = 3;
+
+    /// Control words for `units` T&I units.
+    pub fn words(units: u32) -> u32 {
+        HEADER + SECTIONS * units
+    }
+
+    /// Unit `u`'s first guard word of a guard section (`TRACE_GUARD` or `REPLAY_GUARD`).
+    pub fn guard(section: u32, units: u32, u: u32) -> usize {
+        (HEADER + section * units + GUARD_WORDS * u) as usize
+    }
+
+    /// Unit `u`'s word of a one-word section (`CURSOR`, `LOG_ROUNDS`, `LOG_DONE`).
+    pub fn word(section: u32, units: u32, u: u32) -> usize {
+        (HEADER + section * units + u) as usize
+    }
+}
+
+/// The emulated caches' counters per T&I unit: `C_*` in `shaders/tni_caches.wgsl`.
+pub mod counter {
+    pub const L1_HIT: usize = 0;
+    pub const L1_MISS: usize = 1;
+    pub const REUSE: usize = 2;
+    pub const L2_HIT: usize = 3;
+    pub const L2_MISS: usize = 4;
+    pub const L2_CONFLICT: usize = 5;
+    pub const IST_HIT: usize = 6;
+    pub const IST_MISS: usize = 7;
+    pub const ROUNDS: usize = 8;
+    /// Counters in use, and words per unit.
+    pub const COUNT: usize = 9;
+    pub const STRIDE: usize = 16;
 }
 
 /// Bytes of one round-log record (a slot's accesses in one round, `log_record` in tni.wgsl).
@@ -516,7 +572,8 @@ impl Tni {
             budget: replay_budget,
             round_worst: replay_worst / 4,
             round_cap,
-            pad: [0; 2],
+            pad0: 0,
+            pad1: 0,
         };
         let key = PipelineKey {
             kernel,
@@ -559,11 +616,13 @@ impl Tni {
         let stacks = zeroed("stacks", slot_count as u64 * STACK_BYTES, wgpu::BufferUsages::empty());
         // Words 0..4, then per unit: ray cursor, three trace guards, log rounds, log consumed,
         // three replay guards (shaders/tni_control.wgsl).
-        let control_words = 4 + 9 * unit.units as u64;
+        let control_words = control::words(unit.units) as u64;
         let control = zeroed("control", control_words * 4, wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST);
-        let trace_guards = |u: u32| (4 + unit.units + 3 * u) as usize;
-        let log_words = |u: u32| ((4 + 4 * unit.units + u) as usize, (4 + 5 * unit.units + u) as usize);
-        let replay_guards = |u: u32| (4 + 6 * unit.units + 3 * u) as usize;
+        let trace_guards = |u: u32| control::guard(control::TRACE_GUARD, unit.units, u);
+        let log_words = |u: u32| {
+            (control::word(control::LOG_ROUNDS, unit.units, u), control::word(control::LOG_DONE, unit.units, u))
+        };
+        let replay_guards = |u: u32| control::guard(control::REPLAY_GUARD, unit.units, u);
         let round_log =
             zeroed("round log", if emulate { round_cap as u64 * round_bytes } else { 16 }, wgpu::BufferUsages::empty());
 
@@ -593,7 +652,11 @@ impl Tni {
         // The caches' replay (emulate only).
         let replay = if emulate {
             let tags = zeroed("cache tags", unit.units as u64 * unit_words as u64 * 4, wgpu::BufferUsages::empty());
-            let counters = zeroed("cache counters", unit.units as u64 * 16 * 4, wgpu::BufferUsages::COPY_SRC);
+            let counters = zeroed(
+                "cache counters",
+                (unit.units as usize * counter::STRIDE * 4) as u64,
+                wgpu::BufferUsages::COPY_SRC,
+            );
             let reuse = zeroed("reuse blocks", slot_count as u64 * 4, wgpu::BufferUsages::empty());
             let cache_uniform = uniform_of("tni cache params", bytemuck::bytes_of(&cache_params));
             let group = bind(
@@ -656,13 +719,16 @@ impl Tni {
                     logs_consumed &= c[logged] == c[consumed];
                 }
             }
-            if c[1] >= ray_count && logs_consumed {
+            if c[control::FINISHED as usize] >= ray_count && logs_consumed {
                 break c;
             }
             if dispatches > 100_000 {
                 return Err(GpuError::Validation {
                     what: "tni".into(),
-                    message: format!("{} of {ray_count} rays finished after {dispatches} dispatches", c[1]),
+                    message: format!(
+                        "{} of {ray_count} rays finished after {dispatches} dispatches",
+                        c[control::FINISHED as usize]
+                    ),
                 });
             }
             batch = (batch * 2).min(16);
@@ -672,39 +738,40 @@ impl Tni {
         // overshoot it, by at most `worst` (the host's bound on a round's iterations).
         // The replay's count is an upper bound of llvmpipe's: at the cap it may not have been cut,
         // but it is treated as cut (and retried), never trusted.
-        if emulate && control_now[2] >= canary::LOOP_CAP {
+        let loops = control_now[control::LOOPS as usize];
+        if emulate && loops >= canary::LOOP_CAP {
             return Err(GpuError::LoopCut {
                 kernel: "tni (emulate)".into(),
                 detail: format!(
-                    "a count of {} loop iterations reached llvmpipe's cap of {} with a budget of {budget}",
-                    control_now[2],
+                    "a count of {loops} loop iterations reached llvmpipe's cap of {} with a budget of {budget}",
                     canary::LOOP_CAP
                 ),
             });
         }
         let limit =
             if emulate { (budget + trace_worst).max(replay_budget + replay_worst) } else { self.limits.fast_budget };
-        canary::check_budget("tni", control_now[2], limit)?;
+        canary::check_budget("tni", loops, limit)?;
         let caches = match &replay {
             Some((_, _, counters)) => {
-                let c: Vec<u32> = read(ctx, counters, unit.units as u64 * 64)?;
+                let c: Vec<u32> = read(ctx, counters, (unit.units as usize * counter::STRIDE * 4) as u64)?;
                 let mut r = UnitReport::default();
-                for u in c.chunks_exact(16) {
-                    r.trv_l1.hits += u[0] as u64;
-                    r.trv_l1.misses += u[1] as u64;
-                    r.reuse_hits += u[2] as u64;
-                    r.trv_l2.hits += u[3] as u64;
-                    r.trv_l2.misses += u[4] as u64;
-                    r.l2_conflicts += u[5] as u64;
-                    r.ist_l1.hits += u[6] as u64;
-                    r.ist_l1.misses += u[7] as u64;
-                    r.rounds += u[8] as u64;
+                for u in c.chunks_exact(counter::STRIDE) {
+                    let n = |i: usize| u[i] as u64;
+                    r.trv_l1.hits += n(counter::L1_HIT);
+                    r.trv_l1.misses += n(counter::L1_MISS);
+                    r.reuse_hits += n(counter::REUSE);
+                    r.trv_l2.hits += n(counter::L2_HIT);
+                    r.trv_l2.misses += n(counter::L2_MISS);
+                    r.l2_conflicts += n(counter::L2_CONFLICT);
+                    r.ist_l1.hits += n(counter::IST_HIT);
+                    r.ist_l1.misses += n(counter::IST_MISS);
+                    r.rounds += n(counter::ROUNDS);
                 }
                 Some(r)
             }
             None => None,
         };
-        Ok(WaveOutput { caches, dispatches: dispatches + replays, max_iterations: control_now[2], gpu_ms })
+        Ok(WaveOutput { caches, dispatches: dispatches + replays, max_iterations: loops, gpu_ms })
     }
 }
 

@@ -17,20 +17,21 @@ use std::time::Instant;
 /// Rays per workgroup of the shading, compaction and counting kernels.
 const WG: u32 = 256;
 
-/// `ShadeParams` in shade.wgsl.
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct ShadeParams {
-    light: [f32; 3],
-    intensity: f32,
-    ray_count: u32,
-    has_light: u32,
-    last: u32,
-    forced: u32,
-    primary: u32,
-    offset: u32,
-    zero: u32,
-    pad: u32,
+crate::wgsl_struct! {
+    /// `ShadeParams` in shade.wgsl.
+    #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+    pub(crate) struct ShadeParams {
+        light: [f32; 3],
+        intensity: f32,
+        ray_count: u32,
+        has_light: u32,
+        last: u32,
+        forced: u32,
+        primary: u32,
+        offset: u32,
+        zero: u32,
+        pad2: u32,
+    }
 }
 
 /// The buffers of one frame size, kept between frames.
@@ -324,7 +325,7 @@ impl GpuBackend {
                 primary: (bounce == 0) as u32,
                 offset: (s.offset == crate::golden::raygen::Offset::Epsilon) as u32,
                 zero: 0,
-                pad: 0,
+                pad2: 0,
             };
             let sp_buf = buffer_init(&self.ctx, "shade params", bytemuck::bytes_of(&sp), wgpu::BufferUsages::UNIFORM);
             let mut enc = self.ctx.device.create_command_encoder(&Default::default());

@@ -3,15 +3,18 @@
 
 use glam::Vec3;
 
-/// 32 bytes: AABB (24 B) + Wald's `n_u`, `n_v` (8 B). Two records per 64 B cache block.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct PrimAabb {
-    pub min: [f32; 3], // 12 B
-    pub max: [f32; 3], // 12 B
-    /// Wald: the plane normal's u and v components divided by its k component.
-    pub n_u: f32, // 4 B
-    pub n_v: f32,      // 4 B
+crate::wgsl_struct! {
+    /// 32 bytes: AABB (24 B) + Wald's `n_u`, `n_v` (8 B). Two records per 64 B cache block.
+    #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+    pub struct PrimAabb {
+        @wgsl [lo_x, lo_y, lo_z]
+        pub min: [f32; 3], // 12 B
+        @wgsl [hi_x, hi_y, hi_z]
+        pub max: [f32; 3], // 12 B
+        /// Wald: the plane normal's u and v components divided by its k component.
+        pub n_u: f32, // 4 B
+        pub n_v: f32,      // 4 B
+    }
 }
 
 const _: () = assert!(std::mem::size_of::<PrimAabb>() == 32);

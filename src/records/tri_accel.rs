@@ -8,22 +8,23 @@ use glam::Vec3;
 /// never hits it and never computes with its fields.
 pub const DEGENERATE_K: u32 = 3;
 
-/// 32 bytes: plane distance (4 B), the two line equations (24 B) and the index word (4 B).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct TriAccel {
-    /// Plane: `p[k] + n_u p[u] + n_v p[v] = n_d` (n_u, n_v are in the `PrimAabb`).
-    pub n_d: f32, // 4 B
-    /// Barycentric of vertex B: `beta = b_nu h_u + b_nv h_v + b_d`.
-    pub b_nu: f32, // 4 B
-    pub b_nv: f32, // 4 B
-    pub b_d: f32,  // 4 B
-    /// Barycentric of vertex C: `gamma = c_nu h_u + c_nv h_v + c_d`.
-    pub c_nu: f32, // 4 B
-    pub c_nv: f32, // 4 B
-    pub c_d: f32,  // 4 B
-    /// Original triangle index (bits 0..30) and projection axis `k` (bits 30..32).
-    pub id_k: u32, // 4 B
+crate::wgsl_struct! {
+    /// 32 bytes: plane distance (4 B), the two line equations (24 B) and the index word (4 B).
+    #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+    pub struct TriAccel {
+        /// Plane: `p[k] + n_u p[u] + n_v p[v] = n_d` (n_u, n_v are in the `PrimAabb`).
+        pub n_d: f32, // 4 B
+        /// Barycentric of vertex B: `beta = b_nu h_u + b_nv h_v + b_d`.
+        pub b_nu: f32, // 4 B
+        pub b_nv: f32, // 4 B
+        pub b_d: f32,  // 4 B
+        /// Barycentric of vertex C: `gamma = c_nu h_u + c_nv h_v + c_d`.
+        pub c_nu: f32, // 4 B
+        pub c_nv: f32, // 4 B
+        pub c_d: f32,  // 4 B
+        /// Original triangle index (bits 0..30) and projection axis `k` (bits 30..32).
+        pub id_k: u32, // 4 B
+    }
 }
 
 const _: () = assert!(std::mem::size_of::<TriAccel>() == 32);

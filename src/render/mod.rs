@@ -8,6 +8,7 @@
 
 pub mod cpu;
 pub mod output;
+pub mod stats;
 
 use crate::frame::Topology;
 use crate::golden::raygen::Pinhole;

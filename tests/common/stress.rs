@@ -97,38 +97,8 @@ pub fn gpu(
 ) -> Traced {
     let gt = tni.upload(ctx, &f.tree()).unwrap();
     let ucfg = hart::golden::unit::UnitConfig { units: 2, ..Default::default() };
-    let out = tni.trace(ctx, &gt, rays, kind, cfg, kernel, &ucfg, kernel == KernelKind::Emulate).unwrap();
+    let out = tni.trace(ctx, &gt, rays, kind, cfg, kernel, &ucfg, true).unwrap();
     out.records.iter().map(|r| (r.hit(), r.stats())).collect()
-}
-
-/// The GPU's hits equal the golden model's: the same triangle (for shadow rays the same
-/// occlusion) and the same t bit for bit with the watertight IST, whose kernel is kept from FMA
-/// contraction; within 4 ulps with Wald's (WGSL's division is within 2.5 ulps). With `emulate`,
-/// the step counters too.
-pub fn assert_gpu_equals_golden(
-    what: &str,
-    kind: RayKind,
-    cfg: &TniConfig,
-    want: &Traced,
-    got: &Traced,
-    counters: bool,
-) {
-    let exact = cfg.ist == hart::golden::Ist::Watertight;
-    for (i, ((w, ws), (g, gs))) in want.iter().zip(got).enumerate() {
-        let same = match (w, g) {
-            (None, None) => true,
-            (Some(_), Some(_)) if kind == RayKind::Shadow => true,
-            (Some(a), Some(b)) => {
-                let ulps = (a.t.to_bits() as i64 - b.t.to_bits() as i64).unsigned_abs();
-                a.id == b.id && if exact { ulps == 0 } else { ulps <= 4 }
-            }
-            _ => false,
-        };
-        assert!(same, "{what}: ray {i}: gpu {g:?} vs golden {w:?}");
-        if counters && exact {
-            assert_eq!(gs, ws, "{what}: ray {i}: counters");
-        }
-    }
 }
 
 /// The GPU and its T&I unit, when there is an adapter (`super::gpu`'s rules).
@@ -152,10 +122,12 @@ pub fn check(
     let g = golden(f, rays, kind, cfg);
     assert_sane(what, rays, &g);
     if let Some((ctx, tni)) = dev.as_mut() {
+        // Both kernels count here, so every ray's hit and counters are compared (exactly on
+        // llvmpipe: `super::assert_rays_equal`).
+        let exact = super::exact(ctx);
         for kernel in [KernelKind::Emulate, KernelKind::Fast] {
             let got = gpu(ctx, tni, f, rays, kind, cfg, kernel);
-            let counters = kernel == KernelKind::Emulate;
-            assert_gpu_equals_golden(&format!("{what} ({kernel:?})"), kind, cfg, &g, &got, counters);
+            super::assert_rays_equal(&format!("{what} ({kernel:?})"), exact, &g, &got, true);
         }
     }
     let hits: Vec<_> = g.iter().map(|(h, _)| *h).collect();
