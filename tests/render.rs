@@ -43,12 +43,17 @@ fn render(backend: &mut dyn Backend, scene: &Scene, f: u32, s: &RenderSettings) 
     backend.render(&input, s).unwrap()
 }
 
-/// GPU and CPU images agree pixel for pixel, except where a hit moved by an ulp (a GPU may fuse
-/// the multiply-adds of the hit point and the secondary rays): those pixels are counted and stay
-/// under 0.1%. Ray counts per wave and counter totals agree within the same bound.
+/// Off llvmpipe, the share of pixels that may differ between the GPU and CPU images: a GPU may
+/// move a hit by an ulp (`common::OTHER_GPU_T_ULPS`), which can change a shadow or reflection ray
+/// and its pixel. On llvmpipe none may: every kernel equals its twin bit for bit.
+const OTHER_GPU_PIXELS_PER_MILLE: usize = 1;
+
+/// GPU and CPU images agree pixel for pixel, with the same rays per wave and the same counter
+/// totals (on llvmpipe exactly; elsewhere within `OTHER_GPU_PIXELS_PER_MILLE`).
 #[test]
 fn gpu_images_equal_cpu_images_on_every_scene() {
     let Some(ctx) = common::gpu() else { return };
+    let exact = common::exact(&ctx);
     let mut gpu = GpuBackend::new(ctx).unwrap();
     let s = settings(160, 100, 2);
     for name in hart::scene::spec::builtin_names() {
@@ -58,30 +63,31 @@ fn gpu_images_equal_cpu_images_on_every_scene() {
             let b = render(&mut gpu, &scene, f, &s);
             let (n, max) = pixel_differences(&a, &b);
             eprintln!("{name} frame {f}: {n} pixels differ (max {max}), {} rays", a.rays());
-            assert!(n * 1000 <= s.pixels(), "{name} frame {f}: {n} pixels differ");
             assert_eq!(a.waves.len(), b.waves.len(), "{name} frame {f}: waves");
+            assert_eq!(a.skips, b.skips, "{name} frame {f}: skipped rays");
+            if exact {
+                assert_eq!(n, 0, "{name} frame {f}: {n} pixels differ on llvmpipe");
+                assert_eq!(a.linear, b.linear, "{name} frame {f}: linear colours");
+            } else {
+                assert!(n * 1000 <= OTHER_GPU_PIXELS_PER_MILLE * s.pixels(), "{name} frame {f}: {n} pixels differ");
+            }
             for (wa, wb) in a.waves.iter().zip(&b.waves) {
                 assert_eq!((wa.kind, wa.bounce), (wb.kind, wb.bounce));
-                let close = |x: u64, y: u64| x.abs_diff(y) * 1000 <= x.max(1);
-                assert!(close(wa.rays, wb.rays), "{name} {:?}: {} vs {} rays", wa.kind, wa.rays, wb.rays);
-                let (sa, sb) = (wa.stats.unwrap(), wb.stats.unwrap());
-                assert!(
-                    close(sa.trv_steps, sb.trv_steps) && close(sa.ist_steps, sb.ist_steps),
-                    "{name}: {sa:?} {sb:?}"
-                );
-                if n == 0 {
-                    assert_eq!(sa, sb, "{name} {:?}: identical images, different counters", wa.kind);
+                if exact || n == 0 {
+                    assert_eq!(wa.rays, wb.rays, "{name} frame {f} {:?}: rays", wa.kind);
+                    assert_eq!(wa.stats, wb.stats, "{name} frame {f} {:?}: counters", wa.kind);
                 }
             }
-            assert_eq!(a.skips.shadow_no_light, b.skips.shadow_no_light);
         }
     }
 }
 
-/// The emulate kernel renders the same image as the fast one and reports cache rates in [0, 1].
+/// The emulate kernel renders the same image as the fast one, and its caches equal the CPU
+/// model of the same caches (on llvmpipe always; elsewhere when the images agree).
 #[test]
 fn emulate_renders_the_same_image_with_caches() {
     let Some(ctx) = common::gpu() else { return };
+    let exact = common::exact(&ctx);
     let mut gpu = GpuBackend::new(ctx).unwrap();
     let scene = hart::scene::spec::load("cloth").unwrap();
     let fast = render(&mut gpu, &scene, 3, &settings(96, 60, 2));
@@ -90,7 +96,7 @@ fn emulate_renders_the_same_image_with_caches() {
     let cpu = render(&mut CpuBackend, &scene, 3, &s);
     assert_eq!(fast.srgb8(), emu.srgb8());
     let (g, c) = (emu.caches().unwrap(), cpu.caches().unwrap());
-    if pixel_differences(&emu, &cpu).0 == 0 {
+    if exact || pixel_differences(&emu, &cpu).0 == 0 {
         assert_eq!(g, c, "the GPU's caches against the CPU model of the same caches");
     }
     for r in [g.trv_l1.hit_rate(), g.trv_l2.hit_rate(), g.ist_l1.hit_rate()] {
