@@ -47,7 +47,7 @@ pub struct Args {
     #[arg(long, default_value_t = 2)]
     depth: u32,
     /// The sweep: one IST for every configuration (both by default).
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = crate::named::<hart::golden::Ist>())]
     ist: Option<hart::golden::Ist>,
     /// The sweep: move the scene (geometry, camera, light) by this much along (1, 1, 1), to see
     /// what distance from the origin does to each configuration's accuracy.
@@ -57,6 +57,32 @@ pub struct Args {
     /// default size here) instead of one axis at a time.
     #[arg(long)]
     full: bool,
+}
+
+/// `hart bench --trace --json`.
+#[derive(serde::Serialize)]
+struct TraceJson {
+    adapter: String,
+    width: u32,
+    height: u32,
+    stack: usize,
+    repeat: u32,
+    rows: Vec<TraceRow>,
+}
+
+/// One kernel on one wave: the fastest of `repeat` runs.
+#[derive(serde::Serialize)]
+struct TraceRow {
+    scene: String,
+    ray_type: &'static str,
+    kernel: &'static str,
+    rays: usize,
+    /// The kernel's dispatches until every ray is done.
+    ms: f64,
+    mrays_per_s: f64,
+    /// With ray upload and hit readback.
+    end_to_end_ms: f64,
+    mrays_per_s_end_to_end: f64,
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
@@ -134,23 +160,23 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
                     ms = ms.min(kernel_ms);
                     e2e_ms = e2e_ms.min(t0.elapsed().as_secs_f64() * 1e3);
                 }
-                rows.push(serde_json::json!({
-                    "scene": s.name,
-                    "ray_type": ray_type,
-                    "kernel": kernel,
-                    "rays": rays.len(),
-                    "ms": ms,
-                    "mrays_per_s": rays.len() as f64 / ms / 1e3,
-                    "end_to_end_ms": e2e_ms,
-                    "mrays_per_s_end_to_end": rays.len() as f64 / e2e_ms / 1e3,
-                }));
+                rows.push(TraceRow {
+                    scene: s.name.clone(),
+                    ray_type,
+                    kernel,
+                    rays: rays.len(),
+                    ms,
+                    mrays_per_s: rays.len() as f64 / ms / 1e3,
+                    end_to_end_ms: e2e_ms,
+                    mrays_per_s_end_to_end: rays.len() as f64 / e2e_ms / 1e3,
+                });
                 pb.inc(1);
             }
         }
     }
     pb.finish_and_clear();
     if a.json {
-        let v = serde_json::json!({ "adapter": ctx.summary.to_string(), "width": width, "height": height, "stack": a.stack, "repeat": a.repeat, "rows": rows });
+        let v = TraceJson { adapter: ctx.summary.to_string(), width, height, stack: a.stack, repeat: a.repeat, rows };
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!("adapter: {}", ctx.summary);
@@ -161,13 +187,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         for r in &rows {
             println!(
                 "{:<7} {:<10} {:<8} {:>9} {:>10.1} {:>12.2} {:>16.2}",
-                r["scene"].as_str().unwrap_or(""),
-                r["ray_type"].as_str().unwrap_or(""),
-                r["kernel"].as_str().unwrap_or(""),
-                r["rays"].as_u64().unwrap_or(0),
-                r["ms"].as_f64().unwrap_or(0.0),
-                r["mrays_per_s"].as_f64().unwrap_or(0.0),
-                r["mrays_per_s_end_to_end"].as_f64().unwrap_or(0.0),
+                r.scene, r.ray_type, r.kernel, r.rays, r.ms, r.mrays_per_s, r.mrays_per_s_end_to_end,
             );
         }
         println!(

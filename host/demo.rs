@@ -46,9 +46,9 @@ pub struct Args {
     height: u32,
     #[arg(long, default_value_t = 2)]
     depth: u32,
-    #[arg(long, value_enum, default_value_t = KernelKind::Fast)]
+    #[arg(long, default_value_t = KernelKind::Fast, value_parser = crate::named::<KernelKind>())]
     kernel: KernelKind,
-    #[arg(long, value_enum, default_value_t = Rebuild::Async)]
+    #[arg(long, default_value_t = Rebuild::Async, value_parser = crate::named::<Rebuild>())]
     rebuild: Rebuild,
 }
 

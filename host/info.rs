@@ -3,6 +3,18 @@
 use hart::gpu::{self, canary, AdapterSummary, GpuContext};
 use std::process::ExitCode;
 
+/// `hart info --json`.
+#[derive(serde::Serialize)]
+struct InfoJson {
+    /// Every adapter, in hart's order of preference.
+    adapters: Vec<AdapterSummary>,
+    /// The index of the adapter hart uses, if any.
+    chosen: Option<usize>,
+    /// The iterations after which the chosen adapter ends a loop (llvmpipe: 65,535), if any.
+    loop_cap: Option<u32>,
+    wgpu_adapter_name: Option<String>,
+}
+
 #[derive(clap::Args)]
 pub struct Args {
     /// Print JSON instead of text.
@@ -23,12 +35,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         cap = canary::probe(&ctx)?;
     }
     if args.json {
-        let v = serde_json::json!({
-            "adapters": summaries,
-            "chosen": chosen.as_ref().ok(),
-            "loop_cap": cap,
-            "wgpu_adapter_name": std::env::var("WGPU_ADAPTER_NAME").ok(),
-        });
+        let v = InfoJson {
+            adapters: summaries,
+            chosen: chosen.as_ref().ok().copied(),
+            loop_cap: cap,
+            wgpu_adapter_name: std::env::var("WGPU_ADAPTER_NAME").ok(),
+        };
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(ExitCode::SUCCESS);
     }

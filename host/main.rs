@@ -38,6 +38,16 @@ enum Command {
     Demo(demo::Args),
 }
 
+/// The command-line parser of a library enum: its names as the possible values (listed by
+/// `--help`), then its `FromStr`.
+pub fn named<T>() -> impl clap::builder::TypedValueParser<Value = T>
+where
+    T: hart::names::Named + std::str::FromStr<Err = String> + Clone + Send + Sync,
+{
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(T::NAMES).try_map(|s| s.parse::<T>())
+}
+
 /// Exit code 2: bad input or a request hart cannot serve; the message says which.
 pub fn usage_error(msg: impl std::fmt::Display) -> ExitCode {
     eprintln!("hart: {msg}");

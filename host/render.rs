@@ -54,21 +54,21 @@ pub struct Args {
     stack: usize,
     /// The IST's ray-triangle test: Wald's (the paper's) or watertight (Woop et al. 2013; the
     /// GTU then also writes the vertex records it reads).
-    #[arg(long, value_enum, default_value_t = Ist::Wald)]
+    #[arg(long, default_value_t = Ist::Wald, value_parser = crate::named::<Ist>())]
     ist: Ist,
     /// How shadow and reflection rays leave the surface: robust (a few ulps of the point,
     /// Wächter-Binder) or a fixed epsilon of 1e-4.
-    #[arg(long, value_enum, default_value_t = Offset::Robust)]
+    #[arg(long, default_value_t = Offset::Robust, value_parser = crate::named::<Offset>())]
     offset: Offset,
     /// When the tree's topology is rebuilt (async: on the builder thread, the newest finished
     /// topology refitted to each frame).
-    #[arg(long, value_enum, default_value_t = Rebuild::Async)]
+    #[arg(long, default_value_t = Rebuild::Async, value_parser = crate::named::<Rebuild>())]
     rebuild: Rebuild,
     /// `--rebuild heuristic`: rebuild when the refitted tree's SAH cost exceeds its cost at build
     /// time by this ratio.
     #[arg(long, default_value_t = 1.2)]
     rebuild_ratio: f64,
-    #[arg(long, value_enum, default_value_t = KernelKind::Fast)]
+    #[arg(long, default_value_t = KernelKind::Fast, value_parser = crate::named::<KernelKind>())]
     kernel: KernelKind,
     #[arg(long, value_enum, default_value_t = BackendKind::Auto)]
     backend: BackendKind,

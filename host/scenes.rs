@@ -1,7 +1,32 @@
 //! `hart scenes [--json]`: the built-in scenes with their sizes.
 
 use hart::scene::{self, hash::scene_hash};
+use serde::Serialize;
 use std::process::ExitCode;
+
+/// `hart scenes --json`.
+#[derive(Serialize)]
+struct ScenesJson {
+    scenes: Vec<SceneRow>,
+}
+
+/// One scene: its size, motion and the time it took to generate or load.
+#[derive(Serialize)]
+struct SceneRow {
+    name: String,
+    triangles: usize,
+    vertices: usize,
+    key_frames: usize,
+    duration_s: f32,
+    meshes: usize,
+    static_meshes: usize,
+    skinned_meshes: usize,
+    /// A glTF file's animations.
+    animations: Vec<String>,
+    /// The scene's content hash (16 hex digits).
+    hash: String,
+    generate_ms: f64,
+}
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -34,22 +59,22 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         } else {
             Vec::new()
         };
-        rows.push(serde_json::json!({
-            "animations": animations,
-            "skinned_meshes": s.meshes.iter().filter(|m| m.skin.is_some()).count(),
-            "name": s.name,
-            "triangles": s.triangle_count(),
-            "vertices": s.vertex_count(),
-            "key_frames": s.key_frame_count(),
-            "duration_s": s.duration_s,
-            "meshes": s.meshes.len(),
-            "static_meshes": s.meshes.iter().filter(|m| m.is_static).count(),
-            "hash": format!("{:016x}", scene_hash(&s)),
-            "generate_ms": t0.elapsed().as_secs_f64() * 1e3,
-        }));
+        rows.push(SceneRow {
+            animations,
+            skinned_meshes: s.meshes.iter().filter(|m| m.skin.is_some()).count(),
+            name: s.name.clone(),
+            triangles: s.triangle_count(),
+            vertices: s.vertex_count(),
+            key_frames: s.key_frame_count(),
+            duration_s: s.duration_s,
+            meshes: s.meshes.len(),
+            static_meshes: s.meshes.iter().filter(|m| m.is_static).count(),
+            hash: format!("{:016x}", scene_hash(&s)),
+            generate_ms: t0.elapsed().as_secs_f64() * 1e3,
+        });
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "scenes": rows }))?);
+        println!("{}", serde_json::to_string_pretty(&ScenesJson { scenes: rows })?);
     } else {
         println!(
             "{:<8} {:>10} {:>10} {:>6} {:>9} {:>7} {:>10}",
@@ -58,13 +83,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         for r in &rows {
             println!(
                 "{:<8} {:>10} {:>10} {:>6} {:>8.1}s {:>7} {:>8.0}ms",
-                r["name"].as_str().unwrap_or(""),
-                r["triangles"].as_u64().unwrap_or(0),
-                r["vertices"].as_u64().unwrap_or(0),
-                r["key_frames"].as_u64().unwrap_or(0),
-                r["duration_s"].as_f64().unwrap_or(0.0),
-                r["meshes"].as_u64().unwrap_or(0),
-                r["generate_ms"].as_f64().unwrap_or(0.0)
+                r.name, r.triangles, r.vertices, r.key_frames, r.duration_s, r.meshes, r.generate_ms
             );
         }
     }

@@ -13,6 +13,7 @@ pub mod frame;
 pub mod golden;
 pub mod gpu;
 pub mod model;
+pub mod names;
 pub mod records;
 pub mod render;
 pub mod scene;

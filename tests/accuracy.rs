@@ -10,6 +10,16 @@ use hart::golden::{gtu, tni::trace, Hit, RayKind, TniConfig, Tree};
 use hart::render::cpu::CpuBackend;
 use hart::render::{shade_materials, Backend, FrameInput, RenderSettings};
 
+/// Wald's t against the f64 oracle, relative: 32 ulps of 1 (3.8e-6). t is a quotient of a plane
+/// equation evaluated in f32 at the ray origin, whose terms cancel, so it carries a few ulps of
+/// the largest term relative to the result; the scenes' cameras sit a few scene sizes away,
+/// which bounds that ratio.
+const T_REL_ERR: f64 = 32.0 * f32::EPSILON as f64;
+
+/// Pixels of a 96×60 image that may differ from the oracle's: only where a hit moved by an ulp
+/// across a shading boundary (the README lists the measured count per scene).
+const ORACLE_PIXELS: u64 = 2;
+
 #[test]
 fn golden_hits_agree_with_the_oracle_off_edges() {
     for name in hart::scene::spec::builtin_names() {
@@ -38,10 +48,12 @@ fn golden_hits_agree_with_the_oracle_off_edges() {
         let sh: Vec<Option<Hit>> = shadows.iter().map(|r| trace(*r, RayKind::Shadow, &tree, &cfg, &mut ()).0).collect();
         let b = hit_accuracy(&shadows, RayKind::Shadow, &sh, &bvh.nodes, &bvh.perm, &tris);
         eprintln!("{name}: primary {a:?}\n{name}: shadow {b:?}");
-        assert_eq!(a.id_mismatch_off_edge, 0, "{name}: primary rays disagree off any edge");
-        assert_eq!(b.id_mismatch_off_edge, 0, "{name}: shadow rays disagree off any edge");
-        // Wald's t: a plane equation in f32, relative error a few ulps.
-        assert!(a.t_rel_err_max < 1e-5, "{name}: {}", a.t_rel_err_max);
+        // The README's figures: no disagreement of any kind at this size (none at an edge
+        // either), and t within T_REL_ERR.
+        for (what, x) in [("primary", &a), ("shadow", &b)] {
+            assert_eq!((x.hit_miss, x.id_mismatch, x.id_mismatch_off_edge), (0, 0, 0), "{name} {what}: {x:?}");
+        }
+        assert!(a.t_rel_err_max <= T_REL_ERR, "{name}: {}", a.t_rel_err_max);
     }
 }
 
@@ -70,7 +82,7 @@ fn golden_images_match_the_oracle_reference() {
         let reference = OracleBackend.render(&input, &st).unwrap();
         let e = image_error(&ours, &reference);
         eprintln!("{name}: {e:?}");
-        assert!(e.differing_pixels * 100 <= st.pixels() as u64, "{name}: {e:?}");
+        assert!(e.differing_pixels <= ORACLE_PIXELS, "{name}: {e:?}");
         assert!(e.psnr > 35.0, "{name}: {e:?}");
     }
 }

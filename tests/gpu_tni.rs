@@ -15,7 +15,6 @@ use glam::Vec3;
 use hart::bvh::BuildParams;
 use hart::golden::{tni, unit, wavefront, Hit, Ist, Ray, RayKind, RayStats, TniConfig};
 use hart::gpu::tni::{KernelKind, Tni, TraceOutput};
-use hart::gpu::GpuContext;
 use hart::scene;
 
 /// Primary rays, and shadow and reflection rays from their hits.

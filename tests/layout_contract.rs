@@ -130,5 +130,5 @@ fn the_cache_counters_are_indexed_alike() {
     ];
     idx.sort();
     assert_eq!(idx.to_vec(), (0..counter::COUNT).collect::<Vec<_>>());
-    assert!(counter::COUNT <= counter::STRIDE);
+    const { assert!(counter::COUNT <= counter::STRIDE) };
 }

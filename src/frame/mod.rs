@@ -18,7 +18,7 @@ pub fn frame_time(f: u32) -> f32 {
 }
 
 /// When a frame's topology is rebuilt.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Rebuild {
     /// Rebuild before every frame whose geometry changed, on the render thread.
@@ -31,3 +31,5 @@ pub enum Rebuild {
     /// time by the configured ratio.
     Heuristic,
 }
+
+crate::named_enum!(Rebuild { Sync => "sync", Async => "async", Refit => "refit", Heuristic => "heuristic" });

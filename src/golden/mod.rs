@@ -10,7 +10,8 @@ pub mod ray;
 pub mod raygen;
 pub mod reference;
 pub mod shade;
-pub mod skin;
+/// The skinning pass's twin lives with the scene data it evaluates (`scene::skin`).
+pub use crate::scene::skin;
 pub mod tni;
 pub mod trail;
 pub mod unit;

@@ -49,22 +49,7 @@ pub struct Hit {
     pub gamma: f32,
 }
 
-/// The axis of the largest of three non-negative values; on ties the later axis, as the
-/// kernels' `max_axis` (the projection axis of Wald's test, the shear axis of the watertight one).
-#[inline]
-pub fn max_axis(a: [f32; 3]) -> usize {
-    if a[0] > a[1] {
-        if a[0] > a[2] {
-            0
-        } else {
-            2
-        }
-    } else if a[1] > a[2] {
-        1
-    } else {
-        2
-    }
-}
+pub use crate::records::max_axis;
 
 /// Direction components smaller than this are flushed to (signed) zero before the reciprocal,
 /// so that the Rust twin and every GPU (some flush denormals, some do not) agree on which axes

@@ -56,7 +56,7 @@ pub fn normal(p: &PrimAabb, a: &TriAccel) -> Vec3 {
 }
 
 /// How a secondary ray's origin leaves the surface it starts on.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Offset {
     /// [`offset_origin`]: a few ulps of the point's own coordinates (Wächter and Binder).
@@ -71,14 +71,9 @@ pub enum Offset {
 /// The fixed step of [`Offset::Epsilon`], in scene units.
 pub const OFFSET_EPSILON: f32 = 1e-4;
 
-impl Offset {
-    pub fn name(self) -> &'static str {
-        match self {
-            Offset::Robust => "robust",
-            Offset::Epsilon => "epsilon",
-        }
-    }
+crate::named_enum!(Offset { Robust => "robust", Epsilon => "epsilon" });
 
+impl Offset {
     /// The origin of a ray leaving `p` to the side of the facing normal `n`.
     pub fn apply(self, p: Vec3, n: Vec3) -> Vec3 {
         match self {

@@ -34,7 +34,7 @@ pub struct Tree<'a> {
 }
 
 /// The IST unit's ray-triangle test.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Ist {
     /// Wald 2004 on the `TriAccel` (the paper's IST): one plane equation, two line equations.
@@ -44,14 +44,7 @@ pub enum Ist {
     Watertight,
 }
 
-impl Ist {
-    pub fn name(self) -> &'static str {
-        match self {
-            Ist::Wald => "wald",
-            Ist::Watertight => "watertight",
-        }
-    }
-}
+crate::named_enum!(Ist { Wald => "wald", Watertight => "watertight" });
 
 /// Settings of the traversal.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]

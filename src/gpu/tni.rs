@@ -11,15 +11,7 @@ use crate::golden::unit::{AddressLayout, UnitConfig, UnitReport};
 use std::collections::HashMap;
 use wgpu::util::DeviceExt;
 
-/// Which kernel traces.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum KernelKind {
-    /// No caches, no counters, rays fetched dynamically: for speed.
-    Fast,
-    /// Emulated T&I units with caches and counters, deterministic.
-    Emulate,
-}
+pub use crate::render::KernelKind;
 
 crate::wgsl_struct! {
     /// Per-ray result as the kernel writes it (`HitRecord` in tni.wgsl), 48 bytes.

@@ -18,3 +18,20 @@ pub fn records(v: [Vec3; 3], id: u32) -> (PrimAabb, TriAccel) {
     let (nu, nv, acc) = TriAccel::wald(v, id);
     (PrimAabb::of(v, nu, nv), acc)
 }
+
+/// The axis of the largest of three non-negative values; on ties the later axis, as the
+/// kernels' `max_axis` (the projection axis of Wald's test, the shear axis of the watertight one).
+#[inline]
+pub fn max_axis(a: [f32; 3]) -> usize {
+    if a[0] > a[1] {
+        if a[0] > a[2] {
+            0
+        } else {
+            2
+        }
+    } else if a[1] > a[2] {
+        1
+    } else {
+        2
+    }
+}

@@ -54,7 +54,7 @@ impl TriAccel {
         let a = a.to_array();
         // N = c × b
         let n = [c[1] * b[2] - c[2] * b[1], c[2] * b[0] - c[0] * b[2], c[0] * b[1] - c[1] * b[0]];
-        let k = crate::golden::ray::max_axis(n.map(f32::abs));
+        let k = super::max_axis(n.map(f32::abs));
         let (u, w) = ((k + 1) % 3, (k + 2) % 3);
         let degenerate = (0.0, 0.0, TriAccel { id_k: id | (DEGENERATE_K << 30), ..Default::default() });
         let nk = n[k];

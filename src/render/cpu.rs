@@ -1,6 +1,7 @@
 //! The CPU backend: the golden model's wavefront on all threads. It is the specification of the
 //! GPU backend (`gpu::wavefront`): the same waves, queues in the same order, the same shading.
 
+use super::KernelKind;
 use super::{Backend, FrameImage, FrameInput, GtuStats, RenderSettings, WaveKind, WaveReport};
 use crate::golden::gtu;
 use crate::golden::shade::{
@@ -9,7 +10,6 @@ use crate::golden::shade::{
 use crate::golden::unit::{emulate, UnitReport};
 use crate::golden::wavefront::{trace_wave, WaveStats};
 use crate::golden::{Hit, Ray, RayKind, RayStats};
-use crate::gpu::tni::KernelKind;
 use rayon::prelude::*;
 use std::time::Instant;
 

@@ -16,9 +16,21 @@ use crate::golden::shade::{ShadeMaterial, Skips};
 use crate::golden::unit::{UnitConfig, UnitReport};
 use crate::golden::wavefront::WaveStats;
 use crate::golden::TniConfig;
-use crate::gpu::tni::KernelKind;
 use crate::scene::Scene;
 use glam::Vec3;
+
+/// Which T&I kernel traces on the GPU backend (the CPU backend runs the golden model either way,
+/// and its emulated unit for `Emulate`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum KernelKind {
+    /// No caches, no counters, rays fetched dynamically: for speed.
+    Fast,
+    /// Emulated T&I units with caches and counters, deterministic.
+    Emulate,
+}
+
+crate::named_enum!(KernelKind { Fast => "fast", Emulate => "emulate" });
 
 /// The deepest recursion `hart render` accepts.
 pub const MAX_DEPTH: u32 = 8;

@@ -4,12 +4,12 @@
 //! Rates are fractions in [0, 1], times in milliseconds; a counter that was not counted (the
 //! `fast` kernel without counters, the caches without `emulate`) is `null`.
 
+use super::KernelKind;
 use super::{FrameImage, GtuStats, WaveKind, WaveReport};
 use crate::frame::{FramePlan, Rebuild};
 use crate::golden::raygen::Offset;
 use crate::golden::shade::Skips;
 use crate::golden::Ist;
-use crate::gpu::tni::KernelKind;
 use serde::Serialize;
 
 /// The whole file.

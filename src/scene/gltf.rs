@@ -10,8 +10,8 @@
 //! (`shaders/skin.wgsl`, twin `golden::skin`) moves the vertices every frame before the GTU.
 //! Meshes no animation reaches are static.
 
+use super::skin::Skin;
 use super::{Camera, Material, Mesh, PointLight, Scene, SceneError};
-use crate::golden::skin::Skin;
 use glam::{Mat4, Quat, Vec3};
 use gltf::animation::util::ReadOutputs;
 use gltf::animation::{Interpolation, Property};

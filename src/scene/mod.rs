@@ -11,6 +11,7 @@ pub mod procedural;
 pub mod rng;
 mod sample;
 pub mod sequence;
+pub mod skin;
 pub mod spec;
 
 pub use error::SceneError;
@@ -43,7 +44,7 @@ pub struct Mesh {
     pub is_static: bool,
     /// A skinned mesh: `key_frames[0]` is the rest pose and the skin moves it (the skinning
     /// pass before the GTU); `times` is then `[0]`.
-    pub skin: Option<Box<crate::golden::skin::Skin>>,
+    pub skin: Option<Box<skin::Skin>>,
 }
 
 impl Mesh {

@@ -4,7 +4,7 @@
 //! keys each matrix element is interpolated like a key-frame position (`a + w (b - a)`), then
 //! every vertex is the weighted sum of its (up to) four joints' transforms of its rest position.
 
-use crate::scene::KeySample;
+use super::KeySample;
 use glam::Vec3;
 
 /// A skinned mesh's deformation: per vertex four joints and weights, and per key time the
