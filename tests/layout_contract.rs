@@ -3,7 +3,8 @@
 //! - every Rust mirror of a WGSL struct (`hart::gpu::layout::mirrors`) has the struct's member
 //!   names, offsets and sizes, and its size;
 //! - the T&I control-word layout (`CTL_*` in tni_control.wgsl) equals `gpu::tni::control`;
-//! - the cache counter indices (`C_*` in tni_caches.wgsl) equal `gpu::tni::counter`.
+//! - the cache counter indices (`C_*` in tni_caches.wgsl) equal `gpu::tni::counter`;
+//! - the kernel-private slot records fit the bytes the host allocates for them.
 
 use hart::gpu::layout::mirrors;
 use hart::gpu::shaders;
@@ -131,4 +132,23 @@ fn the_cache_counters_are_indexed_alike() {
     idx.sort();
     assert_eq!(idx.to_vec(), (0..counter::COUNT).collect::<Vec<_>>());
     const { assert!(counter::COUNT <= counter::STRIDE) };
+}
+
+/// The kernel-private per-slot state has no Rust mirror, but the host sizes its buffers: each
+/// record must fit the bytes the host gives it (`gpu::tni::SLOT_BYTES`, `STACK_BYTES`).
+#[test]
+fn slot_buffers_hold_their_wgsl_records() {
+    use hart::gpu::tni::{SLOT_BYTES, STACK_BYTES};
+    let m = parse("tni", &shaders::tni());
+    for (name, bytes) in [("Slot", SLOT_BYTES), ("ShortStack", STACK_BYTES)] {
+        let span = m
+            .types
+            .iter()
+            .find_map(|(_, t)| match (&t.name, &t.inner) {
+                (Some(n), TypeInner::Struct { span, .. }) if n == name => Some(*span),
+                _ => None,
+            })
+            .unwrap_or_else(|| panic!("tni.wgsl declares no struct {name}"));
+        assert!(span as u64 <= bytes, "{name}: {span} bytes in WGSL, {bytes} in the host's buffers");
+    }
 }

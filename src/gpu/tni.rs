@@ -155,8 +155,8 @@ const REPLAYS_PER_ROUND_LOG: u32 = 2;
 
 /// Bytes per slot state (`Slot` in tni.wgsl, 108 bytes) and per short stack (`ShortStack`,
 /// 272 bytes), with headroom.
-const SLOT_BYTES: u64 = 128;
-const STACK_BYTES: u64 = 288;
+pub const SLOT_BYTES: u64 = 128;
+pub const STACK_BYTES: u64 = 288;
 /// Invocations of the fast kernel (its ray slots).
 const FAST_WG: u32 = 64;
 /// Iteration budgets per invocation and dispatch, under llvmpipe's cap.
