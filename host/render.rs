@@ -4,7 +4,6 @@
 use hart::bvh::BuildParams;
 use hart::frame::{frame_time, Rebuild, Scheduler, SchedulerConfig, FPS};
 use hart::golden::raygen::Offset;
-use hart::golden::shade::Skips;
 use hart::golden::unit::UnitConfig;
 use hart::golden::{Ist, TniConfig};
 use hart::gpu::tni::KernelKind;
@@ -201,7 +200,6 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let pb = ProgressBar::new(a.frames as u64);
     pb.set_style(ProgressStyle::with_template("{bar:30} frame {pos}/{len} {msg} [{elapsed} < {eta}]").unwrap());
     let mut rows = Vec::new();
-    let mut skips = Skips::default();
     let mut diffs = Vec::new();
     let t_all = Instant::now();
     for f in 0..a.frames {
@@ -224,7 +222,6 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             return Ok(crate::usage_error(e));
         }
         let frame_ms = t0.elapsed().as_secs_f64() * 1e3;
-        skips.merge(&img.skips);
         rows.push(FrameStats::of(f, time, &plan, &img, frame_ms, diffs.last().copied()));
         pb.set_message(format!("{:.0} ms", frame_ms));
         pb.inc(1);
@@ -232,7 +229,8 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     pb.finish_and_clear();
     let wall_s = t_all.elapsed().as_secs_f64();
 
-    print_summary(&rows, &skips, a.frames, wall_s, a.kernel == KernelKind::Emulate, &diffs);
+    let summary = StatsSummary::of(&rows, wall_s);
+    print_summary(&rows, &summary, a.kernel == KernelKind::Emulate, &diffs);
     println!("wrote {} frames to {}", a.frames, a.out.display());
 
     if let Some(p) = &a.stats {
@@ -257,7 +255,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
                 force_reflection: a.force_reflection,
                 units: a.units,
             },
-            summary: StatsSummary::of(&rows, wall_s),
+            summary,
             frames: rows,
         };
         if let Err(e) = output::write_atomic(p, serde_json::to_string_pretty(&v)?.as_bytes()) {
@@ -272,7 +270,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn print_summary(rows: &[FrameStats], skips: &Skips, frames: u32, wall_s: f64, emulate: bool, diffs: &[(usize, u8)]) {
+fn print_summary(rows: &[FrameStats], m: &StatsSummary, emulate: bool, diffs: &[(usize, u8)]) {
     let opt = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$}"));
     print!("{:>5} {:>10} {:>8} {:>8}", "frame", "rays", "TRV/ray", "IST/ray");
     if emulate {
@@ -311,19 +309,18 @@ fn print_summary(rows: &[FrameStats], skips: &Skips, frames: u32, wall_s: f64, e
             age,
         );
     }
-    let m = StatsSummary::of(rows, wall_s);
-    let hr = m.l1_hit_rate.zip(m.l2_hit_rate).zip(m.ist_hit_rate).map(|((a, b), c)| [a, b, c]);
-    let ms = [m.rebuild_ms, m.gtu_ms, m.trace_ms, m.shade_ms, m.frame_ms];
     let age = rows.iter().map(|r| r.bvh_age_frames as f64).sum::<f64>() / rows.len().max(1) as f64;
-    line("mean".into(), m.rays_per_frame, m.trv_steps_per_ray, m.ist_steps_per_ray, hr, ms, age);
+    line("mean".into(), m.rays_per_frame, m.trv_steps_per_ray, m.ist_steps_per_ray, m.hit_rates(), m.stage_ms(), age);
     println!(
-        "{frames} frames in {wall_s:.1} s. Skipped: {} shadow rays facing away from the light, {} without a light, \
+        "{} frames in {:.1} s. Skipped: {} shadow rays facing away from the light, {} without a light, \
          {} of zero weight; {} reflection rays from non-reflective surfaces, {} at the depth limit.",
-        skips.shadow_facing,
-        skips.shadow_no_light,
-        skips.shadow_zero_weight,
-        skips.reflection_not_reflective,
-        skips.reflection_depth
+        m.frames,
+        m.wall_s,
+        m.skipped.shadow_facing,
+        m.skipped.shadow_no_light,
+        m.skipped.shadow_zero_weight,
+        m.skipped.reflection_not_reflective,
+        m.skipped.reflection_depth
     );
     if rows.first().is_some_and(|r| r.trv_steps_per_ray.is_none()) {
         println!("Counters off (kernel fast without --stats): TRV/IST steps not counted.");

@@ -14,7 +14,7 @@ use common::{assert_rays_equal, camera_rays, Frame};
 use glam::Vec3;
 use hart::bvh::BuildParams;
 use hart::golden::{tni, unit, wavefront, Hit, Ist, Ray, RayKind, RayStats, TniConfig};
-use hart::gpu::tni::{KernelKind, Tni, TraceOutput};
+use hart::gpu::tni::{KernelKind, Tni};
 use hart::scene;
 
 /// Primary rays, and shadow and reflection rays from their hits.
@@ -28,10 +28,6 @@ fn waves(s: &scene::Scene, f: &Frame, t: f32) -> Vec<(&'static str, RayKind, Vec
         ("shadow", RayKind::Shadow, shadow),
         ("reflection", RayKind::Closest, refl),
     ]
-}
-
-fn traced(out: &TraceOutput) -> Vec<(Option<Hit>, RayStats)> {
-    out.records.iter().map(|r| (r.hit(), r.stats())).collect()
 }
 
 /// Every scene, wave and stack size with `ist`, with and without primAABB tests: emulate and
@@ -61,8 +57,8 @@ fn kernels_equal_their_twins(ist: Ist) {
                     let trace = |g: &mut Tni, k| g.trace(&ctx, &gtree, &rays, kind, &cfg, k, &ucfg, true).unwrap();
                     let em = trace(&mut tni_gpu, KernelKind::Emulate);
                     let fast = trace(&mut tni_gpu, KernelKind::Fast);
-                    let all = assert_rays_equal(&format!("{what} (emulate)"), exact, &golden, &traced(&em), true);
-                    assert_rays_equal(&format!("{what} (fast)"), exact, &golden, &traced(&fast), true);
+                    let all = assert_rays_equal(&format!("{what} (emulate)"), exact, &golden, &em.results(), true);
+                    assert_rays_equal(&format!("{what} (fast)"), exact, &golden, &fast.results(), true);
                     let (_, twin) = unit::emulate(&rays, kind, &tree, &cfg, &ucfg);
                     let caches = em.caches.unwrap();
                     if exact || all {
@@ -108,7 +104,7 @@ fn caches_without_reuse_equal_the_twin() {
                 let what = format!("{name} {wave} {ist:?} without reuse");
                 let em = g.trace(&ctx, &gtree, &rays, kind, &cfg, KernelKind::Emulate, &ucfg, true).unwrap();
                 let (twin_rays, twin) = unit::emulate(&rays, kind, &tree, &cfg, &ucfg);
-                let all = assert_rays_equal(&what, exact, &twin_rays, &traced(&em), true);
+                let all = assert_rays_equal(&what, exact, &twin_rays, &em.results(), true);
                 let caches = em.caches.unwrap();
                 if exact || all {
                     assert_eq!(caches, twin, "{what}: cache counters");

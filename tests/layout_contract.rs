@@ -102,7 +102,7 @@ fn the_control_words_are_laid_out_alike() {
 #[test]
 fn the_cache_counters_are_indexed_alike() {
     let m = parse("tni_caches", &shaders::tni_caches());
-    for (name, host) in [
+    let counters = [
         ("C_L1_HIT", counter::L1_HIT),
         ("C_L1_MISS", counter::L1_MISS),
         ("C_REUSE", counter::REUSE),
@@ -112,25 +112,14 @@ fn the_cache_counters_are_indexed_alike() {
         ("C_IST_HIT", counter::IST_HIT),
         ("C_IST_MISS", counter::IST_MISS),
         ("C_ROUNDS", counter::ROUNDS),
-        ("C_COUNT", counter::COUNT),
-        ("C_STRIDE", counter::STRIDE),
-    ] {
-        assert_eq!(const_u32(&m, name) as usize, host, "{name}");
+    ];
+    for (name, host) in counters.iter().chain(&[("C_COUNT", counter::COUNT), ("C_STRIDE", counter::STRIDE)]) {
+        assert_eq!(const_u32(&m, name) as usize, *host, "{name}");
     }
     // Every counter below the count, each index once, and the count within the stride.
-    let mut idx = [
-        counter::L1_HIT,
-        counter::L1_MISS,
-        counter::REUSE,
-        counter::L2_HIT,
-        counter::L2_MISS,
-        counter::L2_CONFLICT,
-        counter::IST_HIT,
-        counter::IST_MISS,
-        counter::ROUNDS,
-    ];
+    let mut idx: Vec<usize> = counters.iter().map(|c| c.1).collect();
     idx.sort();
-    assert_eq!(idx.to_vec(), (0..counter::COUNT).collect::<Vec<_>>());
+    assert_eq!(idx, (0..counter::COUNT).collect::<Vec<_>>());
     const { assert!(counter::COUNT <= counter::STRIDE) };
 }
 

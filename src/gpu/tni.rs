@@ -222,6 +222,13 @@ pub struct TraceOutput {
     pub gpu_ms: f64,
 }
 
+impl TraceOutput {
+    /// Each ray's hit and counters, as the golden model returns them.
+    pub fn results(&self) -> Vec<(Option<Hit>, RayStats)> {
+        self.records.iter().map(|r| (r.hit(), r.stats())).collect()
+    }
+}
+
 /// The result of tracing one wave that stays on the GPU: the hits are in the caller's buffer.
 pub struct WaveOutput {
     pub caches: Option<UnitReport>,

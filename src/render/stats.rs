@@ -194,4 +194,14 @@ impl StatsSummary {
             skipped,
         }
     }
+
+    /// The mean stage times, as [`FrameStats::stage_ms`].
+    pub fn stage_ms(&self) -> [f64; 5] {
+        [self.rebuild_ms, self.gtu_ms, self.trace_ms, self.shade_ms, self.frame_ms]
+    }
+
+    /// The mean hit rates, as [`FrameStats::hit_rates`].
+    pub fn hit_rates(&self) -> Option<[f64; 3]> {
+        Some([self.l1_hit_rate?, self.l2_hit_rate?, self.ist_hit_rate?])
+    }
 }

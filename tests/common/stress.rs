@@ -98,7 +98,7 @@ pub fn gpu(
     let gt = tni.upload(ctx, &f.tree()).unwrap();
     let ucfg = hart::golden::unit::UnitConfig { units: 2, ..Default::default() };
     let out = tni.trace(ctx, &gt, rays, kind, cfg, kernel, &ucfg, true).unwrap();
-    out.records.iter().map(|r| (r.hit(), r.stats())).collect()
+    out.results()
 }
 
 /// The GPU and its T&I unit, when there is an adapter (`super::gpu`'s rules).
