@@ -77,7 +77,7 @@ impl Config {
             parts.push(format!("stack {}", self.stack));
         }
         if self.rebuild != h.rebuild {
-            parts.push(format!("{:?}", self.rebuild).to_lowercase());
+            parts.push(self.rebuild.name().to_string());
         }
         if self.offset != h.offset {
             parts.push(format!("offset {}", self.offset.name()));
@@ -349,25 +349,25 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     pb.finish_and_clear();
     mark_pareto(&mut rows);
 
-    let csv = to_csv(&rows);
+    let csv = to_csv(&rows)?;
     let png = bench_plot::plot(&rows, &format!("{} {}x{}, {adapter}", s.name, a.width, a.height))
         .map_err(|e| anyhow::anyhow!("bench.png: {e}"))?;
-    for (name, bytes) in [("bench.csv", csv.as_bytes()), ("bench.png", &png[..])] {
+    for (name, bytes) in [("bench.csv", &csv[..]), ("bench.png", &png[..])] {
         if let Err(e) = output::write_atomic(&a.out.join(name), bytes) {
             return Ok(crate::usage_error(e));
         }
     }
     if a.json {
-        let v = serde_json::json!({
-            "adapter": adapter,
-            "scene": s.name,
-            "width": a.width,
-            "height": a.height,
-            "depth": a.depth,
-            "frames": a.frames,
-            "far": a.far,
-            "rows": rows,
-        });
+        let v = SweepJson {
+            adapter: &adapter,
+            scene: &s.name,
+            width: a.width,
+            height: a.height,
+            depth: a.depth,
+            frames: a.frames,
+            far: a.far,
+            rows: &rows,
+        };
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         print_table(&rows);
@@ -440,45 +440,93 @@ fn print_table(rows: &[Row]) {
     );
 }
 
-fn to_csv(rows: &[Row]) -> String {
-    let mut s = String::from(
-        "label,kt_ki,prim_aabb,stack,rebuild,ist,offset,hw_frame_ms,hw_bottleneck,frame_ms,build_ms,worker_build_ms,gtu_ms,trace_ms,shade_ms,trv_per_ray,\
-         ist_per_ray,hit_miss,id_mismatch,id_mismatch_off_edge,t_rel_err_max,t_rel_err_p99,rmse,psnr,differing_pixels,pareto,pareto_hw\n",
-    );
-    for r in rows {
+/// `hart bench --json` (the sweep).
+#[derive(serde::Serialize)]
+struct SweepJson<'a> {
+    adapter: &'a str,
+    scene: &'a str,
+    width: u32,
+    height: u32,
+    depth: u32,
+    frames: u32,
+    far: f32,
+    rows: &'a [Row],
+}
+
+/// One line of bench.csv: a `Row` with its configuration inlined (CSV has no nesting).
+#[derive(serde::Serialize)]
+struct CsvRow<'a> {
+    label: &'a str,
+    kt_ki: f32,
+    prim_aabb: bool,
+    stack: usize,
+    rebuild: &'static str,
+    ist: &'static str,
+    offset: &'static str,
+    hw_frame_ms: f64,
+    hw_bottleneck: &'a str,
+    frame_ms: f64,
+    build_ms: f64,
+    worker_build_ms: f64,
+    gtu_ms: f64,
+    trace_ms: f64,
+    shade_ms: f64,
+    trv_per_ray: f64,
+    ist_per_ray: f64,
+    hit_miss: u64,
+    id_mismatch: u64,
+    id_mismatch_off_edge: u64,
+    t_rel_err_max: f64,
+    t_rel_err_p99: f64,
+    rmse: f64,
+    /// Empty when the image equals the oracle's (infinite PSNR).
+    psnr: Option<f64>,
+    differing_pixels: u64,
+    pareto: bool,
+    pareto_hw: bool,
+}
+
+impl<'a> From<&'a Row> for CsvRow<'a> {
+    fn from(r: &'a Row) -> Self {
         let c = &r.config;
-        s.push_str(&format!(
-            "\"{}\",{},{},{},{},{},{},{:.4},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{},{},{},{:e},{:e},{:.5},{},{},{},{}\n",
-            r.label,
-            c.kt_ki,
-            c.prim_aabb,
-            c.stack,
-            format!("{:?}", c.rebuild).to_lowercase(),
-            c.ist.name(),
-            c.offset.name(),
-            r.hw_frame_ms,
-            r.hw_bottleneck,
-            r.frame_ms,
-            r.build_ms,
-            r.worker_build_ms,
-            r.gtu_ms,
-            r.trace_ms,
-            r.shade_ms,
-            r.trv_per_ray,
-            r.ist_per_ray,
-            r.hit_miss,
-            r.id_mismatch,
-            r.id_mismatch_off_edge,
-            r.t_rel_err_max,
-            r.t_rel_err_p99,
-            r.rmse,
-            r.psnr.map_or("inf".into(), |p| format!("{p:.2}")),
-            r.differing_pixels,
-            r.pareto,
-            r.pareto_hw
-        ));
+        CsvRow {
+            label: &r.label,
+            kt_ki: c.kt_ki,
+            prim_aabb: c.prim_aabb,
+            stack: c.stack,
+            rebuild: c.rebuild.name(),
+            ist: c.ist.name(),
+            offset: c.offset.name(),
+            hw_frame_ms: r.hw_frame_ms,
+            hw_bottleneck: &r.hw_bottleneck,
+            frame_ms: r.frame_ms,
+            build_ms: r.build_ms,
+            worker_build_ms: r.worker_build_ms,
+            gtu_ms: r.gtu_ms,
+            trace_ms: r.trace_ms,
+            shade_ms: r.shade_ms,
+            trv_per_ray: r.trv_per_ray,
+            ist_per_ray: r.ist_per_ray,
+            hit_miss: r.hit_miss,
+            id_mismatch: r.id_mismatch,
+            id_mismatch_off_edge: r.id_mismatch_off_edge,
+            t_rel_err_max: r.t_rel_err_max,
+            t_rel_err_p99: r.t_rel_err_p99,
+            rmse: r.rmse,
+            psnr: r.psnr,
+            differing_pixels: r.differing_pixels,
+            pareto: r.pareto,
+            pareto_hw: r.pareto_hw,
+        }
     }
-    s
+}
+
+fn to_csv(rows: &[Row]) -> anyhow::Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in rows {
+        w.serialize(CsvRow::from(r))?;
+    }
+    Ok(w.into_inner()?)
 }
 
 #[cfg(test)]

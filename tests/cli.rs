@@ -139,8 +139,18 @@ fn bench_sweep_lists_every_configuration_with_time_and_error() {
             assert!(!r["config"][k].is_null(), "config.{k}: {r}");
         }
     }
-    let csv = std::fs::read_to_string(d.join("bench.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 15, "a header and a line per configuration");
+    // bench.csv holds the same rows: a header, then per configuration its label and figures.
+    let mut csv = csv::Reader::from_path(d.join("bench.csv")).unwrap();
+    let header = csv.headers().unwrap().clone();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap_or_else(|| panic!("bench.csv: no {name}"));
+    let lines: Vec<csv::StringRecord> = csv.records().map(Result::unwrap).collect();
+    assert_eq!(lines.len(), rows.len(), "a line per configuration");
+    for (line, r) in lines.iter().zip(rows) {
+        assert_eq!(line[col("label")], r["label"].as_str().unwrap()[..]);
+        assert_eq!(line[col("ist")], r["config"]["ist"].as_str().unwrap()[..]);
+        assert_eq!(line[col("hit_miss")].parse::<u64>().ok(), r["hit_miss"].as_u64());
+        assert_eq!(line[col("frame_ms")].parse::<f64>().ok(), r["frame_ms"].as_f64());
+    }
     let png = std::fs::read(d.join("bench.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
     let far = ["--far", "1e5"];
