@@ -99,21 +99,82 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         }
     }
     let rows = match a.table {
-        1 => table1(&a, &scenes),
-        8 => table8(&scenes),
-        4 => crate::tables_model::table4(&a, &scenes, &hw)?,
-        6 => crate::tables_model::table6(&a, &scenes, &hw)?,
-        7 => crate::tables_model::table7(&a, &scenes, &hw)?,
+        1 => TableRows::Table1(table1(&a, &scenes)),
+        8 => TableRows::Table8(table8(&scenes)),
+        4 => TableRows::Table4(crate::tables_model::table4(&a, &scenes, &hw)?),
+        6 => TableRows::Waves(crate::tables_model::table6(&a, &scenes, &hw)?),
+        7 => TableRows::Waves(crate::tables_model::table7(&a, &scenes, &hw)?),
         t => return Ok(crate::usage_error(format!("no table {t}: choose 1, 4, 6, 7 or 8"))),
     };
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "table": a.table, "rows": rows }))?);
-    } else if matches!(a.table, 4 | 6 | 7) {
-        crate::tables_model::print_rows(a.table, &rows);
+        println!("{}", serde_json::to_string_pretty(&TablesJson { table: a.table, rows: &rows })?);
     } else {
-        print_rows(a.table, &rows);
+        match &rows {
+            TableRows::Table1(r) => print_table1(r),
+            TableRows::Table8(r) => print_table8(r),
+            TableRows::Table4(r) => crate::tables_model::print_table4(r),
+            TableRows::Waves(r) => crate::tables_model::print_waves(r),
+        }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// `hart tables --json`: the table's number and its rows.
+#[derive(serde::Serialize)]
+struct TablesJson<'a> {
+    table: u32,
+    rows: &'a TableRows,
+}
+
+/// The rows of each table, one type per table (6 and 7 share the wave row).
+#[derive(serde::Serialize)]
+#[serde(untagged)]
+enum TableRows {
+    Table1(Vec<Table1Row>),
+    Table4(Vec<crate::tables_model::Table4Row>),
+    Waves(Vec<crate::tables_model::WaveRow>),
+    Table8(Vec<Table8Row>),
+}
+
+/// One row of Table 1: a scene at one KT:KI ratio, its ratios to the 1:1 row, and the paper's.
+#[derive(serde::Serialize)]
+pub struct Table1Row {
+    scene: String,
+    kt_ki: f32,
+    prim_aabb: bool,
+    avg_tris_per_leaf: f64,
+    build_ms: f64,
+    build_threads: usize,
+    trv_steps_per_ray: f64,
+    ist_steps_per_ray: f64,
+    rays: u64,
+    ratio_tris_per_leaf: f64,
+    ratio_build_ms: f64,
+    ratio_trv_steps: f64,
+    ratio_ist_steps: f64,
+    /// The paper's values (`None` for a scene the paper does not have).
+    paper_avg_tris_per_leaf: Option<f64>,
+    paper_build_ms: Option<f64>,
+    paper_trv_steps_per_ray: Option<f64>,
+    paper_ist_steps_per_ray: Option<f64>,
+    paper_ratio_build_ms: Option<f64>,
+    paper_ratio_trv_steps: Option<f64>,
+    paper_ratio_ist_steps: Option<f64>,
+}
+
+/// One row of Fig. 8: a scene's tree at one KT:KI ratio.
+#[derive(serde::Serialize)]
+pub struct Table8Row {
+    scene: String,
+    kt_ki: f32,
+    prim_aabb: bool,
+    nodes: usize,
+    leaves: usize,
+    node_bytes: u64,
+    prim_aabb_bytes: u64,
+    index_bytes: u64,
+    tree_bytes: u64,
+    tree_mb: f64,
 }
 
 pub fn progress_bar(len: usize) -> ProgressBar {
@@ -139,7 +200,7 @@ fn median_build_ms(tris: &[[glam::Vec3; 3]], p: &BuildParams, n: usize) -> (bvh:
     (out.unwrap(), times[times.len() / 2])
 }
 
-fn table1(a: &Args, scenes: &[Scene]) -> Vec<serde_json::Value> {
+fn table1(a: &Args, scenes: &[Scene]) -> Vec<Table1Row> {
     let mut rows = Vec::new();
     let pb = progress(scenes.len() * 4);
     for s in scenes {
@@ -166,28 +227,28 @@ fn table1(a: &Args, scenes: &[Scene]) -> Vec<serde_json::Value> {
             let paper = PAPER_TABLE1.iter().find(|r| r.0 == s.name && r.1 == kt as f64);
             let pbase = PAPER_TABLE1.iter().find(|r| r.0 == s.name && r.1 == 1.0);
             let ratio = |x: f64, y: f64| x / y;
-            rows.push(serde_json::json!({
-                "scene": s.name,
-                "kt_ki": kt,
-                "prim_aabb": p.prim_aabb,
-                "avg_tris_per_leaf": rep.avg_tris_per_leaf,
-                "build_ms": build_ms,
-                "build_threads": if p.parallel { rayon::current_num_threads() } else { 1 },
-                "trv_steps_per_ray": trv,
-                "ist_steps_per_ray": ist,
-                "rays": st.rays,
-                "ratio_tris_per_leaf": ratio(rep.avg_tris_per_leaf, b.0),
-                "ratio_build_ms": ratio(build_ms, b.1),
-                "ratio_trv_steps": ratio(trv, b.2),
-                "ratio_ist_steps": ratio(ist, b.3),
-                "paper_avg_tris_per_leaf": paper.map(|r| r.2),
-                "paper_build_ms": paper.map(|r| r.3),
-                "paper_trv_steps_per_ray": paper.map(|r| r.4),
-                "paper_ist_steps_per_ray": paper.map(|r| r.5),
-                "paper_ratio_build_ms": paper.zip(pbase).map(|(r, b)| r.3 / b.3),
-                "paper_ratio_trv_steps": paper.zip(pbase).map(|(r, b)| r.4 / b.4),
-                "paper_ratio_ist_steps": paper.zip(pbase).map(|(r, b)| r.5 / b.5),
-            }));
+            rows.push(Table1Row {
+                scene: s.name.clone(),
+                kt_ki: kt,
+                prim_aabb: p.prim_aabb,
+                avg_tris_per_leaf: rep.avg_tris_per_leaf,
+                build_ms,
+                build_threads: if p.parallel { rayon::current_num_threads() } else { 1 },
+                trv_steps_per_ray: trv,
+                ist_steps_per_ray: ist,
+                rays: st.rays,
+                ratio_tris_per_leaf: ratio(rep.avg_tris_per_leaf, b.0),
+                ratio_build_ms: ratio(build_ms, b.1),
+                ratio_trv_steps: ratio(trv, b.2),
+                ratio_ist_steps: ratio(ist, b.3),
+                paper_avg_tris_per_leaf: paper.map(|r| r.2),
+                paper_build_ms: paper.map(|r| r.3),
+                paper_trv_steps_per_ray: paper.map(|r| r.4),
+                paper_ist_steps_per_ray: paper.map(|r| r.5),
+                paper_ratio_build_ms: paper.zip(pbase).map(|(r, b)| r.3 / b.3),
+                paper_ratio_trv_steps: paper.zip(pbase).map(|(r, b)| r.4 / b.4),
+                paper_ratio_ist_steps: paper.zip(pbase).map(|(r, b)| r.5 / b.5),
+            });
             pb.inc(1);
         }
     }
@@ -195,7 +256,7 @@ fn table1(a: &Args, scenes: &[Scene]) -> Vec<serde_json::Value> {
     rows
 }
 
-fn table8(scenes: &[Scene]) -> Vec<serde_json::Value> {
+fn table8(scenes: &[Scene]) -> Vec<Table8Row> {
     let mut rows = Vec::new();
     for s in scenes {
         let tris = s.triangles_at(0.5 * s.duration_s);
@@ -203,79 +264,90 @@ fn table8(scenes: &[Scene]) -> Vec<serde_json::Value> {
             let mut p = BuildParams::ratio(kt);
             p.parallel = true;
             let rep = TreeReport::of(&bvh::build(&tris, &p), &p);
-            rows.push(serde_json::json!({
-                "scene": s.name,
-                "kt_ki": kt,
-                "prim_aabb": p.prim_aabb,
-                "nodes": rep.nodes,
-                "leaves": rep.leaves,
-                "node_bytes": rep.node_bytes,
-                "prim_aabb_bytes": rep.prim_aabb_bytes,
-                "index_bytes": rep.index_bytes,
-                "tree_bytes": rep.tree_bytes,
-                "tree_mb": rep.tree_bytes as f64 / (1 << 20) as f64,
-            }));
+            rows.push(Table8Row {
+                scene: s.name.clone(),
+                kt_ki: kt,
+                prim_aabb: p.prim_aabb,
+                nodes: rep.nodes,
+                leaves: rep.leaves,
+                node_bytes: rep.node_bytes,
+                prim_aabb_bytes: rep.prim_aabb_bytes,
+                index_bytes: rep.index_bytes,
+                tree_bytes: rep.tree_bytes,
+                tree_mb: rep.tree_bytes as f64 / (1 << 20) as f64,
+            });
         }
     }
     rows
 }
 
-fn print_rows(table: u32, rows: &[serde_json::Value]) {
-    let f = |r: &serde_json::Value, k: &str| r[k].as_f64().unwrap_or(f64::NAN);
-    if table == 1 {
-        println!(
-            "{:<7} {:>6} {:>5} | {:>12} {:>16} {:>16} {:>14} | paper: {:>5} {:>11} {:>14} {:>12}",
-            "scene",
-            "KT:KI",
-            "prim",
-            "tris/leaf",
-            "build ms",
-            "TRV steps/ray",
-            "IST steps/ray",
-            "tris",
-            "build",
-            "TRV",
-            "IST"
-        );
-        for r in rows {
-            println!(
-                "{:<7} {:>6} {:>5} | {:>5.2} ({:>4.2}x) {:>7.1} ({:>4.2}x) {:>7.2} ({:>4.2}x) {:>6.2} ({:>4.2}x) | {:>12.2} {:>5.0} ({:>4.2}x) {:>6.2} ({:>4.2}x) {:>5.2} ({:>4.2}x)",
-                r["scene"].as_str().unwrap_or(""),
-                format!("{}:1", f(r, "kt_ki")),
-                if r["prim_aabb"].as_bool() == Some(true) { "on" } else { "off" },
-                f(r, "avg_tris_per_leaf"),
-                f(r, "ratio_tris_per_leaf"),
-                f(r, "build_ms"),
-                f(r, "ratio_build_ms"),
-                f(r, "trv_steps_per_ray"),
-                f(r, "ratio_trv_steps"),
-                f(r, "ist_steps_per_ray"),
-                f(r, "ratio_ist_steps"),
-                f(r, "paper_avg_tris_per_leaf"),
-                f(r, "paper_build_ms"),
-                f(r, "paper_ratio_build_ms"),
-                f(r, "paper_trv_steps_per_ray"),
-                f(r, "paper_ratio_trv_steps"),
-                f(r, "paper_ist_steps_per_ray"),
-                f(r, "paper_ratio_ist_steps"),
-            );
-        }
+/// An optional figure, or "-" where the paper has none.
+pub fn opt(x: Option<f64>, decimals: usize) -> String {
+    x.map_or("-".to_string(), |x| format!("{x:.decimals$}"))
+}
+
+fn on_off(b: bool) -> &'static str {
+    if b {
+        "on"
     } else {
-        println!("{:<7} {:>6} {:>5} {:>10} {:>10} {:>10}", "scene", "KT:KI", "prim", "nodes", "tree MB", "vs 1:1");
-        let mut base = 0.0;
-        for r in rows {
-            if f(r, "kt_ki") == 1.0 {
-                base = f(r, "tree_mb");
-            }
-            println!(
-                "{:<7} {:>6} {:>5} {:>10} {:>10.2} {:>9.2}x",
-                r["scene"].as_str().unwrap_or(""),
-                format!("{}:1", f(r, "kt_ki")),
-                if r["prim_aabb"].as_bool() == Some(true) { "on" } else { "off" },
-                r["nodes"],
-                f(r, "tree_mb"),
-                f(r, "tree_mb") / base
-            );
+        "off"
+    }
+}
+
+fn print_table1(rows: &[Table1Row]) {
+    println!(
+        "{:<7} {:>6} {:>5} | {:>12} {:>16} {:>16} {:>14} | paper: {:>5} {:>12} {:>14} {:>12}",
+        "scene",
+        "KT:KI",
+        "prim",
+        "tris/leaf",
+        "build ms",
+        "TRV steps/ray",
+        "IST steps/ray",
+        "tris",
+        "build",
+        "TRV",
+        "IST"
+    );
+    // A paper figure with its ratio to the paper's 1:1 row.
+    let paper = |x: Option<f64>, r: Option<f64>, d: usize| format!("{} ({}x)", opt(x, d), opt(r, 2));
+    for r in rows {
+        println!(
+            "{:<7} {:>6} {:>5} | {:>5.2} ({:>4.2}x) {:>7.1} ({:>4.2}x) {:>7.2} ({:>4.2}x) {:>6.2} ({:>4.2}x) | {:>12} {:>12} {:>14} {:>12}",
+            r.scene,
+            format!("{}:1", r.kt_ki),
+            on_off(r.prim_aabb),
+            r.avg_tris_per_leaf,
+            r.ratio_tris_per_leaf,
+            r.build_ms,
+            r.ratio_build_ms,
+            r.trv_steps_per_ray,
+            r.ratio_trv_steps,
+            r.ist_steps_per_ray,
+            r.ratio_ist_steps,
+            opt(r.paper_avg_tris_per_leaf, 2),
+            paper(r.paper_build_ms, r.paper_ratio_build_ms, 0),
+            paper(r.paper_trv_steps_per_ray, r.paper_ratio_trv_steps, 2),
+            paper(r.paper_ist_steps_per_ray, r.paper_ratio_ist_steps, 2),
+        );
+    }
+}
+
+fn print_table8(rows: &[Table8Row]) {
+    println!("{:<7} {:>6} {:>5} {:>10} {:>10} {:>10}", "scene", "KT:KI", "prim", "nodes", "tree MB", "vs 1:1");
+    let mut base = f64::NAN;
+    for r in rows {
+        if r.kt_ki == 1.0 {
+            base = r.tree_mb;
         }
+        println!(
+            "{:<7} {:>6} {:>5} {:>10} {:>10.2} {:>9.2}x",
+            r.scene,
+            format!("{}:1", r.kt_ki),
+            on_off(r.prim_aabb),
+            r.nodes,
+            r.tree_mb,
+            r.tree_mb / base
+        );
     }
 }

@@ -3,6 +3,7 @@
 //! the emulated T&I units (`golden::unit::emulate`), which the GPU `emulate` kernel equals
 //! exactly and which is the faster of the two on a software adapter.
 
+use crate::tables::opt;
 use crate::tables::Args;
 use glam::Vec3;
 use hart::bvh::BuildParams;
@@ -16,12 +17,11 @@ use hart::model::{workloads, Hw};
 use hart::render::cpu::CpuBackend;
 use hart::render::{shade_materials, Backend, FrameInput, RenderSettings};
 use hart::scene::Scene;
-use serde_json::{json, Value};
 
 /// Table 4 of the paper: (scene, depth, rays M, BV refit / L1 / L2 / IST hit %, TRV, IST steps,
 /// MB per frame, FPS).
-type Table4Row = (&'static str, u32, f64, [f64; 4], f64, f64, f64, f64);
-const PAPER_TABLE4: [Table4Row; 8] = [
+type PaperTable4Row = (&'static str, u32, f64, [f64; 4], f64, f64, f64, f64);
+const PAPER_TABLE4: [PaperTable4Row; 8] = [
     ("cloth", 0, 3.0, [86.0, 97.0, 95.0, 98.0], 28.8, 1.3, 37.0, 402.0),
     ("cloth", 2, 3.9, [86.0, 95.0, 95.0, 97.0], 33.6, 1.4, 51.3, 264.0),
     ("fairy", 0, 4.6, [85.0, 98.0, 96.0, 99.0], 63.1, 4.3, 63.0, 109.0),
@@ -34,8 +34,8 @@ const PAPER_TABLE4: [Table4Row; 8] = [
 
 /// Table 6, Fairy (the one scene the paper and the built-ins share): (ray type, TRV/IST
 /// utilisation %, L1/L2/IST hit %, TRV/IST steps, GB/s, Mrays/s).
-type Table6Row = (&'static str, [f64; 2], [f64; 3], [f64; 2], f64, f64);
-const PAPER_TABLE6_FAIRY: [Table6Row; 3] = [
+type PaperTable6Row = (&'static str, [f64; 2], [f64; 3], [f64; 2], f64, f64);
+const PAPER_TABLE6_FAIRY: [PaperTable6Row; 3] = [
     ("primary", [73.0, 72.0], [98.0, 93.0, 99.0], [89.7, 8.7], 2.7, 383.0),
     ("ao", [64.0, 80.0], [96.0, 97.0, 99.0], [45.0, 4.3], 2.6, 649.0),
     ("diffuse", [59.0, 81.0], [89.0, 91.0, 94.0], [69.8, 7.2], 21.9, 380.0),
@@ -98,7 +98,7 @@ pub(crate) fn estimate(hw: &Hw, img: &hart::render::FrameImage, g: &GtuCounters)
     timing::frame(hw, &waves, g)
 }
 
-pub fn table4(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Value>> {
+pub fn table4(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Table4Row>> {
     let (w, h) = a.size((1920, 1200));
     let pb = crate::tables::progress_bar(scenes.len() * 2);
     let mut rows = Vec::new();
@@ -125,35 +125,35 @@ pub fn table4(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Value>>
             let c = img.caches().unwrap_or_default();
             let t = img.totals().unwrap_or_default();
             let paper = PAPER_TABLE4.iter().find(|r| r.0 == s.name && r.1 == depth);
-            rows.push(json!({
-                "scene": s.name,
-                "depth": depth,
-                "width": w,
-                "height": h,
-                "rays_per_frame": img.rays(),
-                "bv_refit_hit_rate": est.refit_hit_rate,
-                "l1_hit_rate": c.trv_l1.hit_rate(),
-                "l2_hit_rate": c.trv_l2.hit_rate(),
-                "ist_hit_rate": c.ist_l1.hit_rate(),
-                "trv_steps_per_ray": t.trv_per_ray(),
-                "ist_steps_per_ray": t.ist_per_ray(),
-                "traffic_mb_per_frame": est.memory_mb,
-                "est_fps": est.fps,
-                "bottleneck": est.bottleneck,
-                "tni_cycles": est.tni_cycles,
-                "gtu_cycles": est.gtu_cycles,
-                "trv_utilisation": est.trv_utilisation,
-                "ist_utilisation": est.ist_utilisation,
-                "paper_rays_per_frame": paper.map(|p| p.2 * 1e6),
-                "paper_bv_refit_hit_rate": paper.map(|p| p.3[0] / 100.0),
-                "paper_l1_hit_rate": paper.map(|p| p.3[1] / 100.0),
-                "paper_l2_hit_rate": paper.map(|p| p.3[2] / 100.0),
-                "paper_ist_hit_rate": paper.map(|p| p.3[3] / 100.0),
-                "paper_trv_steps_per_ray": paper.map(|p| p.4),
-                "paper_ist_steps_per_ray": paper.map(|p| p.5),
-                "paper_traffic_mb_per_frame": paper.map(|p| p.6),
-                "paper_est_fps": paper.map(|p| p.7),
-            }));
+            rows.push(Table4Row {
+                scene: s.name.clone(),
+                depth,
+                width: w,
+                height: h,
+                rays_per_frame: img.rays(),
+                bv_refit_hit_rate: est.refit_hit_rate,
+                l1_hit_rate: c.trv_l1.hit_rate(),
+                l2_hit_rate: c.trv_l2.hit_rate(),
+                ist_hit_rate: c.ist_l1.hit_rate(),
+                trv_steps_per_ray: t.trv_per_ray(),
+                ist_steps_per_ray: t.ist_per_ray(),
+                traffic_mb_per_frame: est.memory_mb,
+                est_fps: est.fps,
+                bottleneck: est.bottleneck,
+                tni_cycles: est.tni_cycles,
+                gtu_cycles: est.gtu_cycles,
+                trv_utilisation: est.trv_utilisation,
+                ist_utilisation: est.ist_utilisation,
+                paper_rays_per_frame: paper.map(|p| p.2 * 1e6),
+                paper_bv_refit_hit_rate: paper.map(|p| p.3[0] / 100.0),
+                paper_l1_hit_rate: paper.map(|p| p.3[1] / 100.0),
+                paper_l2_hit_rate: paper.map(|p| p.3[2] / 100.0),
+                paper_ist_hit_rate: paper.map(|p| p.3[3] / 100.0),
+                paper_trv_steps_per_ray: paper.map(|p| p.4),
+                paper_ist_steps_per_ray: paper.map(|p| p.5),
+                paper_traffic_mb_per_frame: paper.map(|p| p.6),
+                paper_est_fps: paper.map(|p| p.7),
+            });
             pb.inc(1);
         }
     }
@@ -196,26 +196,32 @@ fn static_hw(hw: &Hw, a: &Args) -> Hw {
     h
 }
 
-fn wave_row(hw: &Hw, w: &WaveCounters) -> Value {
+/// The measured half of a Table 6 or 7 row: one wave through the timing model.
+fn wave_row(hw: &Hw, w: &WaveCounters, scene: &str, ray_type: &'static str, spp: u32, reuse: Option<bool>) -> WaveRow {
     let e = timing::wave(hw, w);
     let secs = e.cycles / (hw.clock_mhz * 1e6);
-    json!({
-        "rays": w.rays,
-        "trv_utilisation": e.trv_utilisation,
-        "ist_utilisation": e.ist_utilisation,
-        "l1_hit_rate": w.caches.trv_l1.hit_rate(),
-        "l2_hit_rate": w.caches.trv_l2.hit_rate(),
-        "ist_hit_rate": w.caches.ist_l1.hit_rate(),
-        "reuse_hits": w.caches.reuse_hits,
-        "trv_steps_per_ray": w.trv_steps as f64 / w.rays.max(1) as f64,
-        "ist_steps_per_ray": w.ist_steps as f64 / w.rays.max(1) as f64,
-        "traffic_gb_per_s": if secs > 0.0 { e.memory_bytes / secs / 1e9 } else { 0.0 },
-        "est_mrays_per_s": timing::mrays_per_s(hw, std::slice::from_ref(w)),
-        "bound": e.bound,
-    })
+    WaveRow {
+        scene: scene.to_string(),
+        ray_type,
+        spp,
+        reuse,
+        rays: w.rays,
+        trv_utilisation: e.trv_utilisation,
+        ist_utilisation: e.ist_utilisation,
+        l1_hit_rate: w.caches.trv_l1.hit_rate(),
+        l2_hit_rate: w.caches.trv_l2.hit_rate(),
+        ist_hit_rate: w.caches.ist_l1.hit_rate(),
+        reuse_hits: w.caches.reuse_hits,
+        trv_steps_per_ray: w.trv_steps as f64 / w.rays.max(1) as f64,
+        ist_steps_per_ray: w.ist_steps as f64 / w.rays.max(1) as f64,
+        traffic_gb_per_s: if secs > 0.0 { e.memory_bytes / secs / 1e9 } else { 0.0 },
+        est_mrays_per_s: timing::mrays_per_s(hw, std::slice::from_ref(w)),
+        bound: e.bound,
+        paper: PaperWave::default(),
+    }
 }
 
-pub fn table6(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Value>> {
+pub fn table6(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<WaveRow>> {
     let hw = static_hw(hw, a);
     let pb = crate::tables::progress_bar(scenes.len() * 3);
     let mut rows = Vec::new();
@@ -229,20 +235,22 @@ pub fn table6(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Value>>
         ] {
             pb.set_message(format!("{} {ray_type}", s.name));
             let w = emulate_wave(rays, kind, &fr, a, &hw, true);
-            let mut r = wave_row(&hw, &w);
+            let spp = if ray_type == "primary" { 1 } else { a.spp };
+            let mut r = wave_row(&hw, &w, &s.name, ray_type, spp, None);
             let paper = (s.name == "fairy").then(|| PAPER_TABLE6_FAIRY.iter().find(|p| p.0 == ray_type)).flatten();
-            r["scene"] = json!(s.name);
-            r["ray_type"] = json!(ray_type);
-            r["spp"] = json!(if ray_type == "primary" { 1 } else { a.spp });
-            r["paper_trv_utilisation"] = json!(paper.map(|p| p.1[0] / 100.0));
-            r["paper_ist_utilisation"] = json!(paper.map(|p| p.1[1] / 100.0));
-            r["paper_l1_hit_rate"] = json!(paper.map(|p| p.2[0] / 100.0));
-            r["paper_l2_hit_rate"] = json!(paper.map(|p| p.2[1] / 100.0));
-            r["paper_ist_hit_rate"] = json!(paper.map(|p| p.2[2] / 100.0));
-            r["paper_trv_steps_per_ray"] = json!(paper.map(|p| p.3[0]));
-            r["paper_ist_steps_per_ray"] = json!(paper.map(|p| p.3[1]));
-            r["paper_traffic_gb_per_s"] = json!(paper.map(|p| p.4));
-            r["paper_est_mrays_per_s"] = json!(paper.map(|p| p.5));
+            if let Some(p) = paper {
+                r.paper = PaperWave {
+                    trv_utilisation: Some(p.1[0] / 100.0),
+                    ist_utilisation: Some(p.1[1] / 100.0),
+                    l1_hit_rate: Some(p.2[0] / 100.0),
+                    l2_hit_rate: Some(p.2[1] / 100.0),
+                    ist_hit_rate: Some(p.2[2] / 100.0),
+                    trv_steps_per_ray: Some(p.3[0]),
+                    ist_steps_per_ray: Some(p.3[1]),
+                    traffic_gb_per_s: Some(p.4),
+                    est_mrays_per_s: Some(p.5),
+                };
+            }
             rows.push(r);
             pb.inc(1);
         }
@@ -251,7 +259,7 @@ pub fn table6(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Value>>
     Ok(rows)
 }
 
-pub fn table7(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Value>> {
+pub fn table7(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<WaveRow>> {
     let hw = static_hw(hw, a);
     let pb = crate::tables::progress_bar(scenes.len() * 2);
     let mut rows = Vec::new();
@@ -261,17 +269,18 @@ pub fn table7(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Value>>
         for reuse in [false, true] {
             pb.set_message(format!("{} reuse {reuse}", s.name));
             let w = emulate_wave(&diffuse, RayKind::Closest, &fr, a, &hw, reuse);
-            let mut r = wave_row(&hw, &w);
+            let mut r = wave_row(&hw, &w, &s.name, "diffuse", a.spp, Some(reuse));
             let paper = (s.name == "fairy").then(|| PAPER_TABLE7_FAIRY.iter().find(|p| p.0 == reuse)).flatten();
-            r["scene"] = json!(s.name);
-            r["ray_type"] = json!("diffuse");
-            r["reuse"] = json!(reuse);
-            r["spp"] = json!(a.spp);
-            r["paper_trv_utilisation"] = json!(paper.map(|p| p.1[0] / 100.0));
-            r["paper_ist_utilisation"] = json!(paper.map(|p| p.1[1] / 100.0));
-            r["paper_l1_hit_rate"] = json!(paper.map(|p| p.2[0] / 100.0));
-            r["paper_l2_hit_rate"] = json!(paper.map(|p| p.2[1] / 100.0));
-            r["paper_est_mrays_per_s"] = json!(paper.map(|p| p.3));
+            if let Some(p) = paper {
+                r.paper = PaperWave {
+                    trv_utilisation: Some(p.1[0] / 100.0),
+                    ist_utilisation: Some(p.1[1] / 100.0),
+                    l1_hit_rate: Some(p.2[0] / 100.0),
+                    l2_hit_rate: Some(p.2[1] / 100.0),
+                    est_mrays_per_s: Some(p.3),
+                    ..PaperWave::default()
+                };
+            }
             rows.push(r);
             pb.inc(1);
         }
@@ -280,101 +289,170 @@ pub fn table7(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Value>>
     Ok(rows)
 }
 
-pub fn print_rows(table: u32, rows: &[Value]) {
-    let f = |r: &Value, k: &str| r[k].as_f64().unwrap_or(f64::NAN);
-    let p = |r: &Value, k: &str| r[k].as_f64().map_or("-".to_string(), |x| format!("{:.0}", x * 100.0));
-    let n = |r: &Value, k: &str, d: usize| r[k].as_f64().map_or("-".to_string(), |x| format!("{x:.d$}"));
-    match table {
-        4 => {
-            println!(
-                "{:<7} {:>2} | {:>6} {:>15} {:>11} {:>8} {:>6} {:>8} | paper: {:>6} {:>15} {:>11} {:>8} {:>6}",
-                "scene",
-                "D",
-                "Mrays",
-                "refit/L1/L2/IST",
-                "TRV/IST",
-                "MB/frame",
-                "FPS",
-                "limit",
-                "Mrays",
-                "refit/L1/L2/IST",
-                "TRV/IST",
-                "MB/frame",
-                "FPS"
-            );
-            for r in rows {
-                println!(
-                    "{:<7} {:>2} | {:>6.2} {:>15} {:>11} {:>8.1} {:>6.0} {:>8} | {:>13} {:>15} {:>11} {:>8} {:>6}",
-                    r["scene"].as_str().unwrap_or(""),
-                    r["depth"],
-                    f(r, "rays_per_frame") / 1e6,
-                    format!(
-                        "{}/{}/{}/{}",
-                        p(r, "bv_refit_hit_rate"),
-                        p(r, "l1_hit_rate"),
-                        p(r, "l2_hit_rate"),
-                        p(r, "ist_hit_rate")
-                    ),
-                    format!("{:.1}/{:.2}", f(r, "trv_steps_per_ray"), f(r, "ist_steps_per_ray")),
-                    f(r, "traffic_mb_per_frame"),
-                    f(r, "est_fps"),
-                    r["bottleneck"].as_str().unwrap_or(""),
-                    r["paper_rays_per_frame"].as_f64().map_or("-".into(), |x| format!("{:.1}", x / 1e6)),
-                    format!(
-                        "{}/{}/{}/{}",
-                        p(r, "paper_bv_refit_hit_rate"),
-                        p(r, "paper_l1_hit_rate"),
-                        p(r, "paper_l2_hit_rate"),
-                        p(r, "paper_ist_hit_rate")
-                    ),
-                    format!("{}/{}", n(r, "paper_trv_steps_per_ray", 1), n(r, "paper_ist_steps_per_ray", 1)),
-                    n(r, "paper_traffic_mb_per_frame", 1),
-                    n(r, "paper_est_fps", 0),
-                );
-            }
-            println!("Estimated on the timing model (hw/hart.toml): 6 T&I units, 4 GTUs, 500 MHz; frames overlap GTU and T&I work.");
-        }
-        _ => {
-            println!(
-                "{:<7} {:<8} {:>6} | {:>7} {:>10} {:>11} {:>6} {:>8} {:>12} | paper: {:>7} {:>10} {:>11} {:>8}",
-                "scene",
-                "rays",
-                "reuse",
-                "TRV/IST",
-                "L1/L2/IST",
-                "steps",
-                "GB/s",
-                "Mrays/s",
-                "limit",
-                "TRV/IST",
-                "L1/L2/IST",
-                "steps",
-                "Mrays/s"
-            );
-            for r in rows {
-                println!(
-                    "{:<7} {:<8} {:>6} | {:>7} {:>10} {:>11} {:>6.1} {:>8.0} {:>12} | {:>14} {:>10} {:>11} {:>8}",
-                    r["scene"].as_str().unwrap_or(""),
-                    r["ray_type"].as_str().unwrap_or(""),
-                    r["reuse"].as_bool().map_or("on".to_string(), |b| if b { "on".into() } else { "off".into() }),
-                    format!("{}/{}", p(r, "trv_utilisation"), p(r, "ist_utilisation")),
-                    format!("{}/{}/{}", p(r, "l1_hit_rate"), p(r, "l2_hit_rate"), p(r, "ist_hit_rate")),
-                    format!("{:.1}/{:.1}", f(r, "trv_steps_per_ray"), f(r, "ist_steps_per_ray")),
-                    f(r, "traffic_gb_per_s"),
-                    f(r, "est_mrays_per_s"),
-                    r["bound"].as_str().unwrap_or(""),
-                    format!("{}/{}", p(r, "paper_trv_utilisation"), p(r, "paper_ist_utilisation")),
-                    format!(
-                        "{}/{}/{}",
-                        p(r, "paper_l1_hit_rate"),
-                        p(r, "paper_l2_hit_rate"),
-                        p(r, "paper_ist_hit_rate")
-                    ),
-                    format!("{}/{}", n(r, "paper_trv_steps_per_ray", 1), n(r, "paper_ist_steps_per_ray", 1)),
-                    n(r, "paper_est_mrays_per_s", 0),
-                );
-            }
-            println!("Estimated on the timing model with 8 memory channels (paper §4.4). Paper values exist for fairy only (its other scenes are not built in).");
-        }
+/// One row of Table 4: a scene's frame at one reflection depth, and the paper's row.
+#[derive(serde::Serialize)]
+pub struct Table4Row {
+    scene: String,
+    depth: u32,
+    width: u32,
+    height: u32,
+    rays_per_frame: u64,
+    bv_refit_hit_rate: f64,
+    l1_hit_rate: f64,
+    l2_hit_rate: f64,
+    ist_hit_rate: f64,
+    trv_steps_per_ray: f64,
+    ist_steps_per_ray: f64,
+    traffic_mb_per_frame: f64,
+    est_fps: f64,
+    bottleneck: &'static str,
+    tni_cycles: f64,
+    gtu_cycles: f64,
+    trv_utilisation: f64,
+    ist_utilisation: f64,
+    /// The paper's values (`None` for a scene the paper does not have).
+    paper_rays_per_frame: Option<f64>,
+    paper_bv_refit_hit_rate: Option<f64>,
+    paper_l1_hit_rate: Option<f64>,
+    paper_l2_hit_rate: Option<f64>,
+    paper_ist_hit_rate: Option<f64>,
+    paper_trv_steps_per_ray: Option<f64>,
+    paper_ist_steps_per_ray: Option<f64>,
+    paper_traffic_mb_per_frame: Option<f64>,
+    paper_est_fps: Option<f64>,
+}
+
+/// One row of Table 6 (a ray type) or Table 7 (diffuse rays, reuse off or on).
+#[derive(serde::Serialize)]
+pub struct WaveRow {
+    scene: String,
+    ray_type: &'static str,
+    spp: u32,
+    /// Table 7's setting; Table 6 always reuses (absent from its rows).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    reuse: Option<bool>,
+    rays: u64,
+    trv_utilisation: f64,
+    ist_utilisation: f64,
+    l1_hit_rate: f64,
+    l2_hit_rate: f64,
+    ist_hit_rate: f64,
+    reuse_hits: u64,
+    trv_steps_per_ray: f64,
+    ist_steps_per_ray: f64,
+    traffic_gb_per_s: f64,
+    est_mrays_per_s: f64,
+    bound: &'static str,
+    #[serde(flatten)]
+    paper: PaperWave,
+}
+
+/// The paper's figures for a wave row (fairy only; Table 7 has no IST or traffic columns).
+#[derive(Default, serde::Serialize)]
+struct PaperWave {
+    #[serde(rename = "paper_trv_utilisation")]
+    trv_utilisation: Option<f64>,
+    #[serde(rename = "paper_ist_utilisation")]
+    ist_utilisation: Option<f64>,
+    #[serde(rename = "paper_l1_hit_rate")]
+    l1_hit_rate: Option<f64>,
+    #[serde(rename = "paper_l2_hit_rate")]
+    l2_hit_rate: Option<f64>,
+    #[serde(rename = "paper_ist_hit_rate")]
+    ist_hit_rate: Option<f64>,
+    #[serde(rename = "paper_trv_steps_per_ray")]
+    trv_steps_per_ray: Option<f64>,
+    #[serde(rename = "paper_ist_steps_per_ray")]
+    ist_steps_per_ray: Option<f64>,
+    #[serde(rename = "paper_traffic_gb_per_s")]
+    traffic_gb_per_s: Option<f64>,
+    #[serde(rename = "paper_est_mrays_per_s")]
+    est_mrays_per_s: Option<f64>,
+}
+
+/// A rate as a whole percentage, or "-".
+fn pct(x: Option<f64>) -> String {
+    x.map_or("-".to_string(), |x| format!("{:.0}", x * 100.0))
+}
+
+pub fn print_table4(rows: &[Table4Row]) {
+    println!(
+        "{:<7} {:>2} | {:>6} {:>15} {:>11} {:>8} {:>6} {:>8} | paper: {:>6} {:>15} {:>11} {:>8} {:>6}",
+        "scene",
+        "D",
+        "Mrays",
+        "refit/L1/L2/IST",
+        "TRV/IST",
+        "MB/frame",
+        "FPS",
+        "limit",
+        "Mrays",
+        "refit/L1/L2/IST",
+        "TRV/IST",
+        "MB/frame",
+        "FPS"
+    );
+    for r in rows {
+        let rates = [r.bv_refit_hit_rate, r.l1_hit_rate, r.l2_hit_rate, r.ist_hit_rate].map(|x| pct(Some(x)));
+        let paper =
+            [r.paper_bv_refit_hit_rate, r.paper_l1_hit_rate, r.paper_l2_hit_rate, r.paper_ist_hit_rate].map(pct);
+        println!(
+            "{:<7} {:>2} | {:>6.2} {:>15} {:>11} {:>8.1} {:>6.0} {:>8} | {:>13} {:>15} {:>11} {:>8} {:>6}",
+            r.scene,
+            r.depth,
+            r.rays_per_frame as f64 / 1e6,
+            rates.join("/"),
+            format!("{:.1}/{:.2}", r.trv_steps_per_ray, r.ist_steps_per_ray),
+            r.traffic_mb_per_frame,
+            r.est_fps,
+            r.bottleneck,
+            opt(r.paper_rays_per_frame.map(|x| x / 1e6), 1),
+            paper.join("/"),
+            format!("{}/{}", opt(r.paper_trv_steps_per_ray, 1), opt(r.paper_ist_steps_per_ray, 1)),
+            opt(r.paper_traffic_mb_per_frame, 1),
+            opt(r.paper_est_fps, 0),
+        );
     }
+    println!(
+        "Estimated on the timing model (hw/hart.toml): 6 T&I units, 4 GTUs, 500 MHz; frames overlap GTU and T&I work."
+    );
+}
+
+pub fn print_waves(rows: &[WaveRow]) {
+    println!(
+        "{:<7} {:<8} {:>6} | {:>7} {:>10} {:>11} {:>6} {:>8} {:>12} | paper: {:>7} {:>10} {:>11} {:>8}",
+        "scene",
+        "rays",
+        "reuse",
+        "TRV/IST",
+        "L1/L2/IST",
+        "steps",
+        "GB/s",
+        "Mrays/s",
+        "limit",
+        "TRV/IST",
+        "L1/L2/IST",
+        "steps",
+        "Mrays/s"
+    );
+    for r in rows {
+        let p = &r.paper;
+        println!(
+            "{:<7} {:<8} {:>6} | {:>7} {:>10} {:>11} {:>6.1} {:>8.0} {:>12} | {:>14} {:>10} {:>11} {:>8}",
+            r.scene,
+            r.ray_type,
+            if r.reuse.unwrap_or(true) { "on" } else { "off" },
+            format!("{}/{}", pct(Some(r.trv_utilisation)), pct(Some(r.ist_utilisation))),
+            [r.l1_hit_rate, r.l2_hit_rate, r.ist_hit_rate].map(|x| pct(Some(x))).join("/"),
+            format!("{:.1}/{:.1}", r.trv_steps_per_ray, r.ist_steps_per_ray),
+            r.traffic_gb_per_s,
+            r.est_mrays_per_s,
+            r.bound,
+            format!("{}/{}", pct(p.trv_utilisation), pct(p.ist_utilisation)),
+            [p.l1_hit_rate, p.l2_hit_rate, p.ist_hit_rate].map(pct).join("/"),
+            format!("{}/{}", opt(p.trv_steps_per_ray, 1), opt(p.ist_steps_per_ray, 1)),
+            opt(p.est_mrays_per_s, 0),
+        );
+    }
+    println!("Estimated on the timing model with 8 memory channels (paper §4.4). Paper values exist for fairy only (its other scenes are not built in).");
 }
