@@ -511,37 +511,33 @@ impl Tni {
         }
     }
 
+    /// One try at a wave: its buffers and bind groups, the dispatches until every ray is done,
+    /// the loop-count check, and the caches' counters.
     fn trace_with_budget(&mut self, ctx: &GpuContext, w: &Wave, budget: u32) -> Result<WaveOutput, GpuError> {
+        w.unit.validate().map_err(|m| GpuError::Validation { what: "unit configuration".into(), message: m })?;
+        let bounds = RoundBounds::of(w.unit, budget);
+        let bound = self.bind_wave(ctx, w, &bounds)?;
+        let t0 = std::time::Instant::now();
+        let (control, dispatches) = dispatch_until_done(ctx, w, &bound, budget)?;
+        let gpu_ms = t0.elapsed().as_secs_f64() * 1e3;
+        let loops = control[control::LOOPS as usize];
+        check_loops(w, &bounds, self.limits.fast_budget, loops)?;
+        let caches = match &bound.replay {
+            Some(r) => Some(read_cache_counters(ctx, &r.counters, w.unit.units)?),
+            None => None,
+        };
+        Ok(WaveOutput { caches, dispatches, max_iterations: loops, gpu_ms })
+    }
+
+    /// Makes a wave's buffers (params, slots, stacks, control words, round log, and for
+    /// emulate the cache tags, counters and reuse blocks) and binds them to its pipelines.
+    fn bind_wave(&mut self, ctx: &GpuContext, w: &Wave, bounds: &RoundBounds) -> Result<BoundWave, GpuError> {
         let Wave { tree, rays, hits, count: ray_count, kind, cfg, kernel, unit, counters: count } = *w;
-        unit.validate().map_err(|m| GpuError::Validation { what: "unit configuration".into(), message: m })?;
         let dev = &ctx.device;
-        let n = ray_count.max(1) as usize;
         let emulate = kernel == KernelKind::Emulate;
         let l1_words = unit.trv_l1.tag_words();
         let unit_words = unit.trv_units * l1_words + unit.ist_l1.tag_words() + unit.trv_l2.tag_words();
         let slots_per_unit = unit.slots_per_unit();
-        // Loop iterations a round can take at worst, counted as the kernels count them.
-        // trace_emulate: the round itself and the dealer's walk over the empty slots.
-        // replay_caches (its "Counting loop iterations"): the round and the sections' bounds,
-        // with two accesses per slot at most, `2 × ways` passes per cache access and
-        // `max_blocks` blocks per access.
-        let trace_worst = 1 + unit.trv_units + 2 * unit.slots;
-        let replay_worst = {
-            let shift = unit.trv_l1.block_bytes.trailing_zeros();
-            let max_blocks = |bytes: u32| ((bytes - 1) >> shift) + 2;
-            let ticks = |ways: u32| 2 * ways + 1;
-            let l1 = unit.slots * (1 + max_blocks(64) * (1 + ticks(unit.trv_l1.ways)))
-                + 2 * (2 + 4) * unit.slots
-                + unit.l2_banks
-                + 8
-                + 24;
-            let ist = unit.trv_units * (1 + 4 * unit.slots * (1 + ticks(unit.ist_l1.ways)));
-            let l2 = unit.trv_units * (1 + 2 * unit.slots * (1 + ticks(unit.trv_l2.ways)));
-            1 + l1 + ist + l2
-        };
-        // The replay counts its loops as an upper bound of llvmpipe's count (trace_emulate's
-        // count is its own invocation's, lower than llvmpipe's), so it may run on twice the budget.
-        let replay_budget = 2 * budget;
         // The round log: `round_cap` rounds of every slot of every unit, within the adapter's
         // binding limit.
         let round_bytes = unit.units as u64 * slots_per_unit as u64 * LOG_RECORD_BYTES;
@@ -549,7 +545,6 @@ impl Tni {
         if emulate {
             check_binding(ctx, "tni", "round log", round_cap.max(1) as u64, round_bytes, "rounds")?;
         }
-
         let params = Params {
             ray_count,
             units: unit.units,
@@ -559,20 +554,10 @@ impl Tni {
             tri_base: tree.layout.tri_base,
             unit_words,
             // Typical rounds take a small part of the worst case: a quarter as the floor.
-            round_worst: trace_worst / 4,
-            budget,
+            round_worst: bounds.trace_worst / 4,
+            budget: bounds.budget,
             zero: 0,
             round_cap,
-        };
-        let cache_params = CacheParams {
-            units: unit.units,
-            reuse: unit.reuse as u32,
-            unit_words,
-            budget: replay_budget,
-            round_worst: replay_worst / 4,
-            round_cap,
-            pad0: 0,
-            pad1: 0,
         };
         let key = PipelineKey {
             kernel,
@@ -585,15 +570,8 @@ impl Tni {
             slots: unit.slots,
             fast_budget: self.limits.fast_budget,
         };
-        let cache_key = CacheKey {
-            trv_units: unit.trv_units,
-            slots: unit.slots,
-            banks: unit.l2_banks,
-            caches: [unit.trv_l1, unit.trv_l2, unit.ist_l1].map(|c| (c.sets(), c.ways)),
-            block_shift: unit.trv_l1.block_bytes.trailing_zeros(),
-        };
         // Fast: enough slots to keep every core busy, not more than the rays.
-        let fast_groups = (n as u32).div_ceil(FAST_WG).min(256);
+        let fast_groups = ray_count.max(1).div_ceil(FAST_WG).min(256);
         let slot_count = if emulate { unit.units * slots_per_unit } else { fast_groups * FAST_WG };
         let zeroed = |what: &str, bytes: u64, extra: wgpu::BufferUsages| {
             dev.create_buffer(&wgpu::BufferDescriptor {
@@ -613,15 +591,9 @@ impl Tni {
         let uniform = uniform_of("tni params", bytemuck::bytes_of(&params));
         let slots = zeroed("slots", slot_count as u64 * SLOT_BYTES, wgpu::BufferUsages::empty());
         let stacks = zeroed("stacks", slot_count as u64 * STACK_BYTES, wgpu::BufferUsages::empty());
-        // Words 0..4, then per unit: ray cursor, three trace guards, log rounds, log consumed,
-        // three replay guards (shaders/tni_control.wgsl).
+        // The header, then per unit its sections (shaders/tni_control.wgsl, `control` here).
         let control_words = control::words(unit.units) as u64;
         let control = zeroed("control", control_words * 4, wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST);
-        let trace_guards = |u: u32| control::guard(control::TRACE_GUARD, unit.units, u);
-        let log_words = |u: u32| {
-            (control::word(control::LOG_ROUNDS, unit.units, u), control::word(control::LOG_DONE, unit.units, u))
-        };
-        let replay_guards = |u: u32| control::guard(control::REPLAY_GUARD, unit.units, u);
         let round_log =
             zeroed("round log", if emulate { round_cap as u64 * round_bytes } else { 16 }, wgpu::BufferUsages::empty());
 
@@ -647,9 +619,24 @@ impl Tni {
             &[&uniform, &tree.nodes, &tree.prims, tri_records, rays, hits, &slots, &control, &round_log, &stacks],
         );
         let pipeline = self.pipeline(ctx, key)?.clone();
-        let groups = if emulate { unit.units } else { fast_groups };
-        // The caches' replay (emulate only).
         let replay = if emulate {
+            let cache_params = CacheParams {
+                units: unit.units,
+                reuse: unit.reuse as u32,
+                unit_words,
+                budget: bounds.replay_budget,
+                round_worst: bounds.replay_worst / 4,
+                round_cap,
+                pad0: 0,
+                pad1: 0,
+            };
+            let cache_key = CacheKey {
+                trv_units: unit.trv_units,
+                slots: unit.slots,
+                banks: unit.l2_banks,
+                caches: [unit.trv_l1, unit.trv_l2, unit.ist_l1].map(|c| (c.sets(), c.ways)),
+                block_shift: unit.trv_l1.block_bytes.trailing_zeros(),
+            };
             let tags = zeroed("cache tags", unit.units as u64 * unit_words as u64 * 4, wgpu::BufferUsages::empty());
             let counters = zeroed(
                 "cache counters",
@@ -663,115 +650,186 @@ impl Tni {
                 &self.cache_layout,
                 &[&cache_uniform, &round_log, &control, &tags, &counters, &reuse],
             );
-            Some((self.cache_pipeline(ctx, cache_key)?.clone(), group, counters))
+            let pipeline = self.cache_pipeline(ctx, cache_key)?.clone();
+            Some(BoundReplay { pipeline, group, counters, workgroup: cache_key.workgroup() })
         } else {
             None
         };
+        let groups = if emulate { unit.units } else { fast_groups };
+        Ok(BoundWave { pipeline, group, groups, control, control_words, replay })
+    }
+}
 
-        let t0 = std::time::Instant::now();
-        let mut dispatches = 0u32;
-        let mut replays = 0u32;
-        let mut batch = 1u32;
-        let control_now = loop {
-            let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("tni") });
-            for _ in 0..batch {
-                let mut pass =
-                    enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("tni"), timestamp_writes: None });
-                pass.set_pipeline(&pipeline);
-                pass.set_bind_group(0, &group, &[]);
-                pass.dispatch_workgroups(groups, 1, 1);
-                if let Some((p, g, _)) = &replay {
-                    pass.set_pipeline(p);
-                    pass.set_bind_group(0, g, &[]);
-                    for _ in 0..REPLAYS_PER_ROUND_LOG {
-                        pass.dispatch_workgroups(unit.units, 1, 1);
-                    }
+/// The loop iterations one emulate round can take at worst, counted as the kernels count them,
+/// and the budgets the two kernels run under.
+struct RoundBounds {
+    /// `trace_emulate`'s budget.
+    budget: u32,
+    /// trace_emulate: the round itself and the dealer's walk over the empty slots.
+    trace_worst: u32,
+    /// replay_caches (its "Counting loop iterations"): the round and the sections' bounds, with
+    /// two accesses per slot at most, `2 × ways` passes per cache access and `max_blocks` blocks
+    /// per access.
+    replay_worst: u32,
+    /// The replay counts its loops as an upper bound of llvmpipe's count (trace_emulate's count
+    /// is its own invocation's, lower than llvmpipe's), so it may run on twice the budget.
+    replay_budget: u32,
+}
+
+impl RoundBounds {
+    fn of(unit: &UnitConfig, budget: u32) -> Self {
+        let trace_worst = 1 + unit.trv_units + 2 * unit.slots;
+        let shift = unit.trv_l1.block_bytes.trailing_zeros();
+        let max_blocks = |bytes: u32| ((bytes - 1) >> shift) + 2;
+        let ticks = |ways: u32| 2 * ways + 1;
+        let l1 = unit.slots * (1 + max_blocks(64) * (1 + ticks(unit.trv_l1.ways)))
+            + 2 * (2 + 4) * unit.slots
+            + unit.l2_banks
+            + 8
+            + 24;
+        let ist = unit.trv_units * (1 + 4 * unit.slots * (1 + ticks(unit.ist_l1.ways)));
+        let l2 = unit.trv_units * (1 + 2 * unit.slots * (1 + ticks(unit.trv_l2.ways)));
+        RoundBounds { budget, trace_worst, replay_worst: 1 + l1 + ist + l2, replay_budget: 2 * budget }
+    }
+}
+
+/// A wave's pipelines with their bind groups, ready to dispatch.
+struct BoundWave {
+    pipeline: wgpu::ComputePipeline,
+    group: wgpu::BindGroup,
+    /// Workgroups per dispatch: one per T&I unit (emulate) or enough to cover the rays (fast).
+    groups: u32,
+    control: wgpu::Buffer,
+    control_words: u64,
+    /// The caches' replay (emulate only).
+    replay: Option<BoundReplay>,
+}
+
+struct BoundReplay {
+    pipeline: wgpu::ComputePipeline,
+    group: wgpu::BindGroup,
+    counters: wgpu::Buffer,
+    /// Invocations per workgroup ([`CacheKey::workgroup`]), each of which ends once per dispatch.
+    workgroup: u32,
+}
+
+/// Dispatches a bound wave in growing batches until every ray is finished and, for emulate,
+/// every logged round replayed. Returns the final control words and the dispatches made. A
+/// dispatch the driver cut short (its guard words disagree) is an error.
+fn dispatch_until_done(ctx: &GpuContext, w: &Wave, b: &BoundWave, budget: u32) -> Result<(Vec<u32>, u32), GpuError> {
+    let unit = w.unit;
+    let mut dispatches = 0u32;
+    let mut replays = 0u32;
+    let mut batch = 1u32;
+    loop {
+        let mut enc = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("tni") });
+        for _ in 0..batch {
+            let mut pass =
+                enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("tni"), timestamp_writes: None });
+            pass.set_pipeline(&b.pipeline);
+            pass.set_bind_group(0, &b.group, &[]);
+            pass.dispatch_workgroups(b.groups, 1, 1);
+            if let Some(r) = &b.replay {
+                pass.set_pipeline(&r.pipeline);
+                pass.set_bind_group(0, &r.group, &[]);
+                for _ in 0..REPLAYS_PER_ROUND_LOG {
+                    pass.dispatch_workgroups(unit.units, 1, 1);
                 }
             }
-            dispatches += batch;
-            if replay.is_some() {
-                replays += batch * REPLAYS_PER_ROUND_LOG;
+        }
+        dispatches += batch;
+        if b.replay.is_some() {
+            replays += batch * REPLAYS_PER_ROUND_LOG;
+        }
+        ctx.queue.submit([enc.finish()]);
+        let c: Vec<u32> = read(ctx, &b.control, b.control_words * 4)?;
+        let mut logs_consumed = true;
+        if let Some(r) = &b.replay {
+            for u in 0..unit.units {
+                let trace = control::guard(control::TRACE_GUARD, unit.units, u);
+                check_guard(&c, u, "trace_emulate", trace, dispatches, unit.slots_per_unit(), budget)?;
+                let replay = control::guard(control::REPLAY_GUARD, unit.units, u);
+                check_guard(&c, u, "replay_caches", replay, replays, r.workgroup, budget)?;
+                let logged = control::word(control::LOG_ROUNDS, unit.units, u);
+                let consumed = control::word(control::LOG_DONE, unit.units, u);
+                logs_consumed &= c[logged] == c[consumed];
             }
-            ctx.queue.submit([enc.finish()]);
-            let c: Vec<u32> = read(ctx, &control, control_words * 4)?;
-            let mut logs_consumed = true;
-            if emulate {
-                let cut = |u: u32, what: &str, g: usize, runs: u32, per_run: u32| {
-                    let (all, first, ended) = (c[g], c[g + 1], c[g + 2]);
-                    (all != first || ended != runs * per_run).then(|| GpuError::LoopCut {
-                        kernel: format!("tni (emulate, {what})"),
-                        detail: format!(
-                            "T&I unit {u}: {ended} of {} invocation ends over {runs} dispatches, {all} rounds run \
-                             against {first} expected, with a budget of {budget} iterations",
-                            runs * per_run
-                        ),
-                    })
-                };
-                for u in 0..unit.units {
-                    if let Some(e) = cut(u, "trace_emulate", trace_guards(u), dispatches, slots_per_unit) {
-                        return Err(e);
-                    }
-                    if let Some(e) = cut(u, "replay_caches", replay_guards(u), replays, cache_key.workgroup()) {
-                        return Err(e);
-                    }
-                    let (logged, consumed) = log_words(u);
-                    logs_consumed &= c[logged] == c[consumed];
-                }
-            }
-            if c[control::FINISHED as usize] >= ray_count && logs_consumed {
-                break c;
-            }
-            if dispatches > 100_000 {
-                return Err(GpuError::Validation {
-                    what: "tni".into(),
-                    message: format!(
-                        "{} of {ray_count} rays finished after {dispatches} dispatches",
-                        c[control::FINISHED as usize]
-                    ),
-                });
-            }
-            batch = (batch * 2).min(16);
-        };
-        let gpu_ms = t0.elapsed().as_secs_f64() * 1e3;
-        // Emulate stops before a round that is likely to pass the budget, so one round can still
-        // overshoot it, by at most `worst` (the host's bound on a round's iterations).
-        // The replay's count is an upper bound of llvmpipe's: at the cap it may not have been cut,
-        // but it is treated as cut (and retried), never trusted.
-        let loops = control_now[control::LOOPS as usize];
-        if emulate && loops >= canary::LOOP_CAP {
-            return Err(GpuError::LoopCut {
-                kernel: "tni (emulate)".into(),
-                detail: format!(
-                    "a count of {loops} loop iterations reached llvmpipe's cap of {} with a budget of {budget}",
-                    canary::LOOP_CAP
+        }
+        if c[control::FINISHED as usize] >= w.count && logs_consumed {
+            return Ok((c, dispatches + replays));
+        }
+        if dispatches > 100_000 {
+            return Err(GpuError::Validation {
+                what: "tni".into(),
+                message: format!(
+                    "{} of {} rays finished after {dispatches} dispatches",
+                    c[control::FINISHED as usize],
+                    w.count
                 ),
             });
         }
-        let limit =
-            if emulate { (budget + trace_worst).max(replay_budget + replay_worst) } else { self.limits.fast_budget };
-        canary::check_budget("tni", loops, limit)?;
-        let caches = match &replay {
-            Some((_, _, counters)) => {
-                let c: Vec<u32> = read(ctx, counters, (unit.units as usize * counter::STRIDE * 4) as u64)?;
-                let mut r = UnitReport::default();
-                for u in c.chunks_exact(counter::STRIDE) {
-                    let n = |i: usize| u[i] as u64;
-                    r.trv_l1.hits += n(counter::L1_HIT);
-                    r.trv_l1.misses += n(counter::L1_MISS);
-                    r.reuse_hits += n(counter::REUSE);
-                    r.trv_l2.hits += n(counter::L2_HIT);
-                    r.trv_l2.misses += n(counter::L2_MISS);
-                    r.l2_conflicts += n(counter::L2_CONFLICT);
-                    r.ist_l1.hits += n(counter::IST_HIT);
-                    r.ist_l1.misses += n(counter::IST_MISS);
-                    r.rounds += n(counter::ROUNDS);
-                }
-                Some(r)
-            }
-            None => None,
-        };
-        Ok(WaveOutput { caches, dispatches: dispatches + replays, max_iterations: loops, gpu_ms })
+        batch = (batch * 2).min(16);
     }
+}
+
+/// A guard section's three words (rounds run, first invocation's rounds × invocations,
+/// invocations ended) agree only if no invocation of the `runs` dispatches was cut short.
+fn check_guard(c: &[u32], u: u32, what: &str, g: usize, runs: u32, per_run: u32, budget: u32) -> Result<(), GpuError> {
+    let (all, first, ended) = (c[g], c[g + 1], c[g + 2]);
+    if all == first && ended == runs * per_run {
+        return Ok(());
+    }
+    Err(GpuError::LoopCut {
+        kernel: format!("tni (emulate, {what})"),
+        detail: format!(
+            "T&I unit {u}: {ended} of {} invocation ends over {runs} dispatches, {all} rounds run \
+             against {first} expected, with a budget of {budget} iterations",
+            runs * per_run
+        ),
+    })
+}
+
+/// The largest loop count of the wave against its budget. Emulate stops before a round that is
+/// likely to pass the budget, so one round can still overshoot it, by at most its worst case.
+/// The replay's count is an upper bound of llvmpipe's: at the cap it may not have been cut, but
+/// it is treated as cut (and retried), never trusted.
+fn check_loops(w: &Wave, bounds: &RoundBounds, fast_budget: u32, loops: u32) -> Result<(), GpuError> {
+    let emulate = w.kernel == KernelKind::Emulate;
+    if emulate && loops >= canary::LOOP_CAP {
+        return Err(GpuError::LoopCut {
+            kernel: "tni (emulate)".into(),
+            detail: format!(
+                "a count of {loops} loop iterations reached llvmpipe's cap of {} with a budget of {}",
+                canary::LOOP_CAP,
+                bounds.budget
+            ),
+        });
+    }
+    let limit = if emulate {
+        (bounds.budget + bounds.trace_worst).max(bounds.replay_budget + bounds.replay_worst)
+    } else {
+        fast_budget
+    };
+    canary::check_budget("tni", loops, limit)
+}
+
+/// The emulated caches' counters, summed over the T&I units.
+fn read_cache_counters(ctx: &GpuContext, counters: &wgpu::Buffer, units: u32) -> Result<UnitReport, GpuError> {
+    let c: Vec<u32> = read(ctx, counters, (units as usize * counter::STRIDE * 4) as u64)?;
+    let mut r = UnitReport::default();
+    for u in c.chunks_exact(counter::STRIDE) {
+        let n = |i: usize| u[i] as u64;
+        r.trv_l1.hits += n(counter::L1_HIT);
+        r.trv_l1.misses += n(counter::L1_MISS);
+        r.reuse_hits += n(counter::REUSE);
+        r.trv_l2.hits += n(counter::L2_HIT);
+        r.trv_l2.misses += n(counter::L2_MISS);
+        r.l2_conflicts += n(counter::L2_CONFLICT);
+        r.ist_l1.hits += n(counter::IST_HIT);
+        r.ist_l1.misses += n(counter::IST_MISS);
+        r.rounds += n(counter::ROUNDS);
+    }
+    Ok(r)
 }
 
 /// A buffer for the hit records of `rays` rays (at least one), readable back.
