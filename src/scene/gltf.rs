@@ -130,6 +130,11 @@ struct Doc {
     tracks: Vec<Track>,
     /// Per skin: joint nodes and inverse bind matrices.
     skins: Vec<(Vec<usize>, Vec<Mat4>)>,
+    /// Per node: whether a track animates it, and its parent (`usize::MAX` for a root).
+    animated: Vec<bool>,
+    parent: Vec<usize>,
+    /// The last key time of any track.
+    duration: f32,
 }
 
 impl Doc {
@@ -172,6 +177,8 @@ pub fn load(path: &str, animation: Option<&str>) -> Result<Scene, SceneError> {
     }
 }
 
+/// The steps of [`load`]: the document's materials, animation, node tree and skins, then the
+/// mesh primitives the scene reaches, sampled into meshes, then the camera and light.
 fn load_unguarded(path: &str, animation: Option<&str>) -> Result<Scene, SceneError> {
     let file = path;
     let g = gltf::Gltf::open(path).map_err(|e| err(file, format!("not a readable glTF file: {e}")))?;
@@ -179,9 +186,40 @@ fn load_unguarded(path: &str, animation: Option<&str>) -> Result<Scene, SceneErr
     let buffers = gltf::import_buffers(&g.document, base, g.blob.clone())
         .map_err(|e| err(file, format!("cannot load its buffers: {e}")))?;
     let doc = &g.document;
-    let get = |b: gltf::Buffer| buffers.get(b.index()).map(|d| &d.0[..]);
+    let materials = read_materials(doc);
+    let tracks = match choose_animation(file, doc, animation)? {
+        Some(a) => read_tracks(file, &a, &buffers)?,
+        None => Vec::new(),
+    };
+    let d = read_doc(file, doc, tracks, &buffers)?;
+    let found = read_instances(file, doc, &d, materials.len() - 1, &buffers)?;
+    let poses = Poses::sample(&d);
+    let meshes = found.instances.iter().zip(&found.moving).map(|(inst, &moves)| poses.mesh(&d, inst, moves)).collect();
+    let mut scene = Scene {
+        name: d.name.clone(),
+        meshes,
+        materials,
+        camera: Camera { eye: [0.0, 0.0, 1.0], target: [0.0; 3], up: [0.0, 1.0, 0.0], fov_y_deg: 45.0, keys: vec![] },
+        light: None,
+        duration_s: d.duration.max(1.0 / SAMPLE_RATE),
+    };
+    // Indices and positions are checked before anything reads the triangles (the camera
+    // framing does): the error then names the mesh and element instead of a panic.
+    scene.validate()?;
+    place_camera_and_light(&mut scene, &poses.poses[0].0, found.camera, found.light);
+    scene.validate()?;
+    Ok(scene)
+}
 
-    // Materials: base colour, and a reflectivity from metallic and roughness.
+/// The buffer reader the glTF crate's accessors take.
+fn reader_of<'s>(
+    buffers: &'s [gltf::buffer::Data],
+) -> impl Clone + for<'a> Fn(gltf::Buffer<'a>) -> Option<&'s [u8]> + 's {
+    move |b| buffers.get(b.index()).map(|d| &d.0[..])
+}
+
+/// Materials: base colour, and a reflectivity from metallic and roughness; a default one last.
+fn read_materials(doc: &gltf::Document) -> Vec<(String, Material)> {
     let mut materials: Vec<(String, Material)> = doc
         .materials()
         .enumerate()
@@ -193,14 +231,82 @@ fn load_unguarded(path: &str, animation: Option<&str>) -> Result<Scene, SceneErr
             (name, Material { base_color: [c[0], c[1], c[2]].map(|x| x.clamp(0.0, 1.0)), reflectivity: refl })
         })
         .collect();
-    let default_material = materials.len();
     materials.push(("default".into(), Material { base_color: [0.7, 0.7, 0.72], reflectivity: 0.0 }));
+    materials
+}
 
+/// The animation asked for by name or index, or the first; an unknown one is an error that
+/// lists the file's.
+fn choose_animation<'a>(
+    file: &str,
+    doc: &'a gltf::Document,
+    animation: Option<&str>,
+) -> Result<Option<gltf::Animation<'a>>, SceneError> {
+    let anims: Vec<gltf::Animation> = doc.animations().collect();
+    let Some(a) = animation else { return Ok(anims.into_iter().next()) };
+    let found =
+        anims.iter().position(|x| x.name() == Some(a)).or_else(|| a.parse::<usize>().ok().filter(|&i| i < anims.len()));
+    match found {
+        Some(i) => Ok(anims.into_iter().nth(i)),
+        None => {
+            let names: Vec<String> =
+                anims.iter().enumerate().map(|(i, x)| x.name().map_or(i.to_string(), str::to_string)).collect();
+            Err(err(
+                file,
+                format!(
+                    "no animation {a:?}; the file has {}",
+                    if names.is_empty() { "none".into() } else { names.join(", ") }
+                ),
+            ))
+        }
+    }
+}
+
+/// An animation's channels as tracks, each checked: finite, ordered times and a whole number
+/// of finite values per key.
+fn read_tracks(file: &str, a: &gltf::Animation, buffers: &[gltf::buffer::Data]) -> Result<Vec<Track>, SceneError> {
+    let mut tracks = Vec::new();
+    for (ci, ch) in a.channels().enumerate() {
+        let r = ch.reader(reader_of(buffers));
+        let times: Vec<f32> =
+            r.read_inputs().ok_or_else(|| err(file, format!("animation channel {ci}: no input times")))?.collect();
+        let outs = r.read_outputs().ok_or_else(|| err(file, format!("animation channel {ci}: no outputs")))?;
+        let flat: Vec<f32> = match outs {
+            ReadOutputs::Translations(it) | ReadOutputs::Scales(it) => it.flatten().collect(),
+            ReadOutputs::Rotations(it) => it.into_f32().flatten().collect(),
+            ReadOutputs::MorphTargetWeights(it) => it.into_f32().collect(),
+        };
+        if times.is_empty() || times.iter().any(|t| !t.is_finite()) || times.windows(2).any(|w| w[1] < w[0]) {
+            return Err(err(file, format!("animation channel {ci}: bad input times")));
+        }
+        let per_key = flat.len() / times.len();
+        if per_key == 0 || !flat.len().is_multiple_of(times.len()) || flat.iter().any(|x| !x.is_finite()) {
+            return Err(err(file, format!("animation channel {ci}: {} values for {} times", flat.len(), times.len())));
+        }
+        tracks.push(Track {
+            node: ch.target().node().index(),
+            property: ch.target().property(),
+            interpolation: ch.sampler().interpolation(),
+            values: flat.chunks(per_key).map(<[f32]>::to_vec).collect(),
+            times,
+        });
+    }
+    Ok(tracks)
+}
+
+/// The node tree (rest transforms, children, parents, which nodes are animated), the default
+/// scene's roots and the skins.
+fn read_doc(
+    file: &str,
+    doc: &gltf::Document,
+    tracks: Vec<Track>,
+    buffers: &[gltf::buffer::Data],
+) -> Result<Doc, SceneError> {
     let scene =
         doc.default_scene().or_else(|| doc.scenes().next()).ok_or_else(|| err(file, "the file has no scene"))?;
     let n_nodes = doc.nodes().len();
     let mut trs = Vec::with_capacity(n_nodes);
-    let mut children = Vec::with_capacity(n_nodes);
+    let mut children: Vec<Vec<usize>> = Vec::with_capacity(n_nodes);
     for n in doc.nodes() {
         let (t, r, s) = n.transform().decomposed();
         trs.push((Vec3::from(t), Quat::from_array(r), Vec3::from(s)));
@@ -210,7 +316,7 @@ fn load_unguarded(path: &str, animation: Option<&str>) -> Result<Scene, SceneErr
         .skins()
         .map(|s| {
             let joints: Vec<usize> = s.joints().map(|j| j.index()).collect();
-            let ibm: Vec<Mat4> = match s.reader(get).read_inverse_bind_matrices() {
+            let ibm: Vec<Mat4> = match s.reader(reader_of(buffers)).read_inverse_bind_matrices() {
                 Some(it) => it.map(|m| Mat4::from_cols_array_2d(&m)).collect(),
                 None => vec![Mat4::IDENTITY; joints.len()],
             };
@@ -222,179 +328,160 @@ fn load_unguarded(path: &str, animation: Option<&str>) -> Result<Scene, SceneErr
             return Err(err(file, format!("skin {i}: {} joints but {} inverse bind matrices", j.len(), ibm.len())));
         }
     }
-
-    // The animation.
-    let anims: Vec<gltf::Animation> = doc.animations().collect();
-    let chosen = match animation {
-        None => anims.first(),
-        Some(a) => {
-            let found = anims
-                .iter()
-                .find(|x| x.name() == Some(a))
-                .or_else(|| a.parse::<usize>().ok().and_then(|i| anims.get(i)));
-            if found.is_none() {
-                let names: Vec<String> =
-                    anims.iter().enumerate().map(|(i, x)| x.name().map_or(i.to_string(), str::to_string)).collect();
-                return Err(err(
-                    file,
-                    format!(
-                        "no animation {a:?}; the file has {}",
-                        if names.is_empty() { "none".into() } else { names.join(", ") }
-                    ),
-                ));
-            }
-            found
-        }
-    };
-    let mut tracks = Vec::new();
-    if let Some(a) = chosen {
-        for (ci, ch) in a.channels().enumerate() {
-            let r = ch.reader(get);
-            let times: Vec<f32> =
-                r.read_inputs().ok_or_else(|| err(file, format!("animation channel {ci}: no input times")))?.collect();
-            let outs = r.read_outputs().ok_or_else(|| err(file, format!("animation channel {ci}: no outputs")))?;
-            let flat: Vec<f32> = match outs {
-                ReadOutputs::Translations(it) | ReadOutputs::Scales(it) => it.flatten().collect(),
-                ReadOutputs::Rotations(it) => it.into_f32().flatten().collect(),
-                ReadOutputs::MorphTargetWeights(it) => it.into_f32().collect(),
-            };
-            let interpolation = ch.sampler().interpolation();
-            if times.is_empty() || times.iter().any(|t| !t.is_finite()) || times.windows(2).any(|w| w[1] < w[0]) {
-                return Err(err(file, format!("animation channel {ci}: bad input times")));
-            }
-            let per_key = flat.len() / times.len();
-            if per_key == 0 || !flat.len().is_multiple_of(times.len()) || flat.iter().any(|x| !x.is_finite()) {
-                return Err(err(
-                    file,
-                    format!("animation channel {ci}: {} values for {} times", flat.len(), times.len()),
-                ));
-            }
-            tracks.push(Track {
-                node: ch.target().node().index(),
-                property: ch.target().property(),
-                interpolation,
-                values: flat.chunks(per_key).map(<[f32]>::to_vec).collect(),
-                times,
-            });
-        }
+    let mut animated = vec![false; n_nodes];
+    for t in &tracks {
+        animated[t.node] = true;
     }
-    let duration = tracks.iter().map(|t| *t.times.last().unwrap_or(&0.0)).fold(0.0f32, f32::max);
-    let animated: Vec<bool> = {
-        let mut a = vec![false; n_nodes];
-        for t in &tracks {
-            a[t.node] = true;
-        }
-        a
-    };
-    let roots: Vec<usize> = scene.nodes().map(|n| n.index()).collect();
-    let d = Doc { name: file.to_string(), trs, children, roots, tracks, skins };
     // Each node's parent (usize::MAX for roots), for the walks up from a skin's joints.
     let mut parent = vec![usize::MAX; n_nodes];
-    for (p, cs) in d.children.iter().enumerate() {
+    for (p, cs) in children.iter().enumerate() {
         for &c in cs {
             parent[c] = p;
         }
     }
+    let duration = tracks.iter().map(|t| *t.times.last().unwrap_or(&0.0)).fold(0.0f32, f32::max);
+    let roots = scene.nodes().map(|n| n.index()).collect();
+    Ok(Doc { name: file.to_string(), trs, children, roots, tracks, skins, animated, parent, duration })
+}
 
-    // Instances: every triangle primitive of every node reached from the scene's roots, with
-    // whether any animated node is on its path (or among its skin's joints).
-    let mut instances = Vec::new();
-    let mut moving = Vec::new();
-    let mut stack: Vec<(usize, bool)> = d.roots.iter().map(|&r| (r, animated[r])).collect();
-    let mut camera: Option<(usize, f32)> = None;
-    let mut light: Option<(usize, f32)> = None;
+/// What the walk over the scene's nodes finds.
+struct Found {
+    instances: Vec<Instance>,
+    /// Per instance: whether an animation moves it.
+    moving: Vec<bool>,
+    /// The first perspective camera (node, vertical field of view in degrees) and point light
+    /// (node, intensity).
+    camera: Option<(usize, f32)>,
+    light: Option<(usize, f32)>,
+}
+
+/// Every triangle primitive of every node reached from the scene's roots, with whether any
+/// animated node is on its path (or among its skin's joints), and the first camera and light.
+fn read_instances(
+    file: &str,
+    doc: &gltf::Document,
+    d: &Doc,
+    default_material: usize,
+    buffers: &[gltf::buffer::Data],
+) -> Result<Found, SceneError> {
+    let mut found = Found { instances: Vec::new(), moving: Vec::new(), camera: None, light: None };
+    let mut stack: Vec<(usize, bool)> = d.roots.iter().map(|&r| (r, d.animated[r])).collect();
     while let Some((ni, anim_path)) = stack.pop() {
         let node = doc.nodes().nth(ni).expect("node index from the document");
         if let Some(c) = node.camera() {
             if let gltf::camera::Projection::Perspective(p) = c.projection() {
-                camera.get_or_insert((ni, p.yfov().to_degrees()));
+                found.camera.get_or_insert((ni, p.yfov().to_degrees()));
             }
         }
         if let Some(l) = node.light() {
             if matches!(l.kind(), gltf::khr_lights_punctual::Kind::Point) {
-                light.get_or_insert((ni, l.intensity()));
+                found.light.get_or_insert((ni, l.intensity()));
             }
         }
-        stack.extend(node.children().map(|c| (c.index(), anim_path || animated[c.index()])));
+        stack.extend(node.children().map(|c| (c.index(), anim_path || d.animated[c.index()])));
         let Some(mesh) = node.mesh() else { continue };
         for (pi, prim) in mesh.primitives().enumerate() {
-            let pname =
-                format!("{} primitive {pi}", mesh.name().map_or(format!("mesh {}", mesh.index()), str::to_string));
-            if prim.mode() != gltf::mesh::Mode::Triangles {
-                return Err(err(
-                    file,
-                    format!("{pname}: unsupported primitive mode {:?} (only triangles)", prim.mode()),
-                ));
-            }
-            let r = prim.reader(get);
-            let positions: Vec<Vec3> = r
-                .read_positions()
-                .ok_or_else(|| err(file, format!("{pname}: no positions")))?
-                .map(Vec3::from)
-                .collect();
-            // As stored: after the node transforms a NaN or inf spreads to other components.
-            if let Some((vi, p)) = positions.iter().enumerate().find(|(_, p)| !p.is_finite()) {
-                return Err(err(file, format!("{pname}: vertex {vi} is not finite: {:?}", p.to_array())));
-            }
-            let flat: Vec<u32> = match r.read_indices() {
-                Some(ix) => ix.into_u32().collect(),
-                None => (0..positions.len() as u32).collect(),
-            };
-            if !flat.len().is_multiple_of(3) {
-                return Err(err(file, format!("{pname}: {} indices is not a whole number of triangles", flat.len())));
-            }
-            let indices: Vec<[u32; 3]> = flat.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
-            let targets: Vec<Vec<Vec3>> = r
-                .read_morph_targets()
-                .map(|(p, _, _)| p.map_or_else(|| vec![Vec3::ZERO; positions.len()], |it| it.map(Vec3::from).collect()))
-                .collect();
-            if targets.iter().any(|t| t.len() != positions.len()) {
-                return Err(err(file, format!("{pname}: a morph target's vertex count differs from the mesh's")));
-            }
-            let weights = mesh.weights().map_or(vec![0.0; targets.len()], <[f32]>::to_vec);
-            let skin = match (node.skin(), r.read_joints(0), r.read_weights(0)) {
-                (Some(s), Some(j), Some(w)) => {
-                    let joints: Vec<[u32; 4]> = j.into_u16().map(|x| x.map(u32::from)).collect();
-                    let weights: Vec<[f32; 4]> = w.into_f32().collect();
-                    let nj = d.skins[s.index()].0.len() as u32;
-                    if joints.len() != positions.len() || weights.len() != positions.len() {
-                        return Err(err(file, format!("{pname}: joints or weights do not cover every vertex")));
-                    }
-                    if let Some((v, _)) = joints.iter().enumerate().find(|(_, j)| j.iter().any(|&x| x >= nj)) {
-                        return Err(err(file, format!("{pname}: vertex {v} uses a joint beyond the skin's {nj}")));
-                    }
-                    Some((s.index(), joints, weights))
-                }
-                _ => None,
-            };
-            let skin_moves = skin
+            let inst = read_primitive(file, &node, &mesh, pi, &prim, d, default_material, buffers)?;
+            let skin_moves = inst
+                .skin
                 .as_ref()
-                .is_some_and(|(s, _, _)| d.skins[*s].0.iter().any(|&j| animated_path(&parent, &animated, j)));
-            let morph_moves = !targets.is_empty()
+                .is_some_and(|(s, _, _)| d.skins[*s].0.iter().any(|&j| animated_path(&d.parent, &d.animated, j)));
+            let morph_moves = !inst.targets.is_empty()
                 && d.tracks.iter().any(|t| t.node == ni && t.property == Property::MorphTargetWeights);
-            moving.push(anim_path || skin_moves || morph_moves);
-            instances.push(Instance {
-                name: pname,
-                node: ni,
-                indices,
-                positions,
-                targets,
-                weights,
-                skin,
-                material: prim.material().index().unwrap_or(default_material),
-            });
+            found.moving.push(anim_path || skin_moves || morph_moves);
+            found.instances.push(inst);
         }
     }
-    if instances.is_empty() {
+    if found.instances.is_empty() {
         return Err(err(file, "the scene has no triangle meshes"));
     }
+    Ok(found)
+}
 
-    // Sample the animation.
-    let samples = if duration > 0.0 { (duration * SAMPLE_RATE).ceil() as usize + 1 } else { 1 };
-    let times: Vec<f32> = (0..samples).map(|i| (i as f32 / SAMPLE_RATE).min(duration)).collect();
-    let poses: Vec<Pose> = times.iter().map(|&t| d.pose(t)).collect();
-    let mut meshes = Vec::with_capacity(instances.len());
-    for (inst, &moves) in instances.iter().zip(&moving) {
+/// One triangle primitive of a node's mesh: positions, indices, morph targets and skin, each
+/// checked against the others; an error names the mesh, the primitive and the element.
+#[allow(clippy::too_many_arguments)]
+fn read_primitive(
+    file: &str,
+    node: &gltf::Node,
+    mesh: &gltf::Mesh,
+    pi: usize,
+    prim: &gltf::Primitive,
+    d: &Doc,
+    default_material: usize,
+    buffers: &[gltf::buffer::Data],
+) -> Result<Instance, SceneError> {
+    let pname = format!("{} primitive {pi}", mesh.name().map_or(format!("mesh {}", mesh.index()), str::to_string));
+    if prim.mode() != gltf::mesh::Mode::Triangles {
+        return Err(err(file, format!("{pname}: unsupported primitive mode {:?} (only triangles)", prim.mode())));
+    }
+    let r = prim.reader(reader_of(buffers));
+    let positions: Vec<Vec3> =
+        r.read_positions().ok_or_else(|| err(file, format!("{pname}: no positions")))?.map(Vec3::from).collect();
+    // As stored: after the node transforms a NaN or inf spreads to other components.
+    if let Some((vi, p)) = positions.iter().enumerate().find(|(_, p)| !p.is_finite()) {
+        return Err(err(file, format!("{pname}: vertex {vi} is not finite: {:?}", p.to_array())));
+    }
+    let flat: Vec<u32> = match r.read_indices() {
+        Some(ix) => ix.into_u32().collect(),
+        None => (0..positions.len() as u32).collect(),
+    };
+    if !flat.len().is_multiple_of(3) {
+        return Err(err(file, format!("{pname}: {} indices is not a whole number of triangles", flat.len())));
+    }
+    let indices: Vec<[u32; 3]> = flat.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
+    let targets: Vec<Vec<Vec3>> = r
+        .read_morph_targets()
+        .map(|(p, _, _)| p.map_or_else(|| vec![Vec3::ZERO; positions.len()], |it| it.map(Vec3::from).collect()))
+        .collect();
+    if targets.iter().any(|t| t.len() != positions.len()) {
+        return Err(err(file, format!("{pname}: a morph target's vertex count differs from the mesh's")));
+    }
+    let weights = mesh.weights().map_or(vec![0.0; targets.len()], <[f32]>::to_vec);
+    let skin = match (node.skin(), r.read_joints(0), r.read_weights(0)) {
+        (Some(s), Some(j), Some(w)) => {
+            let joints: Vec<[u32; 4]> = j.into_u16().map(|x| x.map(u32::from)).collect();
+            let weights: Vec<[f32; 4]> = w.into_f32().collect();
+            let nj = d.skins[s.index()].0.len() as u32;
+            if joints.len() != positions.len() || weights.len() != positions.len() {
+                return Err(err(file, format!("{pname}: joints or weights do not cover every vertex")));
+            }
+            if let Some((v, _)) = joints.iter().enumerate().find(|(_, j)| j.iter().any(|&x| x >= nj)) {
+                return Err(err(file, format!("{pname}: vertex {v} uses a joint beyond the skin's {nj}")));
+            }
+            Some((s.index(), joints, weights))
+        }
+        _ => None,
+    };
+    Ok(Instance {
+        name: pname,
+        node: node.index(),
+        indices,
+        positions,
+        targets,
+        weights,
+        skin,
+        material: prim.material().index().unwrap_or(default_material),
+    })
+}
+
+/// The animation sampled at [`SAMPLE_RATE`]: the times and each time's pose.
+struct Poses {
+    times: Vec<f32>,
+    poses: Vec<Pose>,
+}
+
+impl Poses {
+    fn sample(d: &Doc) -> Poses {
+        let samples = if d.duration > 0.0 { (d.duration * SAMPLE_RATE).ceil() as usize + 1 } else { 1 };
+        let times: Vec<f32> = (0..samples).map(|i| (i as f32 / SAMPLE_RATE).min(d.duration)).collect();
+        let poses = times.iter().map(|&t| d.pose(t)).collect();
+        Poses { times, poses }
+    }
+
+    /// An instance as a mesh: key frames of its world-space positions at every sample (one if
+    /// it does not move), or for a skinned mesh its rest pose with the joint matrices sampled.
+    fn mesh(&self, d: &Doc, inst: &Instance, moves: bool) -> Mesh {
         let morphed = |weights: &Option<Vec<f32>>| -> Vec<Vec3> {
             let w = weights.as_ref().unwrap_or(&inst.weights);
             let mut p = inst.positions.clone();
@@ -407,60 +494,46 @@ fn load_unguarded(path: &str, animation: Option<&str>) -> Result<Scene, SceneErr
             }
             p
         };
-        let keys = if moves { samples } else { 1 };
-        let mesh = if let Some((si, joints, weights)) = &inst.skin {
+        let keys = if moves { self.times.len() } else { 1 };
+        let (key_frames, times, skin) = if let Some((si, joints, weights)) = &inst.skin {
             let (jn, ibm) = &d.skins[*si];
-            let matrices: Vec<Vec<[f32; 16]>> = poses[..keys]
+            let matrices: Vec<Vec<[f32; 16]>> = self.poses[..keys]
                 .iter()
                 .map(|(world, _)| jn.iter().zip(ibm).map(|(&j, b)| (world[j] * *b).to_cols_array()).collect())
                 .collect();
-            Mesh {
-                name: inst.name.clone(),
-                indices: inst.indices.clone(),
-                key_frames: vec![morphed(&poses[0].1[inst.node])],
-                times: vec![0.0],
-                material: inst.material,
-                is_static: !moves,
-                skin: Some(Box::new(Skin {
-                    joints: joints.clone(),
-                    weights: weights.clone(),
-                    matrices,
-                    times: times[..keys].to_vec(),
-                })),
-            }
+            let skin =
+                Skin { joints: joints.clone(), weights: weights.clone(), matrices, times: self.times[..keys].to_vec() };
+            (vec![morphed(&self.poses[0].1[inst.node])], vec![0.0], Some(Box::new(skin)))
         } else {
-            let key_frames: Vec<Vec<Vec3>> = poses[..keys]
+            let key_frames: Vec<Vec<Vec3>> = self.poses[..keys]
                 .iter()
                 .map(|(world, w)| {
                     let m = world[inst.node];
                     morphed(&w[inst.node]).iter().map(|p| m.transform_point3(*p)).collect()
                 })
                 .collect();
-            Mesh {
-                name: inst.name.clone(),
-                indices: inst.indices.clone(),
-                key_frames,
-                times: times[..keys].to_vec(),
-                material: inst.material,
-                is_static: !moves,
-                skin: None,
-            }
+            (key_frames, self.times[..keys].to_vec(), None)
         };
-        meshes.push(mesh);
+        Mesh {
+            name: inst.name.clone(),
+            indices: inst.indices.clone(),
+            key_frames,
+            times,
+            material: inst.material,
+            is_static: !moves,
+            skin,
+        }
     }
-    let mut scene = Scene {
-        name: d.name.clone(),
-        meshes,
-        materials,
-        camera: Camera { eye: [0.0, 0.0, 1.0], target: [0.0; 3], up: [0.0, 1.0, 0.0], fov_y_deg: 45.0, keys: vec![] },
-        light: None,
-        duration_s: duration.max(1.0 / SAMPLE_RATE),
-    };
-    // Indices and positions are checked before anything reads the triangles (the camera
-    // framing below does): the error then names the mesh and element instead of a panic.
-    scene.validate()?;
-    // Camera and light: the file's when it has them, else framing the first pose.
-    let (world0, _) = &poses[0];
+}
+
+/// The file's camera and light when it has them (at the first pose), else a camera framing
+/// the first pose's triangles and a light above and behind it.
+fn place_camera_and_light(
+    scene: &mut Scene,
+    world0: &[Mat4],
+    camera: Option<(usize, f32)>,
+    light: Option<(usize, f32)>,
+) {
     let tris = scene.triangles_at(0.0);
     let (lo, hi) = tris.iter().flatten().fold((Vec3::MAX, Vec3::MIN), |(l, h), p| (l.min(*p), h.max(*p)));
     let (centre, size) = ((lo + hi) * 0.5, (hi - lo).length().max(1e-6));
@@ -488,8 +561,6 @@ fn load_unguarded(path: &str, animation: Option<&str>) -> Result<Scene, SceneErr
             PointLight { position: (eye + Vec3::new(0.3, 1.0, 0.2) * dist).to_array(), intensity: 1.0 }
         }
     });
-    scene.validate()?;
-    Ok(scene)
 }
 
 /// Whether node `n` or one of its ancestors is animated.
