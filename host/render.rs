@@ -12,7 +12,7 @@ use hart::gpu::GpuContext;
 use hart::render::cpu::CpuBackend;
 use hart::render::stats::{FrameStats, StatsConfig, StatsFile, StatsSummary};
 use hart::render::{output, pixel_differences, shade_materials, Backend, FrameInput, RenderSettings};
-use hart::scene;
+use hart::scene::{self, Scene};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -105,42 +105,97 @@ fn gpu_backend() -> anyhow::Result<GpuBackend> {
     Ok(GpuBackend::new(GpuContext::new()?)?)
 }
 
+/// The steps of `hart render`: check the arguments and load the scene, open the backends,
+/// render the frames, report them.
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
-    let kt = match parse_ratio(&a.kt_ki) {
-        Ok(k) => k,
+    let job = match Job::check(&a) {
+        Ok(j) => j,
         Err(e) => return Ok(crate::usage_error(e)),
     };
-    let counters = a.kernel == KernelKind::Emulate || a.stats.is_some();
-    let settings = RenderSettings {
-        width: a.width,
-        height: a.height,
-        depth: a.depth,
-        tni: TniConfig { stack_size: a.stack, prim_aabb: !a.no_prim_aabb, ist: a.ist },
-        kernel: a.kernel,
-        unit: UnitConfig { units: a.units, ..Default::default() },
-        forced: a.force_reflection,
-        counters,
-        offset: a.offset,
-    };
-    if let Err(e) = settings.validate() {
-        return Ok(crate::usage_error(e));
-    }
-    if a.frames == 0 || a.frames > 100_000 {
-        return Ok(crate::usage_error(format!("--frames {} is out of range 1..=100000", a.frames)));
-    }
-    let s = match scene::spec::load_with(&a.scene, a.animation.as_deref()) {
-        Ok(s) => s,
+    let (mut backend, mut other) = match open_backends(&a, &job.settings)? {
+        Ok(b) => b,
         Err(e) => return Ok(crate::usage_error(e)),
     };
-    if let Err(e) = output::prepare_dir(&a.out) {
-        return Ok(crate::usage_error(e));
-    }
+    eprintln!(
+        "hart render: {} ({} triangles), {}x{}, depth {}, {} frames, kernel {:?}, on {}",
+        job.scene.name,
+        job.scene.triangle_count(),
+        a.width,
+        a.height,
+        a.depth,
+        a.frames,
+        a.kernel,
+        backend.label()
+    );
+    let t_all = Instant::now();
+    let (rows, diffs) = match render_frames(&a, &job, backend.as_mut(), &mut other)? {
+        Ok(r) => r,
+        Err(e) => return Ok(crate::usage_error(e)),
+    };
+    let summary = StatsSummary::of(&rows, t_all.elapsed().as_secs_f64());
+    print_summary(&rows, &summary, a.kernel == KernelKind::Emulate, &diffs);
+    println!("wrote {} frames to {}", a.frames, a.out.display());
     if let Some(p) = &a.stats {
-        let dir = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
-        if let Err(e) = output::prepare_dir(dir) {
+        let v = StatsFile { config: stats_config(&a, &job, backend.label()), summary, frames: rows };
+        if let Err(e) = output::write_atomic(p, serde_json::to_string_pretty(&v)?.as_bytes()) {
             return Ok(crate::usage_error(e));
         }
+        println!("wrote statistics to {}", p.display());
     }
+    if diffs.iter().any(|d| d.0 * 1000 > job.settings.pixels()) {
+        eprintln!("hart: the backends differ on more than 0.1% of the pixels of some frame");
+        return Ok(ExitCode::FAILURE);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A render's checked settings and its loaded scene.
+struct Job {
+    kt: f32,
+    settings: RenderSettings,
+    scene: Scene,
+}
+
+impl Job {
+    /// Checks every argument, loads the scene and prepares the output folders; an error is the
+    /// usage message.
+    fn check(a: &Args) -> Result<Job, String> {
+        let kt = parse_ratio(&a.kt_ki)?;
+        let settings = RenderSettings {
+            width: a.width,
+            height: a.height,
+            depth: a.depth,
+            tni: TniConfig { stack_size: a.stack, prim_aabb: !a.no_prim_aabb, ist: a.ist },
+            kernel: a.kernel,
+            unit: UnitConfig { units: a.units, ..Default::default() },
+            forced: a.force_reflection,
+            counters: a.kernel == KernelKind::Emulate || a.stats.is_some(),
+            offset: a.offset,
+        };
+        settings.validate().map_err(|e| e.to_string())?;
+        if a.frames == 0 || a.frames > 100_000 {
+            return Err(format!("--frames {} is out of range 1..=100000", a.frames));
+        }
+        if a.rebuild_ratio.is_nan() || a.rebuild_ratio < 1.0 {
+            return Err(format!("--rebuild-ratio {} must be at least 1", a.rebuild_ratio));
+        }
+        let scene = scene::spec::load_with(&a.scene, a.animation.as_deref()).map_err(|e| e.to_string())?;
+        output::prepare_dir(&a.out).map_err(|e| e.to_string())?;
+        if let Some(p) = &a.stats {
+            let dir = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+            output::prepare_dir(dir).map_err(|e| e.to_string())?;
+        }
+        Ok(Job { kt, settings, scene })
+    }
+}
+
+/// The backend that renders, and with `--cross-check` the other one. The outer error is a
+/// failure (a kernel that does not build); the inner one a usage message (a frame too large).
+#[allow(clippy::type_complexity)]
+fn open_backends(
+    a: &Args,
+    settings: &RenderSettings,
+) -> anyhow::Result<Result<(Box<dyn Backend>, Option<Box<dyn Backend>>), String>> {
     let gpu = match a.backend {
         BackendKind::Cpu => None,
         BackendKind::Gpu => Some(gpu_backend()?),
@@ -157,7 +212,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     };
     if let Some(b) = &gpu {
         if settings.pixels() as u64 > b.max_pixels() {
-            return Ok(crate::usage_error(format!(
+            return Ok(Err(format!(
                 "{}x{} is too large for one frame on this adapter: at most {} pixels",
                 a.width,
                 a.height,
@@ -166,60 +221,54 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         }
     }
     let is_gpu = gpu.is_some();
-    let mut backend: Box<dyn Backend> = match gpu {
+    let backend: Box<dyn Backend> = match gpu {
         Some(b) => Box::new(b),
         None => Box::new(CpuBackend),
     };
-    let mut other: Option<Box<dyn Backend>> = if !a.cross_check {
+    let other: Option<Box<dyn Backend>> = if !a.cross_check {
         None
     } else if is_gpu {
         Some(Box::new(CpuBackend))
     } else {
         Some(Box::new(gpu_backend()?))
     };
+    Ok(Ok((backend, other)))
+}
 
-    let params = BuildParams { parallel: true, ..BuildParams::ratio(kt) };
-    let params = BuildParams { prim_aabb: !a.no_prim_aabb, ..params };
-    if a.rebuild_ratio.is_nan() || a.rebuild_ratio < 1.0 {
-        return Ok(crate::usage_error(format!("--rebuild-ratio {} must be at least 1", a.rebuild_ratio)));
-    }
+/// Renders every frame (rebuilds as the policy says, the frame, the cross-check), writes its
+/// PNG and returns each frame's statistics and cross-check differences. The inner error is an
+/// unwritable frame.
+#[allow(clippy::type_complexity)]
+fn render_frames(
+    a: &Args,
+    job: &Job,
+    backend: &mut dyn Backend,
+    other: &mut Option<Box<dyn Backend>>,
+) -> anyhow::Result<Result<(Vec<FrameStats>, Vec<(usize, u8)>), String>> {
+    let s = &job.scene;
+    let params = BuildParams { parallel: true, prim_aabb: !a.no_prim_aabb, ..BuildParams::ratio(job.kt) };
     let mut sched = Scheduler::new(SchedulerConfig { policy: a.rebuild, params, heuristic_ratio: a.rebuild_ratio });
-    let tables = shade_materials(&s);
-
-    eprintln!(
-        "hart render: {} ({} triangles), {}x{}, depth {}, {} frames, kernel {:?}, on {}",
-        s.name,
-        s.triangle_count(),
-        a.width,
-        a.height,
-        a.depth,
-        a.frames,
-        a.kernel,
-        backend.label()
-    );
+    let tables = shade_materials(s);
     let pb = ProgressBar::new(a.frames as u64);
     pb.set_style(ProgressStyle::with_template("{bar:30} frame {pos}/{len} {msg} [{elapsed} < {eta}]").unwrap());
     let mut rows = Vec::new();
     let mut diffs = Vec::new();
-    let t_all = Instant::now();
     for f in 0..a.frames {
         let t0 = Instant::now();
         let time = frame_time(f);
         let tris = s.triangles_at(time);
-        let signature = s.signature(time);
-        let plan = sched.frame(f, &tris, &signature);
+        let plan = sched.frame(f, &tris, &s.signature(time));
         for m in &plan.messages {
             pb.println(format!("hart: {m}"));
         }
-        let input = FrameInput::new(&s, time, &tris, &plan.topology, &tables, a.width, a.height);
-        let img = backend.render(&input, &settings)?;
+        let input = FrameInput::new(s, time, &tris, &plan.topology, &tables, a.width, a.height);
+        let img = backend.render(&input, &job.settings)?;
         if let Some(o) = other.as_mut() {
-            let alt = o.render(&input, &settings)?;
-            let (n, max) = pixel_differences(&img, &alt);
-            diffs.push((n, max));
+            let alt = o.render(&input, &job.settings)?;
+            diffs.push(pixel_differences(&img, &alt));
         }
         if let Err(e) = output::write_png(&a.out, f, &img) {
-            return Ok(crate::usage_error(e));
+            return Ok(Err(e.to_string()));
         }
         let frame_ms = t0.elapsed().as_secs_f64() * 1e3;
         rows.push(FrameStats::of(f, time, &plan, &img, frame_ms, diffs.last().copied()));
@@ -227,47 +276,31 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         pb.inc(1);
     }
     pb.finish_and_clear();
-    let wall_s = t_all.elapsed().as_secs_f64();
+    Ok(Ok((rows, diffs)))
+}
 
-    let summary = StatsSummary::of(&rows, wall_s);
-    print_summary(&rows, &summary, a.kernel == KernelKind::Emulate, &diffs);
-    println!("wrote {} frames to {}", a.frames, a.out.display());
-
-    if let Some(p) = &a.stats {
-        let v = StatsFile {
-            config: StatsConfig {
-                scene: s.name.clone(),
-                triangles: s.triangle_count(),
-                frames: a.frames,
-                fps: FPS,
-                width: a.width,
-                height: a.height,
-                depth: a.depth,
-                kt_ki: kt,
-                prim_aabb: !a.no_prim_aabb,
-                stack: a.stack,
-                ist: a.ist,
-                offset: a.offset,
-                rebuild: a.rebuild,
-                rebuild_ratio: a.rebuild_ratio,
-                kernel: a.kernel,
-                backend: backend.label(),
-                force_reflection: a.force_reflection,
-                units: a.units,
-            },
-            summary,
-            frames: rows,
-        };
-        if let Err(e) = output::write_atomic(p, serde_json::to_string_pretty(&v)?.as_bytes()) {
-            return Ok(crate::usage_error(e));
-        }
-        println!("wrote statistics to {}", p.display());
+/// The `config` section of the `--stats` file: every setting the frames were made with.
+fn stats_config(a: &Args, job: &Job, backend: String) -> StatsConfig {
+    StatsConfig {
+        scene: job.scene.name.clone(),
+        triangles: job.scene.triangle_count(),
+        frames: a.frames,
+        fps: FPS,
+        width: a.width,
+        height: a.height,
+        depth: a.depth,
+        kt_ki: job.kt,
+        prim_aabb: !a.no_prim_aabb,
+        stack: a.stack,
+        ist: a.ist,
+        offset: a.offset,
+        rebuild: a.rebuild,
+        rebuild_ratio: a.rebuild_ratio,
+        kernel: a.kernel,
+        backend,
+        force_reflection: a.force_reflection,
+        units: a.units,
     }
-    if diffs.iter().any(|d| d.0 * 1000 > settings.pixels()) {
-        eprintln!("hart: the backends differ on more than 0.1% of the pixels of some frame");
-        return Ok(ExitCode::FAILURE);
-    }
-    Ok(ExitCode::SUCCESS)
 }
 
 fn print_summary(rows: &[FrameStats], m: &StatsSummary, emulate: bool, diffs: &[(usize, u8)]) {
