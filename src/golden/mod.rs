@@ -6,6 +6,7 @@ pub mod cache;
 pub mod gtu;
 pub mod ist;
 pub mod oracle;
+pub mod plain;
 pub mod ray;
 pub mod raygen;
 pub mod reference;

@@ -97,6 +97,7 @@ pub fn mirrors() -> Vec<(&'static str, String, StructLayout)> {
         ("tni", shaders::tni(), of::<super::tni::HitRecord>()),
         ("tni", shaders::tni(), of::<super::tni::Params>()),
         ("tni_caches", shaders::tni_caches(), of::<super::tni::CacheParams>()),
+        ("plain", shaders::plain(), of::<super::plain::PlainParams>()),
         ("shade", shaders::shade(), of::<shade::Path>()),
         ("shade", shaders::shade(), of::<shade::Emit>()),
         ("shade", shaders::shade(), of::<shade::ShadeMaterial>()),

@@ -7,6 +7,7 @@ pub mod display;
 pub mod gtu;
 mod harness;
 pub mod layout;
+pub mod plain;
 pub mod raygen;
 pub mod tni;
 pub mod wavefront;
@@ -23,6 +24,7 @@ pub mod shaders {
     pub const CACHE: &str = include_str!("../../shaders/cache.wgsl");
     pub const TEST_UNITS: &str = include_str!("../../shaders/test_units.wgsl");
     pub const TNI: &str = include_str!("../../shaders/tni.wgsl");
+    pub const PLAIN: &str = include_str!("../../shaders/plain.wgsl");
     pub const TNI_CACHES: &str = include_str!("../../shaders/tni_caches.wgsl");
     pub const TNI_CONTROL: &str = include_str!("../../shaders/tni_control.wgsl");
     pub const RAYGEN: &str = include_str!("../../shaders/raygen.wgsl");
@@ -43,6 +45,11 @@ pub mod shaders {
     /// The T&I kernels.
     pub fn tni() -> String {
         compose(&[COMMON_RAY, COMMON_TRAIL, TNI_CONTROL, TNI])
+    }
+
+    /// The benchmark's textbook traversal.
+    pub fn plain() -> String {
+        compose(&[COMMON_RAY, PLAIN])
     }
 
     pub fn tni_caches() -> String {
