@@ -1,9 +1,11 @@
 //! `hart bench`: without `--trace`, the time-against-error sweep (`bench_sweep`); with it,
-//! traversal throughput (Mrays/s) of the `fast` and `emulate` kernels and of the golden model on
-//! all threads, per scene and ray type, in one run on one adapter.
+//! traversal throughput (Mrays/s) of the `fast` and `emulate` kernels, of the golden model on
+//! all threads and of the `plain` yardstick (a textbook traversal on a 1:1 tree,
+//! `shaders/plain.wgsl`), per scene and ray type, on the same rays in one run on one adapter.
 
 use hart::bvh::{build, BuildParams};
 use hart::golden::{gtu, raygen, unit::UnitConfig, wavefront, RayKind, TniConfig, Tree};
+use hart::gpu::plain::Plain;
 use hart::gpu::tni::{KernelKind, Tni};
 use hart::gpu::GpuContext;
 use hart::scene;
@@ -59,6 +61,31 @@ pub struct Args {
     full: bool,
 }
 
+/// What `bench --trace` measures, in the order of its rows: the yardstick first.
+#[derive(Clone, Copy, PartialEq)]
+enum TraceKernel {
+    Plain,
+    Tni(KernelKind),
+    Golden,
+}
+
+const KERNELS: [TraceKernel; 4] = [
+    TraceKernel::Plain,
+    TraceKernel::Tni(KernelKind::Fast),
+    TraceKernel::Tni(KernelKind::Emulate),
+    TraceKernel::Golden,
+];
+
+impl TraceKernel {
+    fn name(self) -> &'static str {
+        match self {
+            TraceKernel::Plain => "plain",
+            TraceKernel::Tni(k) => k.name(),
+            TraceKernel::Golden => "golden",
+        }
+    }
+}
+
 /// `hart bench --trace --json`.
 #[derive(serde::Serialize)]
 struct TraceJson {
@@ -110,10 +137,11 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     };
     let ctx = GpuContext::new()?;
     let mut tni = Tni::new(&ctx)?;
+    let plain = Plain::new(&ctx)?;
     let ucfg = UnitConfig { units: a.units, ..Default::default() };
     let cfg = TniConfig { stack_size: a.stack, prim_aabb: true, ..Default::default() };
     let mut rows = Vec::new();
-    let pb = ProgressBar::new((names.len() * 9) as u64);
+    let pb = ProgressBar::new((names.len() * 3 * KERNELS.len()) as u64);
     pb.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").unwrap());
     for name in &names {
         let s = match scene::spec::load(name) {
@@ -126,6 +154,10 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         let (prims, accs) = gtu::update(&mut bvh, &tris);
         let tree = Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs, verts: &[] };
         let gtree = tni.upload(&ctx, &tree)?;
+        // The yardstick's own tree: 1:1, no primAABB tests, as a textbook builder makes it.
+        let mut bvh1 = build(&tris, &BuildParams { parallel: true, ..BuildParams::ratio(1.0) });
+        let (prims1, accs1) = gtu::update(&mut bvh1, &tris);
+        let plain_tree = tni.upload(&ctx, &Tree { nodes: &bvh1.nodes, prims: &prims1, tris: &accs1, verts: &[] })?;
         let (eye, target, up, fov) = s.camera_at(t);
         let primary = raygen::Pinhole::new(eye, target, up, fov, width, height).rays();
         let hits = wavefront::trace_wave(&primary, RayKind::Closest, &tree, &cfg);
@@ -137,33 +169,37 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             ("reflection", RayKind::Closest, &reflection),
         ] {
             if rays.is_empty() {
-                pb.inc(3);
+                pb.inc(KERNELS.len() as u64);
                 continue;
             }
-            for kernel in ["fast", "emulate", "golden"] {
-                pb.set_message(format!("{} {ray_type} {kernel}", s.name));
-                let (mut ms, mut e2e_ms) = (f64::MAX, f64::MAX);
-                if kernel != "golden" {
-                    // Warm-up on a few rays: compiles the pipeline.
-                    let k = if kernel == "fast" { KernelKind::Fast } else { KernelKind::Emulate };
-                    tni.trace(&ctx, &gtree, &rays[..rays.len().min(4096)], kind, &cfg, k, &ucfg, false)?;
+            for kernel in KERNELS {
+                pb.set_message(format!("{} {ray_type} {}", s.name, kernel.name()));
+                // One run: the kernel's time in ms.
+                let mut run = |rays: &[hart::golden::Ray]| -> anyhow::Result<f64> {
+                    let t0 = Instant::now();
+                    Ok(match kernel {
+                        TraceKernel::Plain => plain.trace(&ctx, &plain_tree, rays, kind)?.gpu_ms,
+                        TraceKernel::Tni(k) => tni.trace(&ctx, &gtree, rays, kind, &cfg, k, &ucfg, false)?.gpu_ms,
+                        TraceKernel::Golden => {
+                            let _ = wavefront::trace_wave(rays, kind, &tree, &cfg);
+                            t0.elapsed().as_secs_f64() * 1e3
+                        }
+                    })
+                };
+                // Warm-up on a few rays: compiles the pipeline.
+                if kernel != TraceKernel::Golden {
+                    run(&rays[..rays.len().min(4096)])?;
                 }
+                let (mut ms, mut e2e_ms) = (f64::MAX, f64::MAX);
                 for _ in 0..a.repeat {
                     let t0 = Instant::now();
-                    let kernel_ms = if kernel == "golden" {
-                        let _ = wavefront::trace_wave(rays, kind, &tree, &cfg);
-                        t0.elapsed().as_secs_f64() * 1e3
-                    } else {
-                        let k = if kernel == "fast" { KernelKind::Fast } else { KernelKind::Emulate };
-                        tni.trace(&ctx, &gtree, rays, kind, &cfg, k, &ucfg, false)?.gpu_ms
-                    };
-                    ms = ms.min(kernel_ms);
+                    ms = ms.min(run(rays)?);
                     e2e_ms = e2e_ms.min(t0.elapsed().as_secs_f64() * 1e3);
                 }
                 rows.push(TraceRow {
                     scene: s.name.clone(),
                     ray_type,
-                    kernel,
+                    kernel: kernel.name(),
                     rays: rays.len(),
                     ms,
                     mrays_per_s: rays.len() as f64 / ms / 1e3,
