@@ -29,7 +29,10 @@ fn stack_push(s: ptr<private, ShortStack>, cap: u32, e: vec3<u32>) -> bool {
         return true;
     }
     (*s).e[min((*s).top, 15u)] = e;
-    (*s).top = ((*s).top + 1u) % cap;
+    // A wrap by compare, not `% cap`: SIMD has no vector integer division (llvmpipe would
+    // divide lane by lane).
+    let next = (*s).top + 1u;
+    (*s).top = select(next, 0u, next >= cap);
     if ((*s).len == cap) {
         return true;
     }
@@ -42,7 +45,7 @@ fn stack_pop(s: ptr<private, ShortStack>, cap: u32, out: ptr<function, vec3<u32>
     if ((*s).len == 0u) {
         return false;
     }
-    (*s).top = ((*s).top + cap - 1u) % cap;
+    (*s).top = select((*s).top - 1u, cap - 1u, (*s).top == 0u);
     (*s).len = (*s).len - 1u;
     *out = (*s).e[min((*s).top, 15u)];
     return true;

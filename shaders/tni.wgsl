@@ -40,12 +40,18 @@ override TRV_UNITS: u32 = 16u;
 override SLOTS: u32 = 32u;
 override FAST_WG: u32 = 64u;
 override FAST_BATCH: u32 = 16u;
+// The fast kernel finishes a leaf by marking the ray ST_POP and pops in its TRV loop, so the pop
+// code is in one loop body only; the emulate kernel pops in the pass that finishes the leaf, as
+// the hardware's pipeline does.
+override DEFER_POP: bool = false;
 
 const SATO: u32 = 0x80000000u;
 const ST_TRV: u32 = 0u;
 const ST_PRIM: u32 = 4u;
 const ST_IST: u32 = 5u;
 const ST_SHD: u32 = 6u;
+// Fast kernel only: the current leaf is finished, the next TRV iteration pops.
+const ST_POP: u32 = 7u;
 
 struct Params {
     ray_count: u32,
@@ -172,34 +178,50 @@ fn enter(link: u32, info: u32, depth: u32) {
     }
 }
 
-// The current node is finished: the stacked far child, a restart, or the end.
-fn pop_node() {
+// The current node is finished: where the ray goes next, as (link, info, depth, 1) — the
+// stacked far child or, with the stack empty, the root again (a restart) — or w = 0 at the end.
+// The kernels go there through one `go`: llvmpipe runs the code of every branch, so one
+// `enter` at the end of a step costs less than one on each path.
+fn next_after_pop() -> vec4<u32> {
     if (s.depth == 0u) {
-        s.state = ST_SHD;
-        return;
+        return vec4<u32>(0u);
     }
     let r = trail_pop(s.trail, s.depth);
     s.trail = r.x;
     if (r.y == 0u) {
-        s.state = ST_SHD;
-        return;
+        return vec4<u32>(0u);
     }
     var e = vec3<u32>(0u);
     if (stack_pop(&stk, stack_cap, &e)) {
-        enter(e.x, e.y, e.z);
-    } else {
-        if (COUNT) {
-            s.restarts = s.restarts + 1u;
-        }
-        let root = load_node(0u);
-        enter(root.link, root.info, 0u);
+        return vec4<u32>(e, 1u);
     }
+    if (COUNT) {
+        s.restarts = s.restarts + 1u;
+    }
+    let root = load_node(0u);
+    return vec4<u32>(root.link, root.info, 0u, 1u);
+}
+
+fn go(e: vec4<u32>) {
+    if (e.w == 0u) {
+        s.state = ST_SHD;
+    } else {
+        enter(e.x, e.y, e.z);
+    }
+}
+
+fn pop_node() {
+    go(next_after_pop());
 }
 
 fn advance() {
     s.cursor = s.cursor + 1u;
     if (s.cursor == s.end) {
-        pop_node();
+        if (DEFER_POP) {
+            s.state = ST_POP;
+        } else {
+            pop_node();
+        }
     } else {
         s.state = leaf_state();
     }
@@ -237,8 +259,14 @@ fn resume_ray() {
     par = ray_par(ray.dir);
 }
 
-// TRV (with LCHD, RCHD, TRV_POST): visit an inner node. 2 TRV steps.
+// TRV (with LCHD, RCHD, TRV_POST): visit an inner node. 2 TRV steps. In the fast kernel also
+// the deferred pop of a finished leaf (ST_POP), which is no TRV step.
 fn step_trv() {
+    var e: vec4<u32>;
+    var pop = false;
+    if (DEFER_POP && s.state == ST_POP) {
+        pop = true;
+    } else {
         let first = s.link;
         trv_fetch = vec2<u32>(first * 32u, 64u);
         if (COUNT) {
@@ -257,30 +285,29 @@ fn step_trv() {
             if (SHADOW) {
                 right_first = (s.info & SATO) != 0u;
             }
-            var a = l;
-            var b = r;
-            if (right_first) {
-                a = r;
-                b = l;
-            }
-            if ((s.trail & trail_bit(d)) != 0u) {
-                enter(b.link, b.info, d);
-            } else {
-                let discarded = stack_push(&stk, stack_cap, vec3<u32>(b.link, b.info, d));
+            // First and second child in visiting order, as selects (no struct select in WGSL).
+            let a = vec4<u32>(select(l.link, r.link, right_first), select(l.info, r.info, right_first), d, 1u);
+            let b = vec4<u32>(select(r.link, l.link, right_first), select(r.info, l.info, right_first), d, 1u);
+            // The trail bit: the first child was finished before a restart; go to the second.
+            let done_first = (s.trail & trail_bit(d)) != 0u;
+            if (!done_first) {
+                let discarded = stack_push(&stk, stack_cap, b.xyz);
                 if (discarded && COUNT) {
                     s.discards = s.discards + 1u;
                 }
-                enter(a.link, a.info, d);
             }
-        } else if (bl) {
+            e = select(a, b, done_first);
+        } else if (bl || br) {
             s.trail = s.trail | trail_bit(d);
-            enter(l.link, l.info, d);
-        } else if (br) {
-            s.trail = s.trail | trail_bit(d);
-            enter(r.link, r.info, d);
+            e = select(vec4<u32>(r.link, r.info, d, 1u), vec4<u32>(l.link, l.info, d, 1u), bl);
         } else {
-            pop_node();
+            pop = true;
         }
+    }
+    if (pop) {
+        e = next_after_pop();
+    }
+    go(e);
 }
 
 // PRIM: one ray-primAABB test. 1 TRV step.
@@ -359,13 +386,9 @@ fn step() {
     }
 }
 
-// The fast kernel's iteration: TRV, then PRIM, then IST, each if the ray is in that state, so
-// a ray makes up to three passes per iteration and SIMD lanes in different states share one
-// iteration instead of taking turns.
-fn step_fast() {
-    if (s.state == ST_TRV) {
-        step_trv();
-    }
+// The fast kernel's leaf work: a PRIM test, then the IST if the ray is, or has just become,
+// in IST (one iteration of its leaf loop).
+fn step_leaf() {
     if (s.state == ST_PRIM) {
         step_prim();
     }
@@ -428,7 +451,36 @@ fn trace_fast(@builtin(global_invocation_id) gid: vec3<u32>) {
             s.next = next + 1u;
             s.end_batch = end;
         }
-        step_fast();
+        // The ray to its end (or the budget's), while-while (Aila and Laine 2009): inner nodes
+        // until every lane of the SIMD batch has left them, then leaves until every lane has.
+        // llvmpipe runs the code of every branch and every loop body at least once for the
+        // whole batch, so each phase's code runs only while some lane needs it, and the ray
+        // fetch and the hit write above and below run once per ray, not once per phase.
+        // `iters` counts for the SIMD batch: llvmpipe's cap counts the batch's passes, which the
+        // busiest lane's count bounds only with one pass more for each loop that no lane of the
+        // batch takes (here the ray loop and the two phase loops: 3 per ray-loop pass); the host
+        // then allows the budget once per lane of a batch.
+        iters = iters + 1u;
+        loop {
+            if (s.state == ST_SHD || iters >= BUDGET) {
+                break;
+            }
+            iters = iters + 3u;
+            loop {
+                if (!(s.state == ST_TRV || s.state == ST_POP) || iters >= BUDGET) {
+                    break;
+                }
+                iters = iters + 1u;
+                step_trv();
+            }
+            loop {
+                if (!(s.state == ST_PRIM || s.state == ST_IST) || iters >= BUDGET) {
+                    break;
+                }
+                iters = iters + 1u;
+                step_leaf();
+            }
+        }
         if (s.state == ST_SHD) {
             finish_ray();
         }

@@ -210,15 +210,16 @@ fn a_budget_over_the_loop_cap_is_caught_on_every_kernel() {
     let Some(ctx) = common::gpu() else { return };
     let s = scene::spec::load("cloth").unwrap();
     let f = Frame::of(&s, 1.0, &BuildParams::default());
-    // Enough work that one invocation must loop past the cap: fast hands rays out dynamically,
-    // and on llvmpipe the first workgroups running take most of them.
+    // Enough work that one invocation must count past the cap: one workgroup of fast's 64
+    // persistent slots takes the 2.3M rays, over 36,000 each.
     let rays = camera_rays(&s, 1.0, 1920, 1200);
     let few = camera_rays(&s, 1.0, 480, 300);
     let mut g = Tni::new(&ctx).unwrap();
     let gt = g.upload(&ctx, &f.tree()).unwrap();
     let ucfg = unit::UnitConfig { units: 1, ..Default::default() };
     let cfg = TniConfig::default();
-    g.limits = hart::gpu::tni::Limits { fast_budget: 1_000_000, emulate_budget: 1_000_000, retry: false };
+    g.limits =
+        hart::gpu::tni::Limits { fast_budget: 1_000_000, emulate_budget: 1_000_000, retry: false, fast_groups: 1 };
     let fast = g.trace(&ctx, &gt, &rays, RayKind::Closest, &cfg, KernelKind::Fast, &ucfg, false);
     let em = g.trace(&ctx, &gt, &few, RayKind::Closest, &cfg, KernelKind::Emulate, &ucfg, true);
     if ctx.summary.is_llvmpipe() {

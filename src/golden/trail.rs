@@ -90,7 +90,8 @@ impl ShortStack {
             return true;
         }
         self.entries[self.top as usize] = e;
-        self.top = (self.top + 1) % self.cap;
+        // A wrap by compare, as the kernel does it (no vector integer division there).
+        self.top = if self.top + 1 >= self.cap { 0 } else { self.top + 1 };
         if self.len == self.cap {
             true
         } else {
@@ -104,7 +105,7 @@ impl ShortStack {
         if self.len == 0 {
             return None;
         }
-        self.top = (self.top + self.cap - 1) % self.cap;
+        self.top = if self.top == 0 { self.cap - 1 } else { self.top - 1 };
         self.len -= 1;
         Some(self.entries[self.top as usize])
     }

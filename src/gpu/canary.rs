@@ -11,6 +11,10 @@ use super::{shaders, Binding, GpuContext, GpuError, Kernel};
 /// The number of iterations after which llvmpipe ends a loop.
 pub const LOOP_CAP: u32 = 65_535;
 
+/// Invocations per SIMD batch on llvmpipe (its 256-bit vectors of 32-bit lanes): the cap counts
+/// the passes of a batch, not of one invocation.
+pub const BATCH_LANES: u32 = 8;
+
 /// The per-invocation iteration budget kernels use by default: well below the cap.
 pub const DEFAULT_BUDGET: u32 = 32_768;
 

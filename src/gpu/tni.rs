@@ -159,8 +159,13 @@ pub const SLOT_BYTES: u64 = 128;
 pub const STACK_BYTES: u64 = 288;
 /// Invocations of the fast kernel (its ray slots).
 const FAST_WG: u32 = 64;
-/// Iteration budgets per invocation and dispatch, under llvmpipe's cap.
-pub const FAST_BUDGET: u32 = 60_000;
+/// Its workgroups at most: enough slots to keep every core of a large GPU busy.
+const FAST_GROUPS: u32 = 256;
+/// The fast kernel's iteration budget per invocation and dispatch, as it counts (a bound of
+/// the passes its SIMD batch makes, see `trace_fast`): llvmpipe's cap counts a batch's passes,
+/// which the sum of its lanes' counts bounds, so the budget is the cap shared by the lanes of
+/// a batch, with a margin.
+pub const FAST_BUDGET: u32 = 7_500;
 /// `trace_emulate`'s budget as its own `iters` counts (`replay_caches` runs on twice this, as
 /// it counts an upper bound of llvmpipe's count). On Mesa 22.3's llvmpipe a dispatch was cut (a
 /// SIMD batch lost) at about 16,000 counted iterations with an early structure of the kernel and
@@ -177,11 +182,13 @@ pub struct Limits {
     pub fast_budget: u32,
     pub emulate_budget: u32,
     pub retry: bool,
+    /// Workgroups of the fast kernel at most (its persistent ray slots are 64 times as many).
+    pub fast_groups: u32,
 }
 
 impl Default for Limits {
     fn default() -> Self {
-        Limits { fast_budget: FAST_BUDGET, emulate_budget: EMULATE_BUDGET, retry: true }
+        Limits { fast_budget: FAST_BUDGET, emulate_budget: EMULATE_BUDGET, retry: true, fast_groups: FAST_GROUPS }
     }
 }
 
@@ -225,8 +232,13 @@ pub struct TraceOutput {
 impl TraceOutput {
     /// Each ray's hit and counters, as the golden model returns them.
     pub fn results(&self) -> Vec<(Option<Hit>, RayStats)> {
-        self.records.iter().map(|r| (r.hit(), r.stats())).collect()
+        results(&self.records)
     }
+}
+
+/// Each record's hit and counters, as the golden model returns them.
+pub fn results(records: &[HitRecord]) -> Vec<(Option<Hit>, RayStats)> {
+    records.iter().map(|r| (r.hit(), r.stats())).collect()
 }
 
 /// The result of tracing one wave that stays on the GPU: the hits are in the caller's buffer.
@@ -419,6 +431,7 @@ impl Tni {
                 ("TRV_UNITS", u(key.trv_units)),
                 ("SLOTS", u(key.slots)),
                 ("FAST_WG", u(FAST_WG)),
+                ("DEFER_POP", (key.kernel == KernelKind::Fast).to_string()),
             ];
             let src = specialise(&shaders::tni(), &values)?;
             let entry = match key.kernel {
@@ -571,7 +584,7 @@ impl Tni {
             fast_budget: self.limits.fast_budget,
         };
         // Fast: enough slots to keep every core busy, not more than the rays.
-        let fast_groups = ray_count.max(1).div_ceil(FAST_WG).min(256);
+        let fast_groups = ray_count.max(1).div_ceil(FAST_WG).min(self.limits.fast_groups.max(1));
         let slot_count = if emulate { unit.units * slots_per_unit } else { fast_groups * FAST_WG };
         let zeroed = |what: &str, bytes: u64, extra: wgpu::BufferUsages| {
             dev.create_buffer(&wgpu::BufferDescriptor {
@@ -805,11 +818,25 @@ fn check_loops(w: &Wave, bounds: &RoundBounds, fast_budget: u32, loops: u32) -> 
             ),
         });
     }
-    let limit = if emulate {
-        (bounds.budget + bounds.trace_worst).max(bounds.replay_budget + bounds.replay_worst)
-    } else {
-        fast_budget
-    };
+    if !emulate {
+        // The lanes of a batch together bound its passes (see FAST_BUDGET): the loops the cap
+        // may have cut are those of an invocation whose count times the lanes reaches it. The
+        // budget check stops within 4 passes of the budget.
+        let batch = loops as u64 * canary::BATCH_LANES as u64;
+        if batch >= canary::LOOP_CAP as u64 {
+            return Err(GpuError::Validation {
+                what: "tni (fast)".into(),
+                message: format!(
+                    "an invocation counted {loops} loop passes, which with the {} lanes of its SIMD batch may reach \
+                     llvmpipe's cap of {} (budget {fast_budget}): results may be truncated",
+                    canary::BATCH_LANES,
+                    canary::LOOP_CAP
+                ),
+            });
+        }
+        return canary::check_budget("tni (fast)", loops, fast_budget + 4);
+    }
+    let limit = (bounds.budget + bounds.trace_worst).max(bounds.replay_budget + bounds.replay_worst);
     canary::check_budget("tni", loops, limit)
 }
 
