@@ -5,6 +5,7 @@ mod bench_plot;
 mod bench_sweep;
 mod demo;
 mod info;
+mod probe;
 mod render;
 mod scenes;
 mod tables;

@@ -20,7 +20,8 @@ use std::time::Instant;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum BackendKind {
-    /// The GPU when an adapter exists, else the CPU.
+    /// A hardware GPU when there is one; on a software adapter (lavapipe) whichever of it and
+    /// the CPU traces faster in a start-up probe; the CPU without an adapter.
     Auto,
     /// Any wgpu adapter (lavapipe included).
     Gpu,
@@ -201,10 +202,29 @@ fn open_backends(
         BackendKind::Gpu => Some(gpu_backend()?),
         // Only a missing adapter falls back; a kernel that fails to build is an error.
         BackendKind::Auto => match GpuContext::new() {
-            Ok(ctx) => Some(GpuBackend::new(ctx)?),
+            Ok(ctx) if ctx.summary.is_software() => {
+                let p = crate::probe::run(&ctx, settings)?;
+                let (cpu, gpu) = (p.cpu_mrays, p.gpu_mrays);
+                let why = format!(
+                    "a start-up probe traced {cpu:.1} Mrays/s on the CPU ({} threads) and {gpu:.1} on {}",
+                    rayon::current_num_threads(),
+                    ctx.summary.name
+                );
+                if p.cpu_is_faster() {
+                    eprintln!("hart: backend cpu: {why}; --backend gpu forces the GPU");
+                    None
+                } else {
+                    eprintln!("hart: backend gpu: {why}");
+                    Some(GpuBackend::new(ctx)?)
+                }
+            }
+            Ok(ctx) => {
+                eprintln!("hart: backend gpu: {}", ctx.summary.name);
+                Some(GpuBackend::new(ctx)?)
+            }
             Err(e) => {
                 eprintln!(
-                    "hart: no GPU adapter ({e:#}); rendering on the CPU. For software Vulkan: apt-get install -y mesa-vulkan-drivers libvulkan1"
+                    "hart: backend cpu: no GPU adapter ({e:#}). For software Vulkan: apt-get install -y mesa-vulkan-drivers libvulkan1"
                 );
                 None
             }

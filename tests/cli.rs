@@ -247,6 +247,8 @@ fn render_with_emulate_reports_cache_rates() {
         "40",
         "--kernel",
         "emulate",
+        "--backend",
+        "gpu",
         "--out",
         d.join("o").to_str().unwrap(),
         "--stats",
@@ -265,6 +267,25 @@ fn render_with_emulate_reports_cache_rates() {
         assert!((0.0..=1.0).contains(&r), "{k} = {r}");
     }
     assert_eq!(f["cross_check_pixels_differing"].as_u64().map(|n| n <= 2), Some(true), "{f}");
+}
+
+/// `--backend auto` names the backend it chose and why: on a software adapter the start-up
+/// probe's figures, on a hardware one the adapter.
+#[test]
+fn render_auto_names_its_backend_and_why() {
+    let d = common::scratch("render_auto");
+    let (code, _, err) =
+        hart(&["render", "--frames", "1", "--width", "32", "--height", "20", "--out", d.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let line =
+        err.lines().find(|l| l.starts_with("hart: backend ")).unwrap_or_else(|| panic!("no backend line: {err}"));
+    match hart::gpu::GpuContext::new() {
+        Ok(ctx) if ctx.summary.is_software() => {
+            assert!(line.contains("start-up probe") && line.contains("Mrays/s"), "{line}")
+        }
+        Ok(ctx) => assert!(line.contains(&ctx.summary.name), "{line}"),
+        Err(_) => assert!(err.contains("no GPU adapter"), "{err}"),
+    }
 }
 
 #[test]

@@ -57,6 +57,11 @@ impl AdapterSummary {
     pub fn is_llvmpipe(&self) -> bool {
         self.name.to_lowercase().contains("llvmpipe")
     }
+
+    /// A rasterizer in software (lavapipe, SwiftShader, WARP): the driver says it is a CPU.
+    pub fn is_software(&self) -> bool {
+        self.device_type == "Cpu"
+    }
 }
 
 impl fmt::Display for AdapterSummary {
