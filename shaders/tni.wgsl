@@ -137,6 +137,9 @@ var<private> iters: u32;
 var<private> finished: u32;
 // The stack capacity as a run-time value (the stack functions take it as an argument).
 var<private> stack_cap: u32;
+// The root node's link and info, loaded once per dispatch: a restart and every new ray enter it.
+var<private> root_link: u32;
+var<private> root_info: u32;
 
 // The state a leaf starts in: PRIM with primAABB tests, else straight to IST.
 fn leaf_state() -> u32 {
@@ -198,8 +201,7 @@ fn next_after_pop() -> vec4<u32> {
     if (COUNT) {
         s.restarts = s.restarts + 1u;
     }
-    let root = load_node(0u);
-    return vec4<u32>(root.link, root.info, 0u, 1u);
+    return vec4<u32>(root_link, root_info, 0u, 1u);
 }
 
 fn go(e: vec4<u32>) {
@@ -248,8 +250,7 @@ fn start_ray(index: u32) {
     s.discards = 0u;
     stk.top = 0u;
     stk.len = 0u;
-    let root = load_node(0u);
-    enter(root.link, root.info, 0u);
+    enter(root_link, root_info, 0u);
 }
 
 // Reloads a slot's ray after a dispatch boundary.
@@ -421,6 +422,9 @@ fn finish_ray() {
 fn trace_fast(@builtin(global_invocation_id) gid: vec3<u32>) {
     let slot = gid.x;
     stack_cap = STACK_SIZE;
+    let root = load_node(0u);
+    root_link = root.link;
+    root_info = root.info;
     s = slots[slot];
     stk = stacks[slot];
     if (s.ray != 0u) {
@@ -573,6 +577,9 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
         return;
     }
     stack_cap = STACK_SIZE;
+    let root = load_node(0u);
+    root_link = root.link;
+    root_info = root.info;
     s = slots[slot];
     stk = stacks[slot];
     if (s.ray != 0u) {
