@@ -55,8 +55,30 @@ pub fn usage_error(msg: impl std::fmt::Display) -> ExitCode {
     ExitCode::from(2)
 }
 
+/// Mesa's Vulkan drivers probe the Wayland socket when the instance is made and print two
+/// "XDG_RUNTIME_DIR is invalid or not set" lines where it is missing, as on a headless machine.
+/// A headless command gets a private, empty runtime folder instead (before any thread starts).
+fn quiet_headless() {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| std::path::Path::new(&d).is_dir()) {
+        return;
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = std::env::temp_dir().join("hart-runtime");
+        let private = std::fs::create_dir_all(&dir)
+            .and_then(|_| std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700)));
+        if private.is_ok() {
+            std::env::set_var("XDG_RUNTIME_DIR", &dir);
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if !matches!(cli.command, Command::Demo(_)) {
+        quiet_headless();
+    }
     let result = match cli.command {
         Command::Info(a) => info::run(a),
         Command::Scenes(a) => scenes::run(a),

@@ -74,9 +74,14 @@ pub struct Args {
     backend: BackendKind,
     #[arg(long, default_value = "out")]
     out: PathBuf,
-    /// Per-frame statistics as JSON (DESIGN §9); turns the counters on.
+    /// Per-frame statistics as JSON (DESIGN §9); turns the counters on. The file is replaced
+    /// (atomically) after every frame, so a killed render keeps the frames it finished.
     #[arg(long)]
     stats: Option<PathBuf>,
+    /// Continue a killed render from its first missing frame: the `--stats` file says which
+    /// frames are done, and its settings must equal this command's.
+    #[arg(long, requires = "stats")]
+    resume: bool,
     /// The paper's workload: a reflection ray from every hit, reflective or not (the image is the
     /// same; only the ray counts change).
     #[arg(long)]
@@ -128,19 +133,28 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         a.kernel,
         backend.label()
     );
-    let t_all = Instant::now();
-    let (rows, diffs) = match render_frames(&a, &job, backend.as_mut(), &mut other)? {
+    let config = stats_config(&a, &job, backend.label());
+    let done = match &a.stats {
+        Some(p) if a.resume => match Done::read(p, &config) {
+            Ok(d) => d,
+            Err(e) => return Ok(crate::usage_error(e)),
+        },
+        _ => Done::default(),
+    };
+    if done.frames.len() as u32 >= a.frames {
+        println!("nothing to resume: the {} frames are done ({})", a.frames, a.out.display());
+        return Ok(ExitCode::SUCCESS);
+    }
+    if a.resume {
+        eprintln!("hart render: resuming at frame {}", done.frames.len());
+    }
+    let (rows, diffs, summary) = match render_frames(&a, &job, backend.as_mut(), &mut other, &config, done)? {
         Ok(r) => r,
         Err(e) => return Ok(crate::usage_error(e)),
     };
-    let summary = StatsSummary::of(&rows, t_all.elapsed().as_secs_f64());
     print_summary(&rows, &summary, a.kernel == KernelKind::Emulate, &diffs);
     println!("wrote {} frames to {}", a.frames, a.out.display());
     if let Some(p) = &a.stats {
-        let v = StatsFile { config: stats_config(&a, &job, backend.label()), summary, frames: rows };
-        if let Err(e) = output::write_atomic(p, serde_json::to_string_pretty(&v)?.as_bytes()) {
-            return Ok(crate::usage_error(e));
-        }
         println!("wrote statistics to {}", p.display());
     }
     if diffs.iter().any(|d| d.0 * 1000 > job.settings.pixels()) {
@@ -255,25 +269,83 @@ fn open_backends(
     Ok(Ok((backend, other)))
 }
 
-/// Renders every frame (rebuilds as the policy says, the frame, the cross-check), writes its
-/// PNG and returns each frame's statistics and cross-check differences. The inner error is an
-/// unwritable frame.
+/// The frames a killed render finished, from its `--stats` file, and the time they took.
+#[derive(Default)]
+struct Done {
+    frames: Vec<FrameStats>,
+    wall_s: f64,
+}
+
+impl Done {
+    /// Reads a `--stats` file to resume: its settings must equal `config`, its frames must be
+    /// 0, 1, 2, … in order.
+    fn read(p: &std::path::Path, config: &StatsConfig) -> Result<Done, String> {
+        #[derive(serde::Deserialize)]
+        struct Partial {
+            config: StatsConfig,
+            frames: Vec<FrameStats>,
+            summary: Wall,
+        }
+        #[derive(serde::Deserialize)]
+        struct Wall {
+            wall_s: f64,
+        }
+        let what = p.display();
+        let text = std::fs::read_to_string(p).map_err(|e| format!("--resume: cannot read {what}: {e}"))?;
+        let old: Partial =
+            serde_json::from_str(&text).map_err(|e| format!("--resume: {what} is not a hart statistics file: {e}"))?;
+        if old.config != *config {
+            let (was, now) = (serde_json::to_value(&old.config).unwrap(), serde_json::to_value(config).unwrap());
+            let fields: Vec<String> = was
+                .as_object()
+                .into_iter()
+                .flatten()
+                .filter(|(k, v)| now.get(k.as_str()) != Some(v))
+                .map(|(k, v)| format!("{k} was {v}, now {}", now[k.as_str()]))
+                .collect();
+            return Err(format!("--resume: {what} was made with other settings: {}", fields.join("; ")));
+        }
+        if let Some((i, f)) = old.frames.iter().enumerate().find(|(i, f)| f.frame != *i as u32) {
+            return Err(format!("--resume: {what}: record {i} is of frame {}, not {i}", f.frame));
+        }
+        Ok(Done { frames: old.frames, wall_s: old.summary.wall_s })
+    }
+}
+
+/// Renders the frames from the first one not `done` (rebuilds as the policy says, the frame,
+/// the cross-check), writes each frame's PNG and then, with `--stats`, the statistics of every
+/// frame so far; returns all frames' statistics, this run's cross-check differences and the
+/// summary. The inner error is an unwritable file.
 #[allow(clippy::type_complexity)]
 fn render_frames(
     a: &Args,
     job: &Job,
     backend: &mut dyn Backend,
     other: &mut Option<Box<dyn Backend>>,
-) -> anyhow::Result<Result<(Vec<FrameStats>, Vec<(usize, u8)>), String>> {
+    config: &StatsConfig,
+    done: Done,
+) -> anyhow::Result<Result<(Vec<FrameStats>, Vec<(usize, u8)>, StatsSummary), String>> {
     let s = &job.scene;
     let params = BuildParams { parallel: true, prim_aabb: !a.no_prim_aabb, ..BuildParams::ratio(job.kt) };
     let mut sched = Scheduler::new(SchedulerConfig { policy: a.rebuild, params, heuristic_ratio: a.rebuild_ratio });
     let tables = shade_materials(s);
+    let start = done.frames.len() as u32;
+    // The scheduler's state at the first frame to render: the frames before it scheduled again,
+    // without rendering (an async builder's timing is not reproducible, so it starts afresh).
+    if a.rebuild != Rebuild::Async {
+        for f in 0..start {
+            let time = frame_time(f);
+            sched.frame(f, &s.triangles_at(time), &s.signature(time));
+        }
+    }
     let pb = ProgressBar::new(a.frames as u64);
     pb.set_style(ProgressStyle::with_template("{bar:30} frame {pos}/{len} {msg} [{elapsed} < {eta}]").unwrap());
-    let mut rows = Vec::new();
+    pb.set_position(start as u64);
+    let mut rows = done.frames;
     let mut diffs = Vec::new();
-    for f in 0..a.frames {
+    let t_run = Instant::now();
+    let mut summary = StatsSummary::of(&rows, done.wall_s);
+    for f in start..a.frames {
         let t0 = Instant::now();
         let time = frame_time(f);
         let tris = s.triangles_at(time);
@@ -283,20 +355,29 @@ fn render_frames(
         }
         let input = FrameInput::new(s, time, &tris, &plan.topology, &tables, a.width, a.height);
         let img = backend.render(&input, &job.settings)?;
-        if let Some(o) = other.as_mut() {
-            let alt = o.render(&input, &job.settings)?;
-            diffs.push(pixel_differences(&img, &alt));
-        }
+        let diff = match other.as_mut() {
+            Some(o) => Some(pixel_differences(&img, &o.render(&input, &job.settings)?)),
+            None => None,
+        };
+        diffs.extend(diff);
         if let Err(e) = output::write_png(&a.out, f, &img) {
             return Ok(Err(e.to_string()));
         }
         let frame_ms = t0.elapsed().as_secs_f64() * 1e3;
-        rows.push(FrameStats::of(f, time, &plan, &img, frame_ms, diffs.last().copied()));
+        rows.push(FrameStats::of(f, time, &plan, &img, frame_ms, diff));
+        summary = StatsSummary::of(&rows, done.wall_s + t_run.elapsed().as_secs_f64());
+        if let Some(p) = &a.stats {
+            // After the frame's PNG: a frame with a record always has its picture.
+            let v = StatsFile { config, summary: &summary, frames: &rows };
+            if let Err(e) = output::write_atomic(p, serde_json::to_string_pretty(&v)?.as_bytes()) {
+                return Ok(Err(e.to_string()));
+            }
+        }
         pb.set_message(format!("{:.0} ms", frame_ms));
         pb.inc(1);
     }
     pb.finish_and_clear();
-    Ok(Ok((rows, diffs)))
+    Ok(Ok((rows, diffs, summary)))
 }
 
 /// The `config` section of the `--stats` file: every setting the frames were made with.

@@ -386,3 +386,95 @@ fn tables_4_and_7_estimate_the_hardware() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("no_such_hw.toml"), "{err}");
 }
+
+/// A headless run without XDG_RUNTIME_DIR prints nothing on stderr (Mesa's window-system probe
+/// would print two lines).
+#[test]
+fn a_headless_run_is_quiet() {
+    let out = Command::new(env!("CARGO_BIN_EXE_hart")).args(["info"]).env_remove("XDG_RUNTIME_DIR").output().unwrap();
+    assert!(out.status.success());
+    assert_eq!(String::from_utf8_lossy(&out.stderr), "", "stderr of `hart info`");
+}
+
+/// A render killed with SIGKILL keeps the statistics of the frames it finished, and `--resume`
+/// finishes it with the PNGs and statistics (all but the times) of an uninterrupted run. `refit`
+/// keeps the first frame's topology, so the resumed run must replay the scheduler to match.
+#[test]
+fn a_killed_render_resumes_where_it_stopped() {
+    let d = common::scratch("render_resume");
+    let frames = "60";
+    let args = |out: &str, stats: &str| -> Vec<String> {
+        ["render", "--frames", frames, "--width", "160", "--height", "100", "--rebuild", "refit", "--backend", "cpu"]
+            .iter()
+            .map(|s| s.to_string())
+            .chain([
+                "--out".into(),
+                d.join(out).display().to_string(),
+                "--stats".into(),
+                d.join(stats).display().to_string(),
+            ])
+            .collect()
+    };
+    let full = Command::new(env!("CARGO_BIN_EXE_hart")).args(args("full", "full.json")).output().unwrap();
+    assert!(full.status.success(), "{}", String::from_utf8_lossy(&full.stderr));
+
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hart"))
+        .args(args("part", "part.json"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let recorded = |p: &std::path::Path| -> usize {
+        std::fs::read_to_string(p)
+            .ok()
+            .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+            .map_or(0, |v| v["frames"].as_array().map_or(0, Vec::len))
+    };
+    let part = d.join("part.json");
+    while recorded(&part) < 3 {
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let kept = recorded(&part);
+    assert!((3..60).contains(&kept), "{kept} frames recorded when killed");
+
+    let mut resume = args("part", "part.json");
+    resume.push("--resume".into());
+    let r = Command::new(env!("CARGO_BIN_EXE_hart")).args(&resume).output().unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    assert!(err.contains("resuming at frame"), "{err}");
+
+    for f in 0..60 {
+        let name = format!("frame_{f:04}.png");
+        let (a, b) =
+            (std::fs::read(d.join("full").join(&name)).unwrap(), std::fs::read(d.join("part").join(&name)).unwrap());
+        assert!(a == b, "{name} differs after --resume");
+    }
+    // Every field but the times (and the whole run's wall time) equals the uninterrupted run's.
+    fn untimed(v: &mut Value) {
+        match v {
+            Value::Object(m) => {
+                m.retain(|k, _| !k.ends_with("_ms") && k != "ms" && k != "wall_s");
+                m.values_mut().for_each(untimed);
+            }
+            Value::Array(a) => a.iter_mut().for_each(untimed),
+            _ => {}
+        }
+    }
+    let read = |name: &str| -> Value {
+        let mut v: Value = serde_json::from_str(&std::fs::read_to_string(d.join(name)).unwrap()).unwrap();
+        v.as_object_mut().unwrap().remove("summary");
+        untimed(&mut v);
+        v
+    };
+    assert_eq!(read("part.json"), read("full.json"));
+
+    // Other settings are refused, naming what differs.
+    let mut other = resume.clone();
+    other[4] = "120".into(); // --width
+    let (code, _, err) = hart(&other.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("width was 160, now 120"), "{err}");
+}

@@ -18,7 +18,7 @@ pub fn frame_time(f: u32) -> f32 {
 }
 
 /// When a frame's topology is rebuilt.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Rebuild {
     /// Rebuild before every frame whose geometry changed, on the render thread.

@@ -94,7 +94,7 @@ pub struct ShadeRules {
 }
 
 /// Why rays were not emitted: the renderer's summary reports it.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Skips {
     /// Shadow rays not cast: the surface faces away from the light.
     pub shadow_facing: u64,

@@ -110,7 +110,7 @@ impl AddressLayout {
 }
 
 /// Cache counters of the emulated units, summed over units.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct UnitReport {
     pub trv_l1: CacheStats,
     /// L1 hits that were cache-data reuse (included in `trv_l1.hits`).

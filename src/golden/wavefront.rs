@@ -18,7 +18,7 @@ pub enum Reflect<'a> {
 }
 
 /// Totals for one ray type.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct WaveStats {
     pub rays: u64,
     pub hits: u64,

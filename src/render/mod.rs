@@ -21,7 +21,7 @@ use glam::Vec3;
 
 /// Which T&I kernel traces on the GPU backend (the CPU backend runs the golden model either way,
 /// and its emulated unit for `Emulate`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum KernelKind {
     /// No caches, no counters, rays fetched dynamically: for speed.
@@ -79,7 +79,7 @@ impl RenderSettings {
 }
 
 /// The ray type of a wave.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum WaveKind {
     Primary,
@@ -88,7 +88,7 @@ pub enum WaveKind {
 }
 
 /// One traced wave.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WaveReport {
     pub kind: WaveKind,
     /// 0 for primary rays and their shadow rays, b for the b-th reflection and its shadows.
@@ -157,7 +157,7 @@ impl FrameImage {
 }
 
 /// What the GTU did for a frame (DESIGN §1; `gpu::gtu::GtuReport` on the GPU).
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GtuStats {
     pub ms: f64,
     pub refit_ms: f64,

@@ -10,18 +10,18 @@ use crate::frame::{FramePlan, Rebuild};
 use crate::golden::raygen::Offset;
 use crate::golden::shade::Skips;
 use crate::golden::Ist;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-/// The whole file.
-#[derive(Clone, Debug, Serialize)]
-pub struct StatsFile {
-    pub config: StatsConfig,
-    pub frames: Vec<FrameStats>,
-    pub summary: StatsSummary,
+/// The whole file, borrowed from the render loop (which writes it after every frame).
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct StatsFile<'a> {
+    pub config: &'a StatsConfig,
+    pub frames: &'a [FrameStats],
+    pub summary: &'a StatsSummary,
 }
 
 /// The settings of the run, as given (enums by their command-line names).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StatsConfig {
     pub scene: String,
     pub triangles: usize,
@@ -44,7 +44,7 @@ pub struct StatsConfig {
 }
 
 /// One frame.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct FrameStats {
     pub frame: u32,
     pub time_s: f32,
