@@ -10,6 +10,7 @@ use hart::gpu::tni::{KernelKind, Tni};
 use hart::gpu::GpuContext;
 use hart::scene;
 use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -104,6 +105,10 @@ struct TraceRow {
     ray_type: &'static str,
     kernel: &'static str,
     rays: usize,
+    /// The steps a ray takes on this kernel's tree (the golden model's count, which the kernels
+    /// equal): ray-box tests and ray-triangle tests.
+    trv_steps_per_ray: f64,
+    ist_steps_per_ray: f64,
     /// The kernel's dispatches until every ray is done.
     ms: f64,
     mrays_per_s: f64,
@@ -172,8 +177,20 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
                 pb.inc(KERNELS.len() as u64);
                 continue;
             }
+            // Steps per ray on each tree: why a wave costs what it costs.
+            let per_ray = |stats: Vec<hart::golden::RayStats>| {
+                let n = stats.len().max(1) as f64;
+                let sum = |f: fn(&hart::golden::RayStats) -> u32| stats.iter().map(|x| f(x) as f64).sum::<f64>() / n;
+                (sum(|x| x.trv_steps), sum(|x| x.ist_steps))
+            };
+            let hart_steps = per_ray(wavefront::trace_wave(rays, kind, &tree, &cfg).into_iter().map(|r| r.1).collect());
+            let plain_view = Tree { nodes: &bvh1.nodes, prims: &prims1, tris: &accs1, verts: &[] };
+            let plain_steps =
+                per_ray(rays.par_iter().map(|r| hart::golden::plain::trace(r, kind, &plain_view).1).collect());
             for kernel in KERNELS {
                 pb.set_message(format!("{} {ray_type} {}", s.name, kernel.name()));
+                let (trv_steps_per_ray, ist_steps_per_ray) =
+                    if kernel == TraceKernel::Plain { plain_steps } else { hart_steps };
                 // One run: the kernel's time in ms.
                 let mut run = |rays: &[hart::golden::Ray]| -> anyhow::Result<f64> {
                     let t0 = Instant::now();
@@ -201,6 +218,8 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
                     ray_type,
                     kernel: kernel.name(),
                     rays: rays.len(),
+                    trv_steps_per_ray,
+                    ist_steps_per_ray,
                     ms,
                     mrays_per_s: rays.len() as f64 / ms / 1e3,
                     end_to_end_ms: e2e_ms,
@@ -217,13 +236,20 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     } else {
         println!("adapter: {}", ctx.summary);
         println!(
-            "{:<7} {:<10} {:<8} {:>9} {:>10} {:>12} {:>16}",
-            "scene", "rays", "kernel", "rays", "ms", "Mrays/s", "end-to-end Mr/s"
+            "{:<7} {:<10} {:<8} {:>9} {:>12} {:>10} {:>12} {:>16}",
+            "scene", "rays", "kernel", "rays", "TRV/IST/ray", "ms", "Mrays/s", "end-to-end Mr/s"
         );
         for r in &rows {
             println!(
-                "{:<7} {:<10} {:<8} {:>9} {:>10.1} {:>12.2} {:>16.2}",
-                r.scene, r.ray_type, r.kernel, r.rays, r.ms, r.mrays_per_s, r.mrays_per_s_end_to_end,
+                "{:<7} {:<10} {:<8} {:>9} {:>12} {:>10.1} {:>12.2} {:>16.2}",
+                r.scene,
+                r.ray_type,
+                r.kernel,
+                r.rays,
+                format!("{:.1}/{:.2}", r.trv_steps_per_ray, r.ist_steps_per_ray),
+                r.ms,
+                r.mrays_per_s,
+                r.mrays_per_s_end_to_end,
             );
         }
         println!(
