@@ -4,7 +4,7 @@ use glam::Vec3;
 
 pub type Shape = (Vec<[u32; 3]>, Vec<Vec3>);
 
-/// A `nx` × `nz` quad grid over [0,1]², two triangles per quad: 2·nx·nz triangles.
+/// A `nx` × `nz` quad grid over \[0, 1\]², two triangles per quad: 2·nx·nz triangles.
 /// `f(u, v)` places vertex (u, v).
 pub fn grid(nx: u32, nz: u32, f: impl Fn(f32, f32) -> Vec3) -> Shape {
     let mut pos = Vec::with_capacity(((nx + 1) * (nz + 1)) as usize);
