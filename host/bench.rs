@@ -15,6 +15,10 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 #[derive(clap::Args)]
+#[command(after_help = "Examples:
+  hart bench --scene cloth --width 480 --height 300      time against error, bench.csv and bench.png in bench/
+  hart bench --ist watertight --far 1e5                  the sweep 1e5 from the origin, watertight IST only
+  hart bench --trace --scene fairy --json                Mrays/s per kernel and ray type")]
 pub struct Args {
     /// Trace throughput per kernel instead of the time-against-error sweep.
     #[arg(long)]

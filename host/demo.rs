@@ -27,6 +27,10 @@ use winit::keyboard::{KeyCode, PhysicalKey};
 use winit::window::{Window, WindowId};
 
 #[derive(clap::Args, Clone)]
+#[command(after_help = "Examples:
+  hart demo                                              the window on cloth
+  hart demo --scene tests/data/gltf/Fox.glb              a glTF scene
+  hart demo --frames 5 --screenshot shot.png             five frames, then save the window's image")]
 pub struct Args {
     #[arg(long, default_value = "cloth")]
     scene: String,

@@ -16,6 +16,9 @@ struct InfoJson {
 }
 
 #[derive(clap::Args)]
+#[command(after_help = "Examples:
+  hart info                                              the adapters and the one hart chooses
+  WGPU_ADAPTER_NAME=llvmpipe hart info --json            choose an adapter by name")]
 pub struct Args {
     /// Print JSON instead of text.
     #[arg(long)]

@@ -30,6 +30,10 @@ pub enum BackendKind {
 }
 
 #[derive(clap::Args)]
+#[command(after_help = "Examples:
+  hart render                                            cloth, 16 frames at 1920x1200 into out/
+  hart render --scene tests/data/gltf/Fox.glb --frames 30 --width 640 --height 400 --stats fox.json
+  hart render --kernel emulate --stats s.json --resume   continue a killed render with cache statistics")]
 pub struct Args {
     /// A built-in scene, a scene .toml, a .ply file or a PLY key-frame pattern.
     #[arg(long, default_value = "cloth")]

@@ -29,6 +29,9 @@ struct SceneRow {
 }
 
 #[derive(clap::Args)]
+#[command(after_help = "Examples:
+  hart scenes                                            the built-in scenes
+  hart scenes --file 'tests/data/ply/cloth_funnel_*.ply' --json")]
 pub struct Args {
     /// Print JSON: {"scenes":[{"name","triangles","vertices","key_frames","duration_s"}]}.
     #[arg(long)]

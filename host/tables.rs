@@ -10,6 +10,10 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 #[derive(clap::Args)]
+#[command(after_help = "Examples:
+  hart tables --table 1 --scene cloth                    Table 1 (the ray-primAABB scheme) on cloth
+  hart tables --table 4 --width 480 --height 300         Table 4 (estimated FPS) at a quarter of the paper's size
+  hart tables --table 7 --scene fairy --json             Table 7 (cache-data reuse) as JSON")]
 pub struct Args {
     /// Which table: 1 (Table 1) or 8 (Fig. 8).
     #[arg(long, default_value_t = 1)]

@@ -478,3 +478,14 @@ fn a_killed_render_resumes_where_it_stopped() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("width was 160, now 120"), "{err}");
 }
+
+/// Every subcommand's `--help` ends with examples.
+#[test]
+fn every_help_ends_with_examples() {
+    for cmd in ["info", "scenes", "render", "tables", "bench", "demo"] {
+        let (code, out, err) = hart(&[cmd, "--help"]);
+        assert_eq!(code, 0, "{cmd}: {err}");
+        let tail = out.rsplit("Examples:").next().unwrap();
+        assert!(out.contains("Examples:") && tail.lines().filter(|l| l.contains("hart ")).count() >= 2, "{cmd}: {out}");
+    }
+}
