@@ -240,15 +240,10 @@ pub fn table6(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<WaveRow
             let paper = (s.name == "fairy").then(|| PAPER_TABLE6_FAIRY.iter().find(|p| p.0 == ray_type)).flatten();
             if let Some(p) = paper {
                 r.paper = PaperWave {
-                    trv_utilisation: Some(p.1[0] / 100.0),
-                    ist_utilisation: Some(p.1[1] / 100.0),
-                    l1_hit_rate: Some(p.2[0] / 100.0),
-                    l2_hit_rate: Some(p.2[1] / 100.0),
-                    ist_hit_rate: Some(p.2[2] / 100.0),
                     trv_steps_per_ray: Some(p.3[0]),
                     ist_steps_per_ray: Some(p.3[1]),
                     traffic_gb_per_s: Some(p.4),
-                    est_mrays_per_s: Some(p.5),
+                    ..PaperWave::of(p.1, &p.2, p.5)
                 };
             }
             rows.push(r);
@@ -272,14 +267,7 @@ pub fn table7(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<WaveRow
             let mut r = wave_row(&hw, &w, &s.name, "diffuse", a.spp, Some(reuse));
             let paper = (s.name == "fairy").then(|| PAPER_TABLE7_FAIRY.iter().find(|p| p.0 == reuse)).flatten();
             if let Some(p) = paper {
-                r.paper = PaperWave {
-                    trv_utilisation: Some(p.1[0] / 100.0),
-                    ist_utilisation: Some(p.1[1] / 100.0),
-                    l1_hit_rate: Some(p.2[0] / 100.0),
-                    l2_hit_rate: Some(p.2[1] / 100.0),
-                    est_mrays_per_s: Some(p.3),
-                    ..PaperWave::default()
-                };
+                r.paper = PaperWave::of(p.1, &p.2, p.3);
             }
             rows.push(r);
             pb.inc(1);
@@ -368,6 +356,23 @@ struct PaperWave {
     traffic_gb_per_s: Option<f64>,
     #[serde(rename = "paper_est_mrays_per_s")]
     est_mrays_per_s: Option<f64>,
+}
+
+impl PaperWave {
+    /// The figures Tables 6 and 7 share: TRV/IST utilisation and the hit rates in percent (L1,
+    /// L2 and, in Table 6, IST), and Mrays/s.
+    fn of(utilisation: [f64; 2], hit_pct: &[f64], mrays_per_s: f64) -> PaperWave {
+        let rate = |i: usize| hit_pct.get(i).map(|x| x / 100.0);
+        PaperWave {
+            trv_utilisation: Some(utilisation[0] / 100.0),
+            ist_utilisation: Some(utilisation[1] / 100.0),
+            l1_hit_rate: rate(0),
+            l2_hit_rate: rate(1),
+            ist_hit_rate: rate(2),
+            est_mrays_per_s: Some(mrays_per_s),
+            ..PaperWave::default()
+        }
+    }
 }
 
 /// A rate as a whole percentage, or "-".
