@@ -152,7 +152,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     if a.resume {
         eprintln!("hart render: resuming at frame {}", done.frames.len());
     }
-    let (rows, diffs, summary) = match render_frames(&a, &job, backend.as_mut(), &mut other, &config, done)? {
+    let (rows, diffs, summary) = match render_frames(&a, &job, &mut backend, &mut other, &config, done)? {
         Ok(r) => r,
         Err(e) => return Ok(crate::usage_error(e)),
     };
@@ -324,7 +324,7 @@ impl Done {
 fn render_frames(
     a: &Args,
     job: &Job,
-    backend: &mut dyn Backend,
+    backend: &mut Box<dyn Backend>,
     other: &mut Option<Box<dyn Backend>>,
     config: &StatsConfig,
     done: Done,
@@ -347,6 +347,7 @@ fn render_frames(
     pb.set_position(start as u64);
     let mut rows = done.frames;
     let mut diffs = Vec::new();
+    let lose_at: Option<u32> = std::env::var("HART_LOSE_DEVICE_AT_FRAME").ok().and_then(|v| v.parse().ok());
     let t_run = Instant::now();
     let mut summary = StatsSummary::of(&rows, done.wall_s);
     for f in start..a.frames {
@@ -358,7 +359,29 @@ fn render_frames(
             pb.println(format!("hart: {m}"));
         }
         let input = FrameInput::new(s, time, &tris, &plan.topology, &tables, a.width, a.height);
-        let img = backend.render(&input, &job.settings)?;
+        if lose_at == Some(f) {
+            backend.lose_device();
+        }
+        let mut messages = Vec::new();
+        let img = match backend.render(&input, &job.settings) {
+            Ok(img) => img,
+            // `auto` goes on without the device; `gpu` stops, keeping the finished frames.
+            Err(e) if a.backend == BackendKind::Auto && is_device_lost(&e) => {
+                let m = format!("frame {f}: {e:#}; continuing on the CPU backend");
+                pb.println(format!("hart: {m}"));
+                messages.push(m);
+                *backend = Box::new(CpuBackend);
+                backend.render(&input, &job.settings)?
+            }
+            Err(e) => {
+                return Err(e.context(format!(
+                    "frame {f}: the frame's GTU, tracing and shading on {} ({} frames finished{})",
+                    backend.label(),
+                    f,
+                    if a.stats.is_some() { ", their statistics written" } else { "" }
+                )))
+            }
+        };
         let diff = match other.as_mut() {
             Some(o) => Some(pixel_differences(&img, &o.render(&input, &job.settings)?)),
             None => None,
@@ -369,6 +392,7 @@ fn render_frames(
         }
         let frame_ms = t0.elapsed().as_secs_f64() * 1e3;
         rows.push(FrameStats::of(f, time, &plan, &img, frame_ms, diff));
+        rows.last_mut().expect("pushed").messages.extend(messages);
         summary = StatsSummary::of(&rows, done.wall_s + t_run.elapsed().as_secs_f64());
         if let Some(p) = &a.stats {
             // After the frame's PNG: a frame with a record always has its picture.
@@ -382,6 +406,11 @@ fn render_frames(
     }
     pb.finish_and_clear();
     Ok(Ok((rows, diffs, summary)))
+}
+
+/// Whether a backend's error is the loss of its device.
+fn is_device_lost(e: &anyhow::Error) -> bool {
+    matches!(e.downcast_ref::<hart::gpu::GpuError>(), Some(hart::gpu::GpuError::DeviceLost { .. }))
 }
 
 /// The `config` section of the `--stats` file: every setting the frames were made with.

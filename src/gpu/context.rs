@@ -20,6 +20,8 @@ pub enum GpuError {
     LoopCut { kernel: String, detail: String },
     #[error("reading back {what}: {message}")]
     Readback { what: String, message: String },
+    #[error("the GPU device was lost ({reason})")]
+    DeviceLost { reason: String },
 }
 
 /// What `hart info` prints about one adapter.
@@ -128,6 +130,8 @@ pub struct GpuContext {
     pub device: wgpu::Device,
     pub queue: wgpu::Queue,
     pub summary: AdapterSummary,
+    /// Set by the device-lost callback: why the device was lost.
+    lost: std::sync::Arc<std::sync::Mutex<Option<String>>>,
 }
 
 impl GpuContext {
@@ -171,6 +175,22 @@ impl GpuContext {
         };
         let (device, queue) = pollster::block_on(adapter.request_device(&desc))
             .map_err(|source| GpuError::RequestDevice { adapter: summary.to_string(), source })?;
-        Ok(GpuContext { adapter, device, queue, summary })
+        let lost = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let flag = lost.clone();
+        device.set_device_lost_callback(move |reason, message| {
+            if let Ok(mut l) = flag.lock() {
+                *l = Some(format!("{reason:?}: {message}"));
+            }
+        });
+        Ok(GpuContext { adapter, device, queue, summary, lost })
+    }
+
+    /// An error if the device has been lost (the callback runs when the device is polled).
+    pub fn check_lost(&self) -> Result<(), GpuError> {
+        let _ = self.device.poll(wgpu::PollType::Poll);
+        match self.lost.lock().ok().and_then(|l| l.clone()) {
+            Some(reason) => Err(GpuError::DeviceLost { reason }),
+            None => Ok(()),
+        }
     }
 }

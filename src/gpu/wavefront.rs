@@ -402,8 +402,21 @@ impl Backend for GpuBackend {
         format!("gpu ({})", self.ctx.summary)
     }
 
+    fn lose_device(&mut self) {
+        self.ctx.device.destroy();
+    }
+
+    /// A lost device is an error: found before the frame, or, when it is lost during the frame
+    /// and wgpu panics on it (its buffer helpers do), caught and reported as the loss.
     fn render(&mut self, f: &FrameInput, s: &RenderSettings) -> anyhow::Result<FrameImage> {
-        Ok(self.render_frame(f, s)?)
+        self.ctx.check_lost()?;
+        match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.render_frame(f, s))) {
+            Ok(r) => Ok(r?),
+            Err(panic) => {
+                self.ctx.check_lost()?;
+                std::panic::resume_unwind(panic)
+            }
+        }
     }
 }
 

@@ -223,6 +223,10 @@ pub trait Backend {
     /// What renders, for the summary ("cpu (golden model, 2 threads)", the adapter).
     fn label(&self) -> String;
     fn render(&mut self, frame: &FrameInput, s: &RenderSettings) -> anyhow::Result<FrameImage>;
+    /// Fault injection, for the tests of what a run does when its device is lost (`hart render`
+    /// calls it at the frame `HART_LOSE_DEVICE_AT_FRAME` names): a GPU backend destroys its
+    /// device; a CPU backend has none.
+    fn lose_device(&mut self) {}
 }
 
 /// Pixels whose 8-bit colours differ between two images of the same size, and the largest
