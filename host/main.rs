@@ -4,6 +4,7 @@ mod bench;
 mod bench_plot;
 mod bench_sweep;
 mod demo;
+mod fig9;
 mod info;
 mod probe;
 mod render;

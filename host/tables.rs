@@ -13,18 +13,22 @@ use std::time::Instant;
 #[command(after_help = "Examples:
   hart tables --table 1 --scene cloth                    Table 1 (the ray-primAABB scheme) on cloth
   hart tables --table 4 --width 480 --height 300         Table 4 (estimated FPS) at a quarter of the paper's size
-  hart tables --table 7 --scene fairy --json             Table 7 (cache-data reuse) as JSON")]
+  hart tables --table 7 --scene fairy --json             Table 7 (cache-data reuse) as JSON
+  hart tables --table 9 --chart fig9.png                 Fig. 9 (cycles per frame) and its bar chart")]
 pub struct Args {
-    /// Which table: 1 (Table 1) or 8 (Fig. 8).
+    /// Which table: 1, 4, 6 or 7 (the paper's Tables), 8 or 9 (its Figs. 8 and 9).
     #[arg(long, default_value_t = 1)]
     table: u32,
+    /// `--table 9`: also write the bar chart of Fig. 9 to this PNG file.
+    #[arg(long)]
+    chart: Option<std::path::PathBuf>,
     /// One scene (name or .toml); all four built-ins when left out.
     #[arg(long)]
     scene: Option<String>,
     #[arg(long)]
     json: bool,
-    /// Image size (default: 480×300 for Table 1, 1920×1200 for Table 4, 1024×768 for Tables 6
-    /// and 7, the paper's).
+    /// Image size (default: 480×300 for Table 1, 1920×1200 for Table 4 and Fig. 9, 1024×768 for
+    /// Tables 6 and 7, the paper's).
     #[arg(long)]
     pub width: Option<u32>,
     #[arg(long)]
@@ -108,8 +112,16 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         4 => TableRows::Table4(crate::tables_model::table4(&a, &scenes, &hw)?),
         6 => TableRows::Waves(crate::tables_model::table6(&a, &scenes, &hw)?),
         7 => TableRows::Waves(crate::tables_model::table7(&a, &scenes, &hw)?),
-        t => return Ok(crate::usage_error(format!("no table {t}: choose 1, 4, 6, 7 or 8"))),
+        9 => TableRows::Fig9(crate::tables_model::table4(&a, &scenes, &hw)?.iter().map(Into::into).collect()),
+        t => return Ok(crate::usage_error(format!("no table {t}: choose 1, 4, 6, 7, 8 or 9"))),
     };
+    if let (TableRows::Fig9(rows), Some(path)) = (&rows, &a.chart) {
+        let png = crate::fig9::chart(rows).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        if let Err(e) = hart::render::output::write_atomic(path, &png) {
+            return Ok(crate::usage_error(e));
+        }
+        eprintln!("wrote {}", path.display());
+    }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&TablesJson { table: a.table, rows: &rows })?);
     } else {
@@ -118,6 +130,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             TableRows::Table8(r) => print_table8(r),
             TableRows::Table4(r) => crate::tables_model::print_table4(r),
             TableRows::Waves(r) => crate::tables_model::print_waves(r),
+            TableRows::Fig9(r) => crate::fig9::print(r),
         }
     }
     Ok(ExitCode::SUCCESS)
@@ -138,6 +151,7 @@ enum TableRows {
     Table4(Vec<crate::tables_model::Table4Row>),
     Waves(Vec<crate::tables_model::WaveRow>),
     Table8(Vec<Table8Row>),
+    Fig9(Vec<crate::fig9::Fig9Row>),
 }
 
 /// One row of Table 1: a scene at one KT:KI ratio, its ratios to the 1:1 row, and the paper's.

@@ -280,8 +280,8 @@ pub fn table7(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<WaveRow
 /// One row of Table 4: a scene's frame at one reflection depth, and the paper's row.
 #[derive(serde::Serialize)]
 pub struct Table4Row {
-    scene: String,
-    depth: u32,
+    pub(crate) scene: String,
+    pub(crate) depth: u32,
     width: u32,
     height: u32,
     rays_per_frame: u64,
@@ -292,10 +292,10 @@ pub struct Table4Row {
     trv_steps_per_ray: f64,
     ist_steps_per_ray: f64,
     traffic_mb_per_frame: f64,
-    est_fps: f64,
-    bottleneck: &'static str,
-    tni_cycles: f64,
-    gtu_cycles: f64,
+    pub(crate) est_fps: f64,
+    pub(crate) bottleneck: &'static str,
+    pub(crate) tni_cycles: f64,
+    pub(crate) gtu_cycles: f64,
     trv_utilisation: f64,
     ist_utilisation: f64,
     /// The paper's values (`None` for a scene the paper does not have).
@@ -307,7 +307,7 @@ pub struct Table4Row {
     paper_trv_steps_per_ray: Option<f64>,
     paper_ist_steps_per_ray: Option<f64>,
     paper_traffic_mb_per_frame: Option<f64>,
-    paper_est_fps: Option<f64>,
+    pub(crate) paper_est_fps: Option<f64>,
 }
 
 /// One row of Table 6 (a ray type) or Table 7 (diffuse rays, reuse off or on).

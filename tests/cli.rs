@@ -489,3 +489,34 @@ fn every_help_ends_with_examples() {
         assert!(out.contains("Examples:") && tail.lines().filter(|l| l.contains("hart ")).count() >= 2, "{cmd}: {out}");
     }
 }
+
+/// Fig. 9 (`--table 9`): per scene and depth the GTU's and the T&I units' cycles, the larger of
+/// which is the frame's (the FPS is the clock over it), and the chart as a PNG.
+#[test]
+fn table_9_splits_the_frame_into_bv_update_and_ray_tracing() {
+    let d = common::scratch("fig9");
+    let png = d.join("fig9.png");
+    let v = json(&[
+        "tables",
+        "--table",
+        "9",
+        "--width",
+        "96",
+        "--height",
+        "60",
+        "--json",
+        "--chart",
+        png.to_str().unwrap(),
+    ]);
+    assert_eq!(v["table"], 9);
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 8, "four scenes at D = 0 and 2");
+    for r in rows {
+        let (bv, rt) = (r["bv_update_cycles"].as_f64().unwrap(), r["ray_tracing_cycles"].as_f64().unwrap());
+        assert!(bv > 0.0 && rt > 0.0, "{r}");
+        assert_eq!(r["bottleneck"], if bv > rt { "gtu" } else { "t&i" }, "{r}");
+        let fps = 500e6 / bv.max(rt);
+        assert!((r["est_fps"].as_f64().unwrap() / fps - 1.0).abs() < 1e-9, "{r}");
+    }
+    assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
+}
