@@ -349,7 +349,8 @@ fn render_frames(
     let mut diffs = Vec::new();
     let lose_at: Option<u32> = std::env::var("HART_LOSE_DEVICE_AT_FRAME").ok().and_then(|v| v.parse().ok());
     let t_run = Instant::now();
-    let mut summary = StatsSummary::of(&rows, done.wall_s);
+    // The wall time of the whole render, the killed runs' included.
+    let wall_s = || done.wall_s + t_run.elapsed().as_secs_f64();
     for f in start..a.frames {
         let t0 = Instant::now();
         let time = frame_time(f);
@@ -393,9 +394,9 @@ fn render_frames(
         let frame_ms = t0.elapsed().as_secs_f64() * 1e3;
         rows.push(FrameStats::of(f, time, &plan, &img, frame_ms, diff));
         rows.last_mut().expect("pushed").messages.extend(messages);
-        summary = StatsSummary::of(&rows, done.wall_s + t_run.elapsed().as_secs_f64());
         if let Some(p) = &a.stats {
             // After the frame's PNG: a frame with a record always has its picture.
+            let summary = StatsSummary::of(&rows, wall_s());
             let v = StatsFile { config, summary: &summary, frames: &rows };
             if let Err(e) = output::write_atomic(p, serde_json::to_string_pretty(&v)?.as_bytes()) {
                 return Ok(Err(e.to_string()));
@@ -405,6 +406,7 @@ fn render_frames(
         pb.inc(1);
     }
     pb.finish_and_clear();
+    let summary = StatsSummary::of(&rows, wall_s());
     Ok(Ok((rows, diffs, summary)))
 }
 
