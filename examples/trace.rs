@@ -47,14 +47,9 @@ fn main() -> anyhow::Result<()> {
     let on = ctx.as_ref().map_or("the golden model (CPU)".to_string(), |c| c.summary.name.clone());
     println!("{}: {} triangles, {} rays on {on}", scene.name, tris.len(), rays.len());
 
-    let hits = results.iter().filter(|(h, _)| h.is_some()).count();
-    let (trv, ist): (u64, u64) =
-        results.iter().fold((0, 0), |(t, i), (_, s)| (t + s.trv_steps as u64, i + s.ist_steps as u64));
-    println!(
-        "{hits} hits; {:.2} TRV and {:.2} IST steps per ray",
-        trv as f64 / rays.len() as f64,
-        ist as f64 / rays.len() as f64
-    );
+    let mut wave = wavefront::WaveStats::default();
+    results.iter().for_each(|(h, s)| wave.add(s, h.is_some()));
+    println!("{} hits; {:.2} TRV and {:.2} IST steps per ray", wave.hits, wave.trv_per_ray(), wave.ist_per_ray());
     // The ray through the middle of the image.
     let (hit, stats) = results[rays.len() / 2 + 32];
     match hit {

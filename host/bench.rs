@@ -166,7 +166,8 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         // The yardstick's own tree: 1:1, no primAABB tests, as a textbook builder makes it.
         let mut bvh1 = build(&tris, &BuildParams { parallel: true, ..BuildParams::ratio(1.0) });
         let (prims1, accs1) = gtu::update(&mut bvh1, &tris);
-        let plain_tree = tni.upload(&ctx, &Tree { nodes: &bvh1.nodes, prims: &prims1, tris: &accs1, verts: &[] })?;
+        let plain_view = Tree { nodes: &bvh1.nodes, prims: &prims1, tris: &accs1, verts: &[] };
+        let plain_tree = tni.upload(&ctx, &plain_view)?;
         let (eye, target, up, fov) = s.camera_at(t);
         let primary = raygen::Pinhole::new(eye, target, up, fov, width, height).rays();
         let hits = wavefront::trace_wave(&primary, RayKind::Closest, &tree, &cfg);
@@ -182,15 +183,14 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
                 continue;
             }
             // Steps per ray on each tree: why a wave costs what it costs.
-            let per_ray = |stats: Vec<hart::golden::RayStats>| {
-                let n = stats.len().max(1) as f64;
-                let sum = |f: fn(&hart::golden::RayStats) -> u32| stats.iter().map(|x| f(x) as f64).sum::<f64>() / n;
-                (sum(|x| x.trv_steps), sum(|x| x.ist_steps))
+            let per_ray = |results: Vec<(Option<hart::golden::Hit>, hart::golden::RayStats)>| {
+                let mut w = wavefront::WaveStats::default();
+                results.iter().for_each(|(h, st)| w.add(st, h.is_some()));
+                (w.trv_per_ray(), w.ist_per_ray())
             };
-            let hart_steps = per_ray(wavefront::trace_wave(rays, kind, &tree, &cfg).into_iter().map(|r| r.1).collect());
-            let plain_view = Tree { nodes: &bvh1.nodes, prims: &prims1, tris: &accs1, verts: &[] };
+            let hart_steps = per_ray(wavefront::trace_wave(rays, kind, &tree, &cfg));
             let plain_steps =
-                per_ray(rays.par_iter().map(|r| hart::golden::plain::trace(r, kind, &plain_view).1).collect());
+                per_ray(rays.par_iter().map(|r| hart::golden::plain::trace(r, kind, &plain_view)).collect());
             for kernel in KERNELS {
                 pb.set_message(format!("{} {ray_type} {}", s.name, kernel.name()));
                 let (trv_steps_per_ray, ist_steps_per_ray) =
