@@ -1,5 +1,5 @@
 // A textbook traversal, the yardstick of `hart bench --trace` (not a path for users). Twin:
-// src/golden/plain.rs, step for step. Prepended on the host: common_ray.wgsl.
+// src/golden/plain.rs, step for step. Prepended on the host: common_ray.wgsl, common_records.wgsl.
 //
 // One ray per invocation, a full stack of node indices in private memory, both children tested
 // at each inner node, the nearer (closest hit) or the SATO child (shadow rays) taken and the
@@ -24,7 +24,7 @@ struct PlainParams {
 }
 
 @group(0) @binding(0) var<uniform> params: PlainParams;
-// Nodes, primAABBs and triAccels as pairs of vec4 (32 bytes each).
+// Nodes, primAABBs and triAccels as pairs of vec4, read by common_records.wgsl.
 @group(0) @binding(1) var<storage, read> nodes: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> prims: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> tris: array<vec4<f32>>;
@@ -32,18 +32,6 @@ struct PlainParams {
 @group(0) @binding(5) var<storage, read_write> hits: array<HitRecord>;
 // [0] the largest loop count of an invocation, [1] rays finished, [2] rays stopped at BUDGET.
 @group(0) @binding(6) var<storage, read_write> control: array<atomic<u32>>;
-
-fn plain_node(i: u32) -> Node {
-    let a = nodes[2u * i];
-    let b = nodes[2u * i + 1u];
-    return Node(a.x, a.y, a.z, a.w, b.x, b.y, bitcast<u32>(b.z), bitcast<u32>(b.w));
-}
-
-fn plain_tri(i: u32) -> TriAccel {
-    let a = tris[2u * i];
-    let b = tris[2u * i + 1u];
-    return TriAccel(a.x, a.y, a.z, a.w, b.x, b.y, b.z, bitcast<u32>(b.w));
-}
 
 @compute @workgroup_size(64)
 fn trace_plain(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -70,7 +58,7 @@ fn trace_plain(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
             break;
         }
         iters = iters + 1u;
-        let n = plain_node(node);
+        let n = load_node(node);
         let count = n.info & 0x7fffffffu;
         if (count != 0u) {
             var i = n.link;
@@ -81,7 +69,7 @@ fn trace_plain(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
                 iters = iters + 1u;
                 h.ist = h.ist + 1u;
                 h.tri_fetches = h.tri_fetches + 1u;
-                let a = plain_tri(i);
+                let a = load_tri(i);
                 let q = prims[2u * i + 1u];
                 let w = wald(ray.origin, ray.dir, ray.tmin, tmax, q.z, q.w, a, params.zero);
                 if (w.w == 1.0) {
@@ -104,8 +92,8 @@ fn trace_plain(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
         } else {
             h.trv = h.trv + 2u;
             h.node_fetches = h.node_fetches + 1u;
-            let l = plain_node(n.link);
-            let r = plain_node(n.link + 1u);
+            let l = load_node(n.link);
+            let r = load_node(n.link + 1u);
             let hl = ray_box(ray.origin, inv, par, ray.tmin, tmax, node_lo(l), node_hi(l));
             let hr = ray_box(ray.origin, inv, par, ray.tmin, tmax, node_lo(r), node_hi(r));
             let bl = hl.x <= hl.y;

@@ -1,7 +1,7 @@
 // The T&I unit (paper §3.4, Fig. 6; DESIGN §5-§7): RD, TRV and IST as persistent threads.
 // Twin: src/golden/tni.rs (the FSM, step for step) and src/golden/unit.rs (the emulated unit:
 // ray slots, lock-step rounds, its round log). Prepended on the host: common_ray.wgsl,
-// common_trail.wgsl, tni_control.wgsl.
+// common_records.wgsl, common_trail.wgsl, tni_control.wgsl.
 //
 // Two entry points from one source:
 // - `trace_fast`: one ray slot per invocation, rays fetched dynamically from a global queue;
@@ -105,8 +105,7 @@ struct Slot {
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
-// Nodes, primAABBs and triAccels as pairs of vec4 (the same 32 bytes as `Node`, `PrimAabb` and `TriAccel`): two
-// 16-byte loads per record instead of eight scalar ones — llvmpipe gathers per component.
+// Nodes, primAABBs and triAccels as pairs of vec4, read by common_records.wgsl.
 @group(0) @binding(1) var<storage, read> nodes: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> prims: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> tris: array<vec4<f32>>;
@@ -147,24 +146,6 @@ fn leaf_state() -> u32 {
         return ST_PRIM;
     }
     return ST_IST;
-}
-
-fn load_node(i: u32) -> Node {
-    let a = nodes[2u * i];
-    let b = nodes[2u * i + 1u];
-    return Node(a.x, a.y, a.z, a.w, b.x, b.y, bitcast<u32>(b.z), bitcast<u32>(b.w));
-}
-
-fn load_prim(i: u32) -> PrimAabb {
-    let a = prims[2u * i];
-    let b = prims[2u * i + 1u];
-    return PrimAabb(a.x, a.y, a.z, a.w, b.x, b.y, b.z, b.w);
-}
-
-fn load_tri(i: u32) -> TriAccel {
-    let a = tris[2u * i];
-    let b = tris[2u * i + 1u];
-    return TriAccel(a.x, a.y, a.z, a.w, b.x, b.y, b.z, bitcast<u32>(b.w));
 }
 
 fn enter(link: u32, info: u32, depth: u32) {

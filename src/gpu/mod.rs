@@ -21,6 +21,7 @@ pub mod shaders {
     pub const SMOKE: &str = include_str!("../../shaders/smoke.wgsl");
     pub const COMMON_RAY: &str = include_str!("../../shaders/common_ray.wgsl");
     pub const COMMON_TRAIL: &str = include_str!("../../shaders/common_trail.wgsl");
+    pub const COMMON_RECORDS: &str = include_str!("../../shaders/common_records.wgsl");
     pub const CACHE: &str = include_str!("../../shaders/cache.wgsl");
     pub const TEST_UNITS: &str = include_str!("../../shaders/test_units.wgsl");
     pub const TNI: &str = include_str!("../../shaders/tni.wgsl");
@@ -44,12 +45,12 @@ pub mod shaders {
 
     /// The T&I kernels.
     pub fn tni() -> String {
-        compose(&[COMMON_RAY, COMMON_TRAIL, TNI_CONTROL, TNI])
+        compose(&[COMMON_RAY, COMMON_RECORDS, COMMON_TRAIL, TNI_CONTROL, TNI])
     }
 
     /// The benchmark's textbook traversal.
     pub fn plain() -> String {
-        compose(&[COMMON_RAY, PLAIN])
+        compose(&[COMMON_RAY, COMMON_RECORDS, PLAIN])
     }
 
     pub fn tni_caches() -> String {
