@@ -2,9 +2,8 @@
 //! ray per invocation, a full stack) on the T&I unit's records. Twin: `golden::plain`.
 
 use super::tni::{read, GpuTree, HitRecord};
-use super::{canary, compile, shaders, GpuContext, GpuError};
+use super::{buffer_init, canary, compile, shaders, GpuContext, GpuError};
 use crate::golden::ray::{Ray, RayKind};
-use wgpu::util::DeviceExt;
 
 crate::wgsl_struct! {
     /// `PlainParams` in plain.wgsl.
@@ -61,30 +60,17 @@ impl Plain {
     ) -> Result<PlainOutput, GpuError> {
         let dev = &ctx.device;
         let n = rays.len() as u32;
-        let init = |label: &str, contents: &[u8], usage: wgpu::BufferUsages| {
-            dev.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
-        };
         let params = PlainParams { ray_count: n, ..Default::default() };
-        let uniform = init("plain params", bytemuck::bytes_of(&params), wgpu::BufferUsages::UNIFORM);
-        let ray_buf = init(
-            "rays",
-            if rays.is_empty() { &[0u8; 32] } else { bytemuck::cast_slice(rays) },
-            wgpu::BufferUsages::STORAGE,
-        );
+        let uniform = buffer_init(ctx, "plain params", bytemuck::bytes_of(&params), wgpu::BufferUsages::UNIFORM);
+        // An empty wave still binds one ray: a runtime-sized array binding holds an element.
+        let ray_bytes: &[u8] = if rays.is_empty() { &[0u8; 32] } else { bytemuck::cast_slice(rays) };
+        let ray_buf = buffer_init(ctx, "rays", ray_bytes, wgpu::BufferUsages::STORAGE);
         let hits = super::tni::hit_buffer(ctx, rays.len());
-        let control = init("plain control", &[0u8; 16], wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC);
+        let control =
+            buffer_init(ctx, "plain control", &[], wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC);
         let pipeline = if kind == RayKind::Shadow { &self.shadow } else { &self.closest };
         let buffers = [&uniform, &tree.nodes, &tree.prims, &tree.tris, &ray_buf, &hits, &control];
-        let entries: Vec<wgpu::BindGroupEntry> = buffers
-            .iter()
-            .enumerate()
-            .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
-            .collect();
-        let group = dev.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("plain"),
-            layout: &pipeline.get_bind_group_layout(0),
-            entries: &entries,
-        });
+        let group = super::tni::bind_in_order(ctx, "plain", &pipeline.get_bind_group_layout(0), &buffers);
         let groups = n.div_ceil(WG).max(1);
         let (x, y) = (groups.min(ROW), groups.div_ceil(ROW));
         let t0 = std::time::Instant::now();

@@ -619,12 +619,7 @@ impl Tni {
             })?,
         };
         let bind = |label: &str, layout: &wgpu::BindGroupLayout, bufs: &[&wgpu::Buffer]| {
-            let entries: Vec<wgpu::BindGroupEntry> = bufs
-                .iter()
-                .enumerate()
-                .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
-                .collect();
-            dev.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(label), layout, entries: &entries })
+            bind_in_order(ctx, label, layout, bufs)
         };
         let group = bind(
             "tni",
@@ -857,6 +852,21 @@ fn read_cache_counters(ctx: &GpuContext, counters: &wgpu::Buffer, units: u32) ->
         r.rounds += n(counter::ROUNDS);
     }
     Ok(r)
+}
+
+/// A bind group of whole buffers, the i-th at binding i.
+pub(crate) fn bind_in_order(
+    ctx: &GpuContext,
+    label: &str,
+    layout: &wgpu::BindGroupLayout,
+    bufs: &[&wgpu::Buffer],
+) -> wgpu::BindGroup {
+    let entries: Vec<wgpu::BindGroupEntry> = bufs
+        .iter()
+        .enumerate()
+        .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
+        .collect();
+    ctx.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(label), layout, entries: &entries })
 }
 
 /// A buffer for the hit records of `rays` rays (at least one), readable back.
