@@ -184,13 +184,16 @@ pub fn mark_pareto(rows: &mut [Row]) {
     }
 }
 
-struct Measured {
-    ms: [f64; 6],
-    hw: hart::model::timing::FrameEstimate,
-    acc: HitAccuracy,
-    img: ImageError,
-    trv: f64,
-    ist: f64,
+/// What `measure` found: the median stage times (frame, inline build, GTU, trace, shade, worker
+/// build; ms), HART's estimate of the last frame, its accuracy against the oracle and its
+/// primary rays' steps.
+pub(crate) struct Measured {
+    pub ms: [f64; 6],
+    pub hw: hart::model::timing::FrameEstimate,
+    pub acc: HitAccuracy,
+    pub img: ImageError,
+    pub trv: f64,
+    pub ist: f64,
 }
 
 fn settings(a: &Args, c: &Config) -> RenderSettings {
@@ -207,12 +210,12 @@ fn settings(a: &Args, c: &Config) -> RenderSettings {
     }
 }
 
-/// Renders `a.frames` frames with configuration `c` and measures the last one.
-fn measure(
+/// Renders `a.frames` frames with configuration `c` on `backend` and measures the last one.
+pub(crate) fn measure(
     a: &Args,
     s: &Scene,
     c: &Config,
-    gpu: &mut GpuBackend,
+    backend: &mut dyn Backend,
     reference: &mut Option<hart::render::FrameImage>,
 ) -> anyhow::Result<Measured> {
     let st = settings(a, c);
@@ -227,7 +230,7 @@ fn measure(
         let tris = s.triangles_at(time);
         let plan = sched.frame(f, &tris, &s.signature(time));
         let input = FrameInput::new(s, time, &tris, &plan.topology, &tables, a.width, a.height);
-        let img = gpu.render(&input, &st)?;
+        let img = backend.render(&input, &st)?;
         let frame_ms = t0.elapsed().as_secs_f64() * 1e3;
         if f > 0 {
             let (inline, worker) =

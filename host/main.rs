@@ -9,6 +9,11 @@ mod info;
 mod probe;
 mod render;
 mod scenes;
+mod slurm;
+mod sweep;
+mod sweep_merge;
+mod sweep_point;
+mod sweep_run;
 mod tables;
 mod tables_model;
 
@@ -36,6 +41,9 @@ enum Command {
     /// Benchmarks: run time against error over a sweep of configurations (bench.csv, bench.png),
     /// or with `--trace` traversal throughput per kernel, scene and ray type.
     Bench(bench::Args),
+    /// Design-space sweeps and long animations split into points: plan, run shards (Slurm array
+    /// tasks or local jobs), merge, submit to Slurm.
+    Sweep(sweep::Args),
     /// The interactive window: the scene as the emulator traces it, with live statistics.
     Demo(demo::Args),
 }
@@ -86,6 +94,7 @@ fn main() -> ExitCode {
         Command::Tables(a) => tables::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Render(a) => render::run(a),
+        Command::Sweep(a) => sweep::run(a),
         Command::Demo(a) => demo::run(a),
     };
     match result {

@@ -10,7 +10,7 @@ use hart::gpu::tni::KernelKind;
 use hart::gpu::wavefront::GpuBackend;
 use hart::gpu::GpuContext;
 use hart::render::cpu::CpuBackend;
-use hart::render::stats::{FrameStats, StatsConfig, StatsFile, StatsSummary};
+use hart::render::stats::{FrameStats, StatsConfig, StatsFile, StatsRecord, StatsSummary};
 use hart::render::{output, pixel_differences, shade_materials, Backend, FrameInput, RenderSettings};
 use hart::scene::{self, Scene};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -38,8 +38,10 @@ pub struct Args {
     /// A built-in scene, a scene .toml, a .ply file or a PLY key-frame pattern.
     #[arg(long, default_value = "cloth")]
     scene: String,
-    #[arg(long, default_value_t = 16)]
-    frames: u32,
+    /// `N` for frames 0..N, or `A..B` for frames A to B − 1 of the animation (file names and
+    /// statistics keep the global numbers, so a long animation splits across jobs).
+    #[arg(long, default_value = "16", value_parser = FrameRange::parse)]
+    frames: FrameRange,
     #[arg(long, default_value_t = 1920)]
     width: u32,
     #[arg(long, default_value_t = 1200)]
@@ -101,8 +103,47 @@ pub struct Args {
     units: u32,
 }
 
+/// The frames a render makes: `start..end`, end exclusive.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FrameRange {
+    pub start: u32,
+    pub end: u32,
+}
+
+impl FrameRange {
+    /// The most frames one animation has.
+    const MAX: u32 = 100_000;
+
+    /// `N` (frames 0..N) or `A..B`.
+    pub fn parse(s: &str) -> Result<FrameRange, String> {
+        let num = |x: &str| x.trim().parse::<u32>().map_err(|_| format!("--frames {s:?}: expected N or A..B"));
+        let r = match s.split_once("..") {
+            Some((a, b)) => FrameRange { start: num(a)?, end: num(b)? },
+            None => FrameRange { start: 0, end: num(s)? },
+        };
+        if r.start >= r.end || r.end > Self::MAX {
+            return Err(format!("--frames {s:?}: the range must be non-empty and end at most at {}", Self::MAX));
+        }
+        Ok(r)
+    }
+
+    pub fn len(&self) -> u32 {
+        self.end - self.start
+    }
+}
+
+impl std::fmt::Display for FrameRange {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.start == 0 {
+            write!(f, "{}", self.end)
+        } else {
+            write!(f, "{}..{}", self.start, self.end)
+        }
+    }
+}
+
 /// Parses `5`, `5:1` or `2.5:1` into KT (with KI = 1).
-fn parse_ratio(s: &str) -> Result<f32, String> {
+pub fn parse_ratio(s: &str) -> Result<f32, String> {
     let (kt, ki) = s.split_once(':').unwrap_or((s, "1"));
     let p = |x: &str| x.trim().parse::<f32>().ok().filter(|v| v.is_finite() && *v > 0.0);
     match (p(kt), p(ki)) {
@@ -127,7 +168,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         Err(e) => return Ok(crate::usage_error(e)),
     };
     eprintln!(
-        "hart render: {} ({} triangles), {}x{}, depth {}, {} frames, kernel {:?}, on {}",
+        "hart render: {} ({} triangles), {}x{}, depth {}, frames {}, kernel {:?}, on {}",
         job.scene.name,
         job.scene.triangle_count(),
         a.width,
@@ -145,19 +186,19 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         },
         _ => Done::default(),
     };
-    if done.frames.len() as u32 >= a.frames {
-        println!("nothing to resume: the {} frames are done ({})", a.frames, a.out.display());
+    if done.frames.len() as u32 >= a.frames.len() {
+        println!("nothing to resume: frames {} are done ({})", a.frames, a.out.display());
         return Ok(ExitCode::SUCCESS);
     }
     if a.resume {
-        eprintln!("hart render: resuming at frame {}", done.frames.len());
+        eprintln!("hart render: resuming at frame {}", a.frames.start + done.frames.len() as u32);
     }
     let (rows, diffs, summary) = match render_frames(&a, &job, &mut backend, &mut other, &config, done)? {
         Ok(r) => r,
         Err(e) => return Ok(crate::usage_error(e)),
     };
     print_summary(&rows, &summary, a.kernel == KernelKind::Emulate, &diffs);
-    println!("wrote {} frames to {}", a.frames, a.out.display());
+    println!("wrote {} frames to {}", a.frames.len(), a.out.display());
     if let Some(p) = &a.stats {
         println!("wrote statistics to {}", p.display());
     }
@@ -192,9 +233,6 @@ impl Job {
             offset: a.offset,
         };
         settings.validate().map_err(|e| e.to_string())?;
-        if a.frames == 0 || a.frames > 100_000 {
-            return Err(format!("--frames {} is out of range 1..=100000", a.frames));
-        }
         if a.rebuild_ratio.is_nan() || a.rebuild_ratio < 1.0 {
             return Err(format!("--rebuild-ratio {} must be at least 1", a.rebuild_ratio));
         }
@@ -282,37 +320,19 @@ struct Done {
 
 impl Done {
     /// Reads a `--stats` file to resume: its settings must equal `config`, its frames must be
-    /// 0, 1, 2, … in order.
+    /// the range's first ones in order.
     fn read(p: &std::path::Path, config: &StatsConfig) -> Result<Done, String> {
-        #[derive(serde::Deserialize)]
-        struct Partial {
-            config: StatsConfig,
-            frames: Vec<FrameStats>,
-            summary: Wall,
-        }
-        #[derive(serde::Deserialize)]
-        struct Wall {
-            wall_s: f64,
-        }
         let what = p.display();
-        let text = std::fs::read_to_string(p).map_err(|e| format!("--resume: cannot read {what}: {e}"))?;
-        let old: Partial =
-            serde_json::from_str(&text).map_err(|e| format!("--resume: {what} is not a hart statistics file: {e}"))?;
+        let old = StatsRecord::read(p).map_err(|e| format!("--resume: {e}"))?;
         if old.config != *config {
-            let (was, now) = (serde_json::to_value(&old.config).unwrap(), serde_json::to_value(config).unwrap());
-            let fields: Vec<String> = was
-                .as_object()
-                .into_iter()
-                .flatten()
-                .filter(|(k, v)| now.get(k.as_str()) != Some(v))
-                .map(|(k, v)| format!("{k} was {v}, now {}", now[k.as_str()]))
-                .collect();
+            let fields = old.config_differences(config);
             return Err(format!("--resume: {what} was made with other settings: {}", fields.join("; ")));
         }
-        if let Some((i, f)) = old.frames.iter().enumerate().find(|(i, f)| f.frame != *i as u32) {
-            return Err(format!("--resume: {what}: record {i} is of frame {}, not {i}", f.frame));
+        let first = config.first_frame;
+        if let Some((i, f)) = old.frames.iter().enumerate().find(|(i, f)| f.frame != first + *i as u32) {
+            return Err(format!("--resume: {what}: record {i} is of frame {}, not {}", f.frame, first + i as u32));
         }
-        Ok(Done { frames: old.frames, wall_s: old.summary.wall_s })
+        Ok(Done { frames: old.frames, wall_s: old.wall_s })
     }
 }
 
@@ -333,25 +353,26 @@ fn render_frames(
     let params = BuildParams { parallel: true, prim_aabb: !a.no_prim_aabb, ..BuildParams::ratio(job.kt) };
     let mut sched = Scheduler::new(SchedulerConfig { policy: a.rebuild, params, heuristic_ratio: a.rebuild_ratio });
     let tables = shade_materials(s);
-    let start = done.frames.len() as u32;
+    let start = a.frames.start + done.frames.len() as u32;
     // The scheduler's state at the first frame to render: the frames before it scheduled again,
-    // without rendering (an async builder's timing is not reproducible, so it starts afresh).
+    // without rendering, so that a range or a resumed render rebuilds where a whole render does
+    // (an async builder's timing is not reproducible, so it starts afresh).
     if a.rebuild != Rebuild::Async {
         for f in 0..start {
             let time = frame_time(f);
             sched.frame(f, &s.triangles_at(time), &s.signature(time));
         }
     }
-    let pb = ProgressBar::new(a.frames as u64);
+    let pb = ProgressBar::new(a.frames.len() as u64);
     pb.set_style(ProgressStyle::with_template("{bar:30} frame {pos}/{len} {msg} [{elapsed} < {eta}]").unwrap());
-    pb.set_position(start as u64);
+    pb.set_position((start - a.frames.start) as u64);
     let mut rows = done.frames;
     let mut diffs = Vec::new();
     let lose_at: Option<u32> = std::env::var("HART_LOSE_DEVICE_AT_FRAME").ok().and_then(|v| v.parse().ok());
     let t_run = Instant::now();
     // The wall time of the whole render, the killed runs' included.
     let wall_s = || done.wall_s + t_run.elapsed().as_secs_f64();
-    for f in start..a.frames {
+    for f in start..a.frames.end {
         let t0 = Instant::now();
         let time = frame_time(f);
         let tris = s.triangles_at(time);
@@ -378,7 +399,7 @@ fn render_frames(
                 return Err(e.context(format!(
                     "frame {f}: the frame's GTU, tracing and shading on {} ({} frames finished{})",
                     backend.label(),
-                    f,
+                    f - a.frames.start,
                     if a.stats.is_some() { ", their statistics written" } else { "" }
                 )))
             }
@@ -420,7 +441,8 @@ fn stats_config(a: &Args, job: &Job, backend: String) -> StatsConfig {
     StatsConfig {
         scene: job.scene.name.clone(),
         triangles: job.scene.triangle_count(),
-        frames: a.frames,
+        first_frame: a.frames.start,
+        frames: a.frames.len(),
         fps: FPS,
         width: a.width,
         height: a.height,

@@ -45,8 +45,8 @@ const PAPER_TABLE6_FAIRY: [PaperTable6Row; 3] = [
 const PAPER_TABLE7_FAIRY: [(bool, [f64; 2], [f64; 2], f64); 2] =
     [(false, [55.0, 75.0], [87.0, 91.0], 349.0), (true, [59.0, 81.0], [89.0, 91.0], 380.0)];
 
-/// A scene's frame at the middle of its animation, on a tree built for it.
-struct Frame {
+/// A scene's frame on a tree built for it.
+pub(crate) struct Frame {
     tris: Vec<[Vec3; 3]>,
     bvh: hart::bvh::Bvh,
     prims: Vec<hart::records::PrimAabb>,
@@ -55,14 +55,15 @@ struct Frame {
     time: f32,
 }
 
+/// The frame at the middle of the animation, on HART's tree (5:1, primAABBs).
 fn middle_frame(s: &Scene) -> Frame {
-    let time = 0.5 * s.duration_s;
+    frame_at(s, 0.5 * s.duration_s, BuildParams { parallel: true, ..BuildParams::default() })
+}
+
+/// The frame at `time`, on a tree built for it with `params`.
+pub(crate) fn frame_at(s: &Scene, time: f32, params: BuildParams) -> Frame {
     let tris = s.triangles_at(time);
-    let cfg = SchedulerConfig {
-        policy: Rebuild::Sync,
-        params: BuildParams { parallel: true, ..BuildParams::default() },
-        heuristic_ratio: 1.2,
-    };
+    let cfg = SchedulerConfig { policy: Rebuild::Sync, params, heuristic_ratio: 1.2 };
     let plan = Scheduler::new(cfg).frame(0, &tris, &s.signature(time));
     let mut bvh = (*plan.topology.bvh).clone();
     let (prims, accs) = gtu::update(&mut bvh, &tris);
@@ -104,8 +105,6 @@ pub fn table4(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Table4R
     let mut rows = Vec::new();
     for s in scenes {
         let fr = middle_frame(s);
-        let tables = shade_materials(s);
-        let g = gtu_counters(s, &fr.bvh);
         for depth in [0u32, 2] {
             pb.set_message(format!("{} D={depth}", s.name));
             let settings = RenderSettings {
@@ -113,52 +112,73 @@ pub fn table4(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Table4R
                 height: h,
                 depth,
                 tni: TniConfig { stack_size: a.stack, prim_aabb: true, ..Default::default() },
-                kernel: KernelKind::Emulate,
-                unit: hw.unit_config(),
                 forced: true,
-                counters: true,
-                offset: Default::default(),
+                ..emulate_settings(hw)
             };
-            let input = FrameInput::new(s, fr.time, &fr.tris, &fr.topology, &tables, w, h);
-            let img = CpuBackend.render(&input, &settings)?;
-            let est = estimate(hw, &img, &g);
-            let c = img.caches().unwrap_or_default();
-            let t = img.totals().unwrap_or_default();
-            let paper = PAPER_TABLE4.iter().find(|r| r.0 == s.name && r.1 == depth);
-            rows.push(Table4Row {
-                scene: s.name.clone(),
-                depth,
-                width: w,
-                height: h,
-                rays_per_frame: img.rays(),
-                bv_refit_hit_rate: est.refit_hit_rate,
-                l1_hit_rate: c.trv_l1.hit_rate(),
-                l2_hit_rate: c.trv_l2.hit_rate(),
-                ist_hit_rate: c.ist_l1.hit_rate(),
-                trv_steps_per_ray: t.trv_per_ray(),
-                ist_steps_per_ray: t.ist_per_ray(),
-                traffic_mb_per_frame: est.memory_mb,
-                est_fps: est.fps,
-                bottleneck: est.bottleneck,
-                tni_cycles: est.tni_cycles,
-                gtu_cycles: est.gtu_cycles,
-                trv_utilisation: est.trv_utilisation,
-                ist_utilisation: est.ist_utilisation,
-                paper_rays_per_frame: paper.map(|p| p.2 * 1e6),
-                paper_bv_refit_hit_rate: paper.map(|p| p.3[0] / 100.0),
-                paper_l1_hit_rate: paper.map(|p| p.3[1] / 100.0),
-                paper_l2_hit_rate: paper.map(|p| p.3[2] / 100.0),
-                paper_ist_hit_rate: paper.map(|p| p.3[3] / 100.0),
-                paper_trv_steps_per_ray: paper.map(|p| p.4),
-                paper_ist_steps_per_ray: paper.map(|p| p.5),
-                paper_traffic_mb_per_frame: paper.map(|p| p.6),
-                paper_est_fps: paper.map(|p| p.7),
-            });
+            rows.push(emulated_row(s, &fr, &settings, hw)?);
             pb.inc(1);
         }
     }
     pb.finish_and_clear();
     Ok(rows)
+}
+
+/// The settings of a frame on the emulated units: counters and caches on, `hw`'s units.
+pub(crate) fn emulate_settings(hw: &Hw) -> RenderSettings {
+    RenderSettings {
+        width: 1920,
+        height: 1200,
+        depth: 0,
+        tni: TniConfig::default(),
+        kernel: KernelKind::Emulate,
+        unit: hw.unit_config(),
+        forced: false,
+        counters: true,
+        offset: Default::default(),
+    }
+}
+
+/// One frame on the emulated units (the golden model's, which the `emulate` kernel equals) and
+/// its estimate by the timing model: a Table 4 row, with the paper's values where it has them.
+pub(crate) fn emulated_row(s: &Scene, fr: &Frame, settings: &RenderSettings, hw: &Hw) -> anyhow::Result<Table4Row> {
+    let (w, h, depth) = (settings.width, settings.height, settings.depth);
+    let tables = shade_materials(s);
+    let g = gtu_counters(s, &fr.bvh);
+    let input = FrameInput::new(s, fr.time, &fr.tris, &fr.topology, &tables, w, h);
+    let img = CpuBackend.render(&input, settings)?;
+    let est = estimate(hw, &img, &g);
+    let c = img.caches().unwrap_or_default();
+    let t = img.totals().unwrap_or_default();
+    let paper = PAPER_TABLE4.iter().find(|r| r.0 == s.name && r.1 == depth);
+    Ok(Table4Row {
+        scene: s.name.clone(),
+        depth,
+        width: w,
+        height: h,
+        rays_per_frame: img.rays(),
+        bv_refit_hit_rate: est.refit_hit_rate,
+        l1_hit_rate: c.trv_l1.hit_rate(),
+        l2_hit_rate: c.trv_l2.hit_rate(),
+        ist_hit_rate: c.ist_l1.hit_rate(),
+        trv_steps_per_ray: t.trv_per_ray(),
+        ist_steps_per_ray: t.ist_per_ray(),
+        traffic_mb_per_frame: est.memory_mb,
+        est_fps: est.fps,
+        bottleneck: est.bottleneck,
+        tni_cycles: est.tni_cycles,
+        gtu_cycles: est.gtu_cycles,
+        trv_utilisation: est.trv_utilisation,
+        ist_utilisation: est.ist_utilisation,
+        paper_rays_per_frame: paper.map(|p| p.2 * 1e6),
+        paper_bv_refit_hit_rate: paper.map(|p| p.3[0] / 100.0),
+        paper_l1_hit_rate: paper.map(|p| p.3[1] / 100.0),
+        paper_l2_hit_rate: paper.map(|p| p.3[2] / 100.0),
+        paper_ist_hit_rate: paper.map(|p| p.3[3] / 100.0),
+        paper_trv_steps_per_ray: paper.map(|p| p.4),
+        paper_ist_steps_per_ray: paper.map(|p| p.5),
+        paper_traffic_mb_per_frame: paper.map(|p| p.6),
+        paper_est_fps: paper.map(|p| p.7),
+    })
 }
 
 /// The static-scene experiment's waves on a frame: primary rays, then `spp` AO and diffuse

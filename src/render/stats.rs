@@ -25,6 +25,8 @@ pub struct StatsFile<'a> {
 pub struct StatsConfig {
     pub scene: String,
     pub triangles: usize,
+    /// The first frame rendered (`--frames A..B`: A) and how many (B − A).
+    pub first_frame: u32,
     pub frames: u32,
     pub fps: f32,
     pub width: u32,
@@ -203,5 +205,102 @@ impl StatsSummary {
     /// The mean hit rates, as [`FrameStats::hit_rates`].
     pub fn hit_rates(&self) -> Option<[f64; 3]> {
         Some([self.l1_hit_rate?, self.l2_hit_rate?, self.ist_hit_rate?])
+    }
+}
+
+/// A `--stats` file read back: its settings, frames and wall time (the summary is made again
+/// from the frames).
+#[derive(Clone, Debug)]
+pub struct StatsRecord {
+    pub config: StatsConfig,
+    pub frames: Vec<FrameStats>,
+    pub wall_s: f64,
+}
+
+impl StatsRecord {
+    /// Reads a `--stats` file; an error names it.
+    pub fn read(p: &std::path::Path) -> Result<StatsRecord, String> {
+        #[derive(Deserialize)]
+        struct File {
+            config: StatsConfig,
+            frames: Vec<FrameStats>,
+            summary: Wall,
+        }
+        #[derive(Deserialize)]
+        struct Wall {
+            wall_s: f64,
+        }
+        let what = p.display();
+        let text = std::fs::read_to_string(p).map_err(|e| format!("cannot read {what}: {e}"))?;
+        let f: File = serde_json::from_str(&text).map_err(|e| format!("{what} is not a hart statistics file: {e}"))?;
+        Ok(StatsRecord { config: f.config, frames: f.frames, wall_s: f.summary.wall_s })
+    }
+
+    /// The settings that differ from `other`'s, as "field was X, now Y".
+    pub fn config_differences(&self, other: &StatsConfig) -> Vec<String> {
+        let (was, now) = (serde_json::to_value(&self.config), serde_json::to_value(other));
+        let (Ok(was), Ok(now)) = (was, now) else { return vec!["the settings cannot be compared".into()] };
+        was.as_object()
+            .into_iter()
+            .flatten()
+            .filter(|(k, v)| now.get(k.as_str()) != Some(v))
+            .map(|(k, v)| format!("{k} was {v}, now {}", now[k.as_str()]))
+            .collect()
+    }
+
+    /// Frame ranges of one render (`--frames A..B` runs, in any order) as one record: their
+    /// settings must be equal but for the range and the backend's label (another host's
+    /// adapter), their frames must not overlap and must leave no gap. Errors name the file.
+    pub fn merge(mut parts: Vec<(String, StatsRecord)>) -> Result<StatsRecord, String> {
+        parts.sort_by_key(|(_, r)| r.config.first_frame);
+        let Some((first_name, first)) = parts.first() else { return Err("no statistics files to merge".into()) };
+        let mut config = first.config.clone();
+        let mut backends = vec![config.backend.clone()];
+        let mut frames: Vec<FrameStats> = Vec::new();
+        let mut wall_s = 0.0;
+        for (name, r) in &parts {
+            let same = StatsConfig {
+                first_frame: config.first_frame,
+                frames: config.frames,
+                backend: config.backend.clone(),
+                ..r.config.clone()
+            };
+            if same != config {
+                let d = StatsRecord { config: same, frames: vec![], wall_s: 0.0 }.config_differences(&config);
+                return Err(format!("{name}: made with other settings than {first_name}: {}", d.join("; ")));
+            }
+            if r.frames.len() as u32 != r.config.frames {
+                return Err(format!(
+                    "{name}: {} of its {} frames are done (resume it with hart render --resume)",
+                    r.frames.len(),
+                    r.config.frames
+                ));
+            }
+            let expected = frames.last().map_or(config.first_frame, |f| f.frame + 1);
+            if r.config.first_frame != expected {
+                let what =
+                    if r.config.first_frame < expected { "overlaps the frames before it" } else { "leaves a gap" };
+                return Err(format!(
+                    "{name}: starts at frame {}, where {expected} comes next: it {what}",
+                    r.config.first_frame
+                ));
+            }
+            if !backends.contains(&r.config.backend) {
+                backends.push(r.config.backend.clone());
+            }
+            frames.extend(r.frames.iter().cloned());
+            wall_s += r.wall_s;
+        }
+        config.frames = frames.len() as u32;
+        config.backend = backends.join(" + ");
+        Ok(StatsRecord { config, frames, wall_s })
+    }
+
+    /// Writes the record as a `--stats` file, atomically.
+    pub fn write(&self, p: &std::path::Path) -> Result<(), String> {
+        let summary = StatsSummary::of(&self.frames, self.wall_s);
+        let v = StatsFile { config: &self.config, summary: &summary, frames: &self.frames };
+        let text = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?;
+        super::output::write_atomic(p, text.as_bytes())
     }
 }

@@ -1,0 +1,366 @@
+//! `hart sweep` (DESIGN §10): a design-space sweep or a long animation split into independent
+//! points, each run and written on its own so that shards of it run as Slurm array tasks (or as
+//! jobs on the cores of one machine) and a merge puts them together.
+//!
+//! A sweep folder holds `manifest.json` (the sweep file and what `plan` made of it),
+//! `points.jsonl` (one point a line: its stable id, index and settings), `results/<id>.json`
+//! (one per finished or failed point, written atomically) and, after `merge`, `merged.csv`,
+//! `merged.json` and `pareto.png` (or, for a render, `stats.json` over all frames).
+
+use crate::sweep_point::{Measure, PointSettings};
+use serde::{Deserialize, Serialize};
+use serde_json::{Map, Value};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(clap::Args)]
+#[command(after_help = "Examples:
+  hart sweep plan examples/sweep.toml --out sweep     the points of a 3-axis sweep
+  hart sweep run sweep --jobs 2                        all of them on this machine's two cores
+  hart sweep run sweep --shard 3/8                     the fourth of eight shards (Slurm: one array task)
+  hart sweep merge sweep                               merged.csv, merged.json, pareto.png and a report
+  hart sweep submit sweep --slurm --array-size 8       the shards as a Slurm job array, the merge after it")]
+pub struct Args {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(clap::Subcommand)]
+enum Command {
+    /// Write a sweep file's points (`points.jsonl`, one stable id each) and its manifest.
+    Plan {
+        /// The sweep file (TOML): `name`, `measure`, `[settings]`, `[axes]`.
+        file: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Run this shard's points that have no result yet; each result is written atomically.
+    Run {
+        dir: PathBuf,
+        /// `I/N`: the points whose index is I modulo N (I from 0, as `SLURM_ARRAY_TASK_ID`).
+        #[arg(long, default_value = "0/1", value_parser = Shard::parse)]
+        shard: Shard,
+        /// Points run at once (threads on this machine).
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+    },
+    /// Merge the results: CSV and JSON over all points, Pareto-front plots, and a report of the
+    /// missing, failed and duplicated points (exit code 1 while any point is missing or failed).
+    Merge { dir: PathBuf },
+    /// Submit the sweep's shards as a Slurm job array and its merge as a job that depends on it.
+    Submit(crate::slurm::SubmitArgs),
+    /// Merge `hart render --stats` files of frame ranges of one render into one file.
+    MergeStats {
+        /// The merged file.
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+    },
+}
+
+/// `I/N`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl Shard {
+    fn parse(s: &str) -> Result<Shard, String> {
+        let bad = || format!("--shard {s:?}: expected I/N with 0 <= I < N");
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        let (index, count) = (i.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+
+    pub fn holds(&self, point_index: usize) -> bool {
+        point_index % self.count == self.index
+    }
+}
+
+pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+    let r = match a.command {
+        Command::Plan { file, out } => plan(&file, &out),
+        Command::Run { dir, shard, jobs } => crate::sweep_run::run(&dir, shard, jobs),
+        Command::Merge { dir } => crate::sweep_merge::merge(&dir),
+        Command::Submit(s) => crate::slurm::submit(&s),
+        Command::MergeStats { out, files } => crate::sweep_merge::merge_stats_files(&files, &out),
+    };
+    match r {
+        Ok(code) => Ok(code),
+        Err(SweepError::Usage(m)) => Ok(crate::usage_error(m)),
+        Err(SweepError::Failed(e)) => Err(e),
+    }
+}
+
+/// A bad sweep file or folder (exit code 2, the message names the file and the element), or a
+/// failure while running.
+pub enum SweepError {
+    Usage(String),
+    Failed(anyhow::Error),
+}
+
+impl From<anyhow::Error> for SweepError {
+    fn from(e: anyhow::Error) -> Self {
+        SweepError::Failed(e)
+    }
+}
+
+pub type SweepResult<T> = Result<T, SweepError>;
+
+pub fn usage<T>(m: impl Into<String>) -> SweepResult<T> {
+    Err(SweepError::Usage(m.into()))
+}
+
+/// The sweep file.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SweepFile {
+    name: String,
+    measure: Measure,
+    /// The hardware file the `hw.*` settings change (default: hart's, `hw/hart.toml`); relative
+    /// to the sweep file.
+    #[serde(default)]
+    hardware: Option<PathBuf>,
+    /// `render`: frames per point.
+    #[serde(default)]
+    chunk: Option<u32>,
+    /// Settings of every point.
+    #[serde(default)]
+    settings: toml::Table,
+    /// Each axis a setting and its values; the points are every combination.
+    #[serde(default)]
+    axes: toml::Table,
+}
+
+/// `manifest.json`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Manifest {
+    pub name: String,
+    pub measure: Measure,
+    /// The axes in the order of the points' loops (the last varies fastest).
+    pub axes: Vec<String>,
+    pub points: usize,
+    /// The base hardware file, absolute, and its text (a point's `hw.*` settings change it).
+    pub hardware: Option<PathBuf>,
+    pub hardware_text: Option<String>,
+    /// `render`: the frames of the whole render and the frames per point.
+    pub frames: Option<String>,
+    pub chunk: Option<u32>,
+    /// The sweep file's text.
+    pub sweep_file: String,
+    pub hart_version: String,
+}
+
+/// One line of `points.jsonl`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Point {
+    pub id: String,
+    pub index: usize,
+    pub settings: Map<String, Value>,
+}
+
+/// A point's stable id: a hash of its measure, settings and base hardware, the same on every
+/// machine and in every later plan of the same sweep.
+fn point_id(measure: Measure, settings: &Map<String, Value>, hardware_text: Option<&str>) -> String {
+    // Ordered by key, whatever order the sweep file gave: the text is canonical.
+    let sorted: std::collections::BTreeMap<&String, &Value> = settings.iter().collect();
+    let text = serde_json::to_string(&(measure, sorted, hardware_text)).expect("JSON values");
+    format!("{:016x}", hart::scene::hash::fnv1a(0xcbf2_9ce4_8422_2325, text.as_bytes()))
+}
+
+fn to_json(v: &toml::Value, what: &str) -> SweepResult<Value> {
+    serde_json::to_value(v).or_else(|e| usage(format!("{what}: {e}")))
+}
+
+/// Every combination of the axes' values over the fixed settings, the last axis fastest.
+fn combinations(fixed: &Map<String, Value>, axes: &[(String, Vec<Value>)]) -> Vec<Map<String, Value>> {
+    let mut out = vec![fixed.clone()];
+    for (key, values) in axes {
+        out = out
+            .into_iter()
+            .flat_map(|base| {
+                values.iter().map(move |v| {
+                    let mut m = base.clone();
+                    m.insert(key.clone(), v.clone());
+                    m
+                })
+            })
+            .collect();
+    }
+    out
+}
+
+/// `hart sweep plan`.
+fn plan(file: &Path, out: &Path) -> SweepResult<ExitCode> {
+    let what = file.display().to_string();
+    let text = std::fs::read_to_string(file).or_else(|e| usage(format!("{what}: cannot read: {e}")))?;
+    let sf: SweepFile = toml::from_str(&text).or_else(|e| usage(format!("{what}: {e}")))?;
+    let mut fixed = Map::new();
+    for (k, v) in &sf.settings {
+        fixed.insert(k.clone(), to_json(v, &format!("{what}: settings.{k}"))?);
+    }
+    let mut axes = Vec::new();
+    for (k, v) in &sf.axes {
+        let values = match v {
+            toml::Value::Array(vs) if !vs.is_empty() => vs,
+            _ => return usage(format!("{what}: axes.{k} must be a non-empty array of values")),
+        };
+        if fixed.contains_key(k) {
+            return usage(format!("{what}: {k} is both a setting and an axis"));
+        }
+        let vals = values.iter().map(|x| to_json(x, &format!("{what}: axes.{k}"))).collect::<SweepResult<Vec<_>>>()?;
+        axes.push((k.clone(), vals));
+    }
+    let base_dir = file.parent().unwrap_or(Path::new("."));
+    let (hardware, hardware_text) = match &sf.hardware {
+        Some(h) => {
+            let p = base_dir.join(h);
+            let p = p.canonicalize().or_else(|e| usage(format!("{what}: hardware = {}: {e}", h.display())))?;
+            let t = std::fs::read_to_string(&p).or_else(|e| usage(format!("{}: cannot read: {e}", p.display())))?;
+            hart::model::Hw::parse(&t, &p.display().to_string()).map_err(SweepError::Usage)?;
+            (Some(p), Some(t))
+        }
+        None => (None, None),
+    };
+    let mut settings = combinations(&fixed, &axes);
+    let (mut frames, mut chunk) = (None, None);
+    if sf.measure == Measure::Render {
+        (settings, frames, chunk) = render_ranges(&what, &sf, &fixed, !axes.is_empty())?;
+    } else if sf.chunk.is_some() {
+        return usage(format!("{what}: chunk is a setting of measure = \"render\" only"));
+    }
+    let mut points = Vec::new();
+    for (index, s) in settings.into_iter().enumerate() {
+        // Every point's settings checked now, not when a job on a cluster reaches it.
+        PointSettings::check(sf.measure, &s, hardware_text.as_deref())
+            .map_err(|e| SweepError::Usage(format!("{what}: point {index}: {e}")))?;
+        let id = point_id(sf.measure, &s, hardware_text.as_deref());
+        points.push(Point { id, index, settings: s });
+    }
+    let mut seen = std::collections::HashSet::new();
+    if let Some(p) = points.iter().find(|p| !seen.insert(p.id.clone())) {
+        return usage(format!(
+            "{what}: point {} repeats an earlier point's settings (an axis lists a value twice)",
+            p.index
+        ));
+    }
+    let manifest = Manifest {
+        name: sf.name.clone(),
+        measure: sf.measure,
+        axes: axes.iter().map(|a| a.0.clone()).collect(),
+        points: points.len(),
+        hardware,
+        hardware_text,
+        frames,
+        chunk,
+        sweep_file: text.clone(),
+        hart_version: env!("CARGO_PKG_VERSION").into(),
+    };
+    write_plan(out, &manifest, &points)?;
+    println!(
+        "planned {} points of sweep {:?} ({}) in {}; run them with `hart sweep run {}`",
+        points.len(),
+        sf.name,
+        sf.measure.name(),
+        out.display(),
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A render's points: its `frames` split into ranges of `chunk` frames.
+#[allow(clippy::type_complexity)]
+fn render_ranges(
+    what: &str,
+    sf: &SweepFile,
+    fixed: &Map<String, Value>,
+    has_axes: bool,
+) -> SweepResult<(Vec<Map<String, Value>>, Option<String>, Option<u32>)> {
+    if has_axes {
+        return usage(format!("{what}: a render sweep splits one render by frame ranges and has no axes"));
+    }
+    let frames = match fixed.get("frames") {
+        Some(Value::String(s)) => s.clone(),
+        Some(Value::Number(n)) => n.to_string(),
+        _ => return usage(format!("{what}: settings.frames (N or \"A..B\") is required for a render")),
+    };
+    let range = crate::render::FrameRange::parse(&frames).map_err(|e| SweepError::Usage(format!("{what}: {e}")))?;
+    let chunk = sf.chunk.unwrap_or(range.len());
+    if chunk == 0 {
+        return usage(format!("{what}: chunk must be at least 1"));
+    }
+    let mut out = Vec::new();
+    let mut a = range.start;
+    while a < range.end {
+        let b = (a + chunk).min(range.end);
+        let mut m = fixed.clone();
+        m.insert("frames".into(), Value::String(format!("{a}..{b}")));
+        out.push(m);
+        a = b;
+    }
+    Ok((out, Some(frames), Some(chunk)))
+}
+
+/// Writes the manifest and points, or checks that a folder planned before holds the same ones.
+fn write_plan(out: &Path, manifest: &Manifest, points: &[Point]) -> SweepResult<()> {
+    let what = out.display();
+    if let Ok(old) = read_points(out) {
+        if old != points {
+            return usage(format!(
+                "{what} holds another sweep's points; plan into a new folder (results there would not match)"
+            ));
+        }
+    }
+    std::fs::create_dir_all(out.join("results")).or_else(|e| usage(format!("{what}: cannot create: {e}")))?;
+    let mut lines = String::new();
+    for p in points {
+        lines.push_str(&serde_json::to_string(p).expect("JSON values"));
+        lines.push('\n');
+    }
+    let write = |name: &str, bytes: &[u8]| {
+        hart::render::output::write_atomic(&out.join(name), bytes).map_err(SweepError::Usage)
+    };
+    write("points.jsonl", lines.as_bytes())?;
+    write("manifest.json", serde_json::to_string_pretty(manifest).expect("JSON values").as_bytes())?;
+    Ok(())
+}
+
+pub fn read_manifest(dir: &Path) -> SweepResult<Manifest> {
+    let p = dir.join("manifest.json");
+    let text = std::fs::read_to_string(&p).or_else(|e| {
+        usage(format!("{}: cannot read ({e}); plan the sweep first with `hart sweep plan`", p.display()))
+    })?;
+    serde_json::from_str(&text).or_else(|e| usage(format!("{}: {e}", p.display())))
+}
+
+/// `points.jsonl`, in its order (duplicated lines kept: `merge` reports them).
+pub fn read_points(dir: &Path) -> SweepResult<Vec<Point>> {
+    let p = dir.join("points.jsonl");
+    let text = std::fs::read_to_string(&p).or_else(|e| usage(format!("{}: cannot read: {e}", p.display())))?;
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| serde_json::from_str(l).or_else(|e| usage(format!("{}: line {}: {e}", p.display(), i + 1))))
+        .collect()
+}
+
+/// Where a point's result goes.
+pub fn result_path(dir: &Path, id: &str) -> PathBuf {
+    dir.join("results").join(format!("{id}.json"))
+}
+
+/// The name of this machine, which timing columns carry.
+pub fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .map(|s| s.trim().to_string())
+        .filter(|s| !s.is_empty())
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .or_else(|| std::env::var("COMPUTERNAME").ok())
+        .unwrap_or_else(|| "unknown".into())
+}
