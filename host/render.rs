@@ -378,7 +378,7 @@ fn render_frames(
         let tris = s.triangles_at(time);
         let plan = sched.frame(f, &tris, &s.signature(time));
         for m in &plan.messages {
-            pb.println(format!("hart: {m}"));
+            pb.suspend(|| eprintln!("hart: {m}"));
         }
         let input = FrameInput::new(s, time, &tris, &plan.topology, &tables, a.width, a.height);
         if lose_at == Some(f) {
@@ -390,7 +390,7 @@ fn render_frames(
             // `auto` goes on without the device; `gpu` stops, keeping the finished frames.
             Err(e) if a.backend == BackendKind::Auto && is_device_lost(&e) => {
                 let m = format!("frame {f}: {e:#}; continuing on the CPU backend");
-                pb.println(format!("hart: {m}"));
+                pb.suspend(|| eprintln!("hart: {m}"));
                 messages.push(m);
                 *backend = Box::new(CpuBackend);
                 backend.render(&input, &job.settings)?

@@ -75,7 +75,7 @@ pub fn run(dir: &Path, shard: Shard, jobs: usize) -> SweepResult<ExitCode> {
                     break;
                 }
                 if let Some(e) = &r.error {
-                    pb.println(format!("hart sweep: point {} ({}) failed: {e}", p.index, p.id));
+                    pb.suspend(|| eprintln!("hart sweep: point {} ({}) failed: {e}", p.index, p.id));
                 }
                 pb.set_message(format!("{} ({:.1} s)", p.id, r.seconds));
                 pb.inc(1);

@@ -1,0 +1,314 @@
+//! `hart sweep` on one machine (DESIGN §10): a sweep split into shards merges to exactly what one
+//! process gives, a killed shard resumes, the merge names what is missing, failed, duplicated or
+//! stray, bad sweep files are refused with the file and the setting, and a render split into
+//! frame ranges equals the whole render. The Slurm cluster test is `tools/slurm_test.sh`.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn hart_in(dir: Option<&Path>, args: &[&str]) -> (i32, String, String) {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_hart"));
+    c.args(args);
+    if let Some(d) = dir {
+        c.current_dir(d);
+    }
+    let out = c.output().expect("run hart");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}
+
+fn hart(args: &[&str]) -> (i32, String, String) {
+    hart_in(None, args)
+}
+
+fn ok(args: &[&str]) -> String {
+    let (code, out, err) = hart(args);
+    assert_eq!(code, 0, "hart {args:?} failed:\n{out}\n{err}");
+    out
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// A 3-axis hardware sweep of 8 points at a small size.
+const SWEEP: &str = r#"
+name = "test-grid"
+measure = "hardware"
+[settings]
+scene = "cloth"
+width = 64
+height = 40
+depth = 1
+[axes]
+"hw.caches.trv_l1.size_bytes" = [4096, 16384]
+kt_ki = ["1:1", "5:1"]
+stack = [4, 8]
+"#;
+
+fn plan(name: &str, text: &str) -> (PathBuf, PathBuf) {
+    let root = common::scratch(name);
+    let file = root.join("sweep.toml");
+    std::fs::write(&file, text).unwrap();
+    let dir = root.join("dir");
+    ok(&["sweep", "plan", s(&file), "--out", s(&dir)]);
+    (file, dir)
+}
+
+/// `merged.csv` without the columns of the host and time that ran each point.
+fn deterministic_csv(dir: &Path) -> Vec<Vec<String>> {
+    let mut r = csv::Reader::from_path(dir.join("merged.csv")).unwrap();
+    let head: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    let keep: Vec<usize> = (0..head.len()).filter(|&i| head[i] != "host" && head[i] != "seconds").collect();
+    let mut rows = vec![keep.iter().map(|&i| head[i].clone()).collect()];
+    for rec in r.records() {
+        let rec = rec.unwrap();
+        rows.push(keep.iter().map(|&i| rec[i].to_string()).collect());
+    }
+    rows
+}
+
+fn ids(dir: &Path) -> Vec<String> {
+    std::fs::read_to_string(dir.join("points.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["id"].as_str().unwrap().to_string())
+        .collect()
+}
+
+#[test]
+fn a_sweep_split_into_shards_merges_to_exactly_the_unsplit_run() {
+    let (_, whole) = plan("sweep_whole", SWEEP);
+    let (_, split) = plan("sweep_split", SWEEP);
+    assert_eq!(ids(&whole).len(), 8);
+    assert_eq!(ids(&whole), ids(&split), "a point's id is a function of its settings");
+    ok(&["sweep", "run", s(&whole), "--jobs", "2"]);
+    // Shards in another order, one of them on two threads.
+    for (shard, jobs) in [("2/3", "1"), ("0/3", "2"), ("1/3", "1")] {
+        ok(&["sweep", "run", s(&split), "--shard", shard, "--jobs", jobs]);
+    }
+    let out = ok(&["sweep", "merge", s(&whole)]);
+    assert!(out.contains("8 of 8 points done, 0 missing, 0 failed"), "{out}");
+    ok(&["sweep", "merge", s(&split)]);
+    let (a, b) = (deterministic_csv(&whole), deterministic_csv(&split));
+    assert_eq!(a.len(), 9, "a header and 8 rows");
+    assert_eq!(a, b, "the deterministic columns do not depend on how the sweep was split");
+    let head = &a[0];
+    for col in ["hw.caches.trv_l1.size_bytes", "kt_ki", "stack", "l1_hit_rate", "est_fps", "cache_kib", "pareto"] {
+        assert!(head.iter().any(|h| h == col), "merged.csv lacks {col}: {head:?}");
+    }
+    // The L1 size axis really reached the emulated caches: the rates differ between its values.
+    let col = |name: &str| head.iter().position(|h| h == name).unwrap();
+    let (size, l1) = (col("hw.caches.trv_l1.size_bytes"), col("l1_hit_rate"));
+    let rate = |bytes: &str| -> f64 {
+        a[1..].iter().filter(|r| r[size] == bytes).map(|r| r[l1].parse::<f64>().unwrap()).sum()
+    };
+    assert!(rate("16384") > rate("4096"), "a larger TRV L1 hits more often");
+    let png = std::fs::read(whole.join("pareto.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+
+    // Axes in another order: the same points, the same ids.
+    let reordered = SWEEP.replace(
+        "\"hw.caches.trv_l1.size_bytes\" = [4096, 16384]\nkt_ki = [\"1:1\", \"5:1\"]",
+        "kt_ki = [\"1:1\", \"5:1\"]\n\"hw.caches.trv_l1.size_bytes\" = [4096, 16384]",
+    );
+    assert_ne!(reordered, SWEEP);
+    let (_, other) = plan("sweep_reordered", &reordered);
+    let (mut x, mut y) = (ids(&whole), ids(&other));
+    x.sort();
+    y.sort();
+    assert_eq!(x, y);
+}
+
+#[test]
+fn a_killed_shard_resumes_and_merge_names_the_gap() {
+    let (_, dir) = plan("sweep_resume", SWEEP);
+    let all = ids(&dir);
+    ok(&["sweep", "run", s(&dir), "--shard", "0/2"]);
+    let (code, out, _) = hart(&["sweep", "merge", s(&dir)]);
+    assert_eq!(code, 1, "an incomplete sweep's merge fails: {out}");
+    assert!(out.contains("4 of 8 points done, 4 missing"), "{out}");
+    for (i, id) in all.iter().enumerate() {
+        let named = out.contains(&format!("{i} ({id})"));
+        assert_eq!(named, i % 2 == 1, "point {i} ({id}) named as missing: {named}\n{out}");
+    }
+    // A point whose job died while writing leaves at most a temporary file, which is ignored.
+    std::fs::write(dir.join("results").join(format!("{}.json.tmp", all[1])), b"{\"id\": tru").unwrap();
+    let (code, out, err) = hart(&["sweep", "run", s(&dir)]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(err.contains("8 points, 4 done before, 4 to run"), "{err}");
+    let out = ok(&["sweep", "merge", s(&dir)]);
+    assert!(out.contains("8 of 8 points done"), "{out}");
+    // A run of a finished sweep runs nothing.
+    let (_, _, err) = hart(&["sweep", "run", s(&dir)]);
+    assert!(err.contains("8 done before, 0 to run"), "{err}");
+}
+
+#[test]
+fn a_failed_point_is_recorded_run_again_and_reported() {
+    let text = r#"
+name = "fails"
+measure = "hardware"
+[settings]
+width = 32
+height = 20
+[axes]
+scene = ["cloth", "tests/data/no_such_mesh.ply"]
+"#;
+    let (_, dir) = plan("sweep_failed", text);
+    let (code, out, err) = hart(&["sweep", "run", s(&dir)]);
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(err.contains("point 1") && err.contains("no_such_mesh.ply"), "{err}");
+    let (code, out, _) = hart(&["sweep", "merge", s(&dir)]);
+    assert_eq!(code, 1);
+    assert!(out.contains("1 of 2 points done, 0 missing, 1 failed"), "{out}");
+    assert!(out.contains("failed: point 1") && out.contains("no_such_mesh.ply"), "{out}");
+    // A failed point is not done: the next run tries it again.
+    let (_, _, err) = hart(&["sweep", "run", s(&dir)]);
+    assert!(err.contains("1 done before, 1 to run"), "{err}");
+}
+
+#[test]
+fn merge_reports_duplicated_points_and_stray_results() {
+    let (_, dir) = plan("sweep_dup", SWEEP);
+    ok(&["sweep", "run", s(&dir), "--jobs", "2"]);
+    let points = std::fs::read_to_string(dir.join("points.jsonl")).unwrap();
+    let first = points.lines().next().unwrap().to_string();
+    std::fs::write(dir.join("points.jsonl"), format!("{points}{first}\n")).unwrap();
+    std::fs::write(dir.join("results").join("0123456789abcdef.json"), b"{}").unwrap();
+    let (code, out, _) = hart(&["sweep", "merge", s(&dir)]);
+    assert_eq!(code, 0, "duplicates and strays are reported, not failures: {out}");
+    let id = &ids(&dir)[0];
+    assert!(out.contains("1 duplicated, 1 stray"), "{out}");
+    assert!(out.contains(&format!("duplicated in points.jsonl (merged once): points 0 ({id})")), "{out}");
+    assert!(out.contains("0123456789abcdef.json"), "{out}");
+    assert_eq!(deterministic_csv(&dir).len(), 9, "the duplicate is merged once");
+}
+
+#[test]
+fn bad_sweep_files_are_refused_naming_the_file_and_the_setting() {
+    let root = common::scratch("sweep_bad");
+    let cases: [(&str, &str); 7] = [
+        ("[settings]\nscene = \"cloth\"\nstak = 8", "stak"),
+        ("[settings]\nscene = \"cloth\"\n[axes]\n\"hw.tni.unitz\" = [1, 2]", "hw.tni.unitz"),
+        ("[settings]\nscene = \"cloth\"\n[axes]\n\"hw.tni.units\" = [0, 2]", "tni.units"),
+        ("[settings]\nscene = \"cloth\"\n[axes]\nstack = 4", "axes.stack"),
+        ("[settings]\nscene = \"cloth\"\n[axes]\nstack = [4, 4]", "repeats"),
+        ("[settings]\nscene = \"cloth\"\nstack = 40", "stack size 40"),
+        ("[settings]\nscene = \"cloth\"\nframes = 3", "frames"),
+    ];
+    for (i, (body, what)) in cases.iter().enumerate() {
+        let file = root.join(format!("bad{i}.toml"));
+        std::fs::write(&file, format!("name = \"bad\"\nmeasure = \"hardware\"\n{body}\n")).unwrap();
+        let (code, out, err) = hart(&["sweep", "plan", s(&file), "--out", s(&root.join(format!("out{i}")))]);
+        assert_eq!(code, 2, "case {i}: {out}{err}");
+        assert!(err.contains(s(&file)) && err.contains(what), "case {i}: the message names the file and {what}: {err}");
+    }
+    let file = root.join("render.toml");
+    std::fs::write(&file, "name = \"r\"\nmeasure = \"render\"\n[settings]\nscene = \"cloth\"\n").unwrap();
+    let (code, _, err) = hart(&["sweep", "plan", s(&file), "--out", s(&root.join("r"))]);
+    assert_eq!(code, 2);
+    assert!(err.contains("settings.frames"), "{err}");
+    // Planning another sweep into a planned folder would mix results.
+    let (_, dir) = plan("sweep_replan", SWEEP);
+    let other = root.join("other.toml");
+    std::fs::write(&other, SWEEP.replace("[4, 8]", "[2, 8]")).unwrap();
+    let (code, _, err) = hart(&["sweep", "plan", s(&other), "--out", s(&dir)]);
+    assert_eq!(code, 2);
+    assert!(err.contains("another sweep's points"), "{err}");
+    let (code, _, err) = hart(&["sweep", "run", s(&root.join("nowhere"))]);
+    assert_eq!(code, 2);
+    assert!(err.contains("manifest.json") && err.contains("hart sweep plan"), "{err}");
+    let (code, _, err) = hart(&["sweep", "run", s(&dir), "--shard", "3/3"]);
+    assert_eq!(code, 2, "{err}");
+}
+
+/// The deterministic fields of a `--stats` file's frames (no times).
+fn frame_counters(p: &Path) -> Vec<serde_json::Value> {
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+    v["frames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| {
+            let keys =
+                ["frame", "rays", "trv_steps_per_ray", "ist_steps_per_ray", "bvh_age_frames", "rebuilt", "bvh_nodes"];
+            serde_json::Value::Object(keys.iter().map(|k| (k.to_string(), f[*k].clone())).collect())
+        })
+        .collect()
+}
+
+#[test]
+fn a_render_split_into_frame_ranges_equals_the_whole_render() {
+    let text = r#"
+name = "frames"
+measure = "render"
+chunk = 3
+[settings]
+scene = "cloth"
+frames = "0..7"
+width = 64
+height = 40
+rebuild = "sync"
+backend = "cpu"
+"#;
+    let (_, dir) = plan("sweep_render", text);
+    assert_eq!(ids(&dir).len(), 3, "0..3, 3..6, 6..7");
+    ok(&["sweep", "run", s(&dir), "--jobs", "2"]);
+    let out = ok(&["sweep", "merge", s(&dir)]);
+    assert!(out.contains("3 of 3 points done"), "{out}");
+    let whole = common::scratch("sweep_render_whole");
+    let stats = whole.join("stats.json");
+    let args = ["render", "--scene", "cloth", "--frames", "7", "--width", "64", "--height", "40"];
+    ok(&[&args[..], &["--rebuild", "sync", "--backend", "cpu", "--out", s(&whole), "--stats", s(&stats)]].concat());
+    for f in 0..7 {
+        let name = format!("frame_{f:04}.png");
+        let (a, b) =
+            (std::fs::read(whole.join(&name)).unwrap(), std::fs::read(dir.join("frames").join(&name)).unwrap());
+        assert!(a == b, "{name}: the split render's picture differs from the whole render's");
+    }
+    assert_eq!(frame_counters(&stats), frame_counters(&dir.join("stats.json")));
+
+    // By hand: two ranges and merge-stats; a range keeps global frame numbers.
+    let hand = common::scratch("sweep_render_hand");
+    for r in ["0..4", "4..7"] {
+        let st = hand.join(format!("{r}.json"));
+        ok(&[
+            &args[..3],
+            &["--frames", r],
+            &args[5..],
+            &["--rebuild", "sync", "--backend", "cpu", "--out", s(&hand), "--stats", s(&st)],
+        ]
+        .concat());
+    }
+    assert!(hand.join("frame_0006.png").exists() && !hand.join("frame_0007.png").exists());
+    let merged = hand.join("merged.json");
+    ok(&["sweep", "merge-stats", "--out", s(&merged), s(&hand.join("4..7.json")), s(&hand.join("0..4.json"))]);
+    assert_eq!(frame_counters(&stats), frame_counters(&merged));
+    let (code, _, err) = hart(&["sweep", "merge-stats", "--out", s(&merged), s(&hand.join("0..4.json")), s(&stats)]);
+    assert_eq!(code, 2);
+    assert!(err.contains("overlaps") && err.contains("stats.json"), "{err}");
+    let (code, _, err) = hart(&["sweep", "merge-stats", "--out", s(&merged), s(&hand.join("4..7.json"))]);
+    assert_eq!(code, 0, "a lone range merges to itself: {err}");
+}
+
+#[test]
+fn submit_explains_a_missing_sbatch_and_dry_run_prints_the_array() {
+    let (_, dir) = plan("sweep_submit", SWEEP);
+    let out = Command::new(env!("CARGO_BIN_EXE_hart"))
+        .args(["sweep", "submit", s(&dir), "--slurm"])
+        .env("PATH", common::scratch("sweep_submit_empty_path"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("sbatch is not on PATH"), "{err}");
+    let out = ok(&["sweep", "submit", s(&dir), "--slurm", "--array-size", "3", "--dry-run", "--", "--time=5"]);
+    assert!(out.contains("--array=0-2") && out.contains("--time=5") && out.contains("sweep_array.sbatch"), "{out}");
+    assert!(dir.join("slurm/sweep_array.sbatch").exists() && dir.join("slurm/sweep_merge.sbatch").exists());
+}
