@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The whole test suite, as CI runs it (.ci/run calls exactly this).
 # - Installs lavapipe (Mesa's software Vulkan) when no Vulkan driver is present, and Xvfb for the
-#   demo's window test when it is missing, if the machine is Debian/Ubuntu with root.
+#   demo's window test when it is missing, if the machine is Debian/Ubuntu with root; the Slurm
+#   test (tools/slurm_test.sh) installs Slurm, munge and MariaDB the same way.
 # - Builds and runs every test once, in the release profile (the same target directory as
 #   `cargo run --release`), then checks formatting and clippy.
 # - With CI=true, GPU tests fail rather than skip when no adapter is found.
@@ -47,6 +48,8 @@ cargo test --release --locked
 if [ -e /usr/share/vulkan/icd.d/lvp_icd.x86_64.json ] || [ -n "${CI:-}" ]; then
     LP_NUM_THREADS=1 cargo test --release --locked --test gpu_tni
 fi
+# Sweeps and frame-range renders as Slurm job arrays on a one-node cluster (installs Slurm).
+bash tools/slurm_test.sh
 cargo fmt --check
 cargo clippy --release --locked --all-targets -- -D warnings
 echo "test.sh: all tests passed"

@@ -54,9 +54,12 @@ start() {
     # The default socket: slurmctld's connection to slurmdbd ignores AuthInfo's socket.
     local sock=/run/munge/munge.socket.2
     mkdir -p /run/munge
-    munged --force --key-file="$state/munge/munge.key" --socket="$sock" \
-        --pid-file="$state/munged.pid" --log-file="$state/munged.log" --seed-file="$state/munge/seed"
-    wait_for 10 munged munge --socket="$sock" -n
+    # A munged already serving that socket (the system's) serves the cluster as well.
+    if ! munge --socket="$sock" -n >/dev/null 2>&1; then
+        munged --force --key-file="$state/munge/munge.key" --socket="$sock" \
+            --pid-file="$state/munged.pid" --log-file="$state/munged.log" --seed-file="$state/munge/seed"
+        wait_for 10 munged munge --socket="$sock" -n
+    fi
 
     # MariaDB for slurmdbd (sacct reads the accounting database), on a private socket, no TCP.
     local dbsock="$state/db/mysqld.sock"
@@ -67,14 +70,14 @@ start() {
     # In a session of its own, as the other daemons are (they fork): a timeout of the caller's
     # process group does not stop it.
     setsid mariadbd --user=root --datadir="$state/db/data" --socket="$dbsock" --skip-networking \
-        --pid-file="$state/mariadbd.pid" --log-error="$state/mariadbd.log" &
+        --pid-file="$state/mariadbd.pid" --log-error="$state/mariadbd.log" 2>>"$state/mariadbd.log" &
     wait_for 30 mariadbd mariadb --socket="$dbsock" -uroot -e 'select 1'
 
     local cpus
     cpus=$(nproc)
     cat >"$state/slurm.conf" <<CONF
 ClusterName=hart
-SlurmctldHost=$host
+SlurmctldHost=$host(127.0.0.1)
 SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge
@@ -96,17 +99,18 @@ ReturnToService=2
 MpiDefault=none
 JobAcctGatherType=jobacct_gather/none
 AccountingStorageType=accounting_storage/slurmdbd
-AccountingStorageHost=$host
+AccountingStorageHost=127.0.0.1
 AccountingStoragePort=${HART_SLURMDBD_PORT:-6819}
 JobCompType=jobcomp/none
 MinJobAge=600
-NodeName=$host CPUs=$cpus State=UNKNOWN
+NodeName=$host NodeAddr=127.0.0.1 CPUs=$cpus State=UNKNOWN
 PartitionName=debug Nodes=$host Default=YES MaxTime=INFINITE State=UP
 CONF
     export SLURM_CONF="$state/slurm.conf"
     cat >"$state/slurmdbd.conf" <<CONF
 AuthType=auth/munge
 DbdHost=$host
+DbdAddr=127.0.0.1
 DbdPort=${HART_SLURMDBD_PORT:-6819}
 SlurmUser=root
 LogFile=$state/slurmdbd.log
