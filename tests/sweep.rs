@@ -312,3 +312,39 @@ fn submit_explains_a_missing_sbatch_and_dry_run_prints_the_array() {
     assert!(out.contains("--array=0-2") && out.contains("--time=5") && out.contains("sweep_array.sbatch"), "{out}");
     assert!(dir.join("slurm/sweep_array.sbatch").exists() && dir.join("slurm/sweep_merge.sbatch").exists());
 }
+
+/// The README's sweep, as written there: `examples/sweep.toml`, run on two jobs, merged.
+#[test]
+fn the_readme_sweep_example_runs_as_written() {
+    let root = common::scratch("sweep_readme");
+    let dir = root.join("sweep");
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/sweep.toml");
+    let out = ok(&["sweep", "plan", s(&file), "--out", s(&dir)]);
+    assert!(out.contains("planned 12 points"), "{out}");
+    ok(&["sweep", "run", s(&dir), "--jobs", "2"]);
+    let out = ok(&["sweep", "merge", s(&dir)]);
+    assert!(out.contains("12 of 12 points done"), "{out}");
+    let rows = deterministic_csv(&dir);
+    assert_eq!(rows.len(), 13);
+    let readme = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    // The README's abridged rows are these rows' columns.
+    let head = &rows[0];
+    let cols = [
+        "index",
+        "scene",
+        "hw.caches.trv_l1.size_bytes",
+        "kt_ki",
+        "l1_hit_rate",
+        "trv_steps_per_ray",
+        "est_fps",
+        "bottleneck",
+        "cache_kib",
+        "pareto",
+    ];
+    assert!(readme.contains(&format!("{},host,seconds", cols.join(","))), "the README's header");
+    for r in &rows[1..4] {
+        let want: Vec<&str> = cols.iter().map(|c| r[head.iter().position(|h| h == c).unwrap()].as_str()).collect();
+        assert!(readme.contains(&format!("\n{},", want.join(","))), "the README shows row {:?}", want);
+    }
+    assert!(dir.join("pareto.png").exists());
+}
