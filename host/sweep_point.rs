@@ -38,56 +38,18 @@ impl Measure {
         }
     }
 
-    /// The settings a point of this measure may have (besides `hw.*` for `hardware`).
-    fn keys(self) -> &'static [&'static str] {
-        match self {
-            Measure::Hardware => &[
-                "scene",
-                "width",
-                "height",
-                "depth",
-                "stack",
-                "kt_ki",
-                "prim_aabb",
-                "ist",
-                "offset",
-                "frame",
-                "force_reflection",
-            ],
-            Measure::Accuracy => &[
-                "scene",
-                "width",
-                "height",
-                "depth",
-                "stack",
-                "kt_ki",
-                "prim_aabb",
-                "ist",
-                "offset",
-                "frames",
-                "rebuild",
-                "backend",
-            ],
-            Measure::Render => &[
-                "scene",
-                "width",
-                "height",
-                "depth",
-                "stack",
-                "kt_ki",
-                "prim_aabb",
-                "ist",
-                "offset",
-                "frames",
-                "rebuild",
-                "rebuild_ratio",
-                "kernel",
-                "backend",
-                "force_reflection",
-                "animation",
-                "units",
-            ],
-        }
+    /// The settings a point of this measure may have (besides `hw.*` for `hardware`): the
+    /// common ones, then the measure's own.
+    fn keys(self) -> Vec<&'static str> {
+        const COMMON: [&str; 9] = ["scene", "width", "height", "depth", "stack", "kt_ki", "prim_aabb", "ist", "offset"];
+        let own: &[&str] = match self {
+            Measure::Hardware => &["frame", "force_reflection"],
+            Measure::Accuracy => &["frames", "rebuild", "backend", "far"],
+            Measure::Render => {
+                &["frames", "rebuild", "rebuild_ratio", "kernel", "backend", "force_reflection", "animation", "units"]
+            }
+        };
+        COMMON.iter().chain(own).copied().collect()
     }
 
     /// The result columns that are timings of the host that ran the point (not comparable
@@ -134,6 +96,9 @@ pub struct PointSettings {
     pub rebuild: Option<Rebuild>,
     #[serde(default)]
     pub backend: Option<String>,
+    /// `accuracy`: the scene moved this far from the origin along (1, 1, 1), as `hart bench --far`.
+    #[serde(default)]
+    pub far: f32,
     // `render` only; typed here so that `plan` refuses a wrong value, read by the render from
     // its flags.
     #[serde(default)]
@@ -322,7 +287,7 @@ pub fn measure(measure: Measure, p: &PointSettings) -> anyhow::Result<Value> {
                 frames: p.frame_count().map_err(anyhow::Error::msg)?,
                 depth: p.depth,
                 ist: Some(p.ist),
-                far: 0.0,
+                far: p.far,
                 full: false,
             };
             let c = Config {
@@ -338,6 +303,7 @@ pub fn measure(measure: Measure, p: &PointSettings) -> anyhow::Result<Value> {
             } else {
                 Box::new(hart::render::cpu::CpuBackend)
             };
+            let scene = if p.far != 0.0 { scene.translated(glam::Vec3::splat(p.far))? } else { scene };
             let m = bench_sweep::measure(&a, &scene, &c, backend.as_mut(), &mut None)?;
             Ok(serde_json::json!({
                 "trv_steps_per_ray": m.trv,

@@ -308,6 +308,22 @@ fn submit_explains_a_missing_sbatch_and_dry_run_prints_the_array() {
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("sbatch is not on PATH"), "{err}");
+    // An sbatch that refuses: its message is shown, the exit code is 1.
+    let bin = common::scratch("sweep_submit_refusing_sbatch");
+    let fake = bin.join("sbatch");
+    std::fs::write(&fake, "#!/bin/sh\necho 'sbatch: error: Invalid partition name specified' >&2\nexit 1\n").unwrap();
+    std::fs::set_permissions(&fake, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_hart"))
+        .args(["sweep", "submit", s(&dir), "--slurm", "--partition", "nope"])
+        .env("PATH", &bin)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("refused") && err.contains("Invalid partition name") && err.contains("--partition=nope"),
+        "{err}"
+    );
     let out = ok(&["sweep", "submit", s(&dir), "--slurm", "--array-size", "3", "--dry-run", "--", "--time=5"]);
     assert!(out.contains("--array=0-2") && out.contains("--time=5") && out.contains("sweep_array.sbatch"), "{out}");
     assert!(dir.join("slurm/sweep_array.sbatch").exists() && dir.join("slurm/sweep_merge.sbatch").exists());
