@@ -143,6 +143,13 @@ struct Running {
     history: Vec<(f64, f64)>,
     last: Option<(FrameImage, f64, u32, f64)>,
     error: Option<String>,
+    /// A frame that failed to render: shown in the window, which stays open on the last frame.
+    frame_error: Option<String>,
+    /// Redraws since `frame_error` was set (egui lays a new panel out in its first pass and
+    /// draws it in the next).
+    error_draws: u32,
+    /// Fault injection for the tests (`HART_FAIL_ALLOCATION_AT_FRAME`, as `hart render`).
+    fail_allocation_at: Option<u32>,
 }
 
 struct App {
@@ -213,6 +220,9 @@ impl Running {
             history: Vec::new(),
             last: None,
             error: None,
+            frame_error: None,
+            error_draws: 0,
+            fail_allocation_at: std::env::var("HART_FAIL_ALLOCATION_AT_FRAME").ok().and_then(|v| v.parse().ok()),
         })
     }
 
@@ -271,6 +281,10 @@ impl Running {
         let mut input = FrameInput::new(&self.scene, time, &tris, &plan.topology, &self.tables, w, h);
         let cam = &self.camera;
         input.cam = Pinhole::new(cam.eye, cam.target, cam.up, cam.fov, w, h);
+        if self.fail_allocation_at == Some(self.frame) {
+            self.fail_allocation_at = None;
+            self.backend.fail_next_allocation();
+        }
         let img = self.backend.render(&input, &settings)?;
         let ms = t0.elapsed().as_secs_f64() * 1e3;
         if let Some(t) = img.totals() {
@@ -286,6 +300,10 @@ impl Running {
     fn overlay(&mut self, ui_ctx: &egui::Context) {
         let c = &mut self.controls;
         egui::Window::new("hart").default_width(300.0).show(ui_ctx, |ui| {
+            // First, where a small window still shows it.
+            if let Some(e) = &self.frame_error {
+                ui.colored_label(egui::Color32::RED, format!("{e}\n(paused on the last frame; Space tries again)"));
+            }
             if let Some((img, ms, age, rebuild)) = &self.last {
                 ui.label(format!(
                     "{:.1} FPS ({ms:.0} ms): GTU {:.1}, trace {:.1}, shade {:.1} ms",
@@ -504,15 +522,38 @@ impl ApplicationHandler for App {
                 r.camera.zoom(s);
             }
             WindowEvent::RedrawRequested => {
-                let overlay = !self.args.no_overlay;
-                let result = r.render().and_then(|_| r.draw(overlay));
-                if let Err(e) = result {
+                // Paused on a failed frame, the window is redrawn without tracing again until the
+                // user plays or steps.
+                let retry = r.frame_error.is_none() || r.playing || r.step;
+                match if retry { r.render() } else { Ok(()) } {
+                    Ok(()) if retry => r.frame_error = None,
+                    Ok(()) => r.error_draws += 1,
+                    Err(e) => {
+                        eprintln!("hart: demo: frame {}: {e:#}", r.frame);
+                        self.code = ExitCode::FAILURE;
+                        // Without its device, or without a frame to show, the window cannot
+                        // show the error: the message above is all there is.
+                        if r.backend.ctx.check_lost().is_err() || r.last.is_none() {
+                            event_loop.exit();
+                            return;
+                        }
+                        r.frame_error = Some(format!("frame {}: {e:#}", r.frame));
+                        r.error_draws = 0;
+                        r.playing = false;
+                        r.step = false;
+                    }
+                }
+                // An error is shown even without the overlay.
+                let overlay = !self.args.no_overlay || r.frame_error.is_some();
+                if let Err(e) = r.draw(overlay) {
                     eprintln!("hart: demo: {e:#}");
                     self.code = ExitCode::FAILURE;
                     event_loop.exit();
                     return;
                 }
-                let done = self.args.frames.is_some_and(|n| r.frame + 1 >= n);
+                // `--frames N` ends at the N-th frame or at a failed one (its screenshot shows
+                // the error).
+                let done = self.args.frames.is_some_and(|n| r.frame + 1 >= n || r.error_draws >= 2);
                 if done {
                     if let Some(path) = &self.args.screenshot {
                         match r.display.read_composite(&r.backend.ctx) {

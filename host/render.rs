@@ -368,7 +368,9 @@ fn render_frames(
     pb.set_position((start - a.frames.start) as u64);
     let mut rows = done.frames;
     let mut diffs = Vec::new();
-    let lose_at: Option<u32> = std::env::var("HART_LOSE_DEVICE_AT_FRAME").ok().and_then(|v| v.parse().ok());
+    // Fault injection for the tests (tests/device_fault.rs).
+    let at = |var: &str| -> Option<u32> { std::env::var(var).ok().and_then(|v| v.parse().ok()) };
+    let (lose_at, fail_alloc_at) = (at("HART_LOSE_DEVICE_AT_FRAME"), at("HART_FAIL_ALLOCATION_AT_FRAME"));
     let t_run = Instant::now();
     // The wall time of the whole render, the killed runs' included.
     let wall_s = || done.wall_s + t_run.elapsed().as_secs_f64();
@@ -383,6 +385,9 @@ fn render_frames(
         let input = FrameInput::new(s, time, &tris, &plan.topology, &tables, a.width, a.height);
         if lose_at == Some(f) {
             backend.lose_device();
+        }
+        if fail_alloc_at == Some(f) {
+            backend.fail_next_allocation();
         }
         let mut messages = Vec::new();
         let img = match backend.render(&input, &job.settings) {
@@ -431,9 +436,11 @@ fn render_frames(
     Ok(Ok((rows, diffs, summary)))
 }
 
-/// Whether a backend's error is the loss of its device.
+/// Whether a backend's error is a fault of its device (lost, or out of memory), which `auto`
+/// survives on the CPU; other errors (a kernel's validation) are bugs, reported as such.
 fn is_device_lost(e: &anyhow::Error) -> bool {
-    matches!(e.downcast_ref::<hart::gpu::GpuError>(), Some(hart::gpu::GpuError::DeviceLost { .. }))
+    use hart::gpu::GpuError;
+    matches!(e.downcast_ref::<GpuError>(), Some(GpuError::DeviceLost { .. } | GpuError::OutOfMemory { .. }))
 }
 
 /// The `config` section of the `--stats` file: every setting the frames were made with.

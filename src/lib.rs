@@ -38,6 +38,7 @@
 pub mod accuracy;
 pub mod bvh;
 pub mod frame;
+pub mod fuzzing;
 pub mod golden;
 pub mod gpu;
 pub mod model;

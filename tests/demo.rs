@@ -74,3 +74,47 @@ fn demo_arguments_are_checked() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("nowhere"), "{err}");
 }
+
+/// A frame that fails to render (`HART_FAIL_ALLOCATION_AT_FRAME`: its GTU stage asks for a
+/// buffer larger than the adapter allows) is shown in the window, in red over the last good frame
+/// (the panel appears even with `--no-overlay`), instead of the window vanishing; the demo then
+/// exits non-zero with the message on stderr too.
+#[test]
+fn the_demo_shows_a_failed_frame_in_its_window() {
+    if !xvfb() {
+        return;
+    }
+    let d = common::scratch("demo_error");
+    let shot = d.join("e.png");
+    let out = Command::new("xvfb-run")
+        .args(["-a", env!("CARGO_BIN_EXE_hart"), "demo", "--scene", "cloth", "--frames", "5", "--no-overlay"])
+        .args(["--width", "320", "--height", "200", "--screenshot", shot.to_str().unwrap()])
+        .env("HART_FAIL_ALLOCATION_AT_FRAME", "2")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("frame 2: ") && err.contains("the GTU stage"), "{err}");
+    let r = d.join("r");
+    let (code, e) = run(
+        &[
+            "render",
+            "--scene",
+            "cloth",
+            "--frames",
+            "2",
+            "--width",
+            "320",
+            "--height",
+            "200",
+            "--out",
+            r.to_str().unwrap(),
+        ],
+        false,
+    );
+    assert_eq!(code, 0, "{e}");
+    let red = |img: &image::RgbImage| img.pixels().filter(|p| p[0] > 180 && p[1] < 90 && p[2] < 90).count();
+    let s = image::open(&shot).unwrap().to_rgb8();
+    let last_good = image::open(r.join("frame_0001.png")).unwrap().to_rgb8();
+    assert!(red(&s) > red(&last_good) + 100, "the error is drawn in red: {} against {}", red(&s), red(&last_good));
+}

@@ -71,3 +71,33 @@ fn a_render_whose_device_is_lost_keeps_its_finished_frames() {
     let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
     assert_eq!(v["frames"].as_array().map(Vec::len), Some(2));
 }
+
+/// `hart render --backend gpu` whose GTU stage asks at frame 2 for a buffer larger than the
+/// adapter allows (`HART_FAIL_ALLOCATION_AT_FRAME`): the allocation's error is caught in the
+/// stage's error scope, not wgpu's panicking default handler, and the run exits non-zero naming
+/// the frame and the stage, with the finished frames' PNGs and statistics kept.
+#[test]
+fn a_render_whose_allocation_fails_keeps_its_finished_frames() {
+    if common::gpu().is_none() {
+        return;
+    }
+    let d = common::scratch("allocation_fails");
+    let (out, stats) = (d.join("out"), d.join("s.json"));
+    let r = std::process::Command::new(env!("CARGO_BIN_EXE_hart"))
+        .args(["render", "--backend", "gpu", "--frames", "4", "--width", "48", "--height", "30", "--out"])
+        .args([out.to_str().unwrap(), "--stats", stats.to_str().unwrap()])
+        .env("HART_FAIL_ALLOCATION_AT_FRAME", "2")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(err.contains("frame 2: ") && err.contains("the GTU stage"), "{err}");
+    assert!(err.to_lowercase().contains("buffer size"), "the allocation is named: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    let mut pngs: Vec<String> =
+        std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    pngs.sort();
+    assert_eq!(pngs, ["frame_0000.png", "frame_0001.png"]);
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    assert_eq!(v["frames"].as_array().map(Vec::len), Some(2));
+}

@@ -22,6 +22,35 @@ pub enum GpuError {
     Readback { what: String, message: String },
     #[error("the GPU device was lost ({reason})")]
     DeviceLost { reason: String },
+    #[error("{what}: out of GPU memory: {message}")]
+    OutOfMemory { what: String, message: String },
+}
+
+/// The validation and out-of-memory errors of one stage of a frame, caught instead of reaching
+/// wgpu's default handler (which panics) and reported as an error that names the stage.
+pub struct StageScope {
+    // Innermost first: fields drop in this order, and scopes close last-opened first.
+    validation: wgpu::ErrorScopeGuard,
+    oom: wgpu::ErrorScopeGuard,
+}
+
+impl StageScope {
+    pub fn push(device: &wgpu::Device) -> StageScope {
+        let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        StageScope { oom, validation }
+    }
+
+    /// Ends the scope (innermost first); the first error it caught, named after `what`.
+    pub fn pop(self, what: &str) -> Result<(), GpuError> {
+        let validation = pollster::block_on(self.validation.pop());
+        let oom = pollster::block_on(self.oom.pop());
+        match (oom, validation) {
+            (Some(e), _) => Err(GpuError::OutOfMemory { what: what.into(), message: e.to_string() }),
+            (None, Some(e)) => Err(GpuError::Validation { what: what.into(), message: e.to_string() }),
+            (None, None) => Ok(()),
+        }
+    }
 }
 
 /// What `hart info` prints about one adapter.

@@ -12,7 +12,9 @@ pub mod raygen;
 pub mod tni;
 pub mod wavefront;
 
-pub use context::{choose as choose_adapter, enumerate as enumerate_adapters, AdapterSummary, GpuContext, GpuError};
+pub use context::{
+    choose as choose_adapter, enumerate as enumerate_adapters, AdapterSummary, GpuContext, GpuError, StageScope,
+};
 pub use harness::{buffer_init, check_binding, compile, storage_buffer, validate_wgsl, Binding, Kernel};
 
 /// WGSL sources, compiled into the binary so it runs from any folder.

@@ -7,7 +7,7 @@
 use super::gtu::GpuGtu;
 use super::raygen::CameraUniform;
 use super::tni::{hit_buffer, read, GpuTree, Tni};
-use super::{buffer_init, shaders, storage_buffer, GpuContext, GpuError, Kernel};
+use super::{buffer_init, shaders, storage_buffer, GpuContext, GpuError, Kernel, StageScope};
 use crate::golden::shade::{Emit, Path, ShadeMaterial, Skips};
 use crate::golden::wavefront::WaveStats;
 use crate::golden::{Ray, RayKind};
@@ -75,6 +75,8 @@ pub struct GpuBackend {
     materials: Option<Materials>,
     /// The GTU of the scene being rendered (keyed by the scene's address and size).
     gtu: Option<((usize, u64), GpuGtu)>,
+    /// Fault injection: the next frame asks for a buffer larger than the adapter allows.
+    fail_allocation: bool,
 }
 
 impl GpuBackend {
@@ -94,6 +96,7 @@ impl GpuBackend {
             queues: None,
             materials: None,
             gtu: None,
+            fail_allocation: false,
         })
     }
 
@@ -248,7 +251,15 @@ impl GpuBackend {
                 ),
             });
         }
-        let scope = self.ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let gtu_scope = StageScope::push(&self.ctx.device);
+        if std::mem::take(&mut self.fail_allocation) {
+            let _too_large = self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("fault injection: larger than the adapter allows"),
+                size: self.ctx.device.limits().max_buffer_size.saturating_add(256),
+                usage: wgpu::BufferUsages::STORAGE,
+                mapped_at_creation: false,
+            });
+        }
         self.materials(f.materials, f.tri_material);
         self.queues(pixels as u32);
         // The GTU's buffers belong to one scene: a different scene (even one at the same
@@ -271,18 +282,18 @@ impl GpuBackend {
         // Taken out of `self` for the frame, so the kernels can be borrowed beside them.
         let q = self.queues.take().expect("made above");
         let m = self.materials.take().expect("made above");
-        let r = gtu_stats.and_then(|g| {
+        let r = gtu_scope.pop("the GTU stage (buffers, records, refit)").and(gtu_stats).and_then(|g| {
             let tree = gtu.tree().expect("an update makes the tree");
-            let mut img = self.waves(f, s, &q, &m, tree)?;
+            let scope = StageScope::push(&self.ctx.device);
+            let img = self.waves(f, s, &q, &m, tree);
+            scope.pop("the T&I and shading stage (ray waves)")?;
+            let mut img = img?;
             img.gtu = g;
             Ok(img)
         });
         self.gtu = Some((key, gtu));
         self.queues = Some(q);
         self.materials = Some(m);
-        if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(GpuError::Validation { what: "wavefront".into(), message: e.to_string() });
-        }
         r
     }
 
@@ -404,6 +415,10 @@ impl Backend for GpuBackend {
 
     fn lose_device(&mut self) {
         self.ctx.device.destroy();
+    }
+
+    fn fail_next_allocation(&mut self) {
+        self.fail_allocation = true;
     }
 
     /// A lost device is an error: found before the frame, or, when it is lost during the frame

@@ -227,6 +227,9 @@ pub trait Backend {
     /// calls it at the frame `HART_LOSE_DEVICE_AT_FRAME` names): a GPU backend destroys its
     /// device; a CPU backend has none.
     fn lose_device(&mut self) {}
+    /// Fault injection (`HART_FAIL_ALLOCATION_AT_FRAME`): the next frame's GTU stage asks for a
+    /// buffer larger than the adapter allows, as a scene too large for the device would.
+    fn fail_next_allocation(&mut self) {}
 }
 
 /// Pixels whose 8-bit colours differ between two images of the same size, and the largest

@@ -171,18 +171,29 @@ fn err(file: &str, what: impl Into<String>) -> SceneError {
 /// Reads a glTF file. `animation` picks one by name or index (default: the first). Malformed
 /// input is an error naming the file, never a panic (one inside the glTF reader is caught).
 pub fn load(path: &str, animation: Option<&str>) -> Result<Scene, SceneError> {
-    match std::panic::catch_unwind(|| load_unguarded(path, animation)) {
+    let bytes = std::fs::read(path).map_err(|e| err(path, format!("cannot read: {e}")))?;
+    guarded(path, || load_unguarded(&bytes, path, Path::new(path).parent(), animation))
+}
+
+/// Reads a glTF document (`.gltf` text or `.glb`) from memory; `origin` names it in errors. Its
+/// buffers must be embedded (a data URI or the GLB blob): there is no folder to find files in.
+pub fn load_slice(bytes: &[u8], origin: &str, animation: Option<&str>) -> Result<Scene, SceneError> {
+    guarded(origin, || load_unguarded(bytes, origin, None, animation))
+}
+
+/// A panic inside the glTF reader, as an error naming the file.
+fn guarded(file: &str, f: impl FnOnce() -> Result<Scene, SceneError>) -> Result<Scene, SceneError> {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
         Ok(r) => r,
-        Err(_) => Err(err(path, "the glTF reader failed on malformed data")),
+        Err(_) => Err(err(file, "the glTF reader failed on malformed data")),
     }
 }
 
 /// The steps of [`load`]: the document's materials, animation, node tree and skins, then the
-/// mesh primitives the scene reaches, sampled into meshes, then the camera and light.
-fn load_unguarded(path: &str, animation: Option<&str>) -> Result<Scene, SceneError> {
-    let file = path;
-    let g = gltf::Gltf::open(path).map_err(|e| err(file, format!("not a readable glTF file: {e}")))?;
-    let base = Path::new(path).parent();
+/// mesh primitives the scene reaches, sampled into meshes, then the camera and light. External
+/// buffers are looked up in `base`.
+fn load_unguarded(bytes: &[u8], file: &str, base: Option<&Path>, animation: Option<&str>) -> Result<Scene, SceneError> {
+    let g = gltf::Gltf::from_slice(bytes).map_err(|e| err(file, format!("not a readable glTF file: {e}")))?;
     let buffers = gltf::import_buffers(&g.document, base, g.blob.clone())
         .map_err(|e| err(file, format!("cannot load its buffers: {e}")))?;
     let doc = &g.document;
