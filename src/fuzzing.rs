@@ -82,11 +82,15 @@ pub fn gltf(data: &[u8]) {
     }
 }
 
-/// A scene TOML: parsed and, within a size a test machine holds, generated.
+/// The largest scene the scene-TOML target generates: larger ones are refused by the size check
+/// (which is what is fuzzed there), not built at sanitizer speed.
+const FUZZ_MAX_TRIANGLES: u64 = 200_000;
+
+/// A scene TOML: parsed and, up to `FUZZ_MAX_TRIANGLES`, generated.
 pub fn scene_toml(data: &[u8]) {
     let Ok(text) = std::str::from_utf8(data) else { return };
     if let Ok(spec) = scene::spec::SceneSpec::parse(text, "fuzz.toml") {
-        if let Ok(s) = spec.generate() {
+        if let Ok(s) = spec.generate_within(FUZZ_MAX_TRIANGLES) {
             check_scene("scene toml", &s);
         }
     }

@@ -6,6 +6,7 @@
 
 use hart::fuzzing::Target;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -47,21 +48,47 @@ fn found(t: Target) -> Vec<PathBuf> {
     v
 }
 
+/// Panics anywhere in the process while the replay runs, as libFuzzer counts them: one that a
+/// reader catches (the glTF loader guards the glTF crate) still printed its message on stderr.
+static PANICS: AtomicUsize = AtomicUsize::new(0);
+
 #[test]
 fn every_seed_corpus_and_regression_input_ends_in_a_scene_or_an_error() {
+    std::panic::set_hook(Box::new(|info| {
+        PANICS.fetch_add(1, Ordering::SeqCst);
+        eprintln!("{info}");
+    }));
     let mut total = 0;
     for t in Target::ALL {
         let inputs: Vec<PathBuf> = seeds(t).into_iter().chain(found(t)).collect();
         assert!(!inputs.is_empty(), "{}: no inputs", t.name());
         for p in &inputs {
             let data = std::fs::read(p).unwrap();
-            // A panic names the input: the fuzzer's finding, replayed.
+            let before = PANICS.load(Ordering::SeqCst);
             let r = std::panic::catch_unwind(|| t.run(&data));
-            assert!(r.is_ok(), "{}: {} panicked", t.name(), p.display());
+            assert!(r.is_ok() && PANICS.load(Ordering::SeqCst) == before, "{}: {} panicked", t.name(), p.display());
         }
         total += inputs.len();
     }
+    let _ = std::panic::take_hook();
     assert!(total >= 15, "{total} inputs");
+}
+
+/// The glTF the fuzzer found (a POSITION attribute naming an accessor that does not exist) is
+/// an error that says so.
+#[test]
+fn the_gltf_position_accessor_finding_is_a_clear_error() {
+    let dir = root().join("tests/data/fuzz/gltf");
+    for p in files_in(&dir, None) {
+        let data = std::fs::read(&p).unwrap();
+        match hart::scene::gltf::load_slice(&data, "found.gltf", None) {
+            Ok(_) => {}
+            Err(e) => {
+                let m = e.to_string();
+                assert!(m.contains("found.gltf") && !m.contains("failed on malformed data"), "{}: {m}", p.display());
+            }
+        }
+    }
 }
 
 /// The seeds take the readers' success paths, so that fuzzing starts from accepted input.

@@ -95,6 +95,24 @@ fn bad_scene_descriptions_are_errors() {
         .to_string();
     assert!(e.contains("nope"), "{e}");
     assert!(scene::spec::SceneSpec::parse("name = 1", "t.toml").unwrap_err().to_string().contains("t.toml"));
+    // Sizes that would end the process in an allocation are refused before generating, for
+    // every generator (the fuzzer's scene-TOML target keeps to what these checks allow).
+    let huge = [
+        (0, "grid = 204", "grid = 2000000", "2·grid²"),
+        (0, "key_frames = 24", "key_frames = 4000000000", "key frames"),
+        (1, "terrain_grid = 180", "terrain_grid = 1000000", "terrain_grid"),
+        (1, "trees = 42", "trees = 4000000000", "trees"),
+        (2, "fragments = 96", "fragments = 4000000000", "fragments"),
+        (2, "bump_octaves = 6", "bump_octaves = 4000000000", "bump_octaves"),
+        (3, "body_rings = 795", "body_rings = 100000", "body_segments"),
+    ];
+    for (i, from, to, what) in huge {
+        let text = scene::spec::BUILTIN[i].1;
+        assert!(text.contains(from), "{from} in {}", scene::spec::BUILTIN[i].0);
+        let spec = scene::spec::SceneSpec::parse(&text.replace(from, to), "t.toml").unwrap();
+        let e = spec.generate().unwrap_err().to_string();
+        assert!(e.contains(what), "{to}: {e}");
+    }
 }
 
 #[test]

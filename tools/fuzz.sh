@@ -7,7 +7,7 @@
 # Targets: ply obj gltf scene_toml sequence_toml hardware_toml (fuzz/fuzz_targets/, bodies in
 # src/fuzzing.rs). New coverage is kept in fuzz/corpus/TARGET (minimized at the end); an input that
 # crashes or hangs a reader is copied to tests/data/fuzz/TARGET/, which tests/fuzz_regressions.rs
-# replays on stable Rust in every test run. Ends with a table of executions and coverage per
+# replays on stable Rust in every test run. (The grown corpus stays local: it is tens of MB.) Ends with a table of executions and coverage per
 # target, and exit code 1 if anything was found.
 #
 # cargo-fuzz passes nightly-only flags (-Zsanitizer) to rustc: with a nightly toolchain it is
@@ -67,9 +67,10 @@ for t in "${targets[@]}"; do
     rc=$?
     set -e
     rm -rf "$work"
-    runs=$(grep -oE 'stat::number_of_executed_units: *[0-9]+' "$log" | grep -oE '[0-9]+$' | tail -1)
-    speed=$(grep -oE 'stat::average_exec_per_sec: *[0-9]+' "$log" | grep -oE '[0-9]+$' | tail -1)
-    cov=$(grep -oE 'cov: [0-9]+ ft: [0-9]+' "$log" | tail -1)
+    # (`|| true`: a log without the line leaves the field empty rather than ending the script.)
+    runs=$(grep -oE 'stat::number_of_executed_units: *[0-9]+' "$log" | grep -oE '[0-9]+$' | tail -1 || true)
+    speed=$(grep -oE 'stat::average_exec_per_sec: *[0-9]+' "$log" | grep -oE '[0-9]+$' | tail -1 || true)
+    cov=$(grep -oE 'cov: [0-9]+ ft: [0-9]+' "$log" | tail -1 || true)
     crashes=$(find "fuzz/artifacts/$t" -type f \( -name 'crash-*' -o -name 'timeout-*' -o -name 'oom-*' -o -name 'leak-*' \) | wc -l)
     if [ "$crashes" -gt 0 ] || [ $rc -ne 0 ]; then
         found=1
@@ -77,7 +78,7 @@ for t in "${targets[@]}"; do
         find "fuzz/artifacts/$t" -type f \( -name 'crash-*' -o -name 'timeout-*' -o -name 'oom-*' -o -name 'leak-*' \) \
             -exec cp {} "tests/data/fuzz/$t/" \;
         echo "   found something (exit $rc): inputs copied to tests/data/fuzz/$t/; the log: $log"
-        grep -E 'panicked|ERROR|SUMMARY' "$log" | head -5 | sed 's/^/   /'
+        grep -E 'panicked|ERROR|SUMMARY' "$log" | sed -n '1,5s/^/   /p' || true
     fi
     # Keep only the inputs that add coverage.
     (cd fuzz && cargo "${toolchain[@]}" fuzz cmin -O "$t" "corpus/$t" >/dev/null 2>&1) || true

@@ -32,6 +32,35 @@ pub fn animation_names(path: &str) -> Result<Vec<String>, SceneError> {
     Ok(g.document.animations().enumerate().map(|(i, a)| a.name().map_or(i.to_string(), str::to_string)).collect())
 }
 
+/// Parses and validates a glTF document. The glTF crate's validator indexes the accessor of
+/// each primitive's POSITION without a bounds check (gltf-json 1.4.1, `mesh.rs`; found by
+/// fuzzing: `tests/data/fuzz/gltf/`), so that index is checked first.
+fn parse_checked(bytes: &[u8], file: &str) -> Result<(gltf::Document, Option<Vec<u8>>), SceneError> {
+    let g = gltf::Gltf::from_slice_without_validation(bytes)
+        .map_err(|e| err(file, format!("not a readable glTF file: {e}")))?;
+    let gltf::Gltf { document, blob } = g;
+    let root = document.as_json();
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            for (semantic, accessor) in &prim.attributes {
+                if accessor.value() >= root.accessors.len() {
+                    return Err(err(
+                        file,
+                        format!(
+                            "mesh {m} primitive {p}: attribute {semantic:?} names accessor {}, but there are {}",
+                            accessor.value(),
+                            root.accessors.len()
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    let document = gltf::Document::from_json(document.into_json())
+        .map_err(|e| err(file, format!("not a valid glTF file: {e}")))?;
+    Ok((document, blob))
+}
+
 /// One animated value of a node.
 struct Track {
     node: usize,
@@ -193,10 +222,10 @@ fn guarded(file: &str, f: impl FnOnce() -> Result<Scene, SceneError>) -> Result<
 /// mesh primitives the scene reaches, sampled into meshes, then the camera and light. External
 /// buffers are looked up in `base`.
 fn load_unguarded(bytes: &[u8], file: &str, base: Option<&Path>, animation: Option<&str>) -> Result<Scene, SceneError> {
-    let g = gltf::Gltf::from_slice(bytes).map_err(|e| err(file, format!("not a readable glTF file: {e}")))?;
-    let buffers = gltf::import_buffers(&g.document, base, g.blob.clone())
-        .map_err(|e| err(file, format!("cannot load its buffers: {e}")))?;
-    let doc = &g.document;
+    let (doc, blob) = parse_checked(bytes, file)?;
+    let buffers =
+        gltf::import_buffers(&doc, base, blob).map_err(|e| err(file, format!("cannot load its buffers: {e}")))?;
+    let doc = &doc;
     let materials = read_materials(doc);
     let tracks = match choose_animation(file, doc, animation)? {
         Some(a) => read_tracks(file, &a, &buffers)?,

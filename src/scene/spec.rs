@@ -41,6 +41,11 @@ impl SceneSpec {
 
     /// Runs the generator and validates the result.
     pub fn generate(&self) -> Result<Scene, SceneError> {
+        self.generate_within(procedural::MAX_TRIANGLES)
+    }
+
+    /// As `generate`, refusing (before generating) a scene of more than `max_triangles`.
+    pub fn generate_within(&self, max_triangles: u64) -> Result<Scene, SceneError> {
         let err = |what: String| SceneError::Invalid { scene: self.name.clone(), what };
         if self.key_frames == 0 || !(self.duration_s > 0.0) {
             return Err(err(format!(
@@ -55,7 +60,7 @@ impl SceneSpec {
                 return Err(err(format!("material '{name}': colour and reflectivity must lie in [0, 1]")));
             }
         }
-        let ctx = procedural::Ctx { spec: self, materials: &materials };
+        let ctx = procedural::Ctx { spec: self, materials: &materials, max_triangles };
         let meshes = match self.generator.as_str() {
             "cloth" => procedural::cloth::generate(&ctx)?,
             "fairy" => procedural::fairy::generate(&ctx)?,

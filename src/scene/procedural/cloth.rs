@@ -53,6 +53,8 @@ pub fn generate(ctx: &Ctx) -> Result<Vec<Mesh>, SceneError> {
     if p.grid < 1 || p.sphere_segments < 3 || p.sphere_rings < 2 || !(p.sphere_radius > 0.0) {
         return Err(ctx.err("cloth: grid ≥ 1, sphere_segments ≥ 3, sphere_rings ≥ 2, sphere_radius > 0".into()));
     }
+    let (g, s, r) = (p.grid as u64, p.sphere_segments as u64, p.sphere_rings as u64);
+    ctx.check_size(2 * g * g + 2 * s * r, "2·grid² + 2·sphere_segments·sphere_rings")?;
     let times = ctx.times();
     let duration = ctx.spec.duration_s;
     let r = p.sphere_radius * 1.01; // the sheet rests just off the surface

@@ -38,6 +38,9 @@ pub fn generate(ctx: &Ctx) -> Result<Vec<Mesh>, SceneError> {
     if p.terrain_grid < 1 {
         return Err(ctx.err("fairy: terrain_grid must be at least 1".into()));
     }
+    let g = p.terrain_grid as u64;
+    let count = 2 * g * g + 2304 * p.trees as u64 + 352 * p.rocks as u64 + 1076 * p.characters as u64 + 2;
+    ctx.check_size(count, "2·terrain_grid² + 2304·trees + 352·rocks + 1076·characters")?;
     let mut rng = Rng::new(ctx.spec.seed);
     let half = 0.5 * p.terrain_size;
     let terrain = shapes::grid(p.terrain_grid, p.terrain_grid, |u, v| {

@@ -61,6 +61,16 @@ pub fn generate(ctx: &Ctx) -> Result<Vec<Mesh>, SceneError> {
     {
         return Err(ctx.err("fracture: segments ≥ 3, rings ≥ 2 and fragments ≥ 1".into()));
     }
+    let body = 2 * p.body_segments as u64 * p.body_rings as u64;
+    let ball = 2 * p.projectile_segments as u64 * p.projectile_rings as u64;
+    ctx.check_size(body + ball + 2, "2·body_segments·body_rings + 2·projectile_segments·projectile_rings")?;
+    // Each fragment is a cell of the body's triangles; each octave a pass over its vertices.
+    if p.fragments as u64 > body || p.bump_octaves > 16 {
+        return Err(ctx.err(format!(
+            "fracture: fragments ({}) must not exceed the body's {body} triangles, bump_octaves ({}) 16",
+            p.fragments, p.bump_octaves
+        )));
+    }
     let mut rng = Rng::new(ctx.spec.seed);
     let scale = Vec3::from(p.body_scale);
     let centre = Vec3::new(0.0, scale.y * 1.05, 0.0);
