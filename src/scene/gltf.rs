@@ -32,9 +32,10 @@ pub fn animation_names(path: &str) -> Result<Vec<String>, SceneError> {
     Ok(g.document.animations().enumerate().map(|(i, a)| a.name().map_or(i.to_string(), str::to_string)).collect())
 }
 
-/// Parses and validates a glTF document. The glTF crate's validator indexes the accessor of
-/// each primitive's POSITION without a bounds check (gltf-json 1.4.1, `mesh.rs`; found by
-/// fuzzing: `tests/data/fuzz/gltf/`), so that index is checked first.
+/// Parses and validates a glTF document. gltf-json 1.4.1's validator indexes the accessor of
+/// each primitive's POSITION without a bounds check (`mesh.rs`), and checks neither the node nor
+/// the property of an animation channel's target, which the glTF crate then unwraps: those are
+/// checked here first (both found by fuzzing: `tests/data/fuzz/gltf/`).
 fn parse_checked(bytes: &[u8], file: &str) -> Result<(gltf::Document, Option<Vec<u8>>), SceneError> {
     let g = gltf::Gltf::from_slice_without_validation(bytes)
         .map_err(|e| err(file, format!("not a readable glTF file: {e}")))?;
@@ -53,6 +54,18 @@ fn parse_checked(bytes: &[u8], file: &str) -> Result<(gltf::Document, Option<Vec
                         ),
                     ));
                 }
+            }
+        }
+    }
+    for (ai, anim) in root.animations.iter().enumerate() {
+        for (ci, ch) in anim.channels.iter().enumerate() {
+            let what = format!("animation {ai} channel {ci}: its target");
+            if ch.target.node.value() >= root.nodes.len() {
+                let n = ch.target.node.value();
+                return Err(err(file, format!("{what} names node {n}, but there are {}", root.nodes.len())));
+            }
+            if matches!(ch.target.path, gltf::json::validation::Checked::Invalid) {
+                return Err(err(file, format!("{what} has an unknown path (translation, rotation, scale, weights)")));
             }
         }
     }
