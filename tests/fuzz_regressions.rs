@@ -74,10 +74,10 @@ fn every_seed_corpus_and_regression_input_ends_in_a_scene_or_an_error() {
     assert!(total >= 15, "{total} inputs");
 }
 
-/// The glTF the fuzzer found (a POSITION attribute naming an accessor that does not exist) is
-/// an error that says so.
+/// The glTF inputs the fuzzer found are errors that say what is wrong, not the loader's
+/// guard against a panic inside the glTF crate ("failed on malformed data").
 #[test]
-fn the_gltf_position_accessor_finding_is_a_clear_error() {
+fn the_gltf_findings_are_clear_errors() {
     let dir = root().join("tests/data/fuzz/gltf");
     for p in files_in(&dir, None) {
         let data = std::fs::read(&p).unwrap();

@@ -48,6 +48,11 @@ cargo test --release --locked
 if [ -e /usr/share/vulkan/icd.d/lvp_icd.x86_64.json ] || [ -n "${CI:-}" ]; then
     LP_NUM_THREADS=1 cargo test --release --locked --test gpu_tni
 fi
+# The fuzz targets' inputs are replayed by tests/fuzz_regressions.rs above; with a nightly
+# toolchain each target is also fuzzed for a short bounded time.
+if rustup run nightly rustc --version >/dev/null 2>&1; then
+    bash tools/fuzz.sh 30
+fi
 # Sweeps and frame-range renders as Slurm job arrays on a one-node cluster (installs Slurm).
 bash tools/slurm_test.sh
 cargo fmt --check

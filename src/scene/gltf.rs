@@ -35,7 +35,8 @@ pub fn animation_names(path: &str) -> Result<Vec<String>, SceneError> {
 /// Parses and validates a glTF document. gltf-json 1.4.1's validator indexes the accessor of
 /// each primitive's POSITION without a bounds check (`mesh.rs`), and checks neither the node nor
 /// the property of an animation channel's target, which the glTF crate then unwraps: those are
-/// checked here first (both found by fuzzing: `tests/data/fuzz/gltf/`).
+/// checked here first; and its accessor readers assert that a view's stride holds an element,
+/// which is checked after (all found by fuzzing: `tests/data/fuzz/gltf/`).
 fn parse_checked(bytes: &[u8], file: &str) -> Result<(gltf::Document, Option<Vec<u8>>), SceneError> {
     let g = gltf::Gltf::from_slice_without_validation(bytes)
         .map_err(|e| err(file, format!("not a readable glTF file: {e}")))?;
@@ -71,6 +72,21 @@ fn parse_checked(bytes: &[u8], file: &str) -> Result<(gltf::Document, Option<Vec
     }
     let document = gltf::Document::from_json(document.into_json())
         .map_err(|e| err(file, format!("not a valid glTF file: {e}")))?;
+    // The glTF crate's readers assert that a view's stride holds one element.
+    for a in document.accessors() {
+        if let Some(stride) = a.view().and_then(|v| v.stride()) {
+            if stride < a.size() {
+                return Err(err(
+                    file,
+                    format!(
+                        "accessor {}: its view's byteStride {stride} is less than its element's {} bytes",
+                        a.index(),
+                        a.size()
+                    ),
+                ));
+            }
+        }
+    }
     Ok((document, blob))
 }
 
