@@ -283,7 +283,18 @@ pub fn merge_stats_files(files: &[PathBuf], out: &Path) -> SweepResult<ExitCode>
 }
 
 fn print_merged(m: &Manifest, rows: &[Row]) {
-    if m.measure == Measure::Render || rows.is_empty() {
+    if m.measure == Measure::Render {
+        return;
+    }
+    let marked: Vec<(&PointResult, String)> =
+        rows.iter().map(|r| (&r.result, if r.pareto { "*" } else { "" }.to_string())).collect();
+    print_points(m, &marked, "pareto");
+}
+
+/// A table of points, a line each: the index, the axes' values, the measure's leading columns
+/// and a last column (`last`, with each row's text).
+pub fn print_points(m: &Manifest, rows: &[(&PointResult, String)], last: &str) {
+    if rows.is_empty() {
         return;
     }
     let cols = headline_columns(m.measure);
@@ -294,16 +305,17 @@ fn print_merged(m: &Manifest, rows: &[Row]) {
     for c in cols {
         print!(" {c:>12}");
     }
-    println!(" {:>6}", "pareto");
-    for r in rows {
-        print!("{:>5}", r.result.index);
+    println!(" {last:>8}");
+    for (r, tail) in rows {
+        print!("{:>5}", r.index);
         for a in &m.axes {
-            print!(" {:>14}", cell(r.result.settings.get(a)));
+            print!(" {:>14}", cell(r.settings.get(a)));
         }
         for c in cols {
-            print!(" {:>12}", cell(r.result.result.as_ref().and_then(|v| v.get(*c))));
+            let v = r.result.as_ref().and_then(|v| v.get(*c));
+            print!(" {:>12}", if r.ok { cell(v) } else { "failed".into() });
         }
-        println!(" {:>6}", if r.pareto { "*" } else { "" });
+        println!(" {tail:>8}");
     }
 }
 

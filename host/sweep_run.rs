@@ -163,29 +163,8 @@ fn render_point(dir: &Path, p: &Point) -> anyhow::Result<Value> {
     Ok(serde_json::json!({ "frames": frames, "stats": stats.file_name().map(|f| f.to_string_lossy().to_string()) }))
 }
 
-/// The points this run finished, a line each: their axes' values and the leading columns.
+/// The points this run finished, a line each, with the seconds each took.
 fn print_table(m: &Manifest, rows: &[PointResult]) {
-    if rows.is_empty() {
-        return;
-    }
-    let cols = crate::sweep_merge::headline_columns(m.measure);
-    print!("{:>5} {:<16}", "point", "id");
-    for a in &m.axes {
-        print!(" {a:>14}");
-    }
-    for c in cols {
-        print!(" {c:>12}");
-    }
-    println!(" {:>8}", "seconds");
-    for r in rows {
-        print!("{:>5} {:<16}", r.index, r.id);
-        for a in &m.axes {
-            print!(" {:>14}", crate::sweep_merge::cell(r.settings.get(a)));
-        }
-        for c in cols {
-            let v = r.result.as_ref().and_then(|v| v.get(*c));
-            print!(" {:>12}", if r.ok { crate::sweep_merge::cell(v) } else { "failed".into() });
-        }
-        println!(" {:>8.1}", r.seconds);
-    }
+    let timed: Vec<(&PointResult, String)> = rows.iter().map(|r| (r, format!("{:.1}", r.seconds))).collect();
+    crate::sweep_merge::print_points(m, &timed, "seconds");
 }

@@ -41,63 +41,47 @@ fn a_lost_device_is_an_error() {
     assert!(e.to_string().contains("device was lost"), "{e}");
 }
 
-/// `hart render --backend gpu` whose device is lost at frame 2 (`HART_LOSE_DEVICE_AT_FRAME`):
-/// it exits non-zero with a message naming the frame, the stage and the loss, and keeps the
-/// two finished frames' PNGs and statistics.
-#[test]
-fn a_render_whose_device_is_lost_keeps_its_finished_frames() {
-    if common::gpu().is_none() {
-        return;
-    }
-    let d = common::scratch("device_lost");
+/// `hart render --backend gpu --frames 4` with a fault injected at frame 2 by `var`: it must
+/// exit with 1, without a panic, keeping frames 0 and 1's PNGs and statistics; returns stderr.
+fn render_with_fault_at_frame_2(var: &str, name: &str) -> Option<String> {
+    common::gpu()?;
+    let d = common::scratch(name);
     let (out, stats) = (d.join("out"), d.join("s.json"));
     let r = std::process::Command::new(env!("CARGO_BIN_EXE_hart"))
         .args(["render", "--backend", "gpu", "--frames", "4", "--width", "48", "--height", "30", "--out"])
         .args([out.to_str().unwrap(), "--stats", stats.to_str().unwrap()])
-        .env("HART_LOSE_DEVICE_AT_FRAME", "2")
+        .env(var, "2")
         .output()
         .unwrap();
-    let err = String::from_utf8_lossy(&r.stderr);
+    let err = String::from_utf8_lossy(&r.stderr).to_string();
     assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    let mut pngs: Vec<String> =
+        std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    pngs.sort();
+    assert_eq!(pngs, ["frame_0000.png", "frame_0001.png"]);
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    assert_eq!(v["frames"].as_array().map(Vec::len), Some(2));
+    Some(err)
+}
+
+/// A device lost at frame 2 (`HART_LOSE_DEVICE_AT_FRAME`): the message names the frame, the
+/// stage and the loss.
+#[test]
+fn a_render_whose_device_is_lost_keeps_its_finished_frames() {
+    let Some(err) = render_with_fault_at_frame_2("HART_LOSE_DEVICE_AT_FRAME", "device_lost") else { return };
     assert!(
         err.contains("frame 2: the frame's GTU, tracing and shading on gpu") && err.contains("device was lost"),
         "{err}"
     );
-    assert!(!err.contains("panicked"), "{err}");
-    let mut pngs: Vec<String> =
-        std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
-    pngs.sort();
-    assert_eq!(pngs, ["frame_0000.png", "frame_0001.png"]);
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
-    assert_eq!(v["frames"].as_array().map(Vec::len), Some(2));
 }
 
-/// `hart render --backend gpu` whose GTU stage asks at frame 2 for a buffer larger than the
-/// adapter allows (`HART_FAIL_ALLOCATION_AT_FRAME`): the allocation's error is caught in the
-/// stage's error scope, not wgpu's panicking default handler, and the run exits non-zero naming
-/// the frame and the stage, with the finished frames' PNGs and statistics kept.
+/// Frame 2's GTU stage asks for a buffer larger than the adapter allows
+/// (`HART_FAIL_ALLOCATION_AT_FRAME`): the error is caught in the stage's error scope, not by
+/// wgpu's panicking default handler, and the message names the frame, the stage and the buffer.
 #[test]
 fn a_render_whose_allocation_fails_keeps_its_finished_frames() {
-    if common::gpu().is_none() {
-        return;
-    }
-    let d = common::scratch("allocation_fails");
-    let (out, stats) = (d.join("out"), d.join("s.json"));
-    let r = std::process::Command::new(env!("CARGO_BIN_EXE_hart"))
-        .args(["render", "--backend", "gpu", "--frames", "4", "--width", "48", "--height", "30", "--out"])
-        .args([out.to_str().unwrap(), "--stats", stats.to_str().unwrap()])
-        .env("HART_FAIL_ALLOCATION_AT_FRAME", "2")
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert_eq!(r.status.code(), Some(1), "{err}");
+    let Some(err) = render_with_fault_at_frame_2("HART_FAIL_ALLOCATION_AT_FRAME", "allocation_fails") else { return };
     assert!(err.contains("frame 2: ") && err.contains("the GTU stage"), "{err}");
     assert!(err.to_lowercase().contains("buffer size"), "the allocation is named: {err}");
-    assert!(!err.contains("panicked"), "{err}");
-    let mut pngs: Vec<String> =
-        std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
-    pngs.sort();
-    assert_eq!(pngs, ["frame_0000.png", "frame_0001.png"]);
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
-    assert_eq!(v["frames"].as_array().map(Vec::len), Some(2));
 }
