@@ -53,6 +53,8 @@ found=0
 for t in "${targets[@]}"; do
     read -r -a dirs <<<"$(seeds "$t")"
     mkdir -p "fuzz/corpus/$t" "fuzz/artifacts/$t"
+    # Findings of earlier runs are in tests/data/fuzz already (renamed after what they show).
+    find "fuzz/artifacts/$t" -type f \( -name 'crash-*' -o -name 'timeout-*' -o -name 'oom-*' -o -name 'leak-*' \) -delete
     # Seed files (not the licences and READMEs beside them) in a scratch folder libFuzzer reads.
     work=$(mktemp -d)
     for d in "${dirs[@]}"; do

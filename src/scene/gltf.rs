@@ -331,11 +331,46 @@ fn choose_animation<'a>(
     }
 }
 
+/// A channel's input and output accessors have the types the glTF spec gives its property:
+/// the glTF crate's readers otherwise reach `unreachable!` or read past an element (found by
+/// fuzzing: `tests/data/fuzz/gltf/`).
+fn check_channel_accessors(file: &str, ci: usize, ch: &gltf::animation::Channel) -> Result<(), SceneError> {
+    use gltf::accessor::{DataType as T, Dimensions as D};
+    use gltf::animation::Property;
+    let (input, output) = (ch.sampler().input(), ch.sampler().output());
+    let normalized = [T::I8, T::U8, T::I16, T::U16, T::F32];
+    let ok_out = match ch.target().property() {
+        Property::Translation | Property::Scale => output.dimensions() == D::Vec3 && output.data_type() == T::F32,
+        Property::Rotation => output.dimensions() == D::Vec4 && normalized.contains(&output.data_type()),
+        Property::MorphTargetWeights => output.dimensions() == D::Scalar && normalized.contains(&output.data_type()),
+    };
+    if input.dimensions() != D::Scalar || input.data_type() != T::F32 {
+        return Err(err(
+            file,
+            format!("animation channel {ci}: its input accessor {} is not scalar float times", input.index()),
+        ));
+    }
+    if !ok_out {
+        return Err(err(
+            file,
+            format!(
+                "animation channel {ci}: output accessor {} ({:?} of {:?}) does not fit its {:?} target",
+                output.index(),
+                output.dimensions(),
+                output.data_type(),
+                ch.target().property()
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// An animation's channels as tracks, each checked: finite, ordered times and a whole number
 /// of finite values per key.
 fn read_tracks(file: &str, a: &gltf::Animation, buffers: &[gltf::buffer::Data]) -> Result<Vec<Track>, SceneError> {
     let mut tracks = Vec::new();
     for (ci, ch) in a.channels().enumerate() {
+        check_channel_accessors(file, ci, &ch)?;
         let r = ch.reader(reader_of(buffers));
         let times: Vec<f32> =
             r.read_inputs().ok_or_else(|| err(file, format!("animation channel {ci}: no input times")))?.collect();
