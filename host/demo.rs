@@ -54,6 +54,15 @@ pub struct Args {
     kernel: KernelKind,
     #[arg(long, default_value_t = Rebuild::Async, value_parser = crate::named::<Rebuild>())]
     rebuild: Rebuild,
+    /// Put the scene on a ground plane that catches its shadows (as `hart render --ground`).
+    #[arg(long)]
+    ground: bool,
+}
+
+/// The scene as `args` asks for it: loaded, on the ground with `--ground`.
+fn load_scene(name: &str, ground: bool) -> Result<Scene, hart::scene::SceneError> {
+    let s = scene::spec::load(name)?;
+    Ok(if ground { s.with_ground() } else { s })
 }
 
 const HELP: &str = "Mouse: left drag orbits, right drag pans, wheel zooms.  W A S D: fly, Q E: down/up.\n\
@@ -150,6 +159,8 @@ struct Running {
     error_draws: u32,
     /// Fault injection for the tests (`HART_FAIL_ALLOCATION_AT_FRAME`, as `hart render`).
     fail_allocation_at: Option<u32>,
+    /// `--ground`, for the scenes chosen in the window too.
+    ground: bool,
 }
 
 struct App {
@@ -184,7 +195,7 @@ impl Running {
         let egui = egui::Context::default();
         let egui_state = egui_winit::State::new(egui.clone(), egui::ViewportId::ROOT, &window, None, None, None);
         let egui_renderer = egui_wgpu::Renderer::new(&ctx.device, COMPOSITE_FORMAT, Default::default());
-        let scene = scene::spec::load(&args.scene)?;
+        let scene = load_scene(&args.scene, args.ground)?;
         let controls = Controls {
             scene: args.scene.clone(),
             kt_ki: 5.0,
@@ -222,6 +233,7 @@ impl Running {
             error: None,
             frame_error: None,
             error_draws: 0,
+            ground: args.ground,
             fail_allocation_at: std::env::var("HART_FAIL_ALLOCATION_AT_FRAME").ok().and_then(|v| v.parse().ok()),
         })
     }
@@ -230,7 +242,7 @@ impl Running {
     fn apply(&mut self) {
         let c = self.controls.clone();
         if c.scene != self.applied.scene {
-            match scene::spec::load(&c.scene) {
+            match load_scene(&c.scene, self.ground) {
                 Ok(s) => {
                     self.tables = shade_materials(&s);
                     self.scene = s;

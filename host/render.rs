@@ -98,6 +98,10 @@ pub struct Args {
     /// A glTF scene's animation, by name or index (default: the first).
     #[arg(long)]
     animation: Option<String>,
+    /// Put the scene on a ground plane that catches its shadows (two more triangles; the
+    /// paper's workloads are measured without it).
+    #[arg(long)]
+    ground: bool,
     /// Emulated T&I units (workgroups of the emulate kernel).
     #[arg(long, default_value_t = 6)]
     units: u32,
@@ -237,6 +241,7 @@ impl Job {
             return Err(format!("--rebuild-ratio {} must be at least 1", a.rebuild_ratio));
         }
         let scene = scene::spec::load_with(&a.scene, a.animation.as_deref()).map_err(|e| e.to_string())?;
+        let scene = if a.ground { scene.with_ground() } else { scene };
         output::prepare_dir(&a.out).map_err(|e| e.to_string())?;
         if let Some(p) = &a.stats {
             let dir = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
@@ -465,6 +470,7 @@ fn stats_config(a: &Args, job: &Job, backend: String) -> StatsConfig {
         backend,
         force_reflection: a.force_reflection,
         units: a.units,
+        ground: a.ground,
     }
 }
 

@@ -45,9 +45,17 @@ impl Measure {
         let own: &[&str] = match self {
             Measure::Hardware => &["frame", "force_reflection"],
             Measure::Accuracy => &["frames", "rebuild", "backend", "far"],
-            Measure::Render => {
-                &["frames", "rebuild", "rebuild_ratio", "kernel", "backend", "force_reflection", "animation", "units"]
-            }
+            Measure::Render => &[
+                "frames",
+                "rebuild",
+                "rebuild_ratio",
+                "kernel",
+                "backend",
+                "force_reflection",
+                "animation",
+                "units",
+                "ground",
+            ],
         };
         COMMON.iter().chain(own).copied().collect()
     }
@@ -109,6 +117,8 @@ pub struct PointSettings {
     pub animation: Option<String>,
     #[serde(default)]
     pub units: Option<u32>,
+    #[serde(default)]
+    pub ground: bool,
     /// `hardware`: the hardware file with the point's `hw.*` settings applied.
     #[serde(skip)]
     pub hw: Hw,
@@ -171,7 +181,7 @@ impl PointSettings {
                 if p.units == Some(0) {
                     return Err("units must be at least 1".into());
                 }
-                let _ = (p.kernel, &p.animation);
+                let _ = (p.kernel, &p.animation, p.ground);
             }
             Measure::Hardware => {}
         }

@@ -520,3 +520,37 @@ fn table_9_splits_the_frame_into_bv_update_and_ray_tracing() {
     }
     assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
 }
+
+/// `--ground` puts the scene on a plane that catches its shadows: two more triangles in the
+/// statistics, shadow rays from the ground's hits, and shadowed ground pixels darker than lit
+/// ones. Without it the scene is the paper's stand-in, unchanged.
+#[test]
+fn render_ground_catches_the_shadows() {
+    let d = common::scratch("render_ground");
+    let run = |ground: bool| {
+        let (out, stats) = (d.join(format!("out{ground}")), d.join(format!("s{ground}.json")));
+        let mut args = vec!["render", "--backend", "cpu", "--frames", "1", "--width", "96", "--height", "60"];
+        args.extend(["--out", out.to_str().unwrap(), "--stats", stats.to_str().unwrap()]);
+        if ground {
+            args.push("--ground");
+        }
+        let (code, _, err) = hart(&args);
+        assert_eq!(code, 0, "{err}");
+        let v: Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        (v, decode(&out.join("frame_0000.png")))
+    };
+    let ((plain, a), (ground, b)) = (run(false), run(true));
+    assert_eq!(ground["config"]["ground"], true);
+    assert_eq!(plain["config"]["ground"], false);
+    let tris = |v: &Value| v["config"]["triangles"].as_u64().unwrap();
+    assert_eq!(tris(&ground), tris(&plain) + 2);
+    let shadows = |v: &Value| v["frames"][0]["shadow_rays"].as_u64().unwrap();
+    assert!(shadows(&ground) > shadows(&plain), "the ground's hits send shadow rays");
+    // The ground replaces sky below the scene: the pixels that changed are the ground's, and
+    // some of them are in shadow (much darker than the ground's lit pixels).
+    let changed: Vec<u32> =
+        a.pixels().zip(b.pixels()).filter(|(x, y)| x != y).map(|(_, y)| y.0.iter().map(|&c| c as u32).sum()).collect();
+    assert!(changed.len() > 96 * 60 / 10, "{} pixels changed", changed.len());
+    let lit = *changed.iter().max().unwrap();
+    assert!(changed.iter().any(|&s| s * 2 < lit), "no shadowed ground pixel");
+}

@@ -43,6 +43,9 @@ pub struct StatsConfig {
     pub backend: String,
     pub force_reflection: bool,
     pub units: u32,
+    /// `--ground`: the scene stands on a ground plane.
+    #[serde(default)]
+    pub ground: bool,
 }
 
 /// One frame.

@@ -164,6 +164,33 @@ impl Scene {
         self.meshes.iter().map(|m| m.sample(t)).collect()
     }
 
+    /// The scene on a ground plane (`--ground`): a grey square just below the lowest point the
+    /// scene reaches over its animation (sampled at 16 times), eight times its extent across,
+    /// that catches the shadows. Two static triangles; the paper-stand-in scenes' workloads are
+    /// measured without it.
+    pub fn with_ground(&self) -> Scene {
+        let mut s = self.clone();
+        let (mut lo, mut hi) = (Vec3::MAX, Vec3::MIN);
+        for i in 0..16 {
+            let t = self.duration_s * i as f32 / 15.0;
+            for p in self.triangles_at(t).iter().flatten() {
+                (lo, hi) = (lo.min(*p), hi.max(*p));
+            }
+        }
+        let size = (hi - lo).max(Vec3::splat(1e-3));
+        let centre = 0.5 * (lo + hi);
+        let half = 4.0 * size.x.max(size.z).max(size.y);
+        // Just below the lowest point: an object resting on a floor of its own keeps it.
+        let y = lo.y - 1e-3 * size.length();
+        let corner = |dx: f32, dz: f32| Vec3::new(centre.x + dx * half, y, centre.z + dz * half);
+        let positions = vec![corner(-1.0, -1.0), corner(1.0, -1.0), corner(-1.0, 1.0), corner(1.0, 1.0)];
+        s.materials.push(("ground".into(), Material { base_color: [0.62, 0.62, 0.6], reflectivity: 0.0 }));
+        let material = s.materials.len() - 1;
+        s.meshes.push(Mesh::new_static("ground", vec![[0, 2, 1], [1, 2, 3]], positions, material));
+        s.name = format!("{} on the ground", self.name);
+        s
+    }
+
     /// The scene moved by `by`: geometry, camera and light (for measuring what distance from the
     /// origin does to f32 arithmetic). A skinned mesh cannot be moved this way (its joints
     /// would need it too): the error names it.
