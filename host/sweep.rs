@@ -135,6 +135,10 @@ struct SweepFile {
     /// Each axis a setting and its values; the points are every combination.
     #[serde(default)]
     axes: toml::Table,
+    /// Settings varied one at a time around each combination of the axes (a sensitivity study):
+    /// a point with none of them, then one per value of each.
+    #[serde(default)]
+    variants: toml::Table,
 }
 
 /// `manifest.json`.
@@ -144,6 +148,9 @@ pub struct Manifest {
     pub measure: Measure,
     /// The axes in the order of the points' loops (the last varies fastest).
     pub axes: Vec<String>,
+    /// The settings varied one at a time around each combination of the axes.
+    #[serde(default)]
+    pub variants: Vec<String>,
     pub points: usize,
     /// The base hardware file, absolute, and its text (a point's `hw.*` settings change it).
     pub hardware: Option<PathBuf>,
@@ -177,6 +184,47 @@ fn to_json(v: &toml::Value, what: &str) -> SweepResult<Value> {
     serde_json::to_value(v).or_else(|e| usage(format!("{what}: {e}")))
 }
 
+/// The `[axes]` or `[variants]` table: each key a setting with a non-empty list of values.
+fn value_lists(
+    what: &str,
+    table_name: &str,
+    table: &toml::Table,
+    fixed: &Map<String, Value>,
+) -> SweepResult<Vec<(String, Vec<Value>)>> {
+    let mut out = Vec::new();
+    for (k, v) in table {
+        let values = match v {
+            toml::Value::Array(vs) if !vs.is_empty() => vs,
+            _ => return usage(format!("{what}: {table_name}.{k} must be a non-empty array of values")),
+        };
+        if fixed.contains_key(k) {
+            return usage(format!("{what}: {k} is both a setting and one of the {table_name}"));
+        }
+        let vals =
+            values.iter().map(|x| to_json(x, &format!("{what}: {table_name}.{k}"))).collect::<SweepResult<Vec<_>>>()?;
+        out.push((k.clone(), vals));
+    }
+    Ok(out)
+}
+
+/// Each point, then (with variants) one more per variant value with that one setting changed.
+fn with_variants(points: Vec<Map<String, Value>>, variants: &[(String, Vec<Value>)]) -> Vec<Map<String, Value>> {
+    points
+        .into_iter()
+        .flat_map(|base| {
+            let one_at_a_time = variants.iter().flat_map(|(k, vs)| vs.iter().map(move |v| (k, v)));
+            let changed: Vec<_> = one_at_a_time
+                .map(|(k, v)| {
+                    let mut m = base.clone();
+                    m.insert(k.clone(), v.clone());
+                    m
+                })
+                .collect();
+            std::iter::once(base.clone()).chain(changed)
+        })
+        .collect()
+}
+
 /// Every combination of the axes' values over the fixed settings, the last axis fastest.
 fn combinations(fixed: &Map<String, Value>, axes: &[(String, Vec<Value>)]) -> Vec<Map<String, Value>> {
     let mut out = vec![fixed.clone()];
@@ -204,17 +252,10 @@ fn plan(file: &Path, out: &Path) -> SweepResult<ExitCode> {
     for (k, v) in &sf.settings {
         fixed.insert(k.clone(), to_json(v, &format!("{what}: settings.{k}"))?);
     }
-    let mut axes = Vec::new();
-    for (k, v) in &sf.axes {
-        let values = match v {
-            toml::Value::Array(vs) if !vs.is_empty() => vs,
-            _ => return usage(format!("{what}: axes.{k} must be a non-empty array of values")),
-        };
-        if fixed.contains_key(k) {
-            return usage(format!("{what}: {k} is both a setting and an axis"));
-        }
-        let vals = values.iter().map(|x| to_json(x, &format!("{what}: axes.{k}"))).collect::<SweepResult<Vec<_>>>()?;
-        axes.push((k.clone(), vals));
+    let axes = value_lists(&what, "axes", &sf.axes, &fixed)?;
+    let variants = value_lists(&what, "variants", &sf.variants, &fixed)?;
+    if let Some((k, _)) = variants.iter().find(|(k, _)| axes.iter().any(|(a, _)| a == k)) {
+        return usage(format!("{what}: {k} is both an axis and a variant"));
     }
     let base_dir = file.parent().unwrap_or(Path::new("."));
     let (hardware, hardware_text) = match &sf.hardware {
@@ -227,10 +268,10 @@ fn plan(file: &Path, out: &Path) -> SweepResult<ExitCode> {
         }
         None => (None, None),
     };
-    let mut settings = combinations(&fixed, &axes);
+    let mut settings = with_variants(combinations(&fixed, &axes), &variants);
     let (mut frames, mut chunk) = (None, None);
     if sf.measure == Measure::Render {
-        (settings, frames, chunk) = render_ranges(&what, &sf, &fixed, !axes.is_empty())?;
+        (settings, frames, chunk) = render_ranges(&what, &sf, &fixed, !axes.is_empty() || !variants.is_empty())?;
     } else if sf.chunk.is_some() {
         return usage(format!("{what}: chunk is a setting of measure = \"render\" only"));
     }
@@ -245,7 +286,8 @@ fn plan(file: &Path, out: &Path) -> SweepResult<ExitCode> {
     let mut seen = std::collections::HashSet::new();
     if let Some(p) = points.iter().find(|p| !seen.insert(p.id.clone())) {
         return usage(format!(
-            "{what}: point {} repeats an earlier point's settings (an axis lists a value twice)",
+            "{what}: point {} repeats an earlier point's settings (an axis or variant lists a value twice, or a \
+             variant the shared value)",
             p.index
         ));
     }
@@ -253,6 +295,7 @@ fn plan(file: &Path, out: &Path) -> SweepResult<ExitCode> {
         name: sf.name.clone(),
         measure: sf.measure,
         axes: axes.iter().map(|a| a.0.clone()).collect(),
+        variants: variants.iter().map(|a| a.0.clone()).collect(),
         points: points.len(),
         hardware,
         hardware_text,

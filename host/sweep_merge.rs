@@ -88,6 +88,9 @@ pub fn merge(dir: &Path) -> SweepResult<ExitCode> {
     } else {
         mark_pareto(m.measure, &mut rows);
         write_csv(dir, &m, &rows)?;
+        if !m.variants.is_empty() {
+            variants_table(dir, &m, &rows)?;
+        }
         if !rows.is_empty() {
             let png = plot(&m, &rows).map_err(anyhow::Error::msg)?;
             hart::render::output::write_atomic(&dir.join("pareto.png"), &png).map_err(anyhow::Error::msg)?;
@@ -280,6 +283,40 @@ pub fn merge_stats_files(files: &[PathBuf], out: &Path) -> SweepResult<ExitCode>
         out.display()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// The variant points against their base points (the same settings without the variant): the
+/// change of the measure's figure of merit (`est_fps`; for `accuracy`, `hw_frame_ms`), printed
+/// and written to `variants.csv`.
+fn variants_table(dir: &Path, m: &Manifest, rows: &[Row]) -> SweepResult<()> {
+    let metric = if m.measure == Measure::Hardware { "est_fps" } else { "hw_frame_ms" };
+    let value = |r: &PointResult| r.result.as_ref().and_then(|v| v.get(metric)).and_then(Value::as_f64);
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut head: Vec<String> = m.axes.clone();
+    head.extend(["setting", "value", metric, &format!("base_{metric}"), "change_percent"].map(String::from));
+    w.write_record(&head).map_err(anyhow::Error::from)?;
+    println!("{} against the point without the variant:", metric);
+    for r in rows {
+        let Some(k) = m.variants.iter().find(|k| r.result.settings.contains_key(*k)) else { continue };
+        let mut base_settings = r.result.settings.clone();
+        base_settings.remove(k);
+        let Some(base) = rows.iter().find(|b| b.result.settings == base_settings) else { continue };
+        let (Some(v), Some(b)) = (value(&r.result), value(&base.result)) else { continue };
+        let change = 100.0 * (v / b - 1.0);
+        let mut rec: Vec<String> = m.axes.iter().map(|a| cell(r.result.settings.get(a))).collect();
+        rec.extend([
+            k.clone(),
+            cell(r.result.settings.get(k)),
+            format!("{v:.1}"),
+            format!("{b:.1}"),
+            format!("{change:+.1}"),
+        ]);
+        println!("  {}", rec.join("  "));
+        w.write_record(&rec).map_err(anyhow::Error::from)?;
+    }
+    let bytes = w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?;
+    hart::render::output::write_atomic(&dir.join("variants.csv"), &bytes).map_err(anyhow::Error::msg)?;
+    Ok(())
 }
 
 fn print_merged(m: &Manifest, rows: &[Row]) {

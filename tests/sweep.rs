@@ -364,3 +364,50 @@ fn the_readme_sweep_example_runs_as_written() {
     }
     assert!(dir.join("pareto.png").exists());
 }
+
+/// `[variants]`: settings varied one at a time around each combination of the axes. The plan
+/// has a base point and one point per variant value; `merge` compares each with its base in
+/// `variants.csv`. A timing-only parameter leaves the counters alone; the stack size does not.
+#[test]
+fn variants_vary_one_setting_at_a_time_around_each_point() {
+    let text = r#"
+name = "one-at-a-time"
+measure = "hardware"
+[settings]
+width = 64
+height = 40
+[axes]
+scene = ["cloth", "fairy"]
+[variants]
+"hw.tni.trv_pipeline_cycles" = [10, 30]
+stack = [2]
+"#;
+    let (_, dir) = plan("sweep_variants", text);
+    assert_eq!(ids(&dir).len(), 2 * (1 + 3), "per scene: the base point and three variants");
+    ok(&["sweep", "run", s(&dir), "--jobs", "2"]);
+    let out = ok(&["sweep", "merge", s(&dir)]);
+    assert!(out.contains("est_fps against the point without the variant"), "{out}");
+    let mut r = csv::Reader::from_path(dir.join("variants.csv")).unwrap();
+    let head: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    assert_eq!(head, ["scene", "setting", "value", "est_fps", "base_est_fps", "change_percent"]);
+    let rows: Vec<Vec<String>> = r.records().map(|x| x.unwrap().iter().map(String::from).collect()).collect();
+    assert_eq!(rows.len(), 6);
+    for scene in ["cloth", "fairy"] {
+        let mine: Vec<&Vec<String>> = rows.iter().filter(|r| r[0] == scene).collect();
+        assert_eq!(mine.len(), 3);
+        assert!(mine.windows(2).all(|w| w[0][4] == w[1][4]), "one base per scene: {mine:?}");
+    }
+    // The counters: the pipeline depth is timing only, the stack changes the traversal.
+    let merged: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("merged.json")).unwrap()).unwrap();
+    let pts = merged["results"].as_array().unwrap();
+    let steps = |f: &dyn Fn(&serde_json::Value) -> bool| {
+        pts.iter().find(|p| p["settings"]["scene"] == "cloth" && f(&p["settings"])).unwrap()["result"]
+            ["trv_steps_per_ray"]
+            .as_f64()
+            .unwrap()
+    };
+    let base = steps(&|s| s.get("stack").is_none() && s.get("hw.tni.trv_pipeline_cycles").is_none());
+    assert_eq!(steps(&|s| s.get("hw.tni.trv_pipeline_cycles") == Some(&10.into())), base);
+    assert_ne!(steps(&|s| s.get("stack") == Some(&2.into())), base);
+}
