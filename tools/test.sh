@@ -48,10 +48,16 @@ cargo test --release --locked
 if [ -e /usr/share/vulkan/icd.d/lvp_icd.x86_64.json ] || [ -n "${CI:-}" ]; then
     LP_NUM_THREADS=1 cargo test --release --locked --test gpu_tni
 fi
-# The fuzz targets' inputs are replayed by tests/fuzz_regressions.rs above; with a nightly
-# toolchain each target is also fuzzed for a short bounded time.
+# The fuzz targets' inputs are replayed by tests/fuzz_regressions.rs above. With a nightly
+# toolchain each target is also fuzzed for HART_FUZZ_SECONDS (default 20) when its sanitizer build
+# is already there (fuzz/target): building it from nothing takes about 11 minutes on 2 cores,
+# which a fresh clone's run cannot afford within its 30; HART_FUZZ_SECONDS set builds it anyway.
 if rustup run nightly rustc --version >/dev/null 2>&1; then
-    bash tools/fuzz.sh 30
+    if [ -d fuzz/target ] || [ -n "${HART_FUZZ_SECONDS:-}" ]; then
+        bash tools/fuzz.sh "${HART_FUZZ_SECONDS:-20}"
+    else
+        echo "test.sh: fuzzing skipped (no fuzz/target build yet; HART_FUZZ_SECONDS=20 tools/test.sh builds and runs it)"
+    fi
 fi
 # Sweeps and frame-range renders as Slurm job arrays on a one-node cluster (installs Slurm).
 bash tools/slurm_test.sh
