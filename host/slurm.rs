@@ -12,6 +12,7 @@ const MERGE_SCRIPT: &str = include_str!("../tools/slurm/sweep_merge.sbatch");
 
 #[derive(clap::Args)]
 pub struct SubmitArgs {
+    /// The planned sweep's folder (`hart sweep plan --out`).
     dir: PathBuf,
     /// Submit to Slurm (`sbatch`); the only scheduler hart submits to.
     #[arg(long, required = true)]
@@ -22,6 +23,7 @@ pub struct SubmitArgs {
     /// Array tasks that may run at once (`--array=0-N%M`).
     #[arg(long)]
     max_running: Option<usize>,
+    /// The Slurm partition for both jobs.
     #[arg(long)]
     partition: Option<String>,
     /// Points each task runs at once, on as many CPUs (`--cpus-per-task`).

@@ -31,11 +31,13 @@ enum Command {
     Plan {
         /// The sweep file (TOML): `name`, `measure`, `[settings]`, `[axes]`.
         file: PathBuf,
+        /// The sweep's folder, made if missing.
         #[arg(long)]
         out: PathBuf,
     },
     /// Run this shard's points that have no result yet; each result is written atomically.
     Run {
+        /// The planned sweep's folder.
         dir: PathBuf,
         /// `I/N`: the points whose index is I modulo N (I from 0, as `SLURM_ARRAY_TASK_ID`).
         #[arg(long, default_value = "0/1", value_parser = Shard::parse)]
@@ -46,7 +48,10 @@ enum Command {
     },
     /// Merge the results: CSV and JSON over all points, Pareto-front plots, and a report of the
     /// missing, failed and duplicated points (exit code 1 while any point is missing or failed).
-    Merge { dir: PathBuf },
+    Merge {
+        /// The planned sweep's folder.
+        dir: PathBuf,
+    },
     /// Submit the sweep's shards as a Slurm job array and its merge as a job that depends on it.
     Submit(crate::slurm::SubmitArgs),
     /// Merge `hart render --stats` files of frame ranges of one render into one file.
@@ -54,6 +59,7 @@ enum Command {
         /// The merged file.
         #[arg(long)]
         out: PathBuf,
+        /// The ranges' `--stats` files, in any order.
         #[arg(required = true)]
         files: Vec<PathBuf>,
     },
