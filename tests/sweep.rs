@@ -411,3 +411,36 @@ stack = [2]
     assert_eq!(steps(&|s| s.get("hw.tni.trv_pipeline_cycles") == Some(&10.into())), base);
     assert_ne!(steps(&|s| s.get("stack") == Some(&2.into())), base);
 }
+
+/// An `accuracy` sweep (time against error, as `hart bench`): the oracle's columns come first,
+/// then the timing columns and `pareto` (its front is of frame time, so it is a timing column
+/// too), then the host that measured them.
+#[test]
+fn an_accuracy_sweep_puts_the_timings_after_the_deterministic_columns() {
+    let text = r#"
+name = "accuracy"
+measure = "accuracy"
+[settings]
+scene = "cloth"
+width = 48
+height = 30
+frames = 2
+[axes]
+stack = [0, 8]
+"#;
+    let (_, dir) = plan("sweep_accuracy", text);
+    ok(&["sweep", "run", s(&dir)]);
+    ok(&["sweep", "merge", s(&dir)]);
+    let mut r = csv::Reader::from_path(dir.join("merged.csv")).unwrap();
+    let head: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    let at = |c: &str| head.iter().position(|h| h == c).unwrap_or_else(|| panic!("no column {c}: {head:?}"));
+    assert!(at("rmse") < at("frame_ms") && at("hit_miss") < at("trace_ms"), "{head:?}");
+    assert!(at("frame_ms") < at("pareto") && at("pareto") < at("host"), "{head:?}");
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+    assert_eq!(rows.len(), 2);
+    for row in &rows {
+        // Stack 0 restarts from the root (the restart trail) and finds the same hits.
+        assert_eq!(&row[at("hit_miss")], "0", "{row:?}");
+        assert!(row[at("frame_ms")].parse::<f64>().unwrap() > 0.0);
+    }
+}
