@@ -28,8 +28,10 @@ pub fn is_gltf_arg(arg: &str) -> bool {
 
 /// The names of a glTF file's animations (an unnamed one is listed by its index).
 pub fn animation_names(path: &str) -> Result<Vec<String>, SceneError> {
-    let g = gltf::Gltf::open(path).map_err(|e| err(path, format!("not a readable glTF file: {e}")))?;
-    Ok(g.document.animations().enumerate().map(|(i, a)| a.name().map_or(i.to_string(), str::to_string)).collect())
+    let bytes = std::fs::read(path).map_err(|e| err(path, format!("cannot read: {e}")))?;
+    // The same checks as a load: the glTF crate's own validation can panic on malformed input.
+    let (doc, _) = parse_checked(&bytes, path)?;
+    Ok(doc.animations().enumerate().map(|(i, a)| a.name().map_or(i.to_string(), str::to_string)).collect())
 }
 
 /// Parses and validates a glTF document. gltf-json 1.4.1's validator indexes the accessor of
@@ -46,10 +48,14 @@ fn parse_checked(bytes: &[u8], file: &str) -> Result<(gltf::Document, Option<Vec
         for (p, prim) in mesh.primitives.iter().enumerate() {
             for (semantic, accessor) in &prim.attributes {
                 if accessor.value() >= root.accessors.len() {
+                    let semantic = match semantic {
+                        gltf::json::validation::Checked::Valid(s) => format!("{s:?}"),
+                        gltf::json::validation::Checked::Invalid => "(unknown)".into(),
+                    };
                     return Err(err(
                         file,
                         format!(
-                            "mesh {m} primitive {p}: attribute {semantic:?} names accessor {}, but there are {}",
+                            "mesh {m} primitive {p}: attribute {semantic} names accessor {}, but there are {}",
                             accessor.value(),
                             root.accessors.len()
                         ),
