@@ -398,7 +398,7 @@ fn render_frames(
         let img = match backend.render(&input, &job.settings) {
             Ok(img) => img,
             // `auto` goes on without the device; `gpu` stops, keeping the finished frames.
-            Err(e) if a.backend == BackendKind::Auto && is_device_lost(&e) => {
+            Err(e) if a.backend == BackendKind::Auto && is_device_fault(&e) => {
                 let m = format!("frame {f}: {e:#}; continuing on the CPU backend");
                 pb.suspend(|| eprintln!("hart: {m}"));
                 messages.push(m);
@@ -428,9 +428,8 @@ fn render_frames(
         if let Some(p) = &a.stats {
             // After the frame's PNG: a frame with a record always has its picture.
             let summary = StatsSummary::of(&rows, wall_s());
-            let v = StatsFile { config, summary: &summary, frames: &rows };
-            if let Err(e) = output::write_atomic(p, serde_json::to_string_pretty(&v)?.as_bytes()) {
-                return Ok(Err(e.to_string()));
+            if let Err(e) = (StatsFile { config, summary: &summary, frames: &rows }).write(p) {
+                return Ok(Err(e));
             }
         }
         pb.set_message(format!("{:.0} ms", frame_ms));
@@ -443,7 +442,7 @@ fn render_frames(
 
 /// Whether a backend's error is a fault of its device (lost, or out of memory), which `auto`
 /// survives on the CPU; other errors (a kernel's validation) are bugs, reported as such.
-fn is_device_lost(e: &anyhow::Error) -> bool {
+fn is_device_fault(e: &anyhow::Error) -> bool {
     use hart::gpu::GpuError;
     matches!(e.downcast_ref::<GpuError>(), Some(GpuError::DeviceLost { .. } | GpuError::OutOfMemory { .. }))
 }

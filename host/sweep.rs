@@ -226,7 +226,7 @@ fn with_variants(points: Vec<Map<String, Value>>, variants: &[(String, Vec<Value
                     m
                 })
                 .collect();
-            std::iter::once(base.clone()).chain(changed)
+            std::iter::once(base).chain(changed)
         })
         .collect()
 }

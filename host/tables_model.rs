@@ -112,8 +112,11 @@ pub fn table4(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Table4R
                 height: h,
                 depth,
                 tni: TniConfig { stack_size: a.stack, prim_aabb: true, ..Default::default() },
+                kernel: KernelKind::Emulate,
+                unit: hw.unit_config(),
                 forced: true,
-                ..emulate_settings(hw)
+                counters: true,
+                offset: Default::default(),
             };
             rows.push(emulated_row(s, &fr, &settings, hw)?);
             pb.inc(1);
@@ -121,21 +124,6 @@ pub fn table4(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Table4R
     }
     pb.finish_and_clear();
     Ok(rows)
-}
-
-/// The settings of a frame on the emulated units: counters and caches on, `hw`'s units.
-pub(crate) fn emulate_settings(hw: &Hw) -> RenderSettings {
-    RenderSettings {
-        width: 1920,
-        height: 1200,
-        depth: 0,
-        tni: TniConfig::default(),
-        kernel: KernelKind::Emulate,
-        unit: hw.unit_config(),
-        forced: false,
-        counters: true,
-        offset: Default::default(),
-    }
 }
 
 /// One frame on the emulated units (the golden model's, which the `emulate` kernel equals) and

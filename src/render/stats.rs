@@ -20,6 +20,14 @@ pub struct StatsFile<'a> {
     pub summary: &'a StatsSummary,
 }
 
+impl StatsFile<'_> {
+    /// Writes the file atomically (a killed run leaves the previous version, never half of one).
+    pub fn write(&self, p: &std::path::Path) -> Result<(), String> {
+        let text = serde_json::to_string_pretty(self).map_err(|e| e.to_string())?;
+        super::output::write_atomic(p, text.as_bytes())
+    }
+}
+
 /// The settings of the run, as given (enums by their command-line names).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StatsConfig {
@@ -302,8 +310,6 @@ impl StatsRecord {
     /// Writes the record as a `--stats` file, atomically.
     pub fn write(&self, p: &std::path::Path) -> Result<(), String> {
         let summary = StatsSummary::of(&self.frames, self.wall_s);
-        let v = StatsFile { config: &self.config, summary: &summary, frames: &self.frames };
-        let text = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?;
-        super::output::write_atomic(p, text.as_bytes())
+        StatsFile { config: &self.config, summary: &summary, frames: &self.frames }.write(p)
     }
 }
