@@ -563,9 +563,12 @@ impl ApplicationHandler for App {
                     event_loop.exit();
                     return;
                 }
-                // `--frames N` ends at the N-th frame or at a failed one (its screenshot shows
-                // the error).
-                let done = self.args.frames.is_some_and(|n| r.frame + 1 >= n || r.error_draws >= 2);
+                // `--frames N` ends at the N-th frame, or at a failed one once its error is
+                // drawn (the screenshot shows it; egui draws a new panel in its second pass).
+                let done = self.args.frames.is_some_and(|n| match r.frame_error {
+                    Some(_) => r.error_draws >= 2,
+                    None => r.frame + 1 >= n,
+                });
                 if done {
                     if let Some(path) = &self.args.screenshot {
                         match r.display.read_composite(&r.backend.ctx) {
