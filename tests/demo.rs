@@ -113,8 +113,12 @@ fn the_demo_shows_a_failed_frame_in_its_window() {
         false,
     );
     assert_eq!(code, 0, "{e}");
-    let red = |img: &image::RgbImage| img.pixels().filter(|p| p[0] > 180 && p[1] < 90 && p[2] < 90).count();
+    // Red text: pixels the panel changed whose red stands well above green and blue (the
+    // antialiased glyphs over the grey panel; the picture's own red cloth is left out by
+    // counting only changed pixels, and the panel's grey is not red).
     let s = image::open(&shot).unwrap().to_rgb8();
     let last_good = image::open(r.join("frame_0001.png")).unwrap().to_rgb8();
-    assert!(red(&s) > red(&last_good) + 100, "the error is drawn in red: {} against {}", red(&s), red(&last_good));
+    let red =
+        s.pixels().zip(last_good.pixels()).filter(|(p, q)| p != q && p[0] as i32 > p[1].max(p[2]) as i32 + 60).count();
+    assert!(red > 300, "the error is drawn in red: {red} red pixels in the panel");
 }
