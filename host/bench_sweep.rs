@@ -207,6 +207,7 @@ fn settings(a: &Args, c: &Config) -> RenderSettings {
         forced: false,
         counters: false,
         offset: c.offset,
+        normals: hart::render::Normals::Flat,
     }
 }
 

@@ -14,7 +14,7 @@ use hart::gpu::display::{Display, COMPOSITE_FORMAT};
 use hart::gpu::tni::KernelKind;
 use hart::gpu::wavefront::GpuBackend;
 use hart::gpu::GpuContext;
-use hart::render::{output, shade_materials, Backend, FrameImage, FrameInput, RenderSettings};
+use hart::render::{output, shade_materials, Backend, FrameImage, FrameInput, Normals, RenderSettings};
 use hart::scene::{self, Scene};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -28,11 +28,11 @@ use winit::window::{Window, WindowId};
 
 #[derive(clap::Args, Clone)]
 #[command(after_help = "Examples:
-  hart demo                                              the window on cloth
+  hart demo                                              the window on drape
   hart demo --scene tests/data/gltf/Fox.glb              a glTF scene
   hart demo --frames 5 --screenshot shot.png             five frames, then save the window's image")]
 pub struct Args {
-    #[arg(long, default_value = "cloth")]
+    #[arg(long, default_value = hart::scene::spec::DEFAULT_SCENE)]
     scene: String,
     /// Render this many frames, then exit (with --screenshot: after saving it).
     #[arg(long)]
@@ -57,6 +57,9 @@ pub struct Args {
     /// Put the scene on a ground plane that catches its shadows (as `hart render --ground`).
     #[arg(long)]
     ground: bool,
+    /// Shading normals (as `hart render --normals`).
+    #[arg(long, default_value_t = Normals::Smooth, value_parser = crate::named::<Normals>())]
+    normals: Normals,
 }
 
 /// The scene as `args` asks for it: loaded, on the ground with `--ground`.
@@ -161,6 +164,7 @@ struct Running {
     fail_allocation_at: Option<u32>,
     /// `--ground`, for the scenes chosen in the window too.
     ground: bool,
+    normals: Normals,
 }
 
 struct App {
@@ -234,6 +238,7 @@ impl Running {
             frame_error: None,
             error_draws: 0,
             ground: args.ground,
+            normals: args.normals,
             fail_allocation_at: std::env::var("HART_FAIL_ALLOCATION_AT_FRAME").ok().and_then(|v| v.parse().ok()),
         })
     }
@@ -282,6 +287,7 @@ impl Running {
             forced: false,
             counters: true,
             offset: Default::default(),
+            normals: self.normals,
         };
         let t0 = Instant::now();
         let tris = self.scene.triangles_at(time);
@@ -358,7 +364,7 @@ impl Running {
             ui.small(format!("TRV steps per ray, last {} frames (max {max:.1})", self.history.len()));
             ui.separator();
             egui::ComboBox::from_label("scene").selected_text(c.scene.clone()).show_ui(ui, |ui| {
-                for n in scene::spec::builtin_names() {
+                for n in scene::spec::all_names() {
                     ui.selectable_value(&mut c.scene, n.to_string(), n);
                 }
             });

@@ -11,7 +11,7 @@ use hart::gpu::wavefront::GpuBackend;
 use hart::gpu::GpuContext;
 use hart::render::cpu::CpuBackend;
 use hart::render::stats::{FrameStats, StatsConfig, StatsFile, StatsRecord, StatsSummary};
-use hart::render::{output, pixel_differences, shade_materials, Backend, FrameInput, RenderSettings};
+use hart::render::{output, pixel_differences, shade_materials, Backend, FrameInput, Normals, RenderSettings};
 use hart::scene::{self, Scene};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -31,12 +31,12 @@ pub enum BackendKind {
 
 #[derive(clap::Args)]
 #[command(after_help = "Examples:
-  hart render                                            cloth, 16 frames at 1920x1200 into out/
+  hart render                                            drape, 16 frames at 1920x1200 into out/
   hart render --scene tests/data/gltf/Fox.glb --frames 30 --width 640 --height 400 --stats fox.json
   hart render --kernel emulate --stats s.json --resume   continue a killed render with cache statistics")]
 pub struct Args {
     /// A built-in scene, a scene .toml, a .ply file or a PLY key-frame pattern.
-    #[arg(long, default_value = "cloth")]
+    #[arg(long, default_value = hart::scene::spec::DEFAULT_SCENE)]
     scene: String,
     /// `N` for frames 0..N, or `A..B` for frames A to B − 1 of the animation (file names and
     /// statistics keep the global numbers, so a long animation splits across jobs).
@@ -102,6 +102,11 @@ pub struct Args {
     /// paper's workloads are measured without it).
     #[arg(long)]
     ground: bool,
+    /// Shading normals: smooth (vertex normals interpolated; from the file where a glTF has
+    /// them) or flat (each triangle's own, as `hart tables` and `hart bench` measure the paper's
+    /// workloads). They steer reflection rays, so the ray counts differ a little.
+    #[arg(long, default_value_t = Normals::Smooth, value_parser = crate::named::<Normals>())]
+    normals: Normals,
     /// Emulated T&I units (workgroups of the emulate kernel).
     #[arg(long, default_value_t = 6)]
     units: u32,
@@ -235,6 +240,7 @@ impl Job {
             forced: a.force_reflection,
             counters: a.kernel == KernelKind::Emulate || a.stats.is_some(),
             offset: a.offset,
+            normals: a.normals,
         };
         settings.validate().map_err(|e| e.to_string())?;
         if a.rebuild_ratio.is_nan() || a.rebuild_ratio < 1.0 {
@@ -470,6 +476,7 @@ fn stats_config(a: &Args, job: &Job, backend: String) -> StatsConfig {
         force_reflection: a.force_reflection,
         units: a.units,
         ground: a.ground,
+        normals: a.normals,
     }
 }
 

@@ -48,7 +48,7 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let names: Vec<String> = match &args.file {
         Some(f) => vec![f.clone()],
-        None => scene::spec::builtin_names().map(String::from).collect(),
+        None => scene::spec::all_names().map(String::from).collect(),
     };
     let mut rows = Vec::new();
     for name in &names {

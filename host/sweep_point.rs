@@ -55,6 +55,7 @@ impl Measure {
                 "animation",
                 "units",
                 "ground",
+                "normals",
             ],
         };
         COMMON.iter().chain(own).copied().collect()
@@ -119,6 +120,9 @@ pub struct PointSettings {
     pub units: Option<u32>,
     #[serde(default)]
     pub ground: bool,
+    /// `render`: `--normals` (hart render's default, smooth, when absent).
+    #[serde(default)]
+    pub normals: Option<hart::render::Normals>,
     /// `hardware`: the hardware file with the point's `hw.*` settings applied.
     #[serde(skip)]
     pub hw: Hw,
@@ -181,7 +185,7 @@ impl PointSettings {
                 if p.units == Some(0) {
                     return Err("units must be at least 1".into());
                 }
-                let _ = (p.kernel, &p.animation, p.ground);
+                let _ = (p.kernel, &p.animation, p.ground, p.normals);
             }
             Measure::Hardware => {}
         }
@@ -231,6 +235,7 @@ impl PointSettings {
             forced: false,
             counters,
             offset: self.offset,
+            normals: hart::render::Normals::Flat,
         }
     }
 }

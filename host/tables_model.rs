@@ -117,6 +117,7 @@ pub fn table4(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Table4R
                 forced: true,
                 counters: true,
                 offset: Default::default(),
+                normals: hart::render::Normals::Flat,
             };
             rows.push(emulated_row(s, &fr, &settings, hw)?);
             pb.inc(1);

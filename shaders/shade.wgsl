@@ -26,7 +26,8 @@ struct ShadeParams {
     offset: u32,
     // Always 0 (`opaque_with`).
     zero: u32,
-    pad2: u32,
+    // Shading normals interpolated from `vertex_normals` (1) or the triangles' own (0).
+    smooth_normals: u32,
 }
 
 struct ShadeMaterial {
@@ -47,6 +48,10 @@ struct ShadeMaterial {
 @group(0) @binding(10) var<storage, read_write> emit_reflection: array<Emit>;
 // The five counters of `Skips`, in field order.
 @group(0) @binding(11) var<storage, read_write> skips: array<atomic<u32>, 5>;
+// Smooth shading: each triangle's three global vertex numbers (scene order, the GTU's index
+// buffer) and each vertex's unit normal, x y z; a placeholder when `smooth_normals` is 0.
+@group(0) @binding(12) var<storage, read> tri_indices: array<u32>;
+@group(0) @binding(13) var<storage, read> vertex_normals: array<f32>;
 
 var<workgroup> wg_skips: array<atomic<u32>, 5>;
 
@@ -95,6 +100,27 @@ fn offset_origin(p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
         );
     }
     return vec3<f32>(offset_axis(p.x, n.x), offset_axis(p.y, n.y), offset_axis(p.z, n.z));
+}
+
+fn vertex_normal(v: u32) -> vec3<f32> {
+    return vec3<f32>(vertex_normals[3u * v], vertex_normals[3u * v + 1u], vertex_normals[3u * v + 2u]);
+}
+
+// golden `shade::smooth_normal`: the vertex normals blended by the hit's barycentrics, unit
+// length, on the side of `ng`; `ng` where the blend vanishes.
+fn smooth_normal(h: HitRecord, ng: vec3<f32>) -> vec3<f32> {
+    let na = vertex_normal(tri_indices[3u * h.id]);
+    let nb = vertex_normal(tri_indices[3u * h.id + 1u]);
+    let nc = vertex_normal(tri_indices[3u * h.id + 2u]);
+    let alpha = 1.0 - h.beta - h.gamma;
+    let n = na * alpha + nb * h.beta + nc * h.gamma;
+    let l2 = dot3(n, n);
+    // `l2 > 0` is false for NaN; `l2 <= max` rejects inf.
+    if (!(l2 > 0.0 && l2 <= 3.4028235e38)) {
+        return ng;
+    }
+    let u = n * (1.0 / sqrt(l2));
+    return select(u, -u, dot3(u, ng) < 0.0);
 }
 
 fn no_emit() -> Emit {
@@ -150,21 +176,27 @@ fn shade_one(i: u32) {
             let v = (k + 2u) % 3u;
             p[k] = ta.n_d - opaque_with(pa.n_u * p[u], sp.zero) - opaque_with(pa.n_v * p[v], sp.zero);
         }
-        var n = tri_normal(pa, ta);
-        if (dot3(n, ray.dir) > 0.0) {
-            n = -n;
+        var ng = tri_normal(pa, ta);
+        if (dot3(ng, ray.dir) > 0.0) {
+            ng = -ng;
+        }
+        var n = ng;
+        if (sp.smooth_normals != 0u) {
+            n = smooth_normal(h, ng);
         }
         let r = select(m.reflectivity, 0.0, sp.last != 0u);
         let lw = w * (m.base * (1.0 - r));
         add = lw * AMBIENT;
         if (sp.has_light == 0u) {
             skip(1u);
-        } else if (dot3(n, sp.light - p) <= 0.0) {
+        } else if (dot3(ng, sp.light - p) <= 0.0) {
+            // Whether the light is in front, and where the shadow ray starts, follow the
+            // surface itself (`ng`); how much light it brings follows the shading normal.
             skip(0u);
         } else {
-            let o = offset_origin(p, n);
+            let o = offset_origin(p, ng);
             let to_l = normalize3(sp.light - p);
-            let cos = dot3(n, to_l);
+            let cos = max(dot3(n, to_l), 0.0);
             let sw = lw * (sp.intensity * cos);
             if (sp.forced != 0u || any(sw != vec3<f32>(0.0))) {
                 shadow = Emit(Ray(o, 0.0, sp.light - o, 1.0), Path(sw, path.pixel));
@@ -177,9 +209,14 @@ fn shade_one(i: u32) {
         } else if (sp.last != 0u) {
             skip(4u);
         } else {
+            // golden `raygen::reflection_ray_shaded`: about `n`, or about `ng` where that
+            // would go into the surface.
             let d = ray.dir;
-            let rd = d - n * (2.0 * dot3(d, n));
-            refl = Emit(Ray(offset_origin(p, n), 0.0, normalize3(rd), inf()), Path(w * r, path.pixel));
+            var rd = d - n * (2.0 * dot3(d, n));
+            if (dot3(rd, ng) <= 0.0) {
+                rd = d - ng * (2.0 * dot3(d, ng));
+            }
+            refl = Emit(Ray(offset_origin(p, ng), 0.0, normalize3(rd), inf()), Path(w * r, path.pixel));
         }
     }
     image[path.pixel] = image[path.pixel] + vec4<f32>(add, 0.0);

@@ -5,7 +5,7 @@
 //! rendered by [`OracleBackend`]: the CPU wavefront with every wave traced by the oracle.
 
 use crate::golden::oracle::{edge_distance, traverse};
-use crate::golden::shade::ShadeScene;
+use crate::golden::shade::{FrameNormals, ShadeScene};
 use crate::golden::unit::UnitReport;
 use crate::golden::{Hit, Ray, RayKind, RayStats};
 use crate::render::cpu::wavefront;
@@ -135,11 +135,13 @@ impl Backend for OracleBackend {
         for (i, &id) in bvh.perm.iter().enumerate() {
             slot[id as usize] = i as u32;
         }
+        let smooth = input.smooth_normals(s.normals);
         let f = ShadeScene {
             tree: crate::golden::Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs, verts: &[] },
             tri_material: input.tri_material,
             materials: input.materials,
             light: input.light,
+            normals: smooth.as_ref().map(FrameNormals::view),
         };
         let (nodes, perm, tris) = (&bvh.nodes, &bvh.perm, input.tris);
         let tracer = |rays: &[Ray], kind: RayKind, _: &ShadeScene, _: &RenderSettings| {

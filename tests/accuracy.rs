@@ -69,6 +69,7 @@ fn golden_images_match_the_oracle_reference() {
         forced: false,
         counters: false,
         offset: Default::default(),
+        normals: hart::render::Normals::Flat,
     };
     for name in hart::scene::spec::builtin_names() {
         let s = hart::scene::spec::load(name).unwrap();

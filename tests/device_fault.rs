@@ -25,6 +25,7 @@ fn a_lost_device_is_an_error() {
         forced: false,
         counters: false,
         offset: Default::default(),
+        normals: hart::render::Normals::Flat,
     };
     let mut sched =
         Scheduler::new(SchedulerConfig { policy: Rebuild::Sync, params: BuildParams::default(), heuristic_ratio: 1.2 });

@@ -14,7 +14,9 @@ use hart::golden::{Ray, TniConfig};
 use hart::gpu::tni::KernelKind;
 use hart::gpu::wavefront::GpuBackend;
 use hart::render::cpu::CpuBackend;
-use hart::render::{pixel_differences, shade_materials, Backend, FrameImage, FrameInput, RenderSettings, WaveKind};
+use hart::render::{
+    pixel_differences, shade_materials, Backend, FrameImage, FrameInput, Normals, RenderSettings, WaveKind,
+};
 use hart::scene::{rng::Rng, Camera, Material, Mesh, PointLight, Scene};
 
 fn settings(w: u32, h: u32, depth: u32) -> RenderSettings {
@@ -28,6 +30,7 @@ fn settings(w: u32, h: u32, depth: u32) -> RenderSettings {
         forced: false,
         counters: true,
         offset: Default::default(),
+        normals: Normals::Flat,
     }
 }
 
@@ -49,15 +52,22 @@ fn render(backend: &mut dyn Backend, scene: &Scene, f: u32, s: &RenderSettings) 
 const OTHER_GPU_PIXELS_PER_MILLE: usize = 1;
 
 /// GPU and CPU images agree pixel for pixel, with the same rays per wave and the same counter
-/// totals (on llvmpipe exactly; elsewhere within `OTHER_GPU_PIXELS_PER_MILLE`).
+/// totals (on llvmpipe exactly; elsewhere within `OTHER_GPU_PIXELS_PER_MILLE`), flat-shaded on
+/// every built-in scene and smooth-shaded on the drape (computed normals), on a glTF whose
+/// morph targets carry normals, and on a skinned glTF.
 #[test]
 fn gpu_images_equal_cpu_images_on_every_scene() {
     let Some(ctx) = common::gpu() else { return };
     let exact = common::exact(&ctx);
     let mut gpu = GpuBackend::new(ctx).unwrap();
-    let s = settings(160, 100, 2);
-    for name in hart::scene::spec::builtin_names() {
+    let flat = settings(160, 100, 2);
+    let smooth = RenderSettings { normals: Normals::Smooth, ..flat };
+    let cases = hart::scene::spec::builtin_names()
+        .map(|n| (n, flat))
+        .chain(["drape", "tests/data/gltf/MorphStressTest.gltf", "tests/data/gltf/Fox.glb"].map(|n| (n, smooth)));
+    for (name, s) in cases {
         let scene = hart::scene::spec::load(name).unwrap();
+        let name = format!("{name} ({} normals)", s.normals);
         for f in [0, 9] {
             let a = render(&mut CpuBackend, &scene, f, &s);
             let b = render(&mut gpu, &scene, f, &s);

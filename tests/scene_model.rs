@@ -152,6 +152,7 @@ fn tiny() -> Scene {
         material: 0,
         is_static: false,
         skin: None,
+        normals: Vec::new(),
     };
     let mut s = Scene {
         name: "tiny.toml".into(),

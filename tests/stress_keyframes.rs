@@ -33,6 +33,7 @@ fn collapsing_and_exploding_key_frames() {
         material: 0,
         is_static: false,
         skin: None,
+        normals: Vec::new(),
     };
     let scene = Scene {
         name: "collapse".into(),

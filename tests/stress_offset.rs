@@ -144,6 +144,7 @@ fn gpu_and_cpu_images_of_the_mirror_sphere_agree() {
                     forced: false,
                     counters: false,
                     offset: method,
+                    normals: hart::render::Normals::Flat,
                 };
                 let a = CpuBackend.render(&input, &st).unwrap();
                 let b = gpu_b.render(&input, &st).unwrap();

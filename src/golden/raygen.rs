@@ -142,6 +142,17 @@ pub fn shadow_ray(p: Vec3, n: Vec3, light: Vec3, offset: Offset) -> Option<Ray> 
 
 /// The mirror reflection of `dir` at `p` (facing normal `n`).
 pub fn reflection_ray(p: Vec3, n: Vec3, dir: Vec3, offset: Offset) -> Ray {
-    let r = dir - n * (2.0 * dir.dot(n));
-    Ray::new(offset.apply(p, n), r.normalize(), 0.0, f32::INFINITY)
+    reflection_ray_shaded(p, n, n, dir, offset)
+}
+
+/// The mirror ray about the shading normal `ns` (interpolated, facing the ray) from a surface
+/// whose geometric normal is `ng`. Where the mirror direction about `ns` would go into the
+/// surface (near silhouettes, where `ns` and `ng` part), it mirrors about `ng` instead; the
+/// origin is offset along `ng` either way. With `ns == ng` this is [`reflection_ray`].
+pub fn reflection_ray_shaded(p: Vec3, ng: Vec3, ns: Vec3, dir: Vec3, offset: Offset) -> Ray {
+    let mut r = dir - ns * (2.0 * dir.dot(ns));
+    if r.dot(ng) <= 0.0 {
+        r = dir - ng * (2.0 * dir.dot(ng));
+    }
+    Ray::new(offset.apply(p, ng), r.normalize(), 0.0, f32::INFINITY)
 }

@@ -12,7 +12,7 @@
 //! sees the same queues in the same order and the emulated counters stay deterministic.
 
 use super::ray::{Hit, Ray};
-use super::raygen::{reflection_ray, shadow_ray, surface};
+use super::raygen::{reflection_ray_shaded, shadow_ray, surface};
 use super::tni::Tree;
 use glam::Vec3;
 
@@ -78,6 +78,50 @@ pub struct ShadeScene<'a> {
     pub materials: &'a [ShadeMaterial],
     /// Position and intensity of the point light.
     pub light: Option<(Vec3, f32)>,
+    /// Interpolated vertex normals for shading (`--normals smooth`), or `None` for the
+    /// triangles' geometric normals (`--normals flat`, the paper's workloads).
+    pub normals: Option<SmoothNormals<'a>>,
+}
+
+/// What smooth shading reads: each triangle's vertices (scene order, global vertex numbers) and
+/// each vertex's unit normal (`crate::scene::normals`).
+#[derive(Clone, Copy)]
+pub struct SmoothNormals<'a> {
+    pub indices: &'a [[u32; 3]],
+    pub normals: &'a [[f32; 3]],
+}
+
+/// The owner of what [`SmoothNormals`] borrows, for one frame.
+pub struct FrameNormals {
+    pub indices: Vec<[u32; 3]>,
+    pub normals: Vec<[f32; 3]>,
+}
+
+impl FrameNormals {
+    pub fn view(&self) -> SmoothNormals<'_> {
+        SmoothNormals { indices: &self.indices, normals: &self.normals }
+    }
+}
+
+/// The shading normal at hit `h`: the vertex normals blended by its barycentrics, unit length,
+/// turned to the side of `ng` (the geometric normal facing the ray). Falls back to `ng` where
+/// the blend vanishes (opposed or missing vertex normals). `smooth_normal` in shade.wgsl.
+pub fn smooth_normal(h: &Hit, ng: Vec3, sn: &SmoothNormals) -> Vec3 {
+    let [a, b, c] = sn.indices[h.id as usize];
+    let v = |i: u32| Vec3::from(sn.normals[i as usize]);
+    let alpha = 1.0 - h.beta - h.gamma;
+    let n = v(a) * alpha + v(b) * h.beta + v(c) * h.gamma;
+    let l2 = n.dot(n);
+    // `l2 > 0` is false for NaN; `l2 <= MAX` rejects inf (the kernel's test, word for word).
+    if !(l2 > 0.0 && l2 <= f32::MAX) {
+        return ng;
+    }
+    let n = n * (1.0 / l2.sqrt());
+    if n.dot(ng) < 0.0 {
+        -n
+    } else {
+        n
+    }
 }
 
 /// How one wave is shaded.
@@ -144,18 +188,21 @@ pub fn shade_hit(ray: &Ray, hit: Option<Hit>, path: Path, sc: &ShadeScene, rules
         return out;
     };
     let m = sc.materials[sc.tri_material[h.id as usize] as usize];
-    let (p, n) = surface(ray, &h, &sc.tree);
+    let (p, ng) = surface(ray, &h, &sc.tree);
+    let n = sc.normals.as_ref().map_or(ng, |sn| smooth_normal(&h, ng, sn));
     let r = if rules.last { 0.0 } else { m.reflectivity };
     // The diffuse share of the weight.
     let lw = w * (Vec3::from(m.base) * (1.0 - r));
     out.add = lw * AMBIENT;
     match sc.light {
         None => out.skips |= 1 << 1,
-        Some((l, intensity)) => match shadow_ray(p, n, l, rules.offset) {
+        // Whether the light is in front, and where the shadow ray starts, follow the surface
+        // itself (`ng`); how much light it brings follows the shading normal.
+        Some((l, intensity)) => match shadow_ray(p, ng, l, rules.offset) {
             None => out.skips |= 1,
             Some(s) => {
                 let to_l = (l - p).normalize();
-                let cos = n.dot(to_l);
+                let cos = n.dot(to_l).max(0.0);
                 let sw = lw * (intensity * cos);
                 if rules.forced || sw != Vec3::ZERO {
                     out.shadow = Emit { ray: s, path: Path { weight: sw.to_array(), pixel: path.pixel } };
@@ -172,7 +219,7 @@ pub fn shade_hit(ray: &Ray, hit: Option<Hit>, path: Path, sc: &ShadeScene, rules
     } else {
         let rw = w * r;
         out.reflection = Emit {
-            ray: reflection_ray(p, n, ray.d(), rules.offset),
+            ray: reflection_ray_shaded(p, ng, n, ray.d(), rules.offset),
             path: Path { weight: rw.to_array(), pixel: path.pixel },
         };
     }

@@ -403,6 +403,11 @@ impl GpuGtu {
         Ok(rep)
     }
 
+    /// Every triangle's three global vertex numbers, scene order (smooth shading reads them).
+    pub fn indices(&self) -> &wgpu::Buffer {
+        &self.indices
+    }
+
     /// Reads the vertex positions back (for tests): x, y, z per vertex, meshes in scene order.
     pub fn read_positions(&self, ctx: &GpuContext) -> Result<Vec<[f32; 3]>, GpuError> {
         let n: u64 = self.meshes.iter().map(|m| m.vertices as u64).sum();

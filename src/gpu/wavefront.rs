@@ -30,7 +30,7 @@ crate::wgsl_struct! {
         primary: u32,
         offset: u32,
         zero: u32,
-        pad2: u32,
+        smooth_normals: u32,
     }
 }
 
@@ -77,12 +77,17 @@ pub struct GpuBackend {
     gtu: Option<((usize, u64), GpuGtu)>,
     /// Fault injection: the next frame asks for a buffer larger than the adapter allows.
     fail_allocation: bool,
+    /// The frame's vertex normals under `--normals smooth` (rewritten every frame, kept while
+    /// the vertex count stays), and the placeholder bound for flat shading.
+    vertex_normals: Option<wgpu::Buffer>,
+    no_normals: wgpu::Buffer,
 }
 
 impl GpuBackend {
     pub fn new(ctx: GpuContext) -> Result<GpuBackend, GpuError> {
         let tni = Tni::new(&ctx)?;
         let (shade, compact, stats) = (shaders::shade(), shaders::compact(), shaders::wave_stats());
+        let no_normals = storage_buffer(&ctx, "no vertex normals", 16);
         Ok(GpuBackend {
             raygen: Kernel::new(&ctx, "raygen", &shaders::raygen(), "raygen", &[])?,
             shade_hits: Kernel::new(&ctx, "shade_hits", &shade, "shade_hits", &[])?,
@@ -97,6 +102,8 @@ impl GpuBackend {
             materials: None,
             gtu: None,
             fail_allocation: false,
+            vertex_normals: None,
+            no_normals,
         })
     }
 
@@ -285,7 +292,8 @@ impl GpuBackend {
         let r = gtu_scope.pop("the GTU stage (buffers, records, refit)").and(gtu_stats).and_then(|g| {
             let tree = gtu.tree().expect("an update makes the tree");
             let scope = StageScope::push(&self.ctx.device);
-            let img = self.waves(f, s, &q, &m, tree);
+            let normals = (s.normals == crate::render::Normals::Smooth).then(|| self.upload_normals(f));
+            let img = self.waves(f, s, &q, &m, tree, normals.as_ref().map(|n| (gtu.indices(), n)));
             scope.pop("the T&I and shading stage (ray waves)")?;
             let mut img = img?;
             img.gtu = g;
@@ -297,6 +305,22 @@ impl GpuBackend {
         r
     }
 
+    /// Writes the frame's vertex normals (computed on the CPU, `crate::scene::normals`) and
+    /// returns their buffer (a handle to the one kept between frames).
+    fn upload_normals(&mut self, f: &FrameInput) -> wgpu::Buffer {
+        let normals = f.vertex_normals();
+        let bytes = (normals.len().max(1) * 12) as u64;
+        if self.vertex_normals.as_ref().is_none_or(|b| b.size() != bytes) {
+            self.vertex_normals = Some(storage_buffer(&self.ctx, "vertex normals", bytes));
+        }
+        let b = self.vertex_normals.as_ref().expect("made above");
+        self.ctx.queue.write_buffer(b, 0, bytemuck::cast_slice(&normals));
+        b.clone()
+    }
+
+    /// The frame's waves; `smooth` holds the GTU's index buffer and the vertex normals when
+    /// shading interpolates normals.
+    #[allow(clippy::too_many_arguments)]
     fn waves(
         &mut self,
         f: &FrameInput,
@@ -304,6 +328,7 @@ impl GpuBackend {
         q: &Queues,
         m: &Materials,
         tree: &GpuTree,
+        smooth: Option<(&wgpu::Buffer, &wgpu::Buffer)>,
     ) -> Result<FrameImage, GpuError> {
         let t0 = Instant::now();
         let n = s.pixels() as u32;
@@ -336,8 +361,10 @@ impl GpuBackend {
                 primary: (bounce == 0) as u32,
                 offset: (s.offset == crate::golden::raygen::Offset::Epsilon) as u32,
                 zero: 0,
-                pad2: 0,
+                smooth_normals: smooth.is_some() as u32,
             };
+            let none = self.no_normals.clone();
+            let (tri_indices, vertex_normals) = smooth.unwrap_or((&none, &none));
             let sp_buf = buffer_init(&self.ctx, "shade params", bytemuck::bytes_of(&sp), wgpu::BufferUsages::UNIFORM);
             let mut enc = self.ctx.device.create_command_encoder(&Default::default());
             self.shade_hits.encode(
@@ -356,6 +383,8 @@ impl GpuBackend {
                     (9, &q.emit_shadow),
                     (10, &q.emit_reflection),
                     (11, &q.skips),
+                    (12, tri_indices),
+                    (13, vertex_normals),
                 ],
                 count.div_ceil(WG),
             );

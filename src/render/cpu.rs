@@ -5,7 +5,7 @@ use super::KernelKind;
 use super::{Backend, FrameImage, FrameInput, GtuStats, RenderSettings, WaveKind, WaveReport};
 use crate::golden::gtu;
 use crate::golden::shade::{
-    compact, count_skips, shade_hit, shade_shadow, Path, ShadeRules, ShadeScene, Shaded, Skips,
+    compact, count_skips, shade_hit, shade_shadow, FrameNormals, Path, ShadeRules, ShadeScene, Shaded, Skips,
 };
 use crate::golden::unit::{emulate, UnitReport};
 use crate::golden::wavefront::{trace_wave, WaveStats};
@@ -73,11 +73,13 @@ impl Backend for CpuBackend {
             levels: bvh.levels.len() as u32,
             upload_bytes: 0,
         };
+        let smooth = input.smooth_normals(s.normals);
         let f = &ShadeScene {
             tree: crate::golden::Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs, verts: &verts },
             tri_material: input.tri_material,
             materials: input.materials,
             light: input.light,
+            normals: smooth.as_ref().map(FrameNormals::view),
         };
         Ok(wavefront(input, s, f, gtu, &trace))
     }

@@ -32,6 +32,21 @@ pub enum KernelKind {
 
 crate::named_enum!(KernelKind { Fast => "fast", Emulate => "emulate" });
 
+/// Which normals shading uses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Normals {
+    /// Vertex normals interpolated across each triangle (`crate::scene::normals`): smooth
+    /// reflections and highlights; what `hart render` and the demo use.
+    Smooth,
+    /// Each triangle's geometric normal: the workload of the paper's statistics (`hart tables`,
+    /// `hart bench`, sweeps).
+    #[default]
+    Flat,
+}
+
+crate::named_enum!(Normals { Smooth => "smooth", Flat => "flat" });
+
 /// The deepest recursion `hart render` accepts.
 pub const MAX_DEPTH: u32 = 8;
 /// The largest image side.
@@ -53,6 +68,8 @@ pub struct RenderSettings {
     pub counters: bool,
     /// How secondary rays leave a surface.
     pub offset: crate::golden::raygen::Offset,
+    /// The normals shading uses (they steer reflection rays, so they change the workload).
+    pub normals: Normals,
 }
 
 impl RenderSettings {
@@ -184,6 +201,21 @@ pub struct FrameInput<'a> {
 }
 
 impl<'a> FrameInput<'a> {
+    /// The frame's shading normals, one per vertex in global order (computed for each frame:
+    /// they follow the animation).
+    pub fn vertex_normals(&self) -> Vec<[f32; 3]> {
+        crate::scene::normals::vertex_normals(self.scene, self.time, self.tris)
+    }
+
+    /// What a CPU shader's [`SmoothNormals`](crate::golden::shade::SmoothNormals) borrows under
+    /// `normals`: the global indices and the vertex normals, or `None` for flat shading.
+    pub fn smooth_normals(&self, normals: Normals) -> Option<crate::golden::shade::FrameNormals> {
+        (normals == Normals::Smooth).then(|| crate::golden::shade::FrameNormals {
+            indices: crate::scene::normals::global_indices(self.scene),
+            normals: self.vertex_normals(),
+        })
+    }
+
     /// The frame of `scene` at `time` on `topology`, seen by its camera at `w`×`h`.
     pub fn new(
         scene: &'a Scene,

@@ -54,6 +54,9 @@ pub struct StatsConfig {
     /// `--ground`: the scene stands on a ground plane.
     #[serde(default)]
     pub ground: bool,
+    /// `--normals`: what shading used.
+    #[serde(default)]
+    pub normals: crate::render::Normals,
 }
 
 /// One frame.

@@ -99,6 +99,20 @@ pub(super) fn validate(s: &Scene) -> Result<(), SceneError> {
                 });
             }
         }
+        if !m.normals.is_empty() {
+            let keys = if m.skin.is_some() { 1 } else { m.key_frames.len() };
+            let bad = m.normals.len() != keys || m.normals.iter().any(|n| n.len() != expected);
+            if bad {
+                return Err(SceneError::Invalid {
+                    scene: scene(),
+                    what: format!(
+                        "mesh '{}': its normals do not match its key frames ({} sets for {keys}, each of {expected})",
+                        m.name,
+                        m.normals.len()
+                    ),
+                });
+            }
+        }
         if m.material >= s.materials.len() {
             return Err(SceneError::NoSuchMaterial {
                 scene: scene(),

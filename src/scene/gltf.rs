@@ -180,6 +180,10 @@ struct Instance {
     /// Morph targets' position offsets, and the mesh's default weights.
     targets: Vec<Vec<Vec3>>,
     weights: Vec<f32>,
+    /// The file's vertex normals and their morph targets' offsets; empty when the file has none
+    /// or when a target moves positions without saying how the normals move.
+    normals: Vec<Vec3>,
+    normal_targets: Vec<Vec<Vec3>>,
     skin: Option<InstanceSkin>,
     material: usize,
 }
@@ -540,12 +544,34 @@ fn read_primitive(
         return Err(err(file, format!("{pname}: {} indices is not a whole number of triangles", flat.len())));
     }
     let indices: Vec<[u32; 3]> = flat.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
-    let targets: Vec<Vec<Vec3>> = r
+    let zero = || vec![Vec3::ZERO; positions.len()];
+    let mut normals_move = true;
+    let (targets, normal_targets): (Vec<Vec<Vec3>>, Vec<Vec<Vec3>>) = r
         .read_morph_targets()
-        .map(|(p, _, _)| p.map_or_else(|| vec![Vec3::ZERO; positions.len()], |it| it.map(Vec3::from).collect()))
-        .collect();
-    if targets.iter().any(|t| t.len() != positions.len()) {
+        .map(|(p, n, _)| {
+            normals_move &= n.is_some() || p.is_none();
+            (
+                p.map_or_else(zero, |it| it.map(Vec3::from).collect()),
+                n.map_or_else(zero, |it| it.map(Vec3::from).collect()),
+            )
+        })
+        .unzip();
+    if targets.iter().chain(&normal_targets).any(|t| t.len() != positions.len()) {
         return Err(err(file, format!("{pname}: a morph target's vertex count differs from the mesh's")));
+    }
+    let mut normals: Vec<Vec3> = r.read_normals().map_or_else(Vec::new, |it| it.map(Vec3::from).collect());
+    if !normals.is_empty() && normals.len() != positions.len() {
+        return Err(err(file, format!("{pname}: {} normals for {} vertices", normals.len(), positions.len())));
+    }
+    for (what, ns) in std::iter::once(("normal".to_string(), &normals))
+        .chain(normal_targets.iter().enumerate().map(|(ti, t)| (format!("morph target {ti}'s normal"), t)))
+    {
+        if let Some((vi, n)) = ns.iter().enumerate().find(|(_, n)| !n.is_finite()) {
+            return Err(err(file, format!("{pname}: {what} {vi} is not finite: {:?}", n.to_array())));
+        }
+    }
+    if !normals_move {
+        normals.clear();
     }
     let weights = mesh.weights().map_or(vec![0.0; targets.len()], <[f32]>::to_vec);
     let skin = match (node.skin(), r.read_joints(0), r.read_weights(0)) {
@@ -570,6 +596,8 @@ fn read_primitive(
         positions,
         targets,
         weights,
+        normals,
+        normal_targets,
         skin,
         material: prim.material().index().unwrap_or(default_material),
     })
@@ -592,10 +620,10 @@ impl Poses {
     /// An instance as a mesh: key frames of its world-space positions at every sample (one if
     /// it does not move), or for a skinned mesh its rest pose with the joint matrices sampled.
     fn mesh(&self, d: &Doc, inst: &Instance, moves: bool) -> Mesh {
-        let morphed = |weights: &Option<Vec<f32>>| -> Vec<Vec3> {
+        let morph = |base: &[Vec3], targets: &[Vec<Vec3>], weights: &Option<Vec<f32>>| -> Vec<Vec3> {
             let w = weights.as_ref().unwrap_or(&inst.weights);
-            let mut p = inst.positions.clone();
-            for (t, &wt) in inst.targets.iter().zip(w) {
+            let mut p = base.to_vec();
+            for (t, &wt) in targets.iter().zip(w) {
                 if wt != 0.0 {
                     for (q, o) in p.iter_mut().zip(t) {
                         *q += *o * wt;
@@ -604,8 +632,11 @@ impl Poses {
             }
             p
         };
+        let morphed = |w: &Option<Vec<f32>>| morph(&inst.positions, &inst.targets, w);
+        let has_normals = !inst.normals.is_empty();
+        let morphed_normals = |w: &Option<Vec<f32>>| morph(&inst.normals, &inst.normal_targets, w);
         let keys = if moves { self.times.len() } else { 1 };
-        let (key_frames, times, skin) = if let Some((si, joints, weights)) = &inst.skin {
+        let (key_frames, times, skin, normals) = if let Some((si, joints, weights)) = &inst.skin {
             let (jn, ibm) = &d.skins[*si];
             let matrices: Vec<Vec<[f32; 16]>> = self.poses[..keys]
                 .iter()
@@ -613,7 +644,9 @@ impl Poses {
                 .collect();
             let skin =
                 Skin { joints: joints.clone(), weights: weights.clone(), matrices, times: self.times[..keys].to_vec() };
-            (vec![morphed(&self.poses[0].1[inst.node])], vec![0.0], Some(Box::new(skin)))
+            let rest_normals =
+                if has_normals { vec![morphed_normals(&self.poses[0].1[inst.node])] } else { Vec::new() };
+            (vec![morphed(&self.poses[0].1[inst.node])], vec![0.0], Some(Box::new(skin)), rest_normals)
         } else {
             let key_frames: Vec<Vec<Vec3>> = self.poses[..keys]
                 .iter()
@@ -622,7 +655,19 @@ impl Poses {
                     morphed(&w[inst.node]).iter().map(|p| m.transform_point3(*p)).collect()
                 })
                 .collect();
-            (key_frames, self.times[..keys].to_vec(), None)
+            // Normals go through the inverse transpose, so non-uniform scale keeps them normal.
+            let normals: Vec<Vec<Vec3>> = if has_normals {
+                self.poses[..keys]
+                    .iter()
+                    .map(|(world, w)| {
+                        let nm = glam::Mat3::from_mat4(world[inst.node]).inverse().transpose();
+                        morphed_normals(&w[inst.node]).iter().map(|n| nm * *n).collect()
+                    })
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            (key_frames, self.times[..keys].to_vec(), None, normals)
         };
         Mesh {
             name: inst.name.clone(),
@@ -632,6 +677,7 @@ impl Poses {
             material: inst.material,
             is_static: !moves,
             skin,
+            normals,
         }
     }
 }

@@ -5,6 +5,7 @@
 mod error;
 pub mod gltf;
 pub mod hash;
+pub mod normals;
 pub mod obj;
 pub mod ply;
 pub mod procedural;
@@ -45,6 +46,9 @@ pub struct Mesh {
     /// A skinned mesh: `key_frames[0]` is the rest pose and the skin moves it (the skinning
     /// pass before the GTU); `times` is then `[0]`.
     pub skin: Option<Box<skin::Skin>>,
+    /// Vertex normals from the file, laid out like `key_frames` (for a skinned mesh, the rest
+    /// pose's); empty when the file has none, and shading computes them from the positions.
+    pub normals: Vec<Vec<Vec3>>,
 }
 
 impl Mesh {
@@ -58,6 +62,7 @@ impl Mesh {
             material,
             is_static: true,
             skin: None,
+            normals: Vec::new(),
         }
     }
 

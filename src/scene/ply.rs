@@ -317,6 +317,7 @@ pub fn key_frames(paths: &[&Path], frame_time: f32, material: usize) -> Result<M
         times: (0..frames.len()).map(|k| k as f32 * frame_time).collect(),
         is_static: frames.len() == 1,
         skin: None,
+        normals: Vec::new(),
         key_frames: frames,
         material,
     })

@@ -1,6 +1,7 @@
 //! Scene descriptions (`scenes/<name>.toml`): generator, parameters, seed, timing, camera, light
-//! and materials. The four built-in descriptions are compiled into the binary, so `--scene cloth`
-//! works from any folder and resolves to the same bytes as `--scene scenes/cloth.toml`.
+//! and materials. The built-in descriptions are compiled into the binary, so `--scene cloth`
+//! works from any folder and resolves to the same bytes as `--scene scenes/cloth.toml`: the
+//! four stand-ins for the paper's workloads, and `drape`, the default render's scene.
 
 use super::{procedural, Camera, Material, PointLight, Scene, SceneError};
 use std::collections::BTreeMap;
@@ -13,6 +14,13 @@ pub const BUILTIN: [(&str, &str); 4] = [
     ("dragon", include_str!("../../scenes/dragon.toml")),
     ("lion", include_str!("../../scenes/lion.toml")),
 ];
+
+/// Built-in scenes that are not the paper's workloads (so `hart tables`, `hart bench` and the
+/// tests' scene loops leave them out): `drape`, the first picture of `hart render` and the demo.
+pub const SHOWCASE: [(&str, &str); 1] = [("drape", include_str!("../../scenes/drape.toml"))];
+
+/// The scene `hart render` and `hart demo` show when none is named.
+pub const DEFAULT_SCENE: &str = "drape";
 
 /// The parsed form of a scene TOML file.
 #[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
@@ -32,6 +40,9 @@ pub struct SceneSpec {
     pub light: Option<PointLight>,
     /// Materials by the role names the generator uses.
     pub materials: BTreeMap<String, Material>,
+    /// Stand the scene on a ground plane ([`Scene::with_ground`]), as `--ground` does.
+    #[serde(default)]
+    pub ground: bool,
 }
 
 impl SceneSpec {
@@ -76,18 +87,27 @@ impl SceneSpec {
             duration_s: self.duration_s,
         };
         scene.validate()?;
-        Ok(scene)
+        if !self.ground {
+            return Ok(scene);
+        }
+        // The floor is part of this scene's description: its name stays.
+        Ok(Scene { name: scene.name.clone(), ..scene.with_ground() })
     }
 }
 
-/// The names of the built-in scenes.
+/// The names of the built-in stand-ins for the paper's workloads.
 pub fn builtin_names() -> impl Iterator<Item = &'static str> {
     BUILTIN.iter().map(|(n, _)| *n)
 }
 
+/// Every built-in scene's name: the paper's four, then the showcase.
+pub fn all_names() -> impl Iterator<Item = &'static str> {
+    BUILTIN.iter().chain(&SHOWCASE).map(|(n, _)| *n)
+}
+
 /// Resolves `--scene`: a built-in name, or a path to a scene TOML file.
 pub fn resolve(arg: &str) -> Result<SceneSpec, SceneError> {
-    if let Some((name, text)) = BUILTIN.iter().find(|(n, _)| *n == arg) {
+    if let Some((name, text)) = BUILTIN.iter().chain(&SHOWCASE).find(|(n, _)| *n == arg) {
         return SceneSpec::parse(text, name);
     }
     let path = Path::new(arg);
@@ -100,7 +120,7 @@ pub fn resolve(arg: &str) -> Result<SceneSpec, SceneError> {
         scene: arg.to_string(),
         what: format!(
             "unknown scene: give one of {}, a path to a scene .toml file, a .gltf/.glb file, or a .ply file or pattern",
-            builtin_names().collect::<Vec<_>>().join(", ")
+            all_names().collect::<Vec<_>>().join(", ")
         ),
     })
 }

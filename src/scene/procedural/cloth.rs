@@ -29,6 +29,9 @@ pub struct Params {
     pub folds: f32,
     pub fold_depth: f32,
     pub wave_amplitude: f32,
+    /// Waves only where the sheet hangs free once it has landed: the part resting on the sphere
+    /// lies still instead of passing into it (the waves are larger than the 1% gap it rests at).
+    pub calm_contact: bool,
 }
 
 impl Default for Params {
@@ -44,6 +47,7 @@ impl Default for Params {
             folds: 7.0,
             fold_depth: 0.12,
             wave_amplitude: 0.03,
+            calm_contact: false,
         }
     }
 }
@@ -75,6 +79,8 @@ pub fn generate(ctx: &Ctx) -> Result<Vec<Mesh>, SceneError> {
                     let s = (x * x + z * z).sqrt();
                     let phi = z.atan2(x);
                     let dir = Vec3::new(phi.cos(), 0.0, phi.sin());
+                    // How free the point hangs: 0 on the sphere, 1 a half sheet below its edge.
+                    let mut free = 0.0;
                     let draped = if s / r <= theta_max {
                         let th = s / r;
                         dir * (r * th.sin()) + Vec3::Y * (r * th.cos())
@@ -82,11 +88,14 @@ pub fn generate(ctx: &Ctx) -> Result<Vec<Mesh>, SceneError> {
                         let base = dir * (r * theta_max.sin()) + Vec3::Y * (r * theta_max.cos());
                         let tangent = dir * theta_max.cos() - Vec3::Y * theta_max.sin();
                         let hang = s - r * theta_max;
-                        let fold = p.fold_depth * (hang / half).min(1.0) * (p.folds * phi + phase[0]).sin();
+                        free = (hang / half).min(1.0);
+                        let fold = p.fold_depth * free * (p.folds * phi + phase[0]).sin();
                         base + tangent * hang + dir * fold
                     };
                     let lifted = Vec3::new(x, p.drop_height, z);
-                    let wave = p.wave_amplitude
+                    let calm = if p.calm_contact { 1.0 - ease + ease * free } else { 1.0 };
+                    let wave = calm
+                        * p.wave_amplitude
                         * ((2.0 * x + 3.1 * t + phase[1]).sin() + (2.7 * z - 2.3 * t + phase[2]).sin());
                     lifted + (draped - lifted) * ease + Vec3::Y * wave
                 })
@@ -104,6 +113,7 @@ pub fn generate(ctx: &Ctx) -> Result<Vec<Mesh>, SceneError> {
             material: ctx.material("sheet")?,
             is_static: false,
             skin: None,
+            normals: Vec::new(),
         },
         Mesh::new_static("sphere", sphere.0, sphere.1, ctx.material("sphere")?),
     ])

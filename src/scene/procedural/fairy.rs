@@ -147,6 +147,7 @@ pub fn generate(ctx: &Ctx) -> Result<Vec<Mesh>, SceneError> {
             material: fairy_mat,
             is_static: false,
             skin: None,
+            normals: Vec::new(),
         });
     }
     Ok(meshes)

@@ -188,6 +188,7 @@ pub fn generate(ctx: &Ctx) -> Result<Vec<Mesh>, SceneError> {
             material: ctx.material("body")?,
             is_static: false,
             skin: None,
+            normals: Vec::new(),
         },
         Mesh {
             name: "ball".into(),
@@ -197,6 +198,7 @@ pub fn generate(ctx: &Ctx) -> Result<Vec<Mesh>, SceneError> {
             material: ctx.material("ball")?,
             is_static: false,
             skin: None,
+            normals: Vec::new(),
         },
         Mesh::new_static("floor", vec![[0, 2, 1], [1, 2, 3]], floor, ctx.material("floor")?),
     ])
