@@ -21,11 +21,13 @@ fn json(args: &[&str]) -> Value {
 }
 
 #[test]
-fn scenes_json_lists_the_four_scenes() {
+fn scenes_json_lists_the_built_in_scenes() {
     let v = json(&["scenes", "--json"]);
     let rows = v["scenes"].as_array().unwrap();
-    let want = [("cloth", 92_000.0), ("fairy", 174_000.0), ("dragon", 252_000.0), ("lion", 1_600_000.0)];
-    assert_eq!(rows.len(), 4);
+    // The paper's four at its sizes, then the default render's drape.
+    let want =
+        [("cloth", 92_000.0), ("fairy", 174_000.0), ("dragon", 252_000.0), ("lion", 1_600_000.0), ("drape", 92_000.0)];
+    assert_eq!(rows.len(), want.len());
     for (r, (name, tris)) in rows.iter().zip(want) {
         assert_eq!(r["name"], name);
         let n = r["triangles"].as_f64().unwrap();
@@ -529,8 +531,17 @@ fn render_ground_catches_the_shadows() {
     let d = common::scratch("render_ground");
     let run = |ground: bool| {
         let (out, stats) = (d.join(format!("out{ground}")), d.join(format!("s{ground}.json")));
-        let mut args = vec!["render", "--backend", "cpu", "--frames", "1", "--width", "96", "--height", "60"];
-        args.extend(["--out", out.to_str().unwrap(), "--stats", stats.to_str().unwrap()]);
+        let mut args = vec!["render", "--scene", "cloth", "--backend", "cpu", "--frames", "1"];
+        args.extend([
+            "--width",
+            "96",
+            "--height",
+            "60",
+            "--out",
+            out.to_str().unwrap(),
+            "--stats",
+            stats.to_str().unwrap(),
+        ]);
         if ground {
             args.push("--ground");
         }
