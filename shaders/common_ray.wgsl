@@ -144,6 +144,16 @@ fn wald(o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax: f32, n_u: f32, n_v: f32, a:
     return vec4<f32>(t, beta, gamma, 1.0);
 }
 
+// `records::min_first` and `max_first`: `a` on a tie, so a bound keeps the same zero of
+// min(-0, +0) as the twin (WGSL's min and max may return either).
+fn min_first(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
+    return select(a, b, b < a);
+}
+
+fn max_first(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
+    return select(a, b, b > a);
+}
+
 // The axis of the largest of three non-negative values (ties as `golden::ray::max_axis`).
 fn max_axis(a: vec3<f32>) -> u32 {
     var k = 2u;

@@ -4,13 +4,13 @@
 
 use super::node::{sato_bit, Node};
 use super::Bvh;
-use crate::records::PrimAabb;
+use crate::records::{max_first, min_first, PrimAabb};
 
 fn union(a: ([f32; 3], [f32; 3]), lo: [f32; 3], hi: [f32; 3]) -> ([f32; 3], [f32; 3]) {
     let mut r = a;
     for i in 0..3 {
-        r.0[i] = r.0[i].min(lo[i]);
-        r.1[i] = r.1[i].max(hi[i]);
+        r.0[i] = min_first(r.0[i], lo[i]);
+        r.1[i] = max_first(r.1[i], hi[i]);
     }
     r
 }

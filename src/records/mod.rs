@@ -19,6 +19,28 @@ pub fn records(v: [Vec3; 3], id: u32) -> (PrimAabb, TriAccel) {
     (PrimAabb::of(v, nu, nv), acc)
 }
 
+/// The smaller of `a` and `b`, `a` on a tie: the kernels' `select(a, b, b < a)`. `f32::min` and
+/// WGSL's `min` may return either zero of `min(-0, +0)`; bounds made this way keep the same one
+/// on every backend, so records and refitted nodes equal their twins bit for bit.
+#[inline]
+pub fn min_first(a: f32, b: f32) -> f32 {
+    if b < a {
+        b
+    } else {
+        a
+    }
+}
+
+/// The larger of `a` and `b`, `a` on a tie: the kernels' `select(a, b, b > a)`.
+#[inline]
+pub fn max_first(a: f32, b: f32) -> f32 {
+    if b > a {
+        b
+    } else {
+        a
+    }
+}
+
 /// The axis of the largest of three non-negative values; on ties the later axis, as the
 /// kernels' `max_axis` (the projection axis of Wald's test, the shear axis of the watertight one).
 #[inline]

@@ -21,8 +21,9 @@ const _: () = assert!(std::mem::size_of::<PrimAabb>() == 32);
 
 impl PrimAabb {
     pub fn of(v: [Vec3; 3], n_u: f32, n_v: f32) -> Self {
-        let lo = v[0].min(v[1]).min(v[2]);
-        let hi = v[0].max(v[1]).max(v[2]);
-        PrimAabb { min: lo.to_array(), max: hi.to_array(), n_u, n_v }
+        let (a, b, c) = (v[0].to_array(), v[1].to_array(), v[2].to_array());
+        let lo = std::array::from_fn(|i| super::min_first(super::min_first(a[i], b[i]), c[i]));
+        let hi = std::array::from_fn(|i| super::max_first(super::max_first(a[i], b[i]), c[i]));
+        PrimAabb { min: lo, max: hi, n_u, n_v }
     }
 }
