@@ -27,20 +27,20 @@ struct GtuParams {
 
 @group(0) @binding(0) var<uniform> gp: GtuParams;
 // Key frames k0 and k1 of every vertex, and the interpolated positions (x, y, z per vertex).
-@group(0) @binding(1) var<storage, read> key0: array<f32>;
-@group(0) @binding(2) var<storage, read> key1: array<f32>;
-@group(0) @binding(3) var<storage, read_write> positions: array<f32>;
+@group(0) @binding(1) var<storage, read> key0: array<f32>; // paged: vertices
+@group(0) @binding(2) var<storage, read> key1: array<f32>; // paged: vertices
+@group(0) @binding(3) var<storage, read_write> positions: array<f32>; // paged: vertices
 // Scene-order triangles: three global vertex indices each.
-@group(0) @binding(4) var<storage, read> indices: array<u32>;
+@group(0) @binding(4) var<storage, read> indices: array<u32>; // paged: triangles
 // Leaf order: the scene-order triangle of each slot.
-@group(0) @binding(5) var<storage, read> perm: array<u32>;
+@group(0) @binding(5) var<storage, read> perm: array<u32>; // paged: triangles
 // Per scene-order triangle: 1 when its mesh moved this frame.
-@group(0) @binding(6) var<storage, read> moved: array<u32>;
-@group(0) @binding(7) var<storage, read_write> prims: array<PrimAabb>;
-@group(0) @binding(8) var<storage, read_write> tris: array<TriAccel>;
+@group(0) @binding(6) var<storage, read> moved: array<u32>; // paged: triangles
+@group(0) @binding(7) var<storage, read_write> prims: array<PrimAabb>; // paged: records
+@group(0) @binding(8) var<storage, read_write> tris: array<TriAccel>; // paged: records
 // TriVerts (src/records/tri_verts.rs): A and the index word, B, C; as u32 so the id word is
 // stored bit for bit.
-@group(0) @binding(9) var<storage, read_write> verts: array<vec4<u32>>;
+@group(0) @binding(9) var<storage, read_write> verts: array<vec4<u32>>; // paged: verts
 
 const DEGENERATE_K: u32 = 3u;
 
@@ -56,14 +56,14 @@ fn interpolate(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let v = gp.first + gid.x;
     for (var c = 0u; c < 3u; c = c + 1u) {
-        let a = key0[3u * v + c];
-        let b = key1[3u * v + c];
-        positions[3u * v + c] = a + opaque(gp.w * (b - a));
+        let a = key0_ld(3u * v + c);
+        let b = key1_ld(3u * v + c);
+        positions_st(3u * v + c, a + opaque(gp.w * (b - a)));
     }
 }
 
 fn vertex(i: u32) -> vec3<f32> {
-    return vec3<f32>(positions[3u * i], positions[3u * i + 1u], positions[3u * i + 2u]);
+    return vec3<f32>(positions_ld(3u * i), positions_ld(3u * i + 1u), positions_ld(3u * i + 2u));
 }
 
 fn finite(x: f32) -> bool {
@@ -77,16 +77,16 @@ fn records(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let slot = gp.first + gid.x;
-    let id = perm[slot];
-    if (gp.all == 0u && moved[id] == 0u) {
+    let id = perm_ld(slot);
+    if (gp.all == 0u && moved_ld(id) == 0u) {
         return;
     }
-    let va = vertex(indices[3u * id]);
-    let vb = vertex(indices[3u * id + 1u]);
-    let vc = vertex(indices[3u * id + 2u]);
+    let va = vertex(indices_ld(3u * id));
+    let vb = vertex(indices_ld(3u * id + 1u));
+    let vc = vertex(indices_ld(3u * id + 2u));
     // PrimAabb::of
-    let lo = min(min(va, vb), vc);
-    let hi = max(max(va, vb), vc);
+    let lo = min_first(min_first(va, vb), vc);
+    let hi = max_first(max_first(va, vb), vc);
     // TriAccel::wald: Wald's b = C − A, c = B − A, N = c × b.
     let b = vc - va;
     let c = vb - va;
@@ -125,11 +125,11 @@ fn records(@builtin(global_invocation_id) gid: vec3<u32>) {
             t = r;
         }
     }
-    prims[slot] = p;
-    tris[slot] = t;
+    prims_st(slot, p);
+    tris_st(slot, t);
     if (gp.verts != 0u) {
-        verts[3u * slot] = vec4<u32>(bitcast<vec3<u32>>(va), t.id_k);
-        verts[3u * slot + 1u] = vec4<u32>(bitcast<vec3<u32>>(vb), 0u);
-        verts[3u * slot + 2u] = vec4<u32>(bitcast<vec3<u32>>(vc), 0u);
+        verts_st(3u * slot, vec4<u32>(bitcast<vec3<u32>>(va), t.id_k));
+        verts_st(3u * slot + 1u, vec4<u32>(bitcast<vec3<u32>>(vb), 0u));
+        verts_st(3u * slot + 2u, vec4<u32>(bitcast<vec3<u32>>(vc), 0u));
     }
 }

@@ -17,10 +17,10 @@ struct RefitParams {
 }
 
 @group(0) @binding(0) var<uniform> rp: RefitParams;
-@group(0) @binding(1) var<storage, read_write> nodes: array<Node>;
-@group(0) @binding(2) var<storage, read> prims: array<PrimAabb>;
+@group(0) @binding(1) var<storage, read_write> nodes: array<Node>; // paged: nodes
+@group(0) @binding(2) var<storage, read> prims: array<PrimAabb>; // paged: records
 // Node indices, level by level (only the levels' nodes that need a refit).
-@group(0) @binding(3) var<storage, read> level_nodes: array<u32>;
+@group(0) @binding(3) var<storage, read> level_nodes: array<u32>; // paged: nodes
 
 fn opaque(x: f32) -> f32 {
     return bitcast<f32>(bitcast<u32>(x) ^ rp.zero);
@@ -39,24 +39,24 @@ fn refit(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (gid.x >= rp.count) {
         return;
     }
-    let i = level_nodes[rp.first + gid.x];
-    var n = nodes[i];
+    let i = level_nodes_ld(rp.first + gid.x);
+    var n = nodes_ld(i);
     let count = n.info & ~SATO_BIT;
     var lo = vec3<f32>(inf());
     var hi = vec3<f32>(-inf());
     if (count > 0u) {
         for (var j = 0u; j < count; j = j + 1u) {
-            let p = prims[n.link + j];
-            lo = min(lo, prim_lo(p));
-            hi = max(hi, prim_hi(p));
+            let p = prims_ld(n.link + j);
+            lo = min_first(lo, prim_lo(p));
+            hi = max_first(hi, prim_hi(p));
         }
     } else {
-        let l = nodes[n.link];
-        let r = nodes[n.link + 1u];
+        let l = nodes_ld(n.link);
+        let r = nodes_ld(n.link + 1u);
         // `bvh::sato_bit`: the right child first when its area is larger.
         n.info = select(0u, SATO_BIT, half_area(r) > half_area(l));
-        lo = min(min(lo, node_lo(l)), node_lo(r));
-        hi = max(max(hi, node_hi(l)), node_hi(r));
+        lo = min_first(min_first(lo, node_lo(l)), node_lo(r));
+        hi = max_first(max_first(hi, node_hi(l)), node_hi(r));
     }
     n.lo_x = lo.x;
     n.lo_y = lo.y;
@@ -64,5 +64,5 @@ fn refit(@builtin(global_invocation_id) gid: vec3<u32>) {
     n.hi_x = hi.x;
     n.hi_y = hi.y;
     n.hi_z = hi.z;
-    nodes[i] = n;
+    nodes_st(i, n);
 }

@@ -25,9 +25,9 @@ struct PlainParams {
 
 @group(0) @binding(0) var<uniform> params: PlainParams;
 // Nodes, primAABBs and triAccels as pairs of vec4, read by common_records.wgsl.
-@group(0) @binding(1) var<storage, read> nodes: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read> prims: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> tris: array<vec4<f32>>;
+@group(0) @binding(1) var<storage, read> nodes: array<vec4<f32>>; // paged: nodes
+@group(0) @binding(2) var<storage, read> prims: array<vec4<f32>>; // paged: records
+@group(0) @binding(3) var<storage, read> tris: array<vec4<f32>>; // paged: verts
 @group(0) @binding(4) var<storage, read> rays: array<Ray>;
 @group(0) @binding(5) var<storage, read_write> hits: array<HitRecord>;
 // [0] the largest loop count of an invocation, [1] rays finished, [2] rays stopped at BUDGET.
@@ -70,7 +70,7 @@ fn trace_plain(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
                 h.ist = h.ist + 1u;
                 h.tri_fetches = h.tri_fetches + 1u;
                 let a = load_tri(i);
-                let q = prims[2u * i + 1u];
+                let q = prims_ld(2u * i + 1u);
                 let w = wald(ray.origin, ray.dir, ray.tmin, tmax, q.z, q.w, a, params.zero);
                 if (w.w == 1.0) {
                     h.t = w.x;

@@ -39,9 +39,9 @@ struct ShadeMaterial {
 @group(0) @binding(1) var<storage, read> rays: array<Ray>;
 @group(0) @binding(2) var<storage, read> hits: array<HitRecord>;
 @group(0) @binding(3) var<storage, read> paths: array<Path>;
-@group(0) @binding(4) var<storage, read> prims: array<PrimAabb>;
-@group(0) @binding(5) var<storage, read> tris: array<TriAccel>;
-@group(0) @binding(6) var<storage, read> tri_material: array<u32>;
+@group(0) @binding(4) var<storage, read> prims: array<PrimAabb>; // paged: records
+@group(0) @binding(5) var<storage, read> tris: array<TriAccel>; // paged: records
+@group(0) @binding(6) var<storage, read> tri_material: array<u32>; // paged: triangles
 @group(0) @binding(7) var<storage, read> materials: array<ShadeMaterial>;
 @group(0) @binding(8) var<storage, read_write> image: array<vec4<f32>>;
 @group(0) @binding(9) var<storage, read_write> emit_shadow: array<Emit>;
@@ -50,8 +50,8 @@ struct ShadeMaterial {
 @group(0) @binding(11) var<storage, read_write> skips: array<atomic<u32>, 5>;
 // Smooth shading: each triangle's three global vertex numbers (scene order, the GTU's index
 // buffer) and each vertex's unit normal, x y z; a placeholder when `smooth_normals` is 0.
-@group(0) @binding(12) var<storage, read> tri_indices: array<u32>;
-@group(0) @binding(13) var<storage, read> vertex_normals: array<f32>;
+@group(0) @binding(12) var<storage, read> tri_indices: array<u32>; // paged: triangles
+@group(0) @binding(13) var<storage, read> vertex_normals: array<f32>; // paged: vertices
 
 var<workgroup> wg_skips: array<atomic<u32>, 5>;
 
@@ -103,15 +103,15 @@ fn offset_origin(p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
 }
 
 fn vertex_normal(v: u32) -> vec3<f32> {
-    return vec3<f32>(vertex_normals[3u * v], vertex_normals[3u * v + 1u], vertex_normals[3u * v + 2u]);
+    return vec3<f32>(vertex_normals_ld(3u * v), vertex_normals_ld(3u * v + 1u), vertex_normals_ld(3u * v + 2u));
 }
 
 // golden `shade::smooth_normal`: the vertex normals blended by the hit's barycentrics, unit
 // length, on the side of `ng`; `ng` where the blend vanishes.
 fn smooth_normal(h: HitRecord, ng: vec3<f32>) -> vec3<f32> {
-    let na = vertex_normal(tri_indices[3u * h.id]);
-    let nb = vertex_normal(tri_indices[3u * h.id + 1u]);
-    let nc = vertex_normal(tri_indices[3u * h.id + 2u]);
+    let na = vertex_normal(tri_indices_ld(3u * h.id));
+    let nb = vertex_normal(tri_indices_ld(3u * h.id + 1u));
+    let nc = vertex_normal(tri_indices_ld(3u * h.id + 2u));
     let alpha = 1.0 - h.beta - h.gamma;
     let n = na * alpha + nb * h.beta + nc * h.gamma;
     let l2 = dot3(n, n);
@@ -164,12 +164,12 @@ fn shade_one(i: u32) {
     if (h.prim == NO_HIT) {
         add = w * sky(ray.dir);
     } else {
-        let m = materials[tri_material[h.id]];
+        let m = materials[tri_material_ld(h.id)];
         // golden `raygen::surface`: the hit point and the normal facing the ray.
         // golden `raygen::surface`: o + t d, then onto the triangle's plane along axis k.
         var p = ray.origin + ray.dir * h.t;
-        let pa = prims[h.prim];
-        let ta = tris[h.prim];
+        let pa = prims_ld(h.prim);
+        let ta = tris_ld(h.prim);
         let k = ta.id_k >> 30u;
         if (k < 3u) {
             let u = (k + 1u) % 3u;

@@ -4,21 +4,23 @@
 // feeds an addition goes through `opaque` (see gtu_geometry.wgsl) so no FMA changes a bit.
 
 struct SkinParams {
-    // The mesh's first vertex in `rest` and `positions`, and its vertex count.
+    // The dispatch's first vertex in `rest` and `positions`, and its vertex count.
     first: u32,
     count: u32,
     // Always 0.
     zero: u32,
-    pad0: u32,
+    // The dispatch's first vertex within the mesh (in `joints` and `weights`): a large mesh
+    // takes several dispatches.
+    within: u32,
 }
 
 @group(0) @binding(0) var<uniform> kp: SkinParams;
 // Rest positions (the mesh's key frame 0) and the output, x, y, z per vertex.
-@group(0) @binding(1) var<storage, read> rest: array<f32>;
-@group(0) @binding(2) var<storage, read_write> positions: array<f32>;
+@group(0) @binding(1) var<storage, read> rest: array<f32>; // paged: vertices
+@group(0) @binding(2) var<storage, read_write> positions: array<f32>; // paged: vertices
 // Per mesh vertex: four joint indices and four weights.
-@group(0) @binding(3) var<storage, read> joints: array<vec4<u32>>;
-@group(0) @binding(4) var<storage, read> weights: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> joints: array<vec4<u32>>; // paged: vertices
+@group(0) @binding(4) var<storage, read> weights: array<vec4<f32>>; // paged: vertices
 // Joint matrices at this frame's time, column-major.
 @group(0) @binding(5) var<storage, read> matrices: array<mat4x4<f32>>;
 
@@ -32,9 +34,9 @@ fn skin(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let v = kp.first + gid.x;
-    let p = vec3<f32>(rest[3u * v], rest[3u * v + 1u], rest[3u * v + 2u]);
-    let j = joints[gid.x];
-    let w = weights[gid.x];
+    let p = vec3<f32>(rest_ld(3u * v), rest_ld(3u * v + 1u), rest_ld(3u * v + 2u));
+    let j = joints_ld(kp.within + gid.x);
+    let w = weights_ld(kp.within + gid.x);
     var out = vec3<f32>(0.0);
     for (var k = 0u; k < 4u; k = k + 1u) {
         let m = matrices[j[k]];
@@ -43,7 +45,7 @@ fn skin(@builtin(global_invocation_id) gid: vec3<u32>) {
             out[r] = out[r] + opaque(w[k] * q);
         }
     }
-    positions[3u * v] = out.x;
-    positions[3u * v + 1u] = out.y;
-    positions[3u * v + 2u] = out.z;
+    positions_st(3u * v, out.x);
+    positions_st(3u * v + 1u, out.y);
+    positions_st(3u * v + 2u, out.z);
 }

@@ -106,9 +106,9 @@ struct Slot {
 
 @group(0) @binding(0) var<uniform> params: Params;
 // Nodes, primAABBs and triAccels as pairs of vec4, read by common_records.wgsl.
-@group(0) @binding(1) var<storage, read> nodes: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read> prims: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> tris: array<vec4<f32>>;
+@group(0) @binding(1) var<storage, read> nodes: array<vec4<f32>>; // paged: nodes
+@group(0) @binding(2) var<storage, read> prims: array<vec4<f32>>; // paged: records
+@group(0) @binding(3) var<storage, read> tris: array<vec4<f32>>; // paged: verts
 @group(0) @binding(4) var<storage, read> rays: array<Ray>;
 @group(0) @binding(5) var<storage, read_write> hits: array<HitRecord>;
 @group(0) @binding(6) var<storage, read_write> slots: array<Slot>;
@@ -320,9 +320,9 @@ fn step_ist() {
         var id_k: u32;
         if (WATERTIGHT) {
             ist_fetch0 = vec2<u32>(params.tri_base + i * 48u, 48u);
-            let va = tris[3u * i];
-            let vb = tris[3u * i + 1u];
-            let vc = tris[3u * i + 2u];
+            let va = tris_ld(3u * i);
+            let vb = tris_ld(3u * i + 1u);
+            let vc = tris_ld(3u * i + 2u);
             id_k = bitcast<u32>(va.w);
             w = watertight(ray.origin, ray.dir, ray.tmin, s.tmax, va.xyz, vb.xyz, vc.xyz, id_k, params.zero);
         } else {

@@ -57,7 +57,7 @@ fn rust_mirrors_have_the_layout_of_their_wgsl_structs() {
 
 #[test]
 fn the_control_words_are_laid_out_alike() {
-    for (module, src) in [("tni", shaders::tni()), ("tni_caches", shaders::tni_caches())] {
+    for (module, src) in [("tni", shaders::one_page(&shaders::tni())), ("tni_caches", shaders::tni_caches())] {
         let m = parse(module, &src);
         for (name, host) in [
             ("CTL_QUEUE", control::QUEUE),
@@ -128,7 +128,7 @@ fn the_cache_counters_are_indexed_alike() {
 #[test]
 fn slot_buffers_hold_their_wgsl_records() {
     use hart::gpu::tni::{SLOT_BYTES, STACK_BYTES};
-    let m = parse("tni", &shaders::tni());
+    let m = parse("tni", &shaders::one_page(&shaders::tni()));
     for (name, bytes) in [("Slot", SLOT_BYTES), ("ShortStack", STACK_BYTES)] {
         let span = m
             .types

@@ -1,7 +1,6 @@
 //! Stress catalogue, limits and bad input (issue 7):
 //! - a mesh of more than 4M triangles, whose triAccels pass the 128 MiB storage binding limit:
-//!   the GPU refuses it with an error that names the buffer, the size and the limit (at exactly
-//!   2^22 triangles, 128 MiB, it is accepted);
+//!   accepted, its arrays split across bindings;
 //! - input files with NaN, infinities and out-of-range indices, in every format the loaders
 //!   read: `hart render` exits with status 2 and a message naming the file and the element, and
 //!   never panics.
@@ -40,27 +39,19 @@ fn grid_scene(n: u32, m: u32) -> Scene {
     }
 }
 
+/// A mesh whose triAccels pass one storage binding (2,048 triangles over 2^22 at 128 MiB) is
+/// accepted: its arrays are split across bindings (`gpu::pages`; such a scene is rendered and
+/// compared with the CPU in tests/stress_scale.rs, and what no number of bindings holds is
+/// refused by name in tests/gpu_pages.rs).
 #[test]
-fn more_than_4m_triangles_are_refused_with_a_clear_error() {
+fn more_than_4m_triangles_are_split_across_bindings() {
     let Some(ctx) = common::gpu() else { return };
     let limit = ctx.summary.max_storage_buffer_binding_size;
     let max = (limit / 32) as u32;
-    eprintln!("binding limit {} MiB: at most {max} triangles", limit >> 20);
-    // Exactly at the limit (2^22 triangles on a 128 MiB adapter): accepted.
-    let at = grid_scene(max / 2 / 1024, 1024);
-    assert_eq!(at.triangle_count() as u32, max / 2 / 1024 * 2048);
-    GpuGtu::new(&ctx, &at).expect("a scene at the limit is accepted");
-    // 2,048 triangles over it: refused, and the message says why.
+    eprintln!("binding limit {} MiB: {max} triangles' records per binding", limit >> 20);
     let over = grid_scene(max / 2 / 1024 + 1, 1024);
-    assert!(over.triangle_count() >= 4 << 20);
-    let e = GpuGtu::new(&ctx, &over).err().expect("over the limit is refused").to_string();
-    eprintln!("{e}");
-    assert!(
-        e.contains("triAccels")
-            && e.contains("storage binding limit")
-            && e.contains(&over.triangle_count().to_string()),
-        "{e}"
-    );
+    assert!(over.triangle_count() as u64 * 32 > limit);
+    GpuGtu::new(&ctx, &over).expect("a scene past one binding is split across several");
 }
 
 /// `hart render` on `file` (frames into `file`'s folder): the exit status and stderr.

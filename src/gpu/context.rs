@@ -159,6 +159,10 @@ pub struct GpuContext {
     pub device: wgpu::Device,
     pub queue: wgpu::Queue,
     pub summary: AdapterSummary,
+    /// The bytes one page of a paged array may hold (`gpu::pages`): the adapter's storage
+    /// binding limit, or less where `HART_MAX_BINDING_BYTES` says so; tests lower it to split
+    /// small scenes across bindings.
+    pub page_bytes: u64,
     /// Set by the device-lost callback: why the device was lost.
     lost: std::sync::Arc<std::sync::Mutex<Option<String>>>,
 }
@@ -211,7 +215,11 @@ impl GpuContext {
                 *l = Some(format!("{reason:?}: {message}"));
             }
         });
-        Ok(GpuContext { adapter, device, queue, summary, lost })
+        let page_bytes = super::pages::page_bytes_for(
+            summary.max_storage_buffer_binding_size,
+            std::env::var("HART_MAX_BINDING_BYTES").ok().and_then(|v| v.parse().ok()),
+        );
+        Ok(GpuContext { adapter, device, queue, summary, page_bytes, lost })
     }
 
     /// An error if the device has been lost (the callback runs when the device is polled).

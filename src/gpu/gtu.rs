@@ -5,8 +5,9 @@
 //! A new topology (from the builder) is uploaded once and then fully recomputed. The output is a
 //! [`GpuTree`] the T&I unit reads directly; nothing comes back to the host.
 
+use super::pages::{Paging, Role};
 use super::tni::GpuTree;
-use super::{buffer_init, check_binding, shaders, storage_buffer, GpuContext, GpuError, Kernel};
+use super::{buffer_init, shaders, storage_buffer, GpuContext, GpuError, Kernel};
 use crate::bvh::{Bvh, Node};
 use crate::golden::gtu::refit_lists;
 use crate::golden::unit::AddressLayout;
@@ -95,6 +96,36 @@ pub struct GpuGtu {
     want_verts: bool,
     /// Bound in place of the `TriVerts` buffer when none is written.
     no_verts: wgpu::Buffer,
+    /// How the scene's arrays are split across bindings, here and in the tree it hands on.
+    paging: Paging,
+}
+
+/// The most workgroups of one dispatch.
+const MAX_GROUPS: u32 = 65_535;
+
+/// `count` items in dispatches of at most [`MAX_GROUPS`] workgroups of `wg`: (first item,
+/// items, workgroups) of each.
+fn dispatches(count: u32, wg: u32) -> impl Iterator<Item = (u32, u32, u32)> {
+    let per = MAX_GROUPS * wg;
+    (0..count.div_ceil(per)).map(move |i| {
+        let first = i * per;
+        let n = (count - first).min(per);
+        (first, n, n.div_ceil(wg))
+    })
+}
+
+/// The arrays the GTU and the kernels after it keep for a scene of `vertices` and `tris`, as
+/// [`Paging::for_arrays`] counts them (a tree has fewer than 2 · tris nodes).
+fn scene_arrays(vertices: u64, tris: u64) -> Vec<(Role, &'static str, u64)> {
+    vec![
+        (Role::Vertices, "vertex positions", 12 * vertices),
+        (Role::Vertices, "skin joints and weights", 16 * vertices),
+        (Role::Triangles, "indices", 12 * tris),
+        (Role::Records, "primAABBs and triAccels", 32 * tris),
+        // tni.wgsl reads the triAccels through triVerts' binding.
+        (Role::Verts, "triAccels", 32 * tris),
+        (Role::Nodes, "nodes", 64 * tris),
+    ]
 }
 
 fn uniform<T: bytemuck::Pod>(ctx: &GpuContext, v: &T) -> wgpu::Buffer {
@@ -131,17 +162,22 @@ impl GpuGtu {
             v0 += m.vertex_count() as u32;
             t0 += m.triangle_count() as u32;
         }
-        check_binding(ctx, "gtu", "positions", v0 as u64, 12, "vertices")?;
-        check_binding(ctx, "gtu", "indices", t0 as u64, 12, "triangles")?;
-        check_binding(ctx, "gtu", "triAccels", t0 as u64, 32, "triangles")?;
+        let arrays = scene_arrays(v0 as u64, t0 as u64);
+        let mut paging = Paging::for_arrays(ctx, &arrays)?;
+        // Room for the watertight IST's triVerts too, where this adapter has it at all.
+        let verts = [(Role::Verts, "triVerts (watertight IST)", 48 * t0 as u64)];
+        if let Ok(p) = Paging::for_arrays(ctx, &[arrays.as_slice(), &verts].concat()) {
+            paging = p;
+        }
         let vbytes = v0 as u64 * 12;
         let ib = storage_buffer(ctx, "indices", indices.len() as u64 * 4);
         ctx.queue.write_buffer(&ib, 0, bytemuck::cast_slice(&indices));
         Ok(GpuGtu {
-            interpolate: Kernel::new(ctx, "gtu interpolate", &geo, "interpolate", &[])?,
-            skin: Kernel::new(ctx, "skin", &shaders::skin(), "skin", &[])?,
-            records: Kernel::new(ctx, "gtu records", &geo, "records", &[])?,
-            refit: Kernel::new(ctx, "gtu refit", &shaders::gtu_refit(), "refit", &[])?,
+            interpolate: Kernel::paged(ctx, "gtu interpolate", &geo, "interpolate", &[], paging)?,
+            skin: Kernel::paged(ctx, "skin", &shaders::skin(), "skin", &[], paging)?,
+            records: Kernel::paged(ctx, "gtu records", &geo, "records", &[], paging)?,
+            refit: Kernel::paged(ctx, "gtu refit", &shaders::gtu_refit(), "refit", &[], paging)?,
+            paging,
             key0: storage_buffer(ctx, "key frame 0", vbytes),
             key1: storage_buffer(ctx, "key frame 1", vbytes),
             positions: storage_buffer(ctx, "positions", vbytes),
@@ -204,7 +240,19 @@ impl GpuGtu {
             let tris = storage_buffer(ctx, "triAccels", tri_count as u64 * 32);
             let vbytes = if self.want_verts { tri_count as u64 * 48 } else { 0 };
             if self.want_verts {
-                check_binding(ctx, "gtu", "triVerts (watertight IST)", tri_count as u64, 48, "triangles")?;
+                let need =
+                    Paging::for_arrays(ctx, &[(Role::Verts, "triVerts (watertight IST)", 48 * tri_count as u64)])?;
+                if need.of(Role::Verts) > self.paging.of(Role::Verts) {
+                    return Err(GpuError::Validation {
+                        what: "gtu".into(),
+                        message: format!(
+                            "the watertight IST's triVerts of {tri_count} triangles need {} bindings, more than the \
+                             scene's other arrays allow for ({}): use --ist wald",
+                            need.of(Role::Verts),
+                            self.paging.of(Role::Verts)
+                        ),
+                    });
+                }
             }
             let verts = self.want_verts.then(|| storage_buffer(ctx, "triVerts", vbytes));
             let bytes = (bvh.nodes.len() as u64 + 2 * tri_count as u64) * 32 + vbytes;
@@ -215,6 +263,7 @@ impl GpuGtu {
                 verts,
                 layout: AddressLayout::new(bvh.nodes.len(), tri_count),
                 bytes,
+                paging: self.paging,
             });
             self.perm = Some(perm);
             self.topology = Some((id, bvh.clone()));
@@ -246,21 +295,23 @@ impl GpuGtu {
                     let mats = skin.matrices_at(t);
                     ctx.queue.write_buffer(&sb.matrices, 0, bytemuck::cast_slice(&mats));
                     rep.upload_bytes += mats.len() as u64 * 64;
-                    let p = uniform(ctx, &[m.first_vertex, m.vertices, 0u32, 0u32]);
-                    self.skin.encode(
-                        ctx,
-                        &mut enc,
-                        &[
-                            (0, &p),
-                            (1, &self.key0),
-                            (2, &self.positions),
-                            (3, &sb.joints),
-                            (4, &sb.weights),
-                            (5, &sb.matrices),
-                        ],
-                        m.vertices.div_ceil(256),
-                    );
-                    keep.push(p);
+                    for (within, count, groups) in dispatches(m.vertices, 256) {
+                        let p = uniform(ctx, &[m.first_vertex + within, count, 0u32, within]);
+                        self.skin.encode(
+                            ctx,
+                            &mut enc,
+                            &[
+                                (0, &p),
+                                (1, &self.key0),
+                                (2, &self.positions),
+                                (3, &sb.joints),
+                                (4, &sb.weights),
+                                (5, &sb.matrices),
+                            ],
+                            groups,
+                        );
+                        keep.push(p);
+                    }
                     rep.interpolated_meshes += 1;
                     m.sample = Some(s);
                 } else {
@@ -278,26 +329,28 @@ impl GpuGtu {
                         // Holding a key frame: the positions are the key, copied, not interpolated.
                         enc.copy_buffer_to_buffer(&self.key0, vo, &self.positions, vo, m.vertices as u64 * 12);
                     } else {
-                        let p = uniform(
-                            ctx,
-                            &GtuParams {
-                                first: m.first_vertex,
-                                count: m.vertices,
-                                w: s.w,
-                                zero: 0,
-                                all: 0,
-                                verts: 0,
-                                pad1: 0,
-                                pad2: 0,
-                            },
-                        );
-                        self.interpolate.encode(
-                            ctx,
-                            &mut enc,
-                            &[(0, &p), (1, &self.key0), (2, &self.key1), (3, &self.positions)],
-                            m.vertices.div_ceil(256),
-                        );
-                        keep.push(p);
+                        for (within, count, groups) in dispatches(m.vertices, 256) {
+                            let p = uniform(
+                                ctx,
+                                &GtuParams {
+                                    first: m.first_vertex + within,
+                                    count,
+                                    w: s.w,
+                                    zero: 0,
+                                    all: 0,
+                                    verts: 0,
+                                    pad1: 0,
+                                    pad2: 0,
+                                },
+                            );
+                            self.interpolate.encode(
+                                ctx,
+                                &mut enc,
+                                &[(0, &p), (1, &self.key0), (2, &self.key1), (3, &self.positions)],
+                                groups,
+                            );
+                            keep.push(p);
+                        }
                         rep.interpolated_meshes += 1;
                     }
                     m.sample = Some(s);
@@ -341,35 +394,37 @@ impl GpuGtu {
         let mut refit_start = None;
         let moved_tris = self.moved_host.iter().filter(|&&m| m != 0).count() as u32;
         if new_topology || moved_tris > 0 {
-            let p = uniform(
-                ctx,
-                &GtuParams {
-                    first: 0,
-                    count: tri_count as u32,
-                    w: 0.0,
-                    zero: 0,
-                    all: new_topology as u32,
-                    verts: tree.verts.is_some() as u32,
-                    pad1: 0,
-                    pad2: 0,
-                },
-            );
-            self.records.encode(
-                ctx,
-                &mut enc,
-                &[
-                    (0, &p),
-                    (3, &self.positions),
-                    (4, &self.indices),
-                    (5, self.perm.as_ref().expect("uploaded")),
-                    (6, &self.moved),
-                    (7, &tree.prims),
-                    (8, &tree.tris),
-                    (9, tree.verts.as_ref().unwrap_or(&self.no_verts)),
-                ],
-                (tri_count as u32).div_ceil(256),
-            );
-            keep.push(p);
+            for (first, count, groups) in dispatches(tri_count as u32, 256) {
+                let p = uniform(
+                    ctx,
+                    &GtuParams {
+                        first,
+                        count,
+                        w: 0.0,
+                        zero: 0,
+                        all: new_topology as u32,
+                        verts: tree.verts.is_some() as u32,
+                        pad1: 0,
+                        pad2: 0,
+                    },
+                );
+                self.records.encode(
+                    ctx,
+                    &mut enc,
+                    &[
+                        (0, &p),
+                        (3, &self.positions),
+                        (4, &self.indices),
+                        (5, self.perm.as_ref().expect("uploaded")),
+                        (6, &self.moved),
+                        (7, &tree.prims),
+                        (8, &tree.tris),
+                        (9, tree.verts.as_ref().unwrap_or(&self.no_verts)),
+                    ],
+                    groups,
+                );
+                keep.push(p);
+            }
             rep.records = if new_topology { tri_count as u32 } else { moved_tris };
             // The geometry stages end here, so the refit can be timed on its own.
             let enc_done = std::mem::replace(&mut enc, dev.create_command_encoder(&Default::default()));
@@ -383,14 +438,11 @@ impl GpuGtu {
                 if count == 0 {
                     continue;
                 }
-                let p = uniform(ctx, &[first, count, 0u32, 0u32]);
-                self.refit.encode(
-                    ctx,
-                    &mut enc,
-                    &[(0, &p), (1, &tree.nodes), (2, &tree.prims), (3, ln)],
-                    count.div_ceil(64),
-                );
-                keep.push(p);
+                for (within, n, groups) in dispatches(count, 64) {
+                    let p = uniform(ctx, &[first + within, n, 0u32, 0u32]);
+                    self.refit.encode(ctx, &mut enc, &[(0, &p), (1, &tree.nodes), (2, &tree.prims), (3, ln)], groups);
+                    keep.push(p);
+                }
                 rep.nodes_refit += count;
                 rep.levels += 1;
             }

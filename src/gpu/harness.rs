@@ -2,6 +2,7 @@
 //! buffers in order, dispatch, and read the writable ones back. Shader unit tests and the
 //! emulator's own passes use it, so a test exercises the same host code as a run.
 
+use super::pages::{PagedBinding, Paging};
 use super::{GpuContext, GpuError};
 use wgpu::util::DeviceExt;
 
@@ -47,7 +48,7 @@ pub fn check_binding(
         what: unit.into(),
         message: format!(
             "{count} {items} need {:.1} MiB of {buffer}, more than the adapter's storage binding limit of {} MiB \
-             (at most {} {items}; splitting a buffer across bindings is not implemented)",
+             (at most {} {items})",
             bytes as f64 / (1u64 << 20) as f64,
             limit >> 20,
             limit / item_bytes
@@ -111,6 +112,9 @@ pub fn compile(
 pub struct Kernel {
     pipeline: wgpu::ComputePipeline,
     label: String,
+    /// The bindings its source marks `// paged`, and how they are split.
+    paged: Vec<PagedBinding>,
+    paging: Paging,
 }
 
 impl Kernel {
@@ -123,8 +127,26 @@ impl Kernel {
         entry: &str,
         constants: &[(&str, f64)],
     ) -> Result<Kernel, GpuError> {
-        let pipeline = compile(ctx, label, source, entry, None, constants)?;
-        Ok(Kernel { pipeline, label: label.into() })
+        Kernel::paged(ctx, label, source, entry, constants, Paging::ONE)
+    }
+
+    /// As [`Kernel::new`], with the source's paged arrays split as `paging` says.
+    pub fn paged(
+        ctx: &GpuContext,
+        label: &str,
+        source: &str,
+        entry: &str,
+        constants: &[(&str, f64)],
+        paging: Paging,
+    ) -> Result<Kernel, GpuError> {
+        let (source, paged) = super::pages::expand(source, &paging);
+        let pipeline = compile(ctx, label, &source, entry, None, constants)?;
+        Ok(Kernel { pipeline, label: label.into(), paged, paging })
+    }
+
+    /// How this kernel's paged arrays are split.
+    pub fn paging(&self) -> Paging {
+        self.paging
     }
 
     /// Records one dispatch of this kernel on buffers the caller keeps (`(binding, buffer)`
@@ -137,10 +159,7 @@ impl Kernel {
         groups: u32,
     ) {
         let layout = self.pipeline.get_bind_group_layout(0);
-        let entries: Vec<wgpu::BindGroupEntry> = buffers
-            .iter()
-            .map(|(i, b)| wgpu::BindGroupEntry { binding: *i, resource: b.as_entire_binding() })
-            .collect();
+        let entries = bind_entries(buffers, &self.paged, &self.paging);
         let group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some(&self.label),
             layout: &layout,
@@ -222,6 +241,23 @@ impl Kernel {
         }
         read_back(ctx, &self.label, &staging, bindings)
     }
+}
+
+/// Bind group entries for `(binding, buffer)` pairs: a paged binding's buffer as its pages,
+/// any other whole.
+pub fn bind_entries<'a>(
+    buffers: &[(u32, &'a wgpu::Buffer)],
+    paged: &[PagedBinding],
+    paging: &Paging,
+) -> Vec<wgpu::BindGroupEntry<'a>> {
+    let mut entries = Vec::with_capacity(buffers.len());
+    for &(i, b) in buffers {
+        match paged.iter().find(|p| p.binding == i) {
+            Some(p) => entries.extend(super::pages::entries(p, paging, b)),
+            None => entries.push(wgpu::BindGroupEntry { binding: i, resource: b.as_entire_binding() }),
+        }
+    }
+    entries
 }
 
 fn read_back(

@@ -90,19 +90,19 @@ pub fn mirrors() -> Vec<(&'static str, String, StructLayout)> {
         T::LAYOUT
     }
     vec![
-        ("tni", shaders::tni(), of::<Ray>()),
-        ("tni", shaders::tni(), of::<crate::bvh::Node>()),
-        ("tni", shaders::tni(), of::<PrimAabb>()),
-        ("tni", shaders::tni(), of::<TriAccel>()),
-        ("tni", shaders::tni(), of::<super::tni::HitRecord>()),
-        ("tni", shaders::tni(), of::<super::tni::Params>()),
-        ("tni_caches", shaders::tni_caches(), of::<super::tni::CacheParams>()),
-        ("plain", shaders::plain(), of::<super::plain::PlainParams>()),
-        ("shade", shaders::shade(), of::<shade::Path>()),
-        ("shade", shaders::shade(), of::<shade::Emit>()),
-        ("shade", shaders::shade(), of::<shade::ShadeMaterial>()),
-        ("shade", shaders::shade(), of::<super::wavefront::ShadeParams>()),
-        ("raygen", shaders::raygen(), of::<super::raygen::CameraUniform>()),
-        ("gtu_geometry", shaders::gtu_geometry(), of::<super::gtu::GtuParams>()),
+        ("tni", shaders::one_page(&shaders::tni()), of::<Ray>()),
+        ("tni", shaders::one_page(&shaders::tni()), of::<crate::bvh::Node>()),
+        ("tni", shaders::one_page(&shaders::tni()), of::<PrimAabb>()),
+        ("tni", shaders::one_page(&shaders::tni()), of::<TriAccel>()),
+        ("tni", shaders::one_page(&shaders::tni()), of::<super::tni::HitRecord>()),
+        ("tni", shaders::one_page(&shaders::tni()), of::<super::tni::Params>()),
+        ("tni_caches", shaders::one_page(&shaders::tni_caches()), of::<super::tni::CacheParams>()),
+        ("plain", shaders::one_page(&shaders::plain()), of::<super::plain::PlainParams>()),
+        ("shade", shaders::one_page(&shaders::shade()), of::<shade::Path>()),
+        ("shade", shaders::one_page(&shaders::shade()), of::<shade::Emit>()),
+        ("shade", shaders::one_page(&shaders::shade()), of::<shade::ShadeMaterial>()),
+        ("shade", shaders::one_page(&shaders::shade()), of::<super::wavefront::ShadeParams>()),
+        ("raygen", shaders::one_page(&shaders::raygen()), of::<super::raygen::CameraUniform>()),
+        ("gtu_geometry", shaders::one_page(&shaders::gtu_geometry()), of::<super::gtu::GtuParams>()),
     ]
 }

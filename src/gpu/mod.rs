@@ -7,6 +7,7 @@ pub mod display;
 pub mod gtu;
 mod harness;
 pub mod layout;
+pub mod pages;
 pub mod plain;
 pub mod raygen;
 pub mod tni;
@@ -41,8 +42,16 @@ pub mod shaders {
     pub const WAVE_STATS: &str = include_str!("../../shaders/wave_stats.wgsl");
 
     /// WGSL has no includes: a kernel's source is its shared parts followed by its own file.
+    /// Its `// paged` arrays stay marked: `Kernel::paged` (or `super::pages::expand`) expands
+    /// them for the pages a scene needs, and [`one_page`] for one.
     pub fn compose(parts: &[&str]) -> String {
         parts.join("\n")
+    }
+
+    /// A composed source with every paged array in one binding: what WGSL tools (naga, the
+    /// layout tests) read.
+    pub fn one_page(src: &str) -> String {
+        super::pages::expand(src, &super::pages::Paging::ONE).0
     }
 
     /// The T&I kernels.

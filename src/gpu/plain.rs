@@ -44,7 +44,7 @@ impl Plain {
     pub fn new(ctx: &GpuContext) -> Result<Plain, GpuError> {
         let make = |shadow: bool| {
             let values = [("SHADOW", shadow.to_string()), ("BUDGET", format!("{BUDGET}u"))];
-            let src = super::tni::specialise(&shaders::plain(), &values)?;
+            let src = super::tni::specialise(&shaders::one_page(&shaders::plain()), &values)?;
             compile(ctx, "plain.wgsl (specialised)", &src, "trace_plain", None, &[])
         };
         Ok(Plain { closest: make(false)?, shadow: make(true)? })
@@ -58,6 +58,12 @@ impl Plain {
         rays: &[Ray],
         kind: RayKind,
     ) -> Result<PlainOutput, GpuError> {
+        if tree.paging != super::pages::Paging::ONE {
+            return Err(GpuError::Validation {
+                what: "plain".into(),
+                message: "the plain yardstick traces trees that fit one storage binding".into(),
+            });
+        }
         let dev = &ctx.device;
         let n = rays.len() as u32;
         let params = PlainParams { ray_count: n, ..Default::default() };

@@ -4,6 +4,8 @@
 //! ray is finished. `emulate` is two kernels in turn: `trace_emulate` runs the T&I units'
 //! rounds into a round log, `replay_caches` feeds the logged rounds to the emulated caches.
 
+use super::harness::bind_entries;
+use super::pages::{expand, PagedBinding, Paging, Role, PAGE_STRIDE};
 use super::{canary, check_binding, compile, shaders, validate_wgsl, GpuContext, GpuError};
 use crate::golden::ray::{Hit, Ray, RayKind};
 use crate::golden::tni::{Ist, RayStats, TniConfig, Tree};
@@ -215,6 +217,15 @@ pub struct GpuTree {
     pub(crate) verts: Option<wgpu::Buffer>,
     pub(crate) layout: AddressLayout,
     pub bytes: u64,
+    /// How the nodes and records are split across bindings (`gpu::pages`).
+    pub(crate) paging: Paging,
+}
+
+impl GpuTree {
+    /// The bindings each of its arrays is split across (1 where everything fits one).
+    pub fn pages(&self) -> u32 {
+        self.paging.most()
+    }
 }
 
 /// The result of tracing one wave of host rays.
@@ -260,6 +271,7 @@ struct PipelineKey {
     trv_units: u32,
     slots: u32,
     fast_budget: u32,
+    paging: Paging,
 }
 
 /// The settings a `replay_caches` pipeline is specialised for.
@@ -285,8 +297,8 @@ impl CacheKey {
 /// The T&I unit: pipelines (one per setting, made on first use) and the bind group layouts.
 pub struct Tni {
     pub limits: Limits,
-    layout: wgpu::BindGroupLayout,
-    pipeline_layout: wgpu::PipelineLayout,
+    /// The bind group layouts of tni.wgsl, per paging of its nodes and records.
+    layouts: HashMap<Paging, (wgpu::BindGroupLayout, wgpu::PipelineLayout)>,
     pipelines: HashMap<PipelineKey, wgpu::ComputePipeline>,
     cache_layout: wgpu::BindGroupLayout,
     cache_pipeline_layout: wgpu::PipelineLayout,
@@ -355,7 +367,7 @@ fn storage(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
 impl Tni {
     pub fn new(ctx: &GpuContext) -> Result<Tni, GpuError> {
         // naga first, for a message that names the line.
-        validate_wgsl("tni.wgsl", &shaders::tni())?;
+        validate_wgsl("tni.wgsl", &shaders::one_page(&shaders::tni()))?;
         validate_wgsl("tni_caches.wgsl", &shaders::tni_caches())?;
         let dev = &ctx.device;
         let layout_of = |label: &str, entries: &[wgpu::BindGroupLayoutEntry]| {
@@ -367,24 +379,39 @@ impl Tni {
             });
             (layout, pipeline)
         };
-        // tni.wgsl: params; nodes, primAABBs, triAccels (or triVerts), rays; hits, slots,
-        // control, round log, stacks.
-        let mut entries = vec![uniform(0)];
-        entries.extend((1..=4).map(|b| storage(b, true)));
-        entries.extend((5..=9).map(|b| storage(b, false)));
-        let (layout, pipeline_layout) = layout_of("tni", &entries);
         // tni_caches.wgsl: params; round log; control, tags, counters, reuse blocks.
         let mut entries = vec![uniform(0), storage(1, true)];
         entries.extend((2..=5).map(|b| storage(b, false)));
         let (cache_layout, cache_pipeline_layout) = layout_of("tni caches", &entries);
         Ok(Tni {
             limits: Limits::default(),
-            layout,
-            pipeline_layout,
+            layouts: HashMap::new(),
             pipelines: HashMap::new(),
             cache_layout,
             cache_pipeline_layout,
             cache_pipelines: HashMap::new(),
+        })
+    }
+
+    /// tni.wgsl's layout for `paging`: params; nodes, primAABBs, triAccels (or triVerts), each
+    /// in the pages of its role, rays; hits, slots, control, round log, stacks.
+    fn layout(&mut self, ctx: &GpuContext, paging: Paging) -> &(wgpu::BindGroupLayout, wgpu::PipelineLayout) {
+        self.layouts.entry(paging).or_insert_with(|| {
+            let mut entries = vec![uniform(0)];
+            for (b, role) in TREE_BINDINGS {
+                entries.extend((0..paging.of(role)).map(|p| storage(b + PAGE_STRIDE * p, true)));
+            }
+            entries.push(storage(4, true));
+            entries.extend((5..=9).map(|b| storage(b, false)));
+            let layout = ctx
+                .device
+                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("tni"), entries: &entries });
+            let pipeline = ctx.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("tni"),
+                bind_group_layouts: &[Some(&layout)],
+                immediate_size: 0,
+            });
+            (layout, pipeline)
         })
     }
 
@@ -433,37 +460,40 @@ impl Tni {
                 ("FAST_WG", u(FAST_WG)),
                 ("DEFER_POP", (key.kernel == KernelKind::Fast).to_string()),
             ];
-            let src = specialise(&shaders::tni(), &values)?;
+            let (src, _) = expand(&specialise(&shaders::tni(), &values)?, &key.paging);
             let entry = match key.kernel {
                 KernelKind::Fast => "trace_fast",
                 KernelKind::Emulate => "trace_emulate",
             };
-            let p = compile(ctx, "tni.wgsl (specialised)", &src, entry, Some(&self.pipeline_layout), &[])?;
+            let layout = &self.layout(ctx, key.paging).1;
+            let p = compile(ctx, "tni.wgsl (specialised)", &src, entry, Some(layout), &[])?;
             self.pipelines.insert(key, p);
         }
         Ok(&self.pipelines[&key])
     }
 
-    /// Uploads a frame's tree and records. Buffers over the adapter's binding limit are an error.
+    /// Uploads a frame's tree and records, split across bindings where they need it; an error
+    /// names what the adapter cannot hold at all.
     pub fn upload(&self, ctx: &GpuContext, tree: &Tree) -> Result<GpuTree, GpuError> {
-        let mk = |what: &str, data: &[u8]| -> Result<wgpu::Buffer, GpuError> {
-            check_binding(ctx, "tni", what, data.len() as u64, 1, "bytes")?;
-            Ok(ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        let mk = |what: &str, data: &[u8]| -> wgpu::Buffer {
+            ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some(what),
                 contents: data,
                 usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
-            }))
+            })
         };
         let (n, p, t) =
             (bytemuck::cast_slice(tree.nodes), bytemuck::cast_slice(tree.prims), bytemuck::cast_slice(tree.tris));
         let v: &[u8] = bytemuck::cast_slice(tree.verts);
+        let paging = Paging::for_arrays(ctx, &tree_arrays(tree.nodes.len(), tree.prims.len(), !v.is_empty()))?;
         Ok(GpuTree {
-            nodes: mk("nodes", n)?,
-            prims: mk("primAABBs", p)?,
-            tris: mk("triAccels", t)?,
-            verts: if v.is_empty() { None } else { Some(mk("triVerts", v)?) },
+            nodes: mk("nodes", n),
+            prims: mk("primAABBs", p),
+            tris: mk("triAccels", t),
+            verts: if v.is_empty() { None } else { Some(mk("triVerts", v)) },
             layout: AddressLayout::of(tree),
             bytes: (n.len() + p.len() + t.len() + v.len()) as u64,
+            paging,
         })
     }
 
@@ -582,6 +612,7 @@ impl Tni {
             trv_units: unit.trv_units,
             slots: unit.slots,
             fast_budget: self.limits.fast_budget,
+            paging: tree.paging,
         };
         // Fast: enough slots to keep every core busy, not more than the rays.
         let fast_groups = ray_count.max(1).div_ceil(FAST_WG).min(self.limits.fast_groups.max(1));
@@ -621,12 +652,16 @@ impl Tni {
         let bind = |label: &str, layout: &wgpu::BindGroupLayout, bufs: &[&wgpu::Buffer]| {
             bind_in_order(ctx, label, layout, bufs)
         };
-        let group = bind(
-            "tni",
-            &self.layout,
-            &[&uniform, &tree.nodes, &tree.prims, tri_records, rays, hits, &slots, &control, &round_log, &stacks],
-        );
         let pipeline = self.pipeline(ctx, key)?.clone();
+        let tni_bufs =
+            [&uniform, &tree.nodes, &tree.prims, tri_records, rays, hits, &slots, &control, &round_log, &stacks];
+        let pairs: Vec<(u32, &wgpu::Buffer)> = tni_bufs.iter().enumerate().map(|(i, b)| (i as u32, *b)).collect();
+        let paged = TREE_BINDINGS.map(|(binding, role)| PagedBinding { binding, elem_bytes: 16, role });
+        let entries = bind_entries(&pairs, &paged, &tree.paging);
+        // Made with the pipeline above.
+        let layout = &self.layouts[&tree.paging].0;
+        let group =
+            ctx.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("tni"), layout, entries: &entries });
         let replay = if emulate {
             let cache_params = CacheParams {
                 units: unit.units,
@@ -852,6 +887,23 @@ fn read_cache_counters(ctx: &GpuContext, counters: &wgpu::Buffer, units: u32) ->
         r.rounds += n(counter::ROUNDS);
     }
     Ok(r)
+}
+
+/// tni.wgsl's paged bindings: nodes, primAABBs, and triAccels or triVerts.
+const TREE_BINDINGS: [(u32, Role); 3] = [(1, Role::Nodes), (2, Role::Records), (3, Role::Verts)];
+
+/// The arrays of a tree on the GPU, as [`Paging::for_arrays`] counts them.
+pub(crate) fn tree_arrays(nodes: usize, records: usize, verts: bool) -> Vec<(Role, &'static str, u64)> {
+    let mut v = vec![
+        (Role::Nodes, "nodes", 32 * nodes as u64),
+        (Role::Records, "primAABBs and triAccels", 32 * records as u64),
+        // The triAccels sit in triVerts' binding when there are no triVerts.
+        (Role::Verts, "triAccels", 32 * records as u64),
+    ];
+    if verts {
+        v.push((Role::Verts, "triVerts", 48 * records as u64));
+    }
+    v
 }
 
 /// A bind group of whole buffers, the i-th at binding i.

@@ -5,6 +5,7 @@
 //! (4 bytes each), the counter partials and the final image come back to the host.
 
 use super::gtu::GpuGtu;
+use super::pages::Paging;
 use super::raygen::CameraUniform;
 use super::tni::{hit_buffer, read, GpuTree, Tni};
 use super::{buffer_init, shaders, storage_buffer, GpuContext, GpuError, Kernel, StageScope};
@@ -291,6 +292,7 @@ impl GpuBackend {
         let m = self.materials.take().expect("made above");
         let r = gtu_scope.pop("the GTU stage (buffers, records, refit)").and(gtu_stats).and_then(|g| {
             let tree = gtu.tree().expect("an update makes the tree");
+            self.shade_for(tree.paging)?;
             let scope = StageScope::push(&self.ctx.device);
             let normals = (s.normals == crate::render::Normals::Smooth).then(|| self.upload_normals(f));
             let img = self.waves(f, s, &q, &m, tree, normals.as_ref().map(|n| (gtu.indices(), n)));
@@ -303,6 +305,21 @@ impl GpuBackend {
         self.queues = Some(q);
         self.materials = Some(m);
         r
+    }
+
+    /// The bindings the largest array of the last frame's tree took (`gpu::pages`).
+    pub fn tree_pages(&self) -> Option<u32> {
+        self.gtu.as_ref().and_then(|(_, g)| g.tree()).map(|t| t.pages())
+    }
+
+    /// Compiles the shading kernels again when a scene's arrays are split differently.
+    fn shade_for(&mut self, paging: Paging) -> Result<(), GpuError> {
+        if self.shade_hits.paging() != paging {
+            let shade = shaders::shade();
+            self.shade_hits = Kernel::paged(&self.ctx, "shade_hits", &shade, "shade_hits", &[], paging)?;
+            self.shade_shadow = Kernel::paged(&self.ctx, "shade_shadow", &shade, "shade_shadow", &[], paging)?;
+        }
+        Ok(())
     }
 
     /// Writes the frame's vertex normals (computed on the CPU, `crate::scene::normals`) and
