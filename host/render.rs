@@ -207,6 +207,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         Err(e) => return Ok(crate::usage_error(e)),
     };
     print_summary(&rows, &summary, a.kernel == KernelKind::Emulate, &diffs);
+    println!("{}", memory_line(backend.as_ref()));
     println!("wrote {} frames to {}", a.frames.len(), a.out.display());
     if let Some(p) = &a.stats {
         println!("wrote statistics to {}", p.display());
@@ -444,6 +445,39 @@ fn render_frames(
     pb.finish_and_clear();
     let summary = StatsSummary::of(&rows, wall_s());
     Ok(Ok((rows, diffs, summary)))
+}
+
+/// The memory a render took: the backend's device buffers, and the process's peak resident
+/// memory (Linux; on a software adapter the device buffers are part of it).
+fn memory_line(backend: &dyn Backend) -> String {
+    let gib = |b: u64| {
+        if b >= 1 << 30 {
+            format!("{:.2} GiB", b as f64 / (1u64 << 30) as f64)
+        } else {
+            format!("{:.1} MiB", b as f64 / (1u64 << 20) as f64)
+        }
+    };
+    let mut parts = Vec::new();
+    if let Some((scene, rays)) = backend.device_bytes() {
+        parts.push(format!(
+            "device buffers {} (scene {}, rays and image {})",
+            gib(scene + rays),
+            gib(scene),
+            gib(rays)
+        ));
+    }
+    let peak = std::fs::read_to_string("/proc/self/status").ok().and_then(|s| {
+        let line = s.lines().find(|l| l.starts_with("VmHWM:"))?.to_string();
+        line.split_whitespace().nth(1)?.parse::<u64>().ok()
+    });
+    if let Some(kib) = peak {
+        parts.push(format!("peak resident memory {}", gib(kib * 1024)));
+    }
+    if parts.is_empty() {
+        "Memory: not known on this system.".into()
+    } else {
+        format!("Memory: {}.", parts.join("; "))
+    }
 }
 
 /// Whether a backend's error is a fault of its device (lost, or out of memory), which `auto`

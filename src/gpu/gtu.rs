@@ -204,6 +204,22 @@ impl GpuGtu {
         }
     }
 
+    /// The bytes of its buffers and of the tree it holds.
+    pub fn bytes(&self) -> u64 {
+        let own = [&self.key0, &self.key1, &self.positions, &self.indices, &self.moved];
+        let opt = [self.perm.as_ref(), self.level_nodes.as_ref()];
+        let skins: u64 = self
+            .meshes
+            .iter()
+            .filter_map(|m| m.skin.as_ref())
+            .map(|s| s.joints.size() + s.weights.size() + s.matrices.size())
+            .sum();
+        own.iter().map(|b| b.size()).sum::<u64>()
+            + opt.iter().flatten().map(|b| b.size()).sum::<u64>()
+            + skins
+            + self.tree.as_ref().map_or(0, |t| t.bytes)
+    }
+
     /// The tree of the last update.
     pub fn tree(&self) -> Option<&GpuTree> {
         self.tree.as_ref()

@@ -459,6 +459,35 @@ impl Backend for GpuBackend {
         format!("gpu ({})", self.ctx.summary)
     }
 
+    fn device_bytes(&self) -> Option<(u64, u64)> {
+        let scene = self.gtu.as_ref().map_or(0, |(_, g)| g.bytes())
+            + self.vertex_normals.as_ref().map_or(0, |b| b.size())
+            + self.materials.as_ref().map_or(0, |m| m.materials.size() + m.tri_material.size());
+        let q = self.queues.as_ref().map_or(0, |q| {
+            [
+                &q.rays[0],
+                &q.rays[1],
+                &q.paths[0],
+                &q.paths[1],
+                &q.shadow_rays,
+                &q.shadow_paths,
+                &q.hits,
+                &q.emit_shadow,
+                &q.emit_reflection,
+                &q.offsets,
+                &q.block_sums,
+                &q.total,
+                &q.image,
+                &q.skips,
+                &q.partials,
+            ]
+            .iter()
+            .map(|b| b.size())
+            .sum()
+        });
+        Some((scene, q))
+    }
+
     fn lose_device(&mut self) {
         self.ctx.device.destroy();
     }

@@ -259,6 +259,11 @@ pub trait Backend {
     /// calls it at the frame `HART_LOSE_DEVICE_AT_FRAME` names): a GPU backend destroys its
     /// device; a CPU backend has none.
     fn lose_device(&mut self) {}
+    /// The bytes of the device buffers it holds: the scene's (tree, records, vertices) and the
+    /// frame's (ray queues, image); `None` for a backend without a device.
+    fn device_bytes(&self) -> Option<(u64, u64)> {
+        None
+    }
     /// Fault injection (`HART_FAIL_ALLOCATION_AT_FRAME`): the next frame's GTU stage asks for a
     /// buffer larger than the adapter allows, as a scene too large for the device would.
     fn fail_next_allocation(&mut self) {}
