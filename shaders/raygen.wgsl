@@ -1,8 +1,9 @@
 // Ray generation (a programmable shader of paper §3.1): pinhole primary rays, one per pixel,
-// row by row. Twin: `Pinhole::ray` in src/golden/raygen.rs, the same operations in the same
+// in the hardware file's ray order, each with its path (the pixel it shades). Twin:
+// `Pinhole::ray` and `RayOrder::pixel` in src/golden/raygen.rs, the same operations in the same
 // order, every product that feeds an add kept from FMA contraction (`opaque_with` and the
 // uniform `zero`), so the two agree bit for bit. Prepended on the host: common_ray.wgsl
-// (`Ray`, `inf`, `opaque_with`).
+// (`Ray`, `inf`, `opaque_with`) and common_path.wgsl (`Path`).
 
 struct Camera {
     eye: vec3<f32>,
@@ -14,11 +15,43 @@ struct Camera {
     // Always 0 (`opaque_with`).
     zero: u32,
     up: vec3<f32>,
-    pad1: u32,
+    // `RayOrder::word`: 0 scanline, 1 tiles, 2 morton; the tile side above bit 8.
+    order: u32,
 }
 
 @group(0) @binding(0) var<uniform> cam: Camera;
 @group(0) @binding(1) var<storage, read_write> rays: array<Ray>;
+@group(0) @binding(2) var<storage, read_write> paths: array<Path>;
+
+// golden `raygen::even_bits`.
+fn even_bits(k: u32) -> u32 {
+    var v = k & 0x55555555u;
+    v = (v | (v >> 1u)) & 0x33333333u;
+    v = (v | (v >> 2u)) & 0x0f0f0f0fu;
+    v = (v | (v >> 4u)) & 0x00ff00ffu;
+    return (v | (v >> 8u)) & 0x0000ffffu;
+}
+
+// golden `RayOrder::pixel`: the pixel of the i-th ray.
+fn issue_pixel(i: u32) -> vec2<u32> {
+    let w = cam.width;
+    let kind = cam.order & 0xffu;
+    if (kind == 0u) {
+        return vec2<u32>(i % w, i / w);
+    }
+    let n = cam.order >> 8u;
+    let ty = i / (w * n);
+    let rem = i - ty * w * n;
+    let th = min(n, cam.height - ty * n);
+    let tx = rem / (n * th);
+    let k = rem - tx * n * th;
+    let tw = min(n, w - tx * n);
+    var p = vec2<u32>(k % tw, k / tw);
+    if (kind == 2u && tw == n && th == n) {
+        p = vec2<u32>(even_bits(k), even_bits(k >> 1u));
+    }
+    return vec2<u32>(tx * n + p.x, ty * n + p.y);
+}
 
 @compute @workgroup_size(64)
 fn raygen(@builtin(global_invocation_id) gid: vec3<u32>) {
@@ -26,8 +59,9 @@ fn raygen(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (i >= cam.width * cam.height) {
         return;
     }
-    let x = i % cam.width;
-    let y = i / cam.width;
+    let xy = issue_pixel(i);
+    let x = xy.x;
+    let y = xy.y;
     let px = (f32(x) + 0.5) / f32(cam.width) * 2.0 - 1.0;
     let py = 1.0 - (f32(y) + 0.5) / f32(cam.height) * 2.0;
     let z = cam.zero;
@@ -42,4 +76,5 @@ fn raygen(@builtin(global_invocation_id) gid: vec3<u32>) {
     let len2 = opaque_with(d.x * d.x, z) + opaque_with(d.y * d.y, z) + opaque_with(d.z * d.z, z);
     let dir = d * (1.0 / sqrt(len2));
     rays[i] = Ray(cam.eye, 0.0, dir, inf());
+    paths[i] = Path(vec3<f32>(1.0), y * cam.width + x);
 }

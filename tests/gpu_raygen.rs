@@ -1,10 +1,12 @@
-//! The ray-generation kernel against its Rust twin (`Pinhole::ray`) on every built-in camera:
-//! bit for bit on llvmpipe (the kernel keeps its products out of FMA contraction); elsewhere a
-//! GPU's square root and division may round differently, within `DIR_ULPS`.
+//! The ray-generation kernel against its Rust twin (`Pinhole::ray`, `RayOrder::pixel`) on every
+//! built-in camera and in every ray order: bit for bit on llvmpipe (the kernel keeps its
+//! products out of FMA contraction); elsewhere a GPU's square root and division may round
+//! differently, within `DIR_ULPS`. The orders themselves: each a permutation of the pixels,
+//! tiles and Morton tiles made of neighbours.
 
 mod common;
 
-use hart::golden::raygen::Pinhole;
+use hart::golden::raygen::{Pinhole, RayOrder};
 use hart::scene;
 
 /// Off llvmpipe: WGSL's sqrt and division need not be correctly rounded, so a direction
@@ -18,12 +20,14 @@ fn raygen_matches_its_twin() {
     let mut total = 0usize;
     for name in scene::spec::builtin_names() {
         let s = scene::spec::load(name).unwrap();
-        for (w, h) in [(257, 161), (64, 480)] {
+        let orders = [RayOrder::Scanline, RayOrder::Tiles(16), RayOrder::Morton(8)];
+        for ((w, h), order) in [(257, 161), (64, 480)].into_iter().flat_map(|s| orders.map(|o| (s, o))) {
             let (eye, target, up, fov) = s.camera_at(0.5 * s.duration_s);
             let cam = Pinhole::new(eye, target, up, fov, w, h);
-            let gpu = hart::gpu::raygen::primary_rays(&ctx, &cam).unwrap();
-            let cpu = cam.rays();
+            let (gpu, gpu_pixels) = hart::gpu::raygen::primary_rays(&ctx, &cam, order).unwrap();
+            let (cpu, cpu_pixels) = cam.rays_in(order);
             assert_eq!(gpu.len(), cpu.len());
+            assert_eq!(gpu_pixels, cpu_pixels, "{name} {w}x{h} {order:?}: pixels");
             for (i, (g, c)) in gpu.iter().zip(&cpu).enumerate() {
                 let bits = |r: &hart::golden::Ray| {
                     [r.origin, r.dir]
@@ -48,4 +52,36 @@ fn raygen_matches_its_twin() {
         }
     }
     eprintln!("raygen: {total} rays compared (exact: {exact})");
+}
+
+/// Every order visits every pixel once; a tile's rays are consecutive and within its square;
+/// in a whole Morton tile of 4 the first four rays are a 2 × 2 square.
+#[test]
+fn ray_orders_are_permutations_of_neighbours() {
+    for (w, h) in [(257, 161), (64, 480), (1, 1), (7, 3)] {
+        for order in
+            [RayOrder::Scanline, RayOrder::Tiles(1), RayOrder::Tiles(16), RayOrder::Tiles(5), RayOrder::Morton(8)]
+        {
+            let mut seen = vec![false; (w * h) as usize];
+            for i in 0..w * h {
+                let (x, y) = order.pixel(i, w, h);
+                assert!(x < w && y < h, "{order:?} {w}x{h}: ray {i} at ({x}, {y})");
+                let p = (y * w + x) as usize;
+                assert!(!seen[p], "{order:?} {w}x{h}: pixel ({x}, {y}) twice");
+                seen[p] = true;
+            }
+            if let RayOrder::Tiles(n) | RayOrder::Morton(n) = order {
+                // The first tile's rays are its n × n pixels (where the image has them).
+                let first = n.min(w) * n.min(h);
+                for i in 0..first {
+                    let (x, y) = order.pixel(i, w, h);
+                    assert!(x < n && y < n, "{order:?} {w}x{h}: ray {i} at ({x}, {y}) outside the first tile");
+                }
+            }
+        }
+    }
+    let m = RayOrder::Morton(4);
+    let quad: Vec<(u32, u32)> = (0..4).map(|i| m.pixel(i, 64, 64)).collect();
+    assert_eq!(quad, [(0, 0), (1, 0), (0, 1), (1, 1)]);
+    assert!(RayOrder::named("morton", 6).is_err() && RayOrder::named("zigzag", 8).is_err());
 }

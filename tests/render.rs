@@ -7,7 +7,7 @@ mod common;
 use glam::{DVec3, Vec3};
 use hart::bvh::BuildParams;
 use hart::frame::{frame_time, Rebuild, Scheduler, SchedulerConfig};
-use hart::golden::raygen::Pinhole;
+use hart::golden::raygen::{Pinhole, RayOrder};
 use hart::golden::shade::{compact, Emit, Path, AMBIENT, NO_PIXEL};
 use hart::golden::unit::UnitConfig;
 use hart::golden::{Ray, TniConfig};
@@ -113,6 +113,33 @@ fn emulate_renders_the_same_image_with_caches() {
         assert!((0.0..=1.0).contains(&r) && r > 0.0, "{g:?}");
     }
     assert!(fast.caches().is_none());
+}
+
+/// The ray order (`[tni] ray_order`) changes what the emulated caches see, not the image: each
+/// pixel's ray and its contributions are the same in any order. GPU and CPU caches agree in
+/// each order.
+#[test]
+fn ray_order_changes_the_caches_not_the_image() {
+    let Some(ctx) = common::gpu() else { return };
+    let exact = common::exact(&ctx);
+    let mut gpu = GpuBackend::new(ctx).unwrap();
+    let scene = hart::scene::spec::load("cloth").unwrap();
+    let base = RenderSettings { kernel: KernelKind::Emulate, ..settings(96, 60, 2) };
+    let mut images = Vec::new();
+    let mut caches = Vec::new();
+    for order in [RayOrder::Scanline, RayOrder::Tiles(16), RayOrder::Morton(8)] {
+        let s = RenderSettings { unit: UnitConfig { order, ..base.unit }, ..base };
+        let g = render(&mut gpu, &scene, 3, &s);
+        let c = render(&mut CpuBackend, &scene, 3, &s);
+        if exact || pixel_differences(&g, &c).0 == 0 {
+            assert_eq!(g.caches(), c.caches(), "{order:?}: the GPU's caches against the CPU's");
+        }
+        eprintln!("{order:?}: L1 {:.4}", c.caches().unwrap().trv_l1.hit_rate());
+        images.push(c.linear.clone());
+        caches.push(c.caches().unwrap());
+    }
+    assert!(images.windows(2).all(|w| w[0] == w[1]), "the image depends on the ray order");
+    assert_ne!(caches[0], caches[1], "tiles reach the units in another order");
 }
 
 // ---- Hand-built scenes with known answers -------------------------------------------------

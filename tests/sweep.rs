@@ -444,3 +444,28 @@ stack = [0, 8]
         assert!(row[at("frame_ms")].parse::<f64>().unwrap() > 0.0);
     }
 }
+
+/// Every sweep file in `examples/` plans (its settings are checked then), and the ray-order
+/// sweep's points carry the three orders.
+#[test]
+fn every_example_sweep_plans() {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut planned = 0;
+    for e in std::fs::read_dir(repo.join("examples")).unwrap() {
+        let p = e.unwrap().path();
+        let text = std::fs::read_to_string(&p).unwrap_or_default();
+        if p.extension().is_none_or(|x| x != "toml") || !text.contains("measure =") {
+            continue;
+        }
+        let dir = common::scratch(&format!("example_{}", p.file_stem().unwrap().to_string_lossy()));
+        ok(&["sweep", "plan", s(&p), "--out", s(&dir)]);
+        planned += 1;
+        if p.ends_with("ray_order.toml") {
+            let points = std::fs::read_to_string(dir.join("points.jsonl")).unwrap();
+            for order in ["scanline", "tiles", "morton"] {
+                assert_eq!(points.matches(&format!("\"{order}\"")).count(), 8, "{order} in {points}");
+            }
+        }
+    }
+    assert!(planned >= 3, "{planned} example sweeps");
+}

@@ -6,6 +6,82 @@ use super::ray::Ray;
 use crate::records::{PrimAabb, TriAccel};
 use glam::Vec3;
 
+/// The order in which a frame's primary rays are issued (and so, through compaction, its
+/// secondary rays): the `i`-th ray's pixel. A setting of the hardware file (`[tni] ray_order`,
+/// `ray_tile`): the units' caches see rays in this order. `raygen.wgsl`'s `issue_pixel` is
+/// the twin, with the same integer operations.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RayOrder {
+    /// Row by row.
+    #[default]
+    Scanline,
+    /// Square tiles of N × N pixels, row by row, each tile row by row (tiles at the right and
+    /// bottom edges are cut to the image).
+    Tiles(u32),
+    /// The same tiles, each in Morton (Z) order where it is whole; N a power of two.
+    Morton(u32),
+}
+
+impl RayOrder {
+    /// The order a hardware file names: `scanline`, `tiles` or `morton`, with tiles of `tile`.
+    pub fn named(name: &str, tile: u32) -> Result<RayOrder, String> {
+        let o = match name {
+            "scanline" => RayOrder::Scanline,
+            "tiles" => RayOrder::Tiles(tile),
+            "morton" => RayOrder::Morton(tile),
+            other => return Err(format!("ray_order {other:?}: expected scanline, tiles or morton")),
+        };
+        o.validate()?;
+        Ok(o)
+    }
+
+    pub fn validate(self) -> Result<(), String> {
+        match self {
+            RayOrder::Scanline => Ok(()),
+            RayOrder::Tiles(n) if (1..=4096).contains(&n) => Ok(()),
+            RayOrder::Morton(n) if (1..=4096).contains(&n) && n.is_power_of_two() => Ok(()),
+            _ => Err(format!("{self:?}: tiles of 1..=4096 pixels a side, a power of two for morton")),
+        }
+    }
+
+    /// The pixel (x, y) of the `i`-th ray of a `w` × `h` image.
+    pub fn pixel(self, i: u32, w: u32, h: u32) -> (u32, u32) {
+        let (n, morton) = match self {
+            RayOrder::Scanline => return (i % w, i / w),
+            RayOrder::Tiles(n) => (n, false),
+            RayOrder::Morton(n) => (n, true),
+        };
+        // Whole rows of tiles come first; in the last row the tiles are shorter.
+        let ty = i / (w * n);
+        let rem = i - ty * w * n;
+        let th = n.min(h - ty * n);
+        let tx = rem / (n * th);
+        let k = rem - tx * n * th;
+        let tw = n.min(w - tx * n);
+        let (x, y) = if morton && tw == n && th == n { (even_bits(k), even_bits(k >> 1)) } else { (k % tw, k / tw) };
+        (tx * n + x, ty * n + y)
+    }
+
+    /// The word `raygen.wgsl` reads: 0 scanline, 1 tiles, 2 morton, the tile side above bit 8.
+    pub fn word(self) -> u32 {
+        match self {
+            RayOrder::Scanline => 0,
+            RayOrder::Tiles(n) => 1 | n << 8,
+            RayOrder::Morton(n) => 2 | n << 8,
+        }
+    }
+}
+
+/// Bits 0, 2, 4, … of `k` packed together (the x of a Morton index; y is of `k >> 1`).
+fn even_bits(k: u32) -> u32 {
+    let mut v = k & 0x5555_5555;
+    v = (v | (v >> 1)) & 0x3333_3333;
+    v = (v | (v >> 2)) & 0x0f0f_0f0f;
+    v = (v | (v >> 4)) & 0x00ff_00ff;
+    (v | (v >> 8)) & 0x0000_ffff
+}
+
 /// A pinhole camera ready for ray generation.
 #[derive(Clone, Copy, Debug)]
 pub struct Pinhole {
@@ -40,6 +116,16 @@ impl Pinhole {
     /// All primary rays, row by row.
     pub fn rays(&self) -> Vec<Ray> {
         (0..self.height).flat_map(|y| (0..self.width).map(move |x| self.ray(x, y))).collect()
+    }
+
+    /// All primary rays in `order`, and each one's pixel index (y · width + x).
+    pub fn rays_in(&self, order: RayOrder) -> (Vec<Ray>, Vec<u32>) {
+        (0..self.width * self.height)
+            .map(|i| {
+                let (x, y) = order.pixel(i, self.width, self.height);
+                (self.ray(x, y), y * self.width + x)
+            })
+            .unzip()
     }
 }
 

@@ -29,6 +29,8 @@ pub struct UnitConfig {
     pub l2_banks: u32,
     /// The cache-data reuse scheme of §3.5.
     pub reuse: bool,
+    /// The order primary rays are issued in (the hardware file's `ray_order`).
+    pub order: super::raygen::RayOrder,
 }
 
 impl Default for UnitConfig {
@@ -43,6 +45,7 @@ impl Default for UnitConfig {
             ist_l1: CacheConfig::IST_L1,
             l2_banks: 8,
             reuse: true,
+            order: super::raygen::RayOrder::Scanline,
         }
     }
 }
@@ -59,6 +62,7 @@ impl UnitConfig {
         if self.units == 0 || n == 0 || n > 512 || self.chunk == 0 || self.l2_banks == 0 {
             return Err(format!("{} TRV units x {} slots: 1..=512 slots per T&I unit", self.trv_units, self.slots));
         }
+        self.order.validate()?;
         // The cache replay's per-TRV-unit lists and per-bank segments are sized for these.
         if self.trv_units > 64 || self.l2_banks > 16 {
             return Err(format!(

@@ -70,7 +70,7 @@ pub mod shaders {
 
     /// The ray-generation kernel.
     pub fn raygen() -> String {
-        compose(&[COMMON_RAY, RAYGEN])
+        compose(&[COMMON_RAY, COMMON_PATH, RAYGEN])
     }
 
     /// The Whitted shading kernels.

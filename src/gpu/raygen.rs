@@ -1,7 +1,7 @@
 //! Ray generation on the GPU (`shaders/raygen.wgsl`), twin of [`Pinhole::ray`].
 
 use super::{shaders, Binding, GpuContext, GpuError, Kernel};
-use crate::golden::raygen::Pinhole;
+use crate::golden::raygen::{Pinhole, RayOrder};
 use crate::golden::Ray;
 
 crate::wgsl_struct! {
@@ -17,12 +17,13 @@ crate::wgsl_struct! {
         /// Always 0: the uniform zero that keeps the products out of FMA contraction.
         zero: u32,
         up: [f32; 3],
-        pad1: u32,
+        /// `RayOrder::word`.
+        order: u32,
     }
 }
 
 impl CameraUniform {
-    pub(crate) fn of(cam: &Pinhole) -> Self {
+    pub(crate) fn of(cam: &Pinhole, order: RayOrder) -> Self {
         CameraUniform {
             eye: cam.eye.to_array(),
             width: cam.width,
@@ -31,21 +32,23 @@ impl CameraUniform {
             right: cam.right.to_array(),
             zero: 0,
             up: cam.up.to_array(),
-            pad1: 0,
+            order: order.word(),
         }
     }
 }
 
-/// The primary rays of `cam`, generated on the GPU and read back (row by row).
-pub fn primary_rays(ctx: &GpuContext, cam: &Pinhole) -> Result<Vec<Ray>, GpuError> {
+/// The primary rays of `cam` in `order`, generated on the GPU and read back, with each one's
+/// pixel index.
+pub fn primary_rays(ctx: &GpuContext, cam: &Pinhole, order: RayOrder) -> Result<(Vec<Ray>, Vec<u32>), GpuError> {
     let n = cam.width as usize * cam.height as usize;
-    let u = CameraUniform::of(cam);
+    let u = CameraUniform::of(cam, order);
     let k = Kernel::new(ctx, "raygen", &shaders::raygen(), "raygen", &[])?;
-    let out = vec![0u8; n * 32];
+    let (rays, paths) = (vec![0u8; n * 32], vec![0u8; n * 16]);
     let res = k.run(
         ctx,
-        &[Binding::Uniform(bytemuck::bytes_of(&u)), Binding::ReadWrite(&out)],
+        &[Binding::Uniform(bytemuck::bytes_of(&u)), Binding::ReadWrite(&rays), Binding::ReadWrite(&paths)],
         [(n as u32).div_ceil(64), 1, 1],
     )?;
-    Ok(bytemuck::cast_slice(&res[0]).to_vec())
+    let paths: &[crate::golden::shade::Path] = bytemuck::cast_slice(&res[1]);
+    Ok((bytemuck::cast_slice(&res[0]).to_vec(), paths.iter().map(|p| p.pixel).collect()))
 }

@@ -349,12 +349,12 @@ impl GpuBackend {
     ) -> Result<FrameImage, GpuError> {
         let t0 = Instant::now();
         let n = s.pixels() as u32;
-        let cu = CameraUniform::of(&f.cam);
+        let cu = CameraUniform::of(&f.cam, s.unit.order);
         let cam_buf = buffer_init(&self.ctx, "camera", bytemuck::bytes_of(&cu), wgpu::BufferUsages::UNIFORM);
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         enc.clear_buffer(&q.image, 0, None);
         enc.clear_buffer(&q.skips, 0, None);
-        self.raygen.encode(&self.ctx, &mut enc, &[(0, &cam_buf), (1, &q.rays[0])], n.div_ceil(64));
+        self.raygen.encode(&self.ctx, &mut enc, &[(0, &cam_buf), (1, &q.rays[0]), (2, &q.paths[0])], n.div_ceil(64));
         self.finish(enc)?;
 
         let mut waves = Vec::new();
@@ -375,7 +375,8 @@ impl GpuBackend {
                 has_light: f.light.is_some() as u32,
                 last: last as u32,
                 forced: s.forced as u32,
-                primary: (bounce == 0) as u32,
+                // Scanline primary rays shade pixel i; in another order they read their paths.
+                primary: (bounce == 0 && s.unit.order == crate::golden::raygen::RayOrder::Scanline) as u32,
                 offset: (s.offset == crate::golden::raygen::Offset::Epsilon) as u32,
                 zero: 0,
                 smooth_normals: smooth.is_some() as u32,

@@ -7,6 +7,7 @@ pub mod timing;
 pub mod workloads;
 
 use crate::golden::cache::CacheConfig;
+use crate::golden::raygen::RayOrder;
 use crate::golden::unit::UnitConfig;
 use serde::{Deserialize, Serialize};
 
@@ -57,6 +58,10 @@ pub struct TniHw {
     pub l2_latency: f64,
     pub l2_conflict_cycles: f64,
     pub memory_channels: u32,
+    /// The order primary rays are issued in: `scanline`, `tiles` or `morton` (`RayOrder`).
+    pub ray_order: String,
+    /// The tile side for `tiles` and `morton`.
+    pub ray_tile: u32,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -91,6 +96,8 @@ impl Default for TniHw {
             l2_latency: 3.0,
             l2_conflict_cycles: 4.0,
             memory_channels: 6,
+            ray_order: "scanline".into(),
+            ray_tile: 16,
         }
     }
 }
@@ -156,6 +163,7 @@ impl Hw {
                 return Err(format!("{name} must be at least 1"));
             }
         }
+        RayOrder::named(&self.tni.ray_order, self.tni.ray_tile).map_err(|e| format!("tni.{e}"))?;
         let rates = [
             ("clock_mhz", self.clock_mhz),
             ("tni.trv_pipeline_cycles", self.tni.trv_pipeline_cycles),
@@ -189,6 +197,8 @@ impl Hw {
             ist_l1: self.caches.ist_l1,
             l2_banks: self.caches.l2_banks,
             reuse: self.caches.reuse,
+            // `parse` checked the name.
+            order: RayOrder::named(&self.tni.ray_order, self.tni.ray_tile).unwrap_or_default(),
             ..UnitConfig::default()
         }
     }

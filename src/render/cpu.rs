@@ -95,8 +95,8 @@ pub fn wavefront(
     tracer: &TraceFn,
 ) -> FrameImage {
     let t0 = Instant::now();
-    let mut rays = input.cam.rays();
-    let mut paths: Vec<Path> = (0..rays.len() as u32).map(|i| Path { weight: [1.0; 3], pixel: i }).collect();
+    let (mut rays, pixels) = input.cam.rays_in(s.unit.order);
+    let mut paths: Vec<Path> = pixels.into_iter().map(|pixel| Path { weight: [1.0; 3], pixel }).collect();
     let mut image = vec![[0.0f32; 4]; rays.len()];
     let mut waves = Vec::new();
     let mut skips = Skips::default();
