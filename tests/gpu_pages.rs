@@ -6,16 +6,14 @@
 mod common;
 
 use hart::bvh::{build, BuildParams};
-use hart::frame::{frame_time, Rebuild, Scheduler, SchedulerConfig};
-use hart::golden::unit::UnitConfig;
+use hart::frame::frame_time;
 use hart::golden::{gtu, Ist, TniConfig};
 use hart::gpu::gtu::GpuGtu;
 use hart::gpu::pages::{expand, Paging, Role, PAGE_STRIDE};
 use hart::gpu::tni::KernelKind;
 use hart::gpu::wavefront::GpuBackend;
 use hart::render::cpu::CpuBackend;
-use hart::render::{pixel_differences, shade_materials, Backend, FrameImage, FrameInput, Normals, RenderSettings};
-use hart::scene::Scene;
+use hart::render::{pixel_differences, Normals, RenderSettings};
 use std::sync::Arc;
 
 /// Pages small enough that cloth's records (2.9 MiB), nodes and indices span several.
@@ -102,16 +100,6 @@ fn gtu_on_pages_equals_its_twin() {
     }
 }
 
-fn render(backend: &mut dyn Backend, scene: &Scene, f: u32, s: &RenderSettings) -> FrameImage {
-    let cfg = SchedulerConfig { policy: Rebuild::Sync, params: BuildParams::default(), heuristic_ratio: 1.2 };
-    let time = frame_time(f);
-    let tris = scene.triangles_at(time);
-    let plan = Scheduler::new(cfg).frame(f, &tris, &scene.signature(time));
-    let tables = shade_materials(scene);
-    let input = FrameInput::new(scene, time, &tris, &plan.topology, &tables, s.width, s.height);
-    backend.render(&input, s).unwrap()
-}
-
 /// Whole frames on pages (GTU, `fast` and `emulate` T&I with both ISTs, flat and smooth
 /// shading) equal the CPU backend's: the same pixels, rays, counters and cache statistics on
 /// llvmpipe; elsewhere the same ray counts where the images agree.
@@ -120,18 +108,7 @@ fn frames_on_pages_equal_the_cpu_backends() {
     let Some(ctx) = small_pages() else { return };
     let exact = common::exact(&ctx);
     let mut gpu = GpuBackend::new(ctx).unwrap();
-    let base = RenderSettings {
-        width: 96,
-        height: 60,
-        depth: 2,
-        tni: TniConfig::default(),
-        kernel: KernelKind::Fast,
-        unit: UnitConfig::default(),
-        forced: false,
-        counters: true,
-        offset: Default::default(),
-        normals: Normals::Flat,
-    };
+    let base = common::render_settings(96, 60, 2);
     let watertight = TniConfig { ist: Ist::Watertight, ..TniConfig::default() };
     let cases = [
         ("cloth", base),
@@ -142,8 +119,8 @@ fn frames_on_pages_equal_the_cpu_backends() {
     for (name, s) in cases {
         let scene = hart::scene::spec::load(name).unwrap();
         for f in [0, 9] {
-            let a = render(&mut CpuBackend, &scene, f, &s);
-            let b = render(&mut gpu, &scene, f, &s);
+            let a = common::render_frame(&mut CpuBackend, &scene, f, &s);
+            let b = common::render_frame(&mut gpu, &scene, f, &s);
             let (n, max) = pixel_differences(&a, &b);
             let what = format!("{name} frame {f} ({:?}, {:?}, {:?})", s.kernel, s.tni.ist, s.normals);
             eprintln!("{what}: {n} pixels differ (max {max})");

@@ -5,45 +5,22 @@
 mod common;
 
 use glam::{DVec3, Vec3};
-use hart::bvh::BuildParams;
-use hart::frame::{frame_time, Rebuild, Scheduler, SchedulerConfig};
 use hart::golden::raygen::{Pinhole, RayOrder};
 use hart::golden::shade::{compact, Emit, Path, AMBIENT, NO_PIXEL};
 use hart::golden::unit::UnitConfig;
-use hart::golden::{Ray, TniConfig};
+use hart::golden::Ray;
 use hart::gpu::tni::KernelKind;
 use hart::gpu::wavefront::GpuBackend;
 use hart::render::cpu::CpuBackend;
-use hart::render::{
-    pixel_differences, shade_materials, Backend, FrameImage, FrameInput, Normals, RenderSettings, WaveKind,
-};
+use hart::render::{pixel_differences, Backend, FrameImage, Normals, RenderSettings, WaveKind};
 use hart::scene::{rng::Rng, Camera, Material, Mesh, PointLight, Scene};
 
 fn settings(w: u32, h: u32, depth: u32) -> RenderSettings {
-    RenderSettings {
-        width: w,
-        height: h,
-        depth,
-        tni: TniConfig::default(),
-        kernel: KernelKind::Fast,
-        unit: UnitConfig::default(),
-        forced: false,
-        counters: true,
-        offset: Default::default(),
-        normals: Normals::Flat,
-    }
+    common::render_settings(w, h, depth)
 }
 
-/// Renders frame `f` of `scene` on `backend`, with a tree built for that frame.
 fn render(backend: &mut dyn Backend, scene: &Scene, f: u32, s: &RenderSettings) -> FrameImage {
-    let cfg = SchedulerConfig { policy: Rebuild::Sync, params: BuildParams::default(), heuristic_ratio: 1.2 };
-    let time = frame_time(f);
-    let tris = scene.triangles_at(time);
-    let sig = scene.signature(time);
-    let plan = Scheduler::new(cfg).frame(f, &tris, &sig);
-    let tables = shade_materials(scene);
-    let input = FrameInput::new(scene, time, &tris, &plan.topology, &tables, s.width, s.height);
-    backend.render(&input, s).unwrap()
+    common::render_frame(backend, scene, f, s)
 }
 
 /// Off llvmpipe, the share of pixels that may differ between the GPU and CPU images: a GPU may

@@ -7,9 +7,6 @@ mod common;
 
 use hart::bvh::BuildParams;
 use hart::frame::{frame_time, Rebuild, Scheduler, SchedulerConfig};
-use hart::golden::unit::UnitConfig;
-use hart::golden::TniConfig;
-use hart::gpu::tni::KernelKind;
 use hart::gpu::wavefront::GpuBackend;
 use hart::render::cpu::CpuBackend;
 use hart::render::{pixel_differences, shade_materials, Backend, FrameInput, Normals, RenderSettings};
@@ -45,18 +42,7 @@ fn eight_million_triangles_render_across_bindings() {
     let scene = hart::scene::spec::SceneSpec::parse(SCENE, "cloth 8M").unwrap().generate().unwrap();
     let t = scene.triangle_count();
     assert!(t > 8_000_000, "{t} triangles");
-    let s = RenderSettings {
-        width: 64,
-        height: 40,
-        depth: 1,
-        tni: TniConfig::default(),
-        kernel: KernelKind::Fast,
-        unit: UnitConfig::default(),
-        forced: false,
-        counters: true,
-        offset: Default::default(),
-        normals: Normals::Smooth,
-    };
+    let s = RenderSettings { normals: Normals::Smooth, ..common::render_settings(64, 40, 1) };
     let cfg = SchedulerConfig { policy: Rebuild::Refit, params: BuildParams::default(), heuristic_ratio: 1.2 };
     let mut sched = Scheduler::new(cfg);
     let tables = shade_materials(&scene);

@@ -163,3 +163,38 @@ pub fn assert_rays_equal(
     }
     all
 }
+
+/// The renderer's settings the tests start from: `w` × `h`, `depth` bounces, the `fast`
+/// kernel with counters, the default tree and offset, flat normals.
+pub fn render_settings(w: u32, h: u32, depth: u32) -> hart::render::RenderSettings {
+    hart::render::RenderSettings {
+        width: w,
+        height: h,
+        depth,
+        tni: hart::golden::TniConfig::default(),
+        kernel: hart::gpu::tni::KernelKind::Fast,
+        unit: hart::golden::unit::UnitConfig::default(),
+        forced: false,
+        counters: true,
+        offset: Default::default(),
+        normals: hart::render::Normals::Flat,
+    }
+}
+
+/// Renders frame `f` of `scene` on `backend`, with a tree built for that frame.
+pub fn render_frame(
+    backend: &mut dyn hart::render::Backend,
+    scene: &hart::scene::Scene,
+    f: u32,
+    s: &hart::render::RenderSettings,
+) -> hart::render::FrameImage {
+    use hart::frame::{frame_time, Rebuild, Scheduler, SchedulerConfig};
+    let cfg =
+        SchedulerConfig { policy: Rebuild::Sync, params: hart::bvh::BuildParams::default(), heuristic_ratio: 1.2 };
+    let time = frame_time(f);
+    let tris = scene.triangles_at(time);
+    let plan = Scheduler::new(cfg).frame(f, &tris, &scene.signature(time));
+    let tables = hart::render::shade_materials(scene);
+    let input = hart::render::FrameInput::new(scene, time, &tris, &plan.topology, &tables, s.width, s.height);
+    backend.render(&input, s).unwrap()
+}
