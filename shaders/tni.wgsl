@@ -44,9 +44,14 @@ override FAST_BATCH: u32 = 16u;
 // code is in one loop body only; the emulate kernel pops in the pass that finishes the leaf, as
 // the hardware's pipeline does.
 override DEFER_POP: bool = false;
+// Emulate: two TRV passes per inner node (Fig. 6's LCHD, then RCHD in the next round), as the
+// hardware file's `node_passes = 2`; the fast kernel tests both children in one pass.
+override TWO_PASS: bool = false;
 
 const SATO: u32 = 0x80000000u;
 const ST_TRV: u32 = 0u;
+// The second of an inner node's two passes (Fig. 6's RCHD) when TWO_PASS.
+const ST_RCHD: u32 = 2u;
 const ST_PRIM: u32 = 4u;
 const ST_IST: u32 = 5u;
 const ST_SHD: u32 = 6u;
@@ -99,8 +104,9 @@ struct Slot {
     // Fast kernel: the rest of this slot's batch of rays, [next, end).
     next: u32,
     end_batch: u32,
-    pad0: u32,
-    pad1: u32,
+    // Emulate with TWO_PASS: LCHD's (near, far) for the RCHD pass, as bits.
+    lchd_near: u32,
+    lchd_far: u32,
     pad2: u32,
 }
 
@@ -241,8 +247,21 @@ fn resume_ray() {
     par = ray_par(ray.dir);
 }
 
-// TRV (with LCHD, RCHD, TRV_POST): visit an inner node. 2 TRV steps. In the fast kernel also
-// the deferred pop of a finished leaf (ST_POP), which is no TRV step.
+// LCHD with TWO_PASS (emulate): the left child's box in this pass, the rest in RCHD's. 1 TRV step.
+fn step_lchd() {
+    let first = s.link;
+    trv_fetch = vec2<u32>(first * 32u, 32u);
+    s.trv = s.trv + 1u;
+    let l = load_node(first);
+    let hl = ray_box(ray.origin, inv, par, ray.tmin, s.tmax, node_lo(l), node_hi(l));
+    s.lchd_near = bitcast<u32>(hl.x);
+    s.lchd_far = bitcast<u32>(hl.y);
+    s.state = ST_RCHD;
+}
+
+// TRV (with LCHD, RCHD, TRV_POST): visit an inner node. 2 TRV steps; with TWO_PASS this is the
+// RCHD pass, 1 step. In the fast kernel also the deferred pop of a finished leaf (ST_POP), which
+// is no TRV step.
 fn step_trv() {
     var e: vec4<u32>;
     var pop = false;
@@ -250,15 +269,24 @@ fn step_trv() {
         pop = true;
     } else {
         let first = s.link;
-        trv_fetch = vec2<u32>(first * 32u, 64u);
-        if (COUNT) {
-            s.trv = s.trv + 2u;
-            s.node_f = s.node_f + 1u;
-        }
         let l = load_node(first);
         let r = load_node(first + 1u);
-        let hl = ray_box(ray.origin, inv, par, ray.tmin, s.tmax, node_lo(l), node_hi(l));
         let hr = ray_box(ray.origin, inv, par, ray.tmin, s.tmax, node_lo(r), node_hi(r));
+        var hl: vec2<f32>;
+        if (TWO_PASS) {
+            trv_fetch = vec2<u32>(first * 32u + 32u, 32u);
+            s.trv = s.trv + 1u;
+            hl = vec2<f32>(bitcast<f32>(s.lchd_near), bitcast<f32>(s.lchd_far));
+        } else {
+            trv_fetch = vec2<u32>(first * 32u, 64u);
+            if (COUNT) {
+                s.trv = s.trv + 2u;
+            }
+            hl = ray_box(ray.origin, inv, par, ray.tmin, s.tmax, node_lo(l), node_hi(l));
+        }
+        if (COUNT) {
+            s.node_f = s.node_f + 1u;
+        }
         let d = s.depth + 1u;
         let bl = hl.x <= hl.y;
         let br = hr.x <= hr.y;
@@ -359,6 +387,12 @@ fn step() {
     ist_fetch0 = vec2<u32>(0u);
     ist_fetch1 = vec2<u32>(0u);
     if (s.state == ST_TRV) {
+        if (TWO_PASS) {
+            step_lchd();
+        } else {
+            step_trv();
+        }
+    } else if (s.state == ST_RCHD) {
         step_trv();
     } else if (s.state == ST_PRIM) {
         step_prim();

@@ -115,6 +115,51 @@ fn caches_without_reuse_equal_the_twin() {
     }
 }
 
+/// One TRV pass per inner node (`node_passes = 1`) and Fig. 6's two: the GPU equals the twin in
+/// both; the rays' hits and step counts are the same in both (the passes change when a child is
+/// tested, not what); the second pass reads the block the first fetched, so with two passes
+/// the L1 sees an access more per inner node and the reuse scheme serves most of them.
+#[test]
+fn one_and_two_passes_per_inner_node_equal_the_twin() {
+    let Some(ctx) = common::gpu() else { return };
+    let exact = common::exact(&ctx);
+    let mut g = Tni::new(&ctx).unwrap();
+    for name in ["cloth", "dragon"] {
+        let s = scene::spec::load(name).unwrap();
+        let t = 0.5 * s.duration_s;
+        let f = Frame::of(&s, t, &BuildParams { parallel: true, ..BuildParams::default() });
+        let tree = f.tree();
+        let gtree = g.upload(&ctx, &tree).unwrap();
+        for (wave, kind, rays) in waves(&s, &f, t) {
+            let cfg = TniConfig::default();
+            let mut per_mode = Vec::new();
+            for two_pass in [false, true] {
+                let ucfg = unit::UnitConfig { units: 3, two_pass, ..Default::default() };
+                let what = format!("{name} {wave}, two passes {two_pass}");
+                let em = g.trace(&ctx, &gtree, &rays, kind, &cfg, KernelKind::Emulate, &ucfg, true).unwrap();
+                let (twin_rays, twin) = unit::emulate(&rays, kind, &tree, &cfg, &ucfg);
+                let all = assert_rays_equal(&what, exact, &twin_rays, &em.results(), true);
+                if exact || all {
+                    assert_eq!(em.caches.unwrap(), twin, "{what}: cache counters");
+                }
+                per_mode.push((twin_rays, twin));
+            }
+            let ((one, c1), (two, c2)) = (&per_mode[0], &per_mode[1]);
+            assert!(one == two, "{name} {wave}: hits and steps differ between one and two passes");
+            let nodes: u64 = one.iter().map(|(_, st)| st.node_fetches as u64).sum();
+            let accesses = |c: &unit::UnitReport| c.trv_l1.hits + c.trv_l1.misses;
+            assert_eq!(accesses(c2), accesses(c1) + nodes, "{name} {wave}: one more L1 access per inner node");
+            assert!(
+                c2.reuse_hits >= c1.reuse_hits + nodes * 9 / 10,
+                "{name} {wave}: {} reuse hits against {} ({nodes} inner nodes)",
+                c2.reuse_hits,
+                c1.reuse_hits
+            );
+            assert!(c2.rounds > c1.rounds, "{name} {wave}: rounds");
+        }
+    }
+}
+
 /// Unit shapes other than the paper's: the cache replay's invocations for the TRV L1s, the IST
 /// lanes and the L2 banks then share SIMD batches in other ways (12 TRV units: IST lanes 12-19
 /// beside L1 lanes 8-11; one TRV unit: every role in one batch; 64 TRV units: 9 batches), and

@@ -66,7 +66,8 @@ impl Default for TniConfig {
 /// Which unit fetched what: the caches of DESIGN §6 see these streams.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum FetchUnit {
-    /// A sibling pair of nodes (64 B) through the TRV L1.
+    /// A sibling pair of nodes (64 B) through the TRV L1, or one of them (32 B) in each of the
+    /// two passes of Fig. 6.
     TrvNode,
     /// One primAABB record (32 B) through the TRV L1.
     TrvPrimAabb,
@@ -132,10 +133,12 @@ impl std::ops::AddAssign for RayStats {
     }
 }
 
-/// The FSM state of Fig. 6 (LCHD, RCHD and TRV_POST are folded into the TRV step).
+/// The FSM state of Fig. 6. TRV is an inner node's LCHD pass, or both its children in one pass
+/// (with TRV_POST folded in) where the unit makes one pass per inner node; RCHD its second pass.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum State {
     Trv = 0,
+    Rchd = 2,
     Prim = 4,
     Ist = 5,
     Shd = 6,
@@ -164,6 +167,11 @@ pub struct RayState {
     prim_aabb: bool,
     ist: Ist,
     root: Node,
+    /// Fig. 6's two pipeline passes per inner node (the emulated unit's `node_passes = 2`):
+    /// LCHD tests the left child in one pass, RCHD the right in the next.
+    pub two_pass: bool,
+    /// LCHD's result, for the RCHD pass.
+    lchd: Option<f32>,
 }
 
 impl RayState {
@@ -188,6 +196,8 @@ impl RayState {
             prim_aabb: cfg.prim_aabb,
             ist: cfg.ist,
             root,
+            two_pass: false,
+            lchd: None,
         };
         s.enter(root.link, root.meta, 0);
         s
@@ -252,14 +262,28 @@ impl RayState {
     pub fn step(&mut self, tree: &Tree, sink: &mut impl FetchSink) {
         let (o, inv, tmin) = (self.ray.origin, self.inv, self.ray.tmin);
         match self.state {
-            State::Trv => {
+            State::Trv if self.two_pass => {
+                // LCHD: the left child's box; the decision waits for RCHD.
                 let first = self.link;
-                sink.fetch(Fetch { unit: FetchUnit::TrvNode, addr: first * 32, bytes: 64 });
-                self.stats.trv_steps += 2; // LCHD + RCHD
-                self.stats.node_fetches += 1;
+                sink.fetch(Fetch { unit: FetchUnit::TrvNode, addr: first * 32, bytes: 32 });
+                self.stats.trv_steps += 1;
+                let l = &tree.nodes[first as usize];
+                self.lchd = ray_box(o, inv, tmin, self.tmax, l.min, l.max);
+                self.state = State::Rchd;
+            }
+            State::Trv | State::Rchd => {
+                let first = self.link;
                 let (l, r) = (&tree.nodes[first as usize], &tree.nodes[first as usize + 1]);
-                let hl = ray_box(o, inv, tmin, self.tmax, l.min, l.max);
-                let hr = ray_box(o, inv, tmin, self.tmax, r.min, r.max);
+                let (hl, hr) = if self.state == State::Rchd {
+                    sink.fetch(Fetch { unit: FetchUnit::TrvNode, addr: first * 32 + 32, bytes: 32 });
+                    self.stats.trv_steps += 1;
+                    (self.lchd.take(), ray_box(o, inv, tmin, self.tmax, r.min, r.max))
+                } else {
+                    sink.fetch(Fetch { unit: FetchUnit::TrvNode, addr: first * 32, bytes: 64 });
+                    self.stats.trv_steps += 2; // LCHD + RCHD
+                    (ray_box(o, inv, tmin, self.tmax, l.min, l.max), ray_box(o, inv, tmin, self.tmax, r.min, r.max))
+                };
+                self.stats.node_fetches += 1;
                 let d = self.depth + 1;
                 match (hl, hr) {
                     (Some(tl), Some(tr)) => {
@@ -341,7 +365,7 @@ impl RayState {
     /// a pass through the TRV pipeline (TRV or PRIM), then one through the IST pipeline if the
     /// ray is, or has just become, in IST — the two pipelines work concurrently.
     pub fn round(&mut self, tree: &Tree, sink: &mut impl FetchSink) {
-        if matches!(self.state, State::Trv | State::Prim) {
+        if matches!(self.state, State::Trv | State::Rchd | State::Prim) {
             self.step(tree, sink);
         }
         if self.state == State::Ist {

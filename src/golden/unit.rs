@@ -31,6 +31,9 @@ pub struct UnitConfig {
     pub reuse: bool,
     /// The order primary rays are issued in (the hardware file's `ray_order`).
     pub order: super::raygen::RayOrder,
+    /// Two TRV passes per inner node (Fig. 6's LCHD and RCHD, one ray-AABB test each), else one
+    /// pass testing both children (the hardware file's `node_passes`).
+    pub two_pass: bool,
 }
 
 impl Default for UnitConfig {
@@ -46,6 +49,7 @@ impl Default for UnitConfig {
             l2_banks: 8,
             reuse: true,
             order: super::raygen::RayOrder::Scanline,
+            two_pass: true,
         }
     }
 }
@@ -308,7 +312,9 @@ fn run_unit(
         let mut rank = 0;
         for slot in slots.iter_mut().filter(|s| s.is_none()) {
             if let Some(r) = ucfg.unit_ray(u, cursor + rank, count) {
-                *slot = Some((r, RayState::new(rays[r as usize], kind, tree, cfg)));
+                let mut st = RayState::new(rays[r as usize], kind, tree, cfg);
+                st.two_pass = ucfg.two_pass;
+                *slot = Some((r, st));
             }
             rank += 1;
         }

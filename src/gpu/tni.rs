@@ -272,6 +272,7 @@ struct PipelineKey {
     slots: u32,
     fast_budget: u32,
     paging: Paging,
+    two_pass: bool,
 }
 
 /// The settings a `replay_caches` pipeline is specialised for.
@@ -459,6 +460,7 @@ impl Tni {
                 ("SLOTS", u(key.slots)),
                 ("FAST_WG", u(FAST_WG)),
                 ("DEFER_POP", (key.kernel == KernelKind::Fast).to_string()),
+                ("TWO_PASS", key.two_pass.to_string()),
             ];
             let (src, _) = expand(&specialise(&shaders::tni(), &values)?, &key.paging);
             let entry = match key.kernel {
@@ -613,6 +615,7 @@ impl Tni {
             slots: unit.slots,
             fast_budget: self.limits.fast_budget,
             paging: tree.paging,
+            two_pass: emulate && unit.two_pass,
         };
         // Fast: enough slots to keep every core busy, not more than the rays.
         let fast_groups = ray_count.max(1).div_ceil(FAST_WG).min(self.limits.fast_groups.max(1));

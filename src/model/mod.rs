@@ -62,6 +62,8 @@ pub struct TniHw {
     pub ray_order: String,
     /// The tile side for `tiles` and `morton`.
     pub ray_tile: u32,
+    /// TRV pipeline passes per inner node: 2 (Fig. 6's LCHD and RCHD) or 1 (both children).
+    pub node_passes: u32,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -98,6 +100,7 @@ impl Default for TniHw {
             memory_channels: 6,
             ray_order: "scanline".into(),
             ray_tile: 16,
+            node_passes: 2,
         }
     }
 }
@@ -164,6 +167,9 @@ impl Hw {
             }
         }
         RayOrder::named(&self.tni.ray_order, self.tni.ray_tile).map_err(|e| format!("tni.{e}"))?;
+        if !(1..=2).contains(&self.tni.node_passes) {
+            return Err(format!("tni.node_passes = {}: 1 or 2", self.tni.node_passes));
+        }
         let rates = [
             ("clock_mhz", self.clock_mhz),
             ("tni.trv_pipeline_cycles", self.tni.trv_pipeline_cycles),
@@ -199,6 +205,7 @@ impl Hw {
             reuse: self.caches.reuse,
             // `parse` checked the name.
             order: RayOrder::named(&self.tni.ray_order, self.tni.ray_tile).unwrap_or_default(),
+            two_pass: self.tni.node_passes == 2,
             ..UnitConfig::default()
         }
     }
