@@ -263,7 +263,7 @@ pub(crate) fn measure(
             let hw = hart::model::Hw::default();
             let em = RenderSettings { kernel: KernelKind::Emulate, counters: true, unit: hw.unit_config(), ..st };
             let counted = hart::render::cpu::CpuBackend.render(&input, &em)?;
-            let g = crate::tables_model::gtu_counters(s, &plan.topology.bvh);
+            let g = crate::tables_model::gtu_counters(s, &plan.topology.bvh, &hw);
             let est = crate::tables_model::estimate(&hw, &counted, &g);
             last = Some((acc, img_err, trv, ist, est));
         }

@@ -71,7 +71,7 @@ pub(crate) fn frame_at(s: &Scene, time: f32, params: BuildParams) -> Frame {
 }
 
 /// The GTU's work on a frame: the triangles of moving meshes and the nodes above them.
-pub(crate) fn gtu_counters(s: &Scene, bvh: &hart::bvh::Bvh) -> GtuCounters {
+pub(crate) fn gtu_counters(s: &Scene, bvh: &hart::bvh::Bvh, hw: &Hw) -> GtuCounters {
     let moved: Vec<bool> =
         s.meshes.iter().flat_map(|m| std::iter::repeat_n(!m.is_static, m.triangle_count())).collect();
     let lists = refit_lists(bvh, &moved);
@@ -79,6 +79,7 @@ pub(crate) fn gtu_counters(s: &Scene, bvh: &hart::bvh::Bvh) -> GtuCounters {
         triangles: moved.iter().filter(|&&m| m).count() as u64,
         nodes: lists.iter().map(Vec::len).sum::<usize>() as u64,
         levels: lists.iter().filter(|l| !l.is_empty()).count() as u32,
+        refit_cache: Some(hart::model::refit_cache::emulate(bvh, &lists, hw.gtu.units, &hw.refit_cache())),
     }
 }
 
@@ -132,7 +133,7 @@ pub fn table4(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Table4R
 pub(crate) fn emulated_row(s: &Scene, fr: &Frame, settings: &RenderSettings, hw: &Hw) -> anyhow::Result<Table4Row> {
     let (w, h, depth) = (settings.width, settings.height, settings.depth);
     let tables = shade_materials(s);
-    let g = gtu_counters(s, &fr.bvh);
+    let g = gtu_counters(s, &fr.bvh, hw);
     let input = FrameInput::new(s, fr.time, &fr.tris, &fr.topology, &tables, w, h);
     let img = CpuBackend.render(&input, settings)?;
     let est = estimate(hw, &img, &g);

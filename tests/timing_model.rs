@@ -46,7 +46,7 @@ fn hand_computed_waves() {
 fn hand_computed_gtu_and_frame() {
     let hw = Hw::default();
     // 8,000 triangles at 4 × 0.5 per cycle; 1,000 nodes at 4 per cycle + 10 levels × 24 cycles.
-    let g = GtuCounters { triangles: 8_000, nodes: 1_000, levels: 10 };
+    let g = GtuCounters { triangles: 8_000, nodes: 1_000, levels: 10, refit_cache: None };
     let (compute, memory, bytes) = gtu(&hw, &g);
     assert_eq!(compute, 4_000.0 + 250.0 + 240.0);
     assert_eq!(bytes, 8_000.0 * 180.0 + 1_000.0 * 64.0);
@@ -84,8 +84,12 @@ fn more_hardware_is_never_slower() {
             caches: c,
             block_bytes: 64,
         };
-        let g =
-            GtuCounters { triangles: r(&mut rng, 100_000), nodes: r(&mut rng, 30_000), levels: r(&mut rng, 30) as u32 };
+        let g = GtuCounters {
+            triangles: r(&mut rng, 100_000),
+            nodes: r(&mut rng, 30_000),
+            levels: r(&mut rng, 30) as u32,
+            refit_cache: None,
+        };
         let base = Hw::default();
         let t0 = frame(&base, &[w], &g).frame_cycles;
         let mut more = base.clone();
@@ -187,4 +191,54 @@ fn the_settings_file_drives_the_emulated_units() {
     assert_eq!(narrow.unit_config().slots_per_unit(), 8 * 32);
     let e = Hw::parse("[caches]\nl2_banks = 64\n", "banks.toml").unwrap_err();
     assert!(e.contains("banks.toml") && e.contains("banks"), "{e}");
+}
+
+/// The BV refit caches (`model::refit_cache`) on a real refit: every node read, every primAABB
+/// and child-pair read is counted block by block; with one unit and a cache that holds the whole
+/// tree, the misses are exactly the distinct blocks the refit touches (compulsory misses only);
+/// with the paper's four units the same reads are split, so each unit misses its own blocks once.
+#[test]
+fn the_refit_cache_sees_the_refits_reads() {
+    use hart::golden::cache::CacheConfig;
+    use std::collections::HashSet;
+    let s = hart::scene::spec::load("dragon").unwrap();
+    let tris = s.triangles_at(1.0);
+    let bvh = hart::bvh::build(&tris, &hart::bvh::BuildParams::default());
+    let all = vec![true; tris.len()];
+    let lists = hart::golden::gtu::refit_lists(&bvh, &all);
+    let block = 256u64;
+    let prim_base = (bvh.nodes.len() as u64 * 32).div_ceil(block) * block;
+    // The reads, independently of the model: (node's own, then its children's or primAABBs').
+    let mut reads = 0u64;
+    let mut blocks = HashSet::new();
+    let mut touch = |addr: u64, bytes: u64, reads: &mut u64| {
+        for b in addr / block..=(addr + bytes - 1) / block {
+            *reads += 1;
+            blocks.insert(b);
+        }
+    };
+    for level in &lists {
+        for &i in level {
+            let n = bvh.nodes[i as usize];
+            touch(i as u64 * 32, 32, &mut reads);
+            if n.is_leaf() {
+                touch(prim_base + n.link as u64 * 32, n.count() as u64 * 32, &mut reads);
+            } else {
+                touch(n.link as u64 * 32, 64, &mut reads);
+            }
+        }
+    }
+    let huge = CacheConfig { size_bytes: 1 << 30, ways: 16, block_bytes: 256 };
+    let one = hart::model::refit_cache::emulate(&bvh, &lists, 1, &huge);
+    assert_eq!(one.accesses(), reads);
+    assert_eq!(one.misses, blocks.len() as u64);
+    let hw = hart::model::Hw::default();
+    let four = hart::model::refit_cache::emulate(&bvh, &lists, hw.gtu.units, &hw.refit_cache());
+    assert_eq!(four.accesses(), reads);
+    assert!(four.misses >= one.misses, "four small caches miss at least the compulsory misses");
+    eprintln!(
+        "dragon refit: {reads} block reads, hit rate {:.3} (one huge cache {:.3})",
+        four.hit_rate(),
+        one.hit_rate()
+    );
 }

@@ -3,6 +3,7 @@
 //! emulator's counters into cycles per frame by unit, utilisation, the bottleneck, memory
 //! traffic and frames per second. [`workloads`] makes the static-scene rays of Table 6.
 
+pub mod refit_cache;
 pub mod timing;
 pub mod workloads;
 
@@ -81,6 +82,9 @@ pub struct GtuHw {
     pub refit_nodes_per_cycle: f64,
     pub refit_level_cycles: f64,
     pub refit_block_bytes: u32,
+    /// Each BV refit unit's cache: size and associativity (the block is `refit_block_bytes`).
+    pub refit_cache_bytes: u32,
+    pub refit_cache_ways: u32,
     pub memory_channels: u32,
 }
 
@@ -119,6 +123,8 @@ impl Default for GtuHw {
             refit_nodes_per_cycle: 1.0,
             refit_level_cycles: 24.0,
             refit_block_bytes: 256,
+            refit_cache_bytes: 16384,
+            refit_cache_ways: 2,
             memory_channels: 2,
         }
     }
@@ -160,6 +166,7 @@ impl Hw {
             ("gtu.units", self.gtu.units),
             ("gtu.memory_channels", self.gtu.memory_channels),
             ("gtu.refit_block_bytes", self.gtu.refit_block_bytes),
+            ("gtu.refit_cache_ways", self.gtu.refit_cache_ways),
         ];
         for (name, v) in counts {
             if v == 0 {
@@ -167,6 +174,7 @@ impl Hw {
             }
         }
         RayOrder::named(&self.tni.ray_order, self.tni.ray_tile).map_err(|e| format!("tni.{e}"))?;
+        self.refit_cache().validate("gtu refit cache")?;
         if !(1..=2).contains(&self.tni.node_passes) {
             return Err(format!("tni.node_passes = {}: 1 or 2", self.tni.node_passes));
         }
@@ -207,6 +215,15 @@ impl Hw {
             order: RayOrder::named(&self.tni.ray_order, self.tni.ray_tile).unwrap_or_default(),
             two_pass: self.tni.node_passes == 2,
             ..UnitConfig::default()
+        }
+    }
+
+    /// One BV refit unit's cache.
+    pub fn refit_cache(&self) -> crate::golden::cache::CacheConfig {
+        crate::golden::cache::CacheConfig {
+            size_bytes: self.gtu.refit_cache_bytes,
+            ways: self.gtu.refit_cache_ways,
+            block_bytes: self.gtu.refit_block_bytes,
         }
     }
 

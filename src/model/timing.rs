@@ -39,6 +39,9 @@ pub struct GtuCounters {
     /// Nodes refitted, and the levels the refit walks.
     pub nodes: u64,
     pub levels: u32,
+    /// The BV refit caches' hits and misses on this refit (`model::refit_cache`); `None` gives
+    /// the streaming estimate, every block's first 32 bytes a miss.
+    pub refit_cache: Option<crate::golden::cache::CacheStats>,
 }
 
 /// One wave's estimate.
@@ -150,7 +153,10 @@ pub fn frame(hw: &Hw, waves: &[WaveCounters], g: &GtuCounters) -> FrameEstimate 
         gtu_cycles,
         gtu_compute_cycles: gc,
         gtu_memory_cycles: gm,
-        refit_hit_rate: 1.0 - 32.0 / hw.gtu.refit_block_bytes.max(32) as f64,
+        refit_hit_rate: g
+            .refit_cache
+            .filter(|c| c.accesses() > 0)
+            .map_or(1.0 - 32.0 / hw.gtu.refit_block_bytes.max(32) as f64, |c| c.hit_rate()),
         frame_cycles,
         bottleneck: if gtu_cycles > tni_cycles { "gtu" } else { "t&i" },
         tni_memory_mb: tni_bytes / 1e6,
