@@ -137,10 +137,9 @@ impl GpuGtu {
     pub fn new(ctx: &GpuContext, scene: &Scene) -> Result<GpuGtu, GpuError> {
         let geo = shaders::gtu_geometry();
         let mut meshes = Vec::new();
-        let mut indices: Vec<u32> = Vec::with_capacity(scene.triangle_count() * 3);
+        let indices = crate::scene::normals::global_indices(scene);
         let (mut v0, mut t0) = (0u32, 0u32);
         for m in &scene.meshes {
-            indices.extend(m.indices.iter().flat_map(|t| t.map(|i| i + v0)));
             meshes.push(MeshSlot {
                 first_vertex: v0,
                 vertices: m.vertex_count() as u32,
@@ -163,14 +162,12 @@ impl GpuGtu {
             t0 += m.triangle_count() as u32;
         }
         let arrays = scene_arrays(v0 as u64, t0 as u64);
-        let mut paging = Paging::for_arrays(ctx, &arrays)?;
         // Room for the watertight IST's triVerts too, where this adapter has it at all.
-        let verts = [(Role::Verts, "triVerts (watertight IST)", 48 * t0 as u64)];
-        if let Ok(p) = Paging::for_arrays(ctx, &[arrays.as_slice(), &verts].concat()) {
-            paging = p;
-        }
+        let verts = (Role::Verts, "triVerts (watertight IST)", 48 * t0 as u64);
+        let paging = Paging::for_arrays(ctx, &[arrays.as_slice(), &[verts]].concat())
+            .or_else(|_| Paging::for_arrays(ctx, &arrays))?;
         let vbytes = v0 as u64 * 12;
-        let ib = storage_buffer(ctx, "indices", indices.len() as u64 * 4);
+        let ib = storage_buffer(ctx, "indices", indices.len() as u64 * 12);
         ctx.queue.write_buffer(&ib, 0, bytemuck::cast_slice(&indices));
         Ok(GpuGtu {
             interpolate: Kernel::paged(ctx, "gtu interpolate", &geo, "interpolate", &[], paging)?,
