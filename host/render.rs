@@ -450,20 +450,14 @@ fn render_frames(
 /// The memory a render took: the backend's device buffers, and the process's peak resident
 /// memory (Linux; on a software adapter the device buffers are part of it).
 fn memory_line(backend: &dyn Backend) -> String {
-    let gib = |b: u64| {
-        if b >= 1 << 30 {
-            format!("{:.2} GiB", b as f64 / (1u64 << 30) as f64)
-        } else {
-            format!("{:.1} MiB", b as f64 / (1u64 << 20) as f64)
-        }
-    };
+    let text = hart::gpu::pages::size_text;
     let mut parts = Vec::new();
     if let Some((scene, rays)) = backend.device_bytes() {
         parts.push(format!(
             "device buffers {} (scene {}, rays and image {})",
-            gib(scene + rays),
-            gib(scene),
-            gib(rays)
+            text(scene + rays),
+            text(scene),
+            text(rays)
         ));
     }
     let peak = std::fs::read_to_string("/proc/self/status").ok().and_then(|s| {
@@ -471,7 +465,7 @@ fn memory_line(backend: &dyn Backend) -> String {
         line.split_whitespace().nth(1)?.parse::<u64>().ok()
     });
     if let Some(kib) = peak {
-        parts.push(format!("peak resident memory {}", gib(kib * 1024)));
+        parts.push(format!("peak resident memory {}", text(kib * 1024)));
     }
     if parts.is_empty() {
         "Memory: not known on this system.".into()

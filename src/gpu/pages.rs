@@ -103,9 +103,9 @@ impl Paging {
                     message: format!(
                         "{what}: {} do not fit this adapter: at most {MAX_PAGES} bindings of {} in one buffer of at \
                          most {}",
-                        size(bytes),
-                        size(per_page),
-                        size(max_buffer)
+                        size_text(bytes),
+                        size_text(per_page),
+                        size_text(max_buffer)
                     ),
                 });
             }
@@ -121,9 +121,11 @@ impl Paging {
     }
 }
 
-/// Bytes for a message: MiB from 1 MiB up, else KiB.
-fn size(bytes: u64) -> String {
-    if bytes >= 1 << 20 {
+/// Bytes for a message: GiB from 1 GiB up, MiB from 1 MiB up, else KiB.
+pub fn size_text(bytes: u64) -> String {
+    if bytes >= 1 << 30 {
+        format!("{:.2} GiB", bytes as f64 / (1u64 << 30) as f64)
+    } else if bytes >= 1 << 20 {
         format!("{:.1} MiB", bytes as f64 / (1u64 << 20) as f64)
     } else {
         format!("{:.1} KiB", bytes as f64 / 1024.0)
