@@ -20,8 +20,7 @@ struct ShadeParams {
     last: u32,
     // The paper's workload: emit rays even when their weight is zero.
     forced: u32,
-    // Primary wave: ray i shades pixel i with weight 1 (no path buffer).
-    primary: u32,
+    pad0: u32,
     // Secondary-ray origins: 0 Wächter-Binder's offset, 1 a fixed step of OFFSET_EPSILON.
     offset: u32,
     // Always 0 (`opaque_with`).
@@ -152,10 +151,8 @@ fn shade_hits(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invo
 
 fn shade_one(i: u32) {
     let ray = rays[i];
-    var path = Path(vec3<f32>(1.0), i);
-    if (sp.primary == 0u) {
-        path = paths[i];
-    }
+    // Every wave's rays carry paths; raygen writes the primary wave's.
+    let path = paths[i];
     let w = path.weight;
     var shadow = no_emit();
     var refl = no_emit();

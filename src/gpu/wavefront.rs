@@ -28,7 +28,7 @@ crate::wgsl_struct! {
         has_light: u32,
         last: u32,
         forced: u32,
-        primary: u32,
+        pad0: u32,
         offset: u32,
         zero: u32,
         smooth_normals: u32,
@@ -375,8 +375,7 @@ impl GpuBackend {
                 has_light: f.light.is_some() as u32,
                 last: last as u32,
                 forced: s.forced as u32,
-                // Scanline primary rays shade pixel i; in another order they read their paths.
-                primary: (bounce == 0 && s.unit.order == crate::golden::raygen::RayOrder::Scanline) as u32,
+                pad0: 0,
                 offset: (s.offset == crate::golden::raygen::Offset::Epsilon) as u32,
                 zero: 0,
                 smooth_normals: smooth.is_some() as u32,
