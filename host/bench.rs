@@ -18,7 +18,8 @@ use std::time::Instant;
 #[command(after_help = "Examples:
   hart bench --scene cloth --width 480 --height 300      time against error, bench.csv and bench.png in bench/
   hart bench --ist watertight --far 1e5                  the sweep 1e5 from the origin, watertight IST only
-  hart bench --trace --scene fairy --json                Mrays/s per kernel and ray type")]
+  hart bench --trace --scene fairy --json                Mrays/s per kernel and ray type
+  hart bench --fps --frames 16                           frames per second, tree pipeline off and on")]
 pub struct Args {
     /// Trace throughput per kernel instead of the time-against-error sweep.
     #[arg(long)]
@@ -64,6 +65,14 @@ pub struct Args {
     /// default size here) instead of one axis at a time.
     #[arg(long)]
     full: bool,
+    /// Frames per second with the tree pipeline off and on, side by side (fps.json, fps.png in
+    /// --out), on every built-in scene or --scene.
+    #[arg(long, conflicts_with = "trace")]
+    fps: bool,
+    /// The sweep's frame loop: triple-buffered tree slots, the next frame's GTU ahead (as
+    /// `hart render --pipeline`).
+    #[arg(long, default_value = "on", value_parser = crate::on_off(), action = clap::ArgAction::Set)]
+    pipeline: bool,
 }
 
 /// What `bench --trace` measures, in the order of its rows: the yardstick first.
@@ -122,6 +131,21 @@ struct TraceRow {
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+    if a.fps {
+        return crate::bench_fps::run(crate::bench_fps::Args {
+            scenes: match a.scene {
+                Some(s) => vec![s],
+                None => scene::spec::builtin_names().map(String::from).collect(),
+            },
+            width: a.width.unwrap_or(960),
+            height: a.height.unwrap_or(600),
+            depth: a.depth,
+            frames: a.frames,
+            repeat: a.repeat,
+            out: a.out,
+            json: a.json,
+        });
+    }
     if !a.trace {
         return crate::bench_sweep::run(crate::bench_sweep::Args {
             scene: a.scene.unwrap_or_else(|| "cloth".into()),
@@ -134,6 +158,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             ist: a.ist,
             far: a.far,
             full: a.full,
+            pipeline: a.pipeline,
         });
     }
     let (width, height) = (a.width.unwrap_or(1920), a.height.unwrap_or(1200));

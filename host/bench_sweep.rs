@@ -9,13 +9,14 @@
 use crate::bench_plot;
 use hart::accuracy::{hit_accuracy, image_error, HitAccuracy, ImageError, OracleBackend};
 use hart::bvh::BuildParams;
-use hart::frame::{frame_time, Rebuild, Scheduler, SchedulerConfig};
+use hart::frame::{Rebuild, Scheduler, SchedulerConfig};
 use hart::golden::raygen::Offset;
 use hart::golden::{gtu, tni, Ist, RayKind, TniConfig, Tree};
 use hart::gpu::tni::KernelKind;
 use hart::gpu::wavefront::GpuBackend;
 use hart::gpu::GpuContext;
-use hart::render::{output, shade_materials, Backend, FrameInput, RenderSettings};
+use hart::render::pipeline::{FrameLoop, FrameSource};
+use hart::render::{output, shade_materials, Backend, RenderSettings};
 use hart::scene::{self, Scene};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -40,6 +41,8 @@ pub struct Args {
     pub far: f32,
     /// Every combination of the axes, not one axis at a time.
     pub full: bool,
+    /// The frame loop's tree pipeline (`render::pipeline`).
+    pub pipeline: bool,
 }
 
 /// One point of the sweep.
@@ -225,14 +228,18 @@ pub(crate) fn measure(
     let tables = shade_materials(s);
     let mut timed: Vec<[f64; 6]> = Vec::new();
     let mut last = None;
+    let src = FrameSource { scene: s, tables: &tables, width: a.width, height: a.height, period_s: None };
+    let mut frames = FrameLoop::new(a.pipeline);
+    let mut t0 = Instant::now();
     for f in 0..a.frames {
-        let t0 = Instant::now();
-        let time = frame_time(f);
-        let tris = s.triangles_at(time);
-        let plan = sched.frame(f, &tris, &s.signature(time));
-        let input = FrameInput::new(s, time, &tris, &plan.topology, &tables, a.width, a.height);
-        let img = backend.render(&input, &st)?;
+        let upcoming: Vec<u32> = (f..a.frames.min(f + 3)).collect();
+        let r = frames
+            .next(backend, &mut sched, &src, &st, &upcoming, None, &mut |_, _, _| {})
+            .map_err(|e| e.error.context(format!("frame {}", e.frame)))?;
+        let (plan, img, tris) = (&r.planned.plan, &r.image, &r.planned.tris);
+        let input = r.planned.input(&src, None);
         let frame_ms = t0.elapsed().as_secs_f64() * 1e3;
+        t0 = Instant::now();
         if f > 0 {
             let (inline, worker) =
                 if c.rebuild == Rebuild::Sync { (plan.rebuild_ms, 0.0) } else { (0.0, plan.rebuild_ms) };
@@ -242,14 +249,14 @@ pub(crate) fn measure(
             // The last frame: its tree on the CPU (the GPU GTU's twin), the primary rays through
             // it, and the reference image (made once: it depends on the frame, not the config).
             let mut bvh = (*plan.topology.bvh).clone();
-            let (prims, accs) = gtu::update(&mut bvh, &tris);
-            let verts = gtu::verts_for(c.ist, &tris, &bvh.perm, &accs);
+            let (prims, accs) = gtu::update(&mut bvh, tris);
+            let verts = gtu::verts_for(c.ist, tris, &bvh.perm, &accs);
             let tree = Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs, verts: &verts };
             let rays = input.cam.rays();
             let traced: Vec<_> =
                 rays.par_iter().map(|r| tni::trace(*r, RayKind::Closest, &tree, &st.tni, &mut ())).collect();
             let hits: Vec<_> = traced.iter().map(|t| t.0).collect();
-            let acc = hit_accuracy(&rays, RayKind::Closest, &hits, &bvh.nodes, &bvh.perm, &tris);
+            let acc = hit_accuracy(&rays, RayKind::Closest, &hits, &bvh.nodes, &bvh.perm, tris);
             let n = traced.len().max(1) as f64;
             let trv = traced.iter().map(|t| t.1.trv_steps as f64).sum::<f64>() / n;
             let ist = traced.iter().map(|t| t.1.ist_steps as f64).sum::<f64>() / n;
@@ -257,7 +264,7 @@ pub(crate) fn measure(
                 let ref_settings = settings(a, &Config::HART);
                 *reference = Some(OracleBackend.render(&input, &ref_settings)?);
             }
-            let img_err = image_error(&img, reference.as_ref().expect("made above"));
+            let img_err = image_error(img, reference.as_ref().expect("made above"));
             // HART's estimate: the frame again on the golden model's emulated unit (equal to
             // the emulate kernel, and faster here), through the timing model.
             let hw = hart::model::Hw::default();

@@ -11,10 +11,12 @@ use hart::golden::shade::ShadeMaterial;
 use hart::golden::unit::UnitConfig;
 use hart::golden::TniConfig;
 use hart::gpu::display::{Display, COMPOSITE_FORMAT};
+use hart::gpu::slots::Stage;
 use hart::gpu::tni::KernelKind;
 use hart::gpu::wavefront::GpuBackend;
 use hart::gpu::GpuContext;
-use hart::render::{output, shade_materials, Backend, FrameImage, FrameInput, Normals, RenderSettings};
+use hart::render::pipeline::{FrameLoop, FrameSource};
+use hart::render::{output, shade_materials, Backend, FrameImage, Normals, RenderSettings};
 use hart::scene::{self, Scene};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -60,6 +62,10 @@ pub struct Args {
     /// Shading normals (as `hart render --normals`).
     #[arg(long, default_value_t = Normals::Smooth, value_parser = crate::named::<Normals>())]
     normals: Normals,
+    /// Triple-buffered tree slots, the next frame's GTU ahead of this frame's tracing (as
+    /// `hart render --pipeline`).
+    #[arg(long, default_value = "on", value_parser = crate::on_off(), action = clap::ArgAction::Set)]
+    pipeline: bool,
 }
 
 /// The scene as `args` asks for it: loaded, on the ground with `--ground`.
@@ -165,6 +171,8 @@ struct Running {
     /// `--ground`, for the scenes chosen in the window too.
     ground: bool,
     normals: Normals,
+    /// The frames staged ahead (`--pipeline`).
+    frames: FrameLoop,
 }
 
 struct App {
@@ -239,6 +247,7 @@ impl Running {
             error_draws: 0,
             ground: args.ground,
             normals: args.normals,
+            frames: FrameLoop::new(args.pipeline),
             fail_allocation_at: std::env::var("HART_FAIL_ALLOCATION_AT_FRAME").ok().and_then(|v| v.parse().ok()),
         })
     }
@@ -264,6 +273,8 @@ impl Running {
             || c.rebuild != self.applied.rebuild
         {
             self.sched = scheduler(&c);
+            // Frames staged ahead belong to the old scene or topology.
+            self.frames.reset(&mut self.backend);
         }
         self.applied = c;
     }
@@ -290,20 +301,34 @@ impl Running {
             normals: self.normals,
         };
         let t0 = Instant::now();
-        let tris = self.scene.triangles_at(time);
-        let plan = self.sched.frame(self.frame, &tris, &self.scene.signature(time));
+        let cam = &self.camera;
+        let free = cam.free.then(|| Pinhole::new(cam.eye, cam.target, cam.up, cam.fov, w, h));
+        let src = FrameSource {
+            scene: &self.scene,
+            tables: &self.tables,
+            width: w,
+            height: h,
+            period_s: Some(self.scene.duration_s),
+        };
+        // Playing, the next two frames are staged ahead; paused, only this one is traced.
+        let f = self.frame;
+        let upcoming = if self.playing { vec![f, f + 1, f + 2] } else { vec![f] };
+        let fail_at = &mut self.fail_allocation_at;
+        let mut hook = |stage: Stage, frame: u32, b: &mut dyn Backend| {
+            if stage == Stage::Gtu && *fail_at == Some(frame) {
+                *fail_at = None;
+                b.fail_next_allocation();
+            }
+        };
+        let r = self
+            .frames
+            .next(&mut self.backend, &mut self.sched, &src, &settings, &upcoming, free, &mut hook)
+            .map_err(|e| e.error.context(format!("frame {}'s {:?} stage", e.frame, e.stage)))?;
         if !self.camera.free {
             let (eye, target, up, fov) = self.scene.camera_at(time);
             self.camera = FreeCamera { eye, target, up, fov, free: false };
         }
-        let mut input = FrameInput::new(&self.scene, time, &tris, &plan.topology, &self.tables, w, h);
-        let cam = &self.camera;
-        input.cam = Pinhole::new(cam.eye, cam.target, cam.up, cam.fov, w, h);
-        if self.fail_allocation_at == Some(self.frame) {
-            self.fail_allocation_at = None;
-            self.backend.fail_next_allocation();
-        }
-        let img = self.backend.render(&input, &settings)?;
+        let (img, plan) = (r.image, r.planned.plan);
         let ms = t0.elapsed().as_secs_f64() * 1e3;
         if let Some(t) = img.totals() {
             self.history.push((t.trv_per_ray(), t.ist_per_ray()));

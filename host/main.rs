@@ -1,6 +1,7 @@
 //! The `hart` command line (DESIGN §9).
 
 mod bench;
+mod bench_fps;
 mod bench_plot;
 mod bench_sweep;
 mod demo;
@@ -56,6 +57,12 @@ where
 {
     use clap::builder::TypedValueParser;
     clap::builder::PossibleValuesParser::new(T::NAMES).try_map(|s| s.parse::<T>())
+}
+
+/// `on` or `off`, for switches such as `--pipeline`.
+pub fn on_off() -> impl clap::builder::TypedValueParser<Value = bool> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(["on", "off"]).map(|s| s == "on")
 }
 
 /// Exit code 2: bad input or a request hart cannot serve; the message says which.

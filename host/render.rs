@@ -6,12 +6,14 @@ use hart::frame::{frame_time, Rebuild, Scheduler, SchedulerConfig, FPS};
 use hart::golden::raygen::Offset;
 use hart::golden::unit::UnitConfig;
 use hart::golden::{Ist, TniConfig};
+use hart::gpu::slots::Stage;
 use hart::gpu::tni::KernelKind;
 use hart::gpu::wavefront::GpuBackend;
 use hart::gpu::GpuContext;
 use hart::render::cpu::CpuBackend;
+use hart::render::pipeline::{FrameLoop, FrameSource};
 use hart::render::stats::{FrameStats, StatsConfig, StatsFile, StatsRecord, StatsSummary};
-use hart::render::{output, pixel_differences, shade_materials, Backend, FrameInput, Normals, RenderSettings};
+use hart::render::{output, pixel_differences, shade_materials, Backend, Normals, RenderSettings};
 use hart::scene::{self, Scene};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -110,6 +112,10 @@ pub struct Args {
     /// Emulated T&I units (workgroups of the emulate kernel).
     #[arg(long, default_value_t = 6)]
     units: u32,
+    /// Triple-buffered tree slots on the device (paper Fig. 1): frame f + 1's GTU is submitted
+    /// before frame f is traced (on), or each frame's stages run one after the other (off).
+    #[arg(long, default_value = "on", value_parser = crate::on_off(), action = clap::ArgAction::Set)]
+    pipeline: bool,
 }
 
 /// The frames a render makes: `start..end`, end exclusive.
@@ -386,52 +392,64 @@ fn render_frames(
     let t_run = Instant::now();
     // The wall time of the whole render, the killed runs' included.
     let wall_s = || done.wall_s + t_run.elapsed().as_secs_f64();
+    let src = FrameSource { scene: s, tables: &tables, width: a.width, height: a.height, period_s: None };
+    let mut frames = FrameLoop::new(a.pipeline);
+    let mut hook = |stage: Stage, frame: u32, b: &mut dyn Backend| {
+        // A device lost at the start of frame f's turn; an allocation that fails in frame f's GTU.
+        if stage == Stage::Tni && lose_at == Some(frame) {
+            b.lose_device();
+        }
+        if stage == Stage::Gtu && fail_alloc_at == Some(frame) {
+            b.fail_next_allocation();
+        }
+    };
+    let mut t0 = Instant::now();
     for f in start..a.frames.end {
-        let t0 = Instant::now();
-        let time = frame_time(f);
-        let tris = s.triangles_at(time);
-        let plan = sched.frame(f, &tris, &s.signature(time));
-        for m in &plan.messages {
-            pb.suspend(|| eprintln!("hart: {m}"));
-        }
-        let input = FrameInput::new(s, time, &tris, &plan.topology, &tables, a.width, a.height);
-        if lose_at == Some(f) {
-            backend.lose_device();
-        }
-        if fail_alloc_at == Some(f) {
-            backend.fail_next_allocation();
-        }
+        let upcoming: Vec<u32> = (f..a.frames.end.min(f + 3)).collect();
         let mut messages = Vec::new();
-        let img = match backend.render(&input, &job.settings) {
-            Ok(img) => img,
+        let r = match frames.next(backend.as_mut(), &mut sched, &src, &job.settings, &upcoming, None, &mut hook) {
+            Ok(r) => r,
             // `auto` goes on without the device; `gpu` stops, keeping the finished frames.
-            Err(e) if a.backend == BackendKind::Auto && is_device_fault(&e) => {
-                let m = format!("frame {f}: {e:#}; continuing on the CPU backend");
+            Err(e) if a.backend == BackendKind::Auto && is_device_fault(&e.error) => {
+                let m = format!("frame {}: {:#}; continuing on the CPU backend", e.frame, e.error);
                 pb.suspend(|| eprintln!("hart: {m}"));
                 messages.push(m);
+                // The loop dropped the frames it had staged on the lost device.
                 *backend = Box::new(CpuBackend);
-                backend.render(&input, &job.settings)?
+                frames
+                    .next(backend.as_mut(), &mut sched, &src, &job.settings, &upcoming, None, &mut hook)
+                    .map_err(|e| e.error)?
             }
             Err(e) => {
-                return Err(e.context(format!(
-                    "frame {f}: the frame's GTU, tracing and shading on {} ({} frames finished{})",
+                return Err(e.error.context(format!(
+                    "frame {}: the frame's GTU, tracing and shading on {} ({} frames finished{})",
+                    e.frame,
                     backend.label(),
-                    f - a.frames.start,
+                    e.frame - a.frames.start,
                     if a.stats.is_some() { ", their statistics written" } else { "" }
                 )))
             }
         };
+        let (plan, img) = (&r.planned.plan, &r.image);
+        for m in &plan.messages {
+            pb.suspend(|| eprintln!("hart: {m}"));
+        }
         let diff = match other.as_mut() {
-            Some(o) => Some(pixel_differences(&img, &o.render(&input, &job.settings)?)),
+            Some(o) => Some(pixel_differences(img, &o.render(&r.planned.input(&src, None), &job.settings)?)),
             None => None,
         };
         diffs.extend(diff);
-        if let Err(e) = output::write_png(&a.out, f, &img) {
+        if let Err(e) = output::write_png(&a.out, f, img) {
             return Ok(Err(e.to_string()));
         }
+        // A frame's time: from the previous frame's end to its own (pipelined, its GTU ran
+        // during the previous frame's turn).
         let frame_ms = t0.elapsed().as_secs_f64() * 1e3;
-        rows.push(FrameStats::of(f, time, &plan, &img, frame_ms, diff));
-        rows.last_mut().expect("pushed").messages.extend(messages);
+        t0 = Instant::now();
+        let mut row = FrameStats::of(f, r.planned.time, plan, img, frame_ms, diff);
+        row.tree_slot = r.slot;
+        row.messages.extend(messages);
+        rows.push(row);
         if let Some(p) = &a.stats {
             // After the frame's PNG: a frame with a record always has its picture.
             let summary = StatsSummary::of(&rows, wall_s());
@@ -505,6 +523,7 @@ fn stats_config(a: &Args, job: &Job, backend: String) -> StatsConfig {
         units: a.units,
         ground: a.ground,
         normals: a.normals,
+        pipeline: a.pipeline,
     }
 }
 

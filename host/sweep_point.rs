@@ -304,6 +304,7 @@ pub fn measure(measure: Measure, p: &PointSettings) -> anyhow::Result<Value> {
                 ist: Some(p.ist),
                 far: p.far,
                 full: false,
+                pipeline: true,
             };
             let c = Config {
                 kt_ki: p.kt().map_err(anyhow::Error::msg)?,

@@ -6,6 +6,7 @@
 //! [`GpuTree`] the T&I unit reads directly; nothing comes back to the host.
 
 use super::pages::{Paging, Role};
+use super::slots::Stage;
 use super::tni::GpuTree;
 use super::{buffer_init, shaders, storage_buffer, GpuContext, GpuError, Kernel};
 use crate::bvh::{Bvh, Node};
@@ -74,6 +75,24 @@ struct MeshSlot {
 /// A tree read back: nodes, primAABBs and triAccels.
 pub type HostTree = (Vec<Node>, Vec<crate::records::PrimAabb>, Vec<crate::records::TriAccel>);
 
+/// One of the device's tree slots (paper §3.2, Fig. 1): a topology (nodes and leaf order), the
+/// records and bounds the GTU wrote for it, and the geometry they were written for. With
+/// triple buffering three of them rotate through the roles upload → GTU → T&I (`gpu::slots`);
+/// everything else of the GTU (key frames, positions, moved flags) is read only by GTU passes,
+/// which run in queue order one frame at a time, and is shared.
+struct TreeSlot {
+    topology: Option<(u64, Arc<Bvh>)>,
+    tree: Option<GpuTree>,
+    perm: Option<wgpu::Buffer>,
+    /// A topology was uploaded and its records not yet computed: the next GTU pass does all.
+    fresh: bool,
+    /// Per mesh: the key sample this slot's records were computed for (`None`: never).
+    samples: Vec<Option<KeySample>>,
+    /// (frame sequence number, stage) of the last stage that wrote the slot, as the device sees
+    /// it (`gpu::slots`): written in queue order before the stage's own writes.
+    generation: wgpu::Buffer,
+}
+
 pub struct GpuGtu {
     interpolate: Kernel,
     skin: Kernel,
@@ -86,12 +105,13 @@ pub struct GpuGtu {
     indices: wgpu::Buffer,
     moved: wgpu::Buffer,
     moved_host: Vec<u32>,
-    perm: Option<wgpu::Buffer>,
     level_nodes: Option<wgpu::Buffer>,
-    /// The levels' ranges in `level_nodes` for the current moved set.
+    /// The levels' ranges in `level_nodes`, and the (topology id, all nodes) they were made for.
     level_ranges: Vec<(u32, u32)>,
-    topology: Option<(u64, Arc<Bvh>)>,
-    tree: Option<GpuTree>,
+    lists_for: Option<(u64, bool)>,
+    slots: Vec<TreeSlot>,
+    /// The slot the last GTU pass wrote.
+    last: usize,
     /// Whether the records stage also writes `TriVerts` (only the watertight IST reads them).
     want_verts: bool,
     /// Bound in place of the `TriVerts` buffer when none is written.
@@ -133,8 +153,14 @@ fn uniform<T: bytemuck::Pod>(ctx: &GpuContext, v: &T) -> wgpu::Buffer {
 }
 
 impl GpuGtu {
-    /// Allocates the scene's buffers and uploads its indices (global vertex numbers).
+    /// Allocates the scene's buffers and uploads its indices (global vertex numbers); one tree
+    /// slot.
     pub fn new(ctx: &GpuContext, scene: &Scene) -> Result<GpuGtu, GpuError> {
+        Self::with_slots(ctx, scene, 1)
+    }
+
+    /// As [`GpuGtu::new`] with `slots` tree slots (3 for triple buffering).
+    pub fn with_slots(ctx: &GpuContext, scene: &Scene, slots: usize) -> Result<GpuGtu, GpuError> {
         let geo = shaders::gtu_geometry();
         let mut meshes = Vec::new();
         let indices = crate::scene::normals::global_indices(scene);
@@ -181,12 +207,21 @@ impl GpuGtu {
             indices: ib,
             moved: storage_buffer(ctx, "moved", t0 as u64 * 4),
             moved_host: vec![u32::MAX; t0 as usize],
-            meshes,
-            perm: None,
             level_nodes: None,
             level_ranges: Vec::new(),
-            topology: None,
-            tree: None,
+            lists_for: None,
+            slots: (0..slots)
+                .map(|_| TreeSlot {
+                    topology: None,
+                    tree: None,
+                    perm: None,
+                    fresh: false,
+                    samples: vec![None; meshes.len()],
+                    generation: storage_buffer(ctx, "tree slot generation", 16),
+                })
+                .collect(),
+            last: 0,
+            meshes,
             want_verts: false,
             no_verts: storage_buffer(ctx, "no triVerts", 48),
         })
@@ -197,14 +232,16 @@ impl GpuGtu {
     pub fn set_watertight(&mut self, on: bool) {
         if on != self.want_verts {
             self.want_verts = on;
-            self.topology = None;
+            for slot in &mut self.slots {
+                slot.topology = None;
+            }
         }
     }
 
     /// The bytes of its buffers and of the tree it holds.
     pub fn bytes(&self) -> u64 {
         let own = [&self.key0, &self.key1, &self.positions, &self.indices, &self.moved];
-        let opt = [self.perm.as_ref(), self.level_nodes.as_ref()];
+        let opt = self.slots.iter().map(|s| s.perm.as_ref()).chain([self.level_nodes.as_ref()]);
         let skins: u64 = self
             .meshes
             .iter()
@@ -212,18 +249,28 @@ impl GpuGtu {
             .map(|s| s.joints.size() + s.weights.size() + s.matrices.size())
             .sum();
         own.iter().map(|b| b.size()).sum::<u64>()
-            + opt.iter().flatten().map(|b| b.size()).sum::<u64>()
+            + opt.flatten().map(|b| b.size()).sum::<u64>()
             + skins
-            + self.tree.as_ref().map_or(0, |t| t.bytes)
+            + self.slots.iter().filter_map(|s| s.tree.as_ref()).map(|t| t.bytes + 16).sum::<u64>()
     }
 
-    /// The tree of the last update.
+    /// The tree of the last GTU pass.
     pub fn tree(&self) -> Option<&GpuTree> {
-        self.tree.as_ref()
+        self.slot_tree(self.last)
+    }
+
+    /// The tree in slot `slot`, once a topology was uploaded there.
+    pub fn slot_tree(&self, slot: usize) -> Option<&GpuTree> {
+        self.slots.get(slot).and_then(|s| s.tree.as_ref())
+    }
+
+    /// The tree slots.
+    pub fn slot_count(&self) -> usize {
+        self.slots.len()
     }
 
     /// Brings the tree to time `t` with topology `bvh` (identified by `id`; a new id is
-    /// uploaded and everything recomputed).
+    /// uploaded and everything recomputed), in slot 0, and waits for it.
     pub fn update(
         &mut self,
         ctx: &GpuContext,
@@ -233,55 +280,111 @@ impl GpuGtu {
         bvh: &Arc<Bvh>,
     ) -> Result<GtuReport, GpuError> {
         let t0 = Instant::now();
+        let up = self.upload(ctx, 0, id, bvh, 0)?;
+        let mut rep = self.gtu(ctx, scene, t, 0, 0, true)?;
+        rep.upload_bytes += up.upload_bytes;
+        rep.new_topology = up.new_topology;
+        rep.ms = t0.elapsed().as_secs_f64() * 1e3;
+        Ok(rep)
+    }
+
+    /// The upload stage (Fig. 1's "data transferred from CPUs"): topology `bvh` (identified by
+    /// `id`) into `slot`, unless the slot holds it already; its records are then all
+    /// recomputed by the slot's next GTU pass. `generation` is the frame's sequence number.
+    pub fn upload(
+        &mut self,
+        ctx: &GpuContext,
+        slot: usize,
+        id: u64,
+        bvh: &Arc<Bvh>,
+        generation: u64,
+    ) -> Result<GtuReport, GpuError> {
         let mut rep = GtuReport::default();
-        let new_topology = self.topology.as_ref().is_none_or(|(i, _)| *i != id);
-        let dev = &ctx.device;
         let tri_count = self.moved_host.len();
-        if new_topology {
-            if bvh.perm.len() != tri_count {
+        let want_verts = self.want_verts;
+        let paging = self.paging;
+        let s = &mut self.slots[slot];
+        ctx.queue.write_buffer(&s.generation, 0, bytemuck::cast_slice(&super::slots::stamp(generation, Stage::Upload)));
+        if s.topology.as_ref().is_some_and(|(i, _)| *i == id) {
+            return Ok(rep);
+        }
+        if bvh.perm.len() != tri_count {
+            return Err(GpuError::Validation {
+                what: "gtu".into(),
+                message: format!("topology has {} triangles, the scene {tri_count}", bvh.perm.len()),
+            });
+        }
+        let vbytes = if want_verts { tri_count as u64 * 48 } else { 0 };
+        if want_verts {
+            let need = Paging::for_arrays(ctx, &[(Role::Verts, "triVerts (watertight IST)", 48 * tri_count as u64)])?;
+            if need.of(Role::Verts) > paging.of(Role::Verts) {
                 return Err(GpuError::Validation {
                     what: "gtu".into(),
-                    message: format!("topology has {} triangles, the scene {tri_count}", bvh.perm.len()),
+                    message: format!(
+                        "the watertight IST's triVerts of {tri_count} triangles need {} bindings, more than the \
+                         scene's other arrays allow for ({}): use --ist wald",
+                        need.of(Role::Verts),
+                        paging.of(Role::Verts)
+                    ),
                 });
             }
-            let nodes = storage_buffer(ctx, "nodes", bvh.nodes.len() as u64 * 32);
-            ctx.queue.write_buffer(&nodes, 0, bytemuck::cast_slice::<Node, u8>(&bvh.nodes));
-            let perm = storage_buffer(ctx, "leaf order", tri_count as u64 * 4);
-            ctx.queue.write_buffer(&perm, 0, bytemuck::cast_slice(&bvh.perm));
-            rep.upload_bytes += bvh.nodes.len() as u64 * 32 + tri_count as u64 * 4;
-            let prims = storage_buffer(ctx, "primAABBs", tri_count as u64 * 32);
-            let tris = storage_buffer(ctx, "triAccels", tri_count as u64 * 32);
-            let vbytes = if self.want_verts { tri_count as u64 * 48 } else { 0 };
-            if self.want_verts {
-                let need =
-                    Paging::for_arrays(ctx, &[(Role::Verts, "triVerts (watertight IST)", 48 * tri_count as u64)])?;
-                if need.of(Role::Verts) > self.paging.of(Role::Verts) {
-                    return Err(GpuError::Validation {
-                        what: "gtu".into(),
-                        message: format!(
-                            "the watertight IST's triVerts of {tri_count} triangles need {} bindings, more than the \
-                             scene's other arrays allow for ({}): use --ist wald",
-                            need.of(Role::Verts),
-                            self.paging.of(Role::Verts)
-                        ),
-                    });
-                }
-            }
-            let verts = self.want_verts.then(|| storage_buffer(ctx, "triVerts", vbytes));
-            let bytes = (bvh.nodes.len() as u64 + 2 * tri_count as u64) * 32 + vbytes;
-            self.tree = Some(GpuTree {
-                nodes,
-                prims,
-                tris,
-                verts,
-                layout: AddressLayout::new(bvh.nodes.len(), tri_count),
-                bytes,
-                paging: self.paging,
-            });
-            self.perm = Some(perm);
-            self.topology = Some((id, bvh.clone()));
-            rep.new_topology = true;
         }
+        let nodes = storage_buffer(ctx, "nodes", bvh.nodes.len() as u64 * 32);
+        ctx.queue.write_buffer(&nodes, 0, bytemuck::cast_slice::<Node, u8>(&bvh.nodes));
+        let perm = storage_buffer(ctx, "leaf order", tri_count as u64 * 4);
+        ctx.queue.write_buffer(&perm, 0, bytemuck::cast_slice(&bvh.perm));
+        rep.upload_bytes += bvh.nodes.len() as u64 * 32 + tri_count as u64 * 4;
+        let prims = storage_buffer(ctx, "primAABBs", tri_count as u64 * 32);
+        let tris = storage_buffer(ctx, "triAccels", tri_count as u64 * 32);
+        let verts = want_verts.then(|| storage_buffer(ctx, "triVerts", vbytes));
+        let bytes = (bvh.nodes.len() as u64 + 2 * tri_count as u64) * 32 + vbytes;
+        s.tree = Some(GpuTree {
+            nodes,
+            prims,
+            tris,
+            verts,
+            layout: AddressLayout::new(bvh.nodes.len(), tri_count),
+            bytes,
+            paging,
+            generation: Some(s.generation.clone()),
+        });
+        s.perm = Some(perm);
+        s.topology = Some((id, bvh.clone()));
+        s.fresh = true;
+        rep.new_topology = true;
+        Ok(rep)
+    }
+
+    /// The GTU stage: brings `slot`'s tree to time `t` — key frames, interpolation or
+    /// skinning, the records of every triangle whose mesh moved since the slot's last pass (all
+    /// after an upload), the refit of their nodes — and submits it. With `wait` it waits for
+    /// the device and times the refit on its own; without, `ms` is the time to encode and
+    /// submit (the pipelined loop overlaps the device's work with the host's).
+    pub fn gtu(
+        &mut self,
+        ctx: &GpuContext,
+        scene: &Scene,
+        t: f32,
+        slot: usize,
+        generation: u64,
+        wait: bool,
+    ) -> Result<GtuReport, GpuError> {
+        let t0 = Instant::now();
+        let mut rep = GtuReport::default();
+        let dev = &ctx.device;
+        let tri_count = self.moved_host.len();
+        let Some((id, bvh)) = self.slots[slot].topology.clone() else {
+            return Err(GpuError::Validation {
+                what: "gtu".into(),
+                message: format!("tree slot {slot} holds no topology"),
+            });
+        };
+        let fresh = self.slots[slot].fresh;
+        ctx.queue.write_buffer(
+            &self.slots[slot].generation,
+            0,
+            bytemuck::cast_slice(&super::slots::stamp(generation, Stage::Gtu)),
+        );
 
         // Key frames and interpolation, mesh by mesh.
         let mut enc = dev.create_command_encoder(&Default::default());
@@ -290,9 +393,12 @@ impl GpuGtu {
         for (mi, m) in self.meshes.iter_mut().enumerate() {
             let mesh = &scene.meshes[mi];
             let s = mesh.sample(t);
-            let first = m.sample.is_none();
-            let moved = first || (!m.is_static && m.sample != Some(s));
-            if moved {
+            // The positions (shared) follow the frame; the slot's records follow the slot.
+            let interpolate = m.sample.is_none() || (!m.is_static && m.sample != Some(s));
+            let had = self.slots[slot].samples[mi];
+            let moved = had.is_none() || (!m.is_static && had != Some(s));
+            self.slots[slot].samples[mi] = Some(s);
+            if interpolate {
                 let vo = m.first_vertex as u64 * 12;
                 let write = |buf: &wgpu::Buffer, k: usize| {
                     ctx.queue.write_buffer(buf, vo, bytemuck::cast_slice(&mesh.key_frames[k]));
@@ -326,7 +432,6 @@ impl GpuGtu {
                         keep.push(p);
                     }
                     rep.interpolated_meshes += 1;
-                    m.sample = Some(s);
                 } else {
                     if m.k0 != Some(s.k0) {
                         write(&self.key0, s.k0);
@@ -366,8 +471,8 @@ impl GpuGtu {
                         }
                         rep.interpolated_meshes += 1;
                     }
-                    m.sample = Some(s);
                 }
+                m.sample = Some(s);
             }
             let flag = moved as u32;
             let range = m.first_tri as usize..(m.first_tri + m.tris) as usize;
@@ -382,13 +487,12 @@ impl GpuGtu {
                 moved_changed = true;
             }
         }
-        let (_, bvh) = self.topology.as_ref().expect("set above");
-        let bvh = bvh.clone();
-        if new_topology || moved_changed {
+        if moved_changed || self.lists_for != Some((id, fresh)) {
             let all: Vec<bool> =
-                if new_topology { vec![true; tri_count] } else { self.moved_host.iter().map(|&m| m != 0).collect() };
+                if fresh { vec![true; tri_count] } else { self.moved_host.iter().map(|&m| m != 0).collect() };
             let lists = refit_lists(&bvh, &all);
             let flat: Vec<u32> = lists.iter().flatten().copied().collect();
+            // A new buffer, not a write into the old one: a GTU pass still in flight reads it.
             let buf = storage_buffer(ctx, "refit lists", flat.len() as u64 * 4);
             ctx.queue.write_buffer(&buf, 0, bytemuck::cast_slice(&flat));
             rep.upload_bytes += flat.len() as u64 * 4;
@@ -402,11 +506,13 @@ impl GpuGtu {
                 })
                 .collect();
             self.level_nodes = Some(buf);
+            self.lists_for = Some((id, fresh));
         }
-        let tree = self.tree.as_ref().expect("set above");
+        let ts = &self.slots[slot];
+        let tree = ts.tree.as_ref().expect("uploaded with the topology");
         let mut refit_start = None;
         let moved_tris = self.moved_host.iter().filter(|&&m| m != 0).count() as u32;
-        if new_topology || moved_tris > 0 {
+        if fresh || moved_tris > 0 {
             for (first, count, groups) in dispatches(tri_count as u32, 256) {
                 let p = uniform(
                     ctx,
@@ -415,7 +521,7 @@ impl GpuGtu {
                         count,
                         w: 0.0,
                         zero: 0,
-                        all: new_topology as u32,
+                        all: fresh as u32,
                         verts: tree.verts.is_some() as u32,
                         pad1: 0,
                         pad2: 0,
@@ -428,7 +534,7 @@ impl GpuGtu {
                         (0, &p),
                         (3, &self.positions),
                         (4, &self.indices),
-                        (5, self.perm.as_ref().expect("uploaded")),
+                        (5, ts.perm.as_ref().expect("uploaded")),
                         (6, &self.moved),
                         (7, &tree.prims),
                         (8, &tree.tris),
@@ -438,13 +544,15 @@ impl GpuGtu {
                 );
                 keep.push(p);
             }
-            rep.records = if new_topology { tri_count as u32 } else { moved_tris };
-            // The geometry stages end here, so the refit can be timed on its own.
-            let enc_done = std::mem::replace(&mut enc, dev.create_command_encoder(&Default::default()));
-            ctx.queue.submit([enc_done.finish()]);
-            dev.poll(wgpu::PollType::wait_indefinitely())
-                .map_err(|e| GpuError::Readback { what: "gtu".into(), message: e.to_string() })?;
-            refit_start = Some(Instant::now());
+            rep.records = if fresh { tri_count as u32 } else { moved_tris };
+            if wait {
+                // The geometry stages end here, so the refit can be timed on its own.
+                let enc_done = std::mem::replace(&mut enc, dev.create_command_encoder(&Default::default()));
+                ctx.queue.submit([enc_done.finish()]);
+                dev.poll(wgpu::PollType::wait_indefinitely())
+                    .map_err(|e| GpuError::Readback { what: "gtu".into(), message: e.to_string() })?;
+                refit_start = Some(Instant::now());
+            }
             // Bottom-up: the deepest level first.
             let ln = self.level_nodes.as_ref().expect("made above");
             for &(first, count) in self.level_ranges.iter().rev() {
@@ -461,8 +569,12 @@ impl GpuGtu {
             }
         }
         ctx.queue.submit([enc.finish()]);
-        dev.poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| GpuError::Readback { what: "gtu".into(), message: e.to_string() })?;
+        if wait {
+            dev.poll(wgpu::PollType::wait_indefinitely())
+                .map_err(|e| GpuError::Readback { what: "gtu".into(), message: e.to_string() })?;
+        }
+        self.slots[slot].fresh = false;
+        self.last = slot;
         rep.ms = t0.elapsed().as_secs_f64() * 1e3;
         rep.refit_ms = refit_start.map_or(0.0, |s| s.elapsed().as_secs_f64() * 1e3);
         Ok(rep)
@@ -482,18 +594,16 @@ impl GpuGtu {
     /// Reads the tree back (for tests): nodes, primAABBs and triAccels.
     pub fn read_tree(&self, ctx: &GpuContext) -> Result<HostTree, GpuError> {
         use super::tni::read;
-        let t = self
-            .tree
-            .as_ref()
-            .ok_or_else(|| GpuError::Validation { what: "gtu".into(), message: "no update yet".into() })?;
-        let n = self.topology.as_ref().map_or(0, |(_, b)| b.nodes.len()) as u64;
+        let t =
+            self.tree().ok_or_else(|| GpuError::Validation { what: "gtu".into(), message: "no update yet".into() })?;
+        let n = self.slots[self.last].topology.as_ref().map_or(0, |(_, b)| b.nodes.len()) as u64;
         let m = self.moved_host.len() as u64;
         Ok((read(ctx, &t.nodes, n * 32)?, read(ctx, &t.prims, m * 32)?, read(ctx, &t.tris, m * 32)?))
     }
 
     /// Reads the `TriVerts` back (for tests); empty when the watertight IST was not asked for.
     pub fn read_verts(&self, ctx: &GpuContext) -> Result<Vec<crate::records::TriVerts>, GpuError> {
-        match self.tree.as_ref().and_then(|t| t.verts.as_ref()) {
+        match self.tree().and_then(|t| t.verts.as_ref()) {
             Some(v) => super::tni::read(ctx, v, self.moved_host.len() as u64 * 48),
             None => Ok(Vec::new()),
         }

@@ -10,6 +10,7 @@ pub mod layout;
 pub mod pages;
 pub mod plain;
 pub mod raygen;
+pub mod slots;
 pub mod tni;
 pub mod wavefront;
 
@@ -40,6 +41,7 @@ pub mod shaders {
     pub const BLIT: &str = include_str!("../../shaders/blit.wgsl");
     pub const SKIN: &str = include_str!("../../shaders/skin.wgsl");
     pub const WAVE_STATS: &str = include_str!("../../shaders/wave_stats.wgsl");
+    pub const SLOT_CHECK: &str = include_str!("../../shaders/slot_check.wgsl");
 
     /// WGSL has no includes: a kernel's source is its shared parts followed by its own file.
     /// Its `// paged` arrays stay marked: `Kernel::paged` (or `super::pages::expand`) expands

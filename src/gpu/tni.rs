@@ -219,6 +219,8 @@ pub struct GpuTree {
     pub bytes: u64,
     /// How the nodes and records are split across bindings (`gpu::pages`).
     pub(crate) paging: Paging,
+    /// The tree slot's generation word (`gpu::slots`), for the GTU's trees.
+    pub(crate) generation: Option<wgpu::Buffer>,
 }
 
 impl GpuTree {
@@ -496,6 +498,7 @@ impl Tni {
             layout: AddressLayout::of(tree),
             bytes: (n.len() + p.len() + t.len() + v.len()) as u64,
             paging,
+            generation: None,
         })
     }
 

@@ -7,6 +7,7 @@
 use super::gtu::GpuGtu;
 use super::pages::Paging;
 use super::raygen::CameraUniform;
+use super::slots::{SlotRing, Stage};
 use super::tni::{hit_buffer, read, GpuTree, Tni};
 use super::{buffer_init, shaders, storage_buffer, GpuContext, GpuError, Kernel, StageScope};
 use crate::golden::shade::{Emit, Path, ShadeMaterial, Skips};
@@ -82,6 +83,35 @@ pub struct GpuBackend {
     /// the vertex count stays), and the placeholder bound for flat shading.
     vertex_normals: Option<wgpu::Buffer>,
     no_normals: wgpu::Buffer,
+    /// Triple buffering of the tree (`gpu::slots`): the ring's state, each slot's GTU report
+    /// until its T&I stage, and the next frame's sequence number.
+    pipeline: bool,
+    ring: SlotRing,
+    slot_gtu: Vec<Option<SlotGtu>>,
+    next_seq: u64,
+    check_slot: Kernel,
+    check_slots: bool,
+}
+
+/// A slot's GTU report, kept from its GTU stage to its T&I stage.
+#[derive(Clone)]
+struct SlotGtu {
+    seq: u64,
+    stats: GtuStats,
+    submitted: Instant,
+    /// When the device was seen to finish the GTU pass (pipelined: it was not waited for).
+    done: std::sync::Arc<std::sync::Mutex<Option<Instant>>>,
+}
+
+/// The buffers of one T&I stage's slot check.
+struct SlotCheck {
+    params: wgpu::Buffer,
+    generation: wgpu::Buffer,
+    result: wgpu::Buffer,
+}
+
+fn ownership(e: crate::gpu::slots::OwnershipError) -> GpuError {
+    GpuError::Validation { what: "tree slots".into(), message: e.to_string() }
 }
 
 impl GpuBackend {
@@ -89,6 +119,7 @@ impl GpuBackend {
         let tni = Tni::new(&ctx)?;
         let (shade, compact, stats) = (shaders::shade(), shaders::compact(), shaders::wave_stats());
         let no_normals = storage_buffer(&ctx, "no vertex normals", 16);
+        let check_slot = Kernel::new(&ctx, "check_slot", shaders::SLOT_CHECK, "check_slot", &[])?;
         Ok(GpuBackend {
             raygen: Kernel::new(&ctx, "raygen", &shaders::raygen(), "raygen", &[])?,
             shade_hits: Kernel::new(&ctx, "shade_hits", &shade, "shade_hits", &[])?,
@@ -105,6 +136,12 @@ impl GpuBackend {
             fail_allocation: false,
             vertex_normals: None,
             no_normals,
+            pipeline: false,
+            ring: SlotRing::new(1, 0),
+            slot_gtu: vec![None],
+            next_seq: 0,
+            check_slot,
+            check_slots: std::env::var("HART_CHECK_SLOTS").is_ok_and(|v| v == "1"),
         })
     }
 
@@ -244,7 +281,87 @@ impl GpuBackend {
         Ok(WaveReport { kind, bounce, rays: count as u64, stats, caches: w.caches, trace_ms: w.gpu_ms })
     }
 
-    fn render_frame(&mut self, f: &FrameInput, s: &RenderSettings) -> Result<FrameImage, GpuError> {
+    /// Three tree slots with the pipeline on, one without (see [`Backend::set_pipeline`]).
+    fn slot_count(&self) -> usize {
+        if self.pipeline {
+            3
+        } else {
+            1
+        }
+    }
+
+    /// The upload stage: the scene's GTU (made for a new scene), then frame `seq`'s topology
+    /// into its slot.
+    fn stage_upload(&mut self, f: &FrameInput, s: &RenderSettings) -> Result<u64, GpuError> {
+        let scope = StageScope::push(&self.ctx.device);
+        // The GTU's buffers belong to one scene: a different scene (even one at the same
+        // address, as a loop's scenes often are) gets new ones, and frames of the old one in
+        // flight are dropped with it.
+        let key = (f.scene as *const _ as usize, crate::scene::hash::fingerprint(f.scene));
+        let n = self.slot_count();
+        if self.gtu.as_ref().is_none_or(|(k, g)| *k != key || g.slot_count() != n) {
+            self.gtu = None;
+            self.ring = SlotRing::new(n, self.next_seq);
+            self.slot_gtu = vec![None; n];
+            self.gtu = Some((key, GpuGtu::with_slots(&self.ctx, f.scene, n)?));
+        }
+        let seq = self.next_seq;
+        self.next_seq += 1;
+        let slot = self.ring.enter(seq, Stage::Upload).map_err(ownership)?;
+        let (_, gtu) = self.gtu.as_mut().expect("made above");
+        gtu.set_watertight(s.tni.ist == crate::golden::Ist::Watertight);
+        let rep = gtu.upload(&self.ctx, slot, f.topology.id, &f.topology.bvh, seq);
+        scope.pop("the upload stage (topology and leaf order)")?;
+        let rep = rep?;
+        self.slot_gtu[slot] = Some(SlotGtu {
+            seq,
+            stats: GtuStats { upload_bytes: rep.upload_bytes, ..Default::default() },
+            submitted: Instant::now(),
+            done: Default::default(),
+        });
+        Ok(seq)
+    }
+
+    /// The GTU stage of frame `seq`; without the pipeline it waits for the device.
+    fn stage_gtu(&mut self, seq: u64, f: &FrameInput) -> Result<(), GpuError> {
+        let slot = self.ring.enter(seq, Stage::Gtu).map_err(ownership)?;
+        let scope = StageScope::push(&self.ctx.device);
+        if std::mem::take(&mut self.fail_allocation) {
+            let _too_large = self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("fault injection: larger than the adapter allows"),
+                size: self.ctx.device.limits().max_buffer_size.saturating_add(256),
+                usage: wgpu::BufferUsages::STORAGE,
+                mapped_at_creation: false,
+            });
+        }
+        let wait = !self.pipeline;
+        let (_, gtu) = self.gtu.as_mut().expect("made by the upload stage");
+        let rep = gtu.gtu(&self.ctx, f.scene, f.time, slot, seq, wait);
+        scope.pop("the GTU stage (buffers, records, refit)")?;
+        let r = rep?;
+        let g = self.slot_gtu[slot].as_mut().filter(|g| g.seq == seq).expect("set by the upload stage");
+        g.stats = GtuStats {
+            ms: r.ms,
+            refit_ms: r.refit_ms,
+            upload_bytes: g.stats.upload_bytes + r.upload_bytes,
+            records: r.records,
+            nodes_refit: r.nodes_refit,
+            levels: r.levels,
+        };
+        g.submitted = Instant::now() - std::time::Duration::from_secs_f64(r.ms / 1e3);
+        if !wait {
+            // When the device finished the GTU pass: observed at the T&I stage's first wait.
+            let done = g.done.clone();
+            self.ctx.queue.on_submitted_work_done(move || {
+                *done.lock().unwrap_or_else(|e| e.into_inner()) = Some(Instant::now());
+            });
+        }
+        Ok(())
+    }
+
+    /// The T&I stage of frame `seq`: the waves on its slot's tree, with the slot check at the
+    /// start and the end when it is on.
+    fn stage_tni(&mut self, seq: u64, f: &FrameInput, s: &RenderSettings) -> Result<FrameImage, GpuError> {
         let pixels = s.pixels() as u64;
         if pixels > self.max_pixels() {
             return Err(GpuError::Validation {
@@ -259,52 +376,86 @@ impl GpuBackend {
                 ),
             });
         }
-        let gtu_scope = StageScope::push(&self.ctx.device);
-        if std::mem::take(&mut self.fail_allocation) {
-            let _too_large = self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("fault injection: larger than the adapter allows"),
-                size: self.ctx.device.limits().max_buffer_size.saturating_add(256),
-                usage: wgpu::BufferUsages::STORAGE,
-                mapped_at_creation: false,
-            });
-        }
+        let slot = self.ring.enter(seq, Stage::Tni).map_err(ownership)?;
+        let scope = StageScope::push(&self.ctx.device);
         self.materials(f.materials, f.tri_material);
         self.queues(pixels as u32);
-        // The GTU's buffers belong to one scene: a different scene (even one at the same
-        // address, as a loop's scenes often are) gets new ones.
-        let key = (f.scene as *const _ as usize, crate::scene::hash::fingerprint(f.scene));
-        if self.gtu.as_ref().is_none_or(|(k, _)| *k != key) {
-            self.gtu = Some((key, GpuGtu::new(&self.ctx, f.scene)?));
-        }
-        let (_, mut gtu) = self.gtu.take().expect("made above");
-        gtu.set_watertight(s.tni.ist == crate::golden::Ist::Watertight);
-        let rep = gtu.update(&self.ctx, f.scene, f.time, f.topology.id, &f.topology.bvh);
-        let gtu_stats = rep.map(|r| GtuStats {
-            ms: r.ms,
-            refit_ms: r.refit_ms,
-            upload_bytes: r.upload_bytes,
-            records: r.records,
-            nodes_refit: r.nodes_refit,
-            levels: r.levels,
-        });
         // Taken out of `self` for the frame, so the kernels can be borrowed beside them.
         let q = self.queues.take().expect("made above");
         let m = self.materials.take().expect("made above");
-        let r = gtu_scope.pop("the GTU stage (buffers, records, refit)").and(gtu_stats).and_then(|g| {
-            let tree = gtu.tree().expect("an update makes the tree");
+        let (key, gtu) = self.gtu.take().expect("made by the upload stage");
+        let r = (|| {
+            let tree = gtu.slot_tree(slot).expect("uploaded");
             self.shade_for(tree.paging)?;
-            let scope = StageScope::push(&self.ctx.device);
+            let check = self.check_slots.then(|| self.slot_check(tree, seq)).transpose()?;
             let normals = (s.normals == crate::render::Normals::Smooth).then(|| self.upload_normals(f));
-            let img = self.waves(f, s, &q, &m, tree, normals.as_ref().map(|n| (gtu.indices(), n)));
-            scope.pop("the T&I and shading stage (ray waves)")?;
-            let mut img = img?;
-            img.gtu = g;
+            let img = self.waves(f, s, &q, &m, tree, normals.as_ref().map(|n| (gtu.indices(), n)))?;
+            if let Some(c) = check {
+                self.slot_check_end(c, slot, seq)?;
+            }
             Ok(img)
-        });
+        })();
         self.gtu = Some((key, gtu));
         self.queues = Some(q);
         self.materials = Some(m);
-        r
+        scope.pop("the T&I and shading stage (ray waves)")?;
+        let mut img = r?;
+        self.ring.release(seq).map_err(ownership)?;
+        let g = self.slot_gtu[slot].take().filter(|g| g.seq == seq).expect("set by the GTU stage");
+        img.gtu = g.stats;
+        if let Some(done) = *g.done.lock().unwrap_or_else(|e| e.into_inner()) {
+            img.gtu.ms = (done - g.submitted).as_secs_f64() * 1e3;
+        }
+        img.slot = Some(slot as u32);
+        Ok(img)
+    }
+
+    /// Dispatches the slot check at the start of a T&I stage; returns its buffers for the end.
+    fn slot_check(&self, tree: &GpuTree, seq: u64) -> Result<SlotCheck, GpuError> {
+        let generation = tree.generation.clone().expect("a GTU tree has a generation word");
+        let expected = crate::gpu::slots::stamp(seq, Stage::Gtu);
+        let params =
+            buffer_init(&self.ctx, "slot check params", bytemuck::cast_slice(&expected), wgpu::BufferUsages::UNIFORM);
+        let result = storage_buffer(&self.ctx, "slot check result", 32);
+        let c = SlotCheck { params, generation, result };
+        self.dispatch_check(&c)?;
+        Ok(c)
+    }
+
+    fn dispatch_check(&self, c: &SlotCheck) -> Result<(), GpuError> {
+        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+        self.check_slot.encode(&self.ctx, &mut enc, &[(0, &c.params), (1, &c.generation), (2, &c.result)], 1);
+        self.ctx.queue.submit([enc.finish()]);
+        Ok(())
+    }
+
+    /// The slot check at the end of a T&I stage: both checks must have found the frame's stamp.
+    fn slot_check_end(&self, c: SlotCheck, slot: usize, seq: u64) -> Result<(), GpuError> {
+        self.dispatch_check(&c)?;
+        let r: Vec<u32> = read(&self.ctx, &c.result, 32)?;
+        if r[0] != 2 || r[1] != 0 {
+            let found = r[2] as u64 | (r[3] as u64) << 32;
+            return Err(GpuError::Validation {
+                what: "tree slots".into(),
+                message: format!(
+                    "frame {seq}'s T&I stage read a tree (slot {slot}) that does not hold its GTU's stamp: the \
+                     device found frame {found}'s, stage {} ({} of {} checks failed): another frame's stage wrote \
+                     the slot, or the T&I read the wrong one",
+                    r[4], r[1], r[0]
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// Counts the slot checks' T&I stages since the backend was made (for the tests).
+    pub fn slot_transitions(&self) -> u64 {
+        self.ring.transitions
+    }
+
+    /// Turns the device-side slot check on or off (on by default under `HART_CHECK_SLOTS=1`).
+    pub fn set_slot_check(&mut self, on: bool) {
+        self.check_slots = on;
     }
 
     /// The bindings the largest array of the last frame's tree took (`gpu::pages`).
@@ -450,6 +601,7 @@ impl GpuBackend {
             gtu: GtuStats::default(),
             trace_ms,
             shade_ms: total - trace_ms,
+            slot: None,
         })
     }
 }
@@ -496,11 +648,47 @@ impl Backend for GpuBackend {
         self.fail_allocation = true;
     }
 
-    /// A lost device is an error: found before the frame, or, when it is lost during the frame
-    /// and wgpu panics on it (its buffer helpers do), caught and reported as the loss.
+    fn set_pipeline(&mut self, on: bool) {
+        if on != self.pipeline {
+            self.pipeline = on;
+            // The next upload makes the GTU again with the slots this asks for.
+            self.gtu = None;
+        }
+    }
+
+    fn upload(&mut self, f: &FrameInput, s: &RenderSettings) -> anyhow::Result<u64> {
+        self.guarded(|b| b.stage_upload(f, s))
+    }
+
+    fn gtu(&mut self, seq: u64, f: &FrameInput, _s: &RenderSettings) -> anyhow::Result<()> {
+        self.guarded(|b| b.stage_gtu(seq, f))
+    }
+
+    fn tni(&mut self, seq: u64, f: &FrameInput, s: &RenderSettings) -> anyhow::Result<FrameImage> {
+        self.guarded(|b| b.stage_tni(seq, f, s))
+    }
+
+    fn drop_frame(&mut self, seq: u64) {
+        // A frame of a scene whose GTU was replaced is gone with it; otherwise its slot is freed.
+        if self.ring.release(seq).is_ok() {
+            let slot = self.ring.slot_of(seq);
+            self.slot_gtu[slot] = None;
+        }
+    }
+
     fn render(&mut self, f: &FrameInput, s: &RenderSettings) -> anyhow::Result<FrameImage> {
+        let seq = self.upload(f, s)?;
+        self.gtu(seq, f, s)?;
+        self.tni(seq, f, s)
+    }
+}
+
+impl GpuBackend {
+    /// A lost device is an error: found before the stage, or, when it is lost during the stage
+    /// and wgpu panics on it (its buffer helpers do), caught and reported as the loss.
+    fn guarded<T>(&mut self, stage: impl FnOnce(&mut Self) -> Result<T, GpuError>) -> anyhow::Result<T> {
         self.ctx.check_lost()?;
-        match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.render_frame(f, s))) {
+        match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| stage(self))) {
             Ok(r) => Ok(r?),
             Err(panic) => {
                 self.ctx.check_lost()?;

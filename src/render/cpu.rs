@@ -150,5 +150,6 @@ pub fn wavefront(
         gtu,
         trace_ms,
         shade_ms: total - trace_ms,
+        slot: None,
     }
 }

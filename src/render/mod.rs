@@ -8,6 +8,7 @@
 
 pub mod cpu;
 pub mod output;
+pub mod pipeline;
 pub mod stats;
 
 use crate::frame::Topology;
@@ -132,6 +133,8 @@ pub struct FrameImage {
     /// Time in T&I waves, and in ray generation, shading and compaction.
     pub trace_ms: f64,
     pub shade_ms: f64,
+    /// The device tree slot the frame's stages used (`gpu::slots`); `None` without a device.
+    pub slot: Option<u32>,
 }
 
 impl FrameImage {
@@ -267,6 +270,28 @@ pub trait Backend {
     /// Fault injection (`HART_FAIL_ALLOCATION_AT_FRAME`): the next frame's GTU stage asks for a
     /// buffer larger than the adapter allows, as a scene too large for the device would.
     fn fail_next_allocation(&mut self) {}
+
+    // The stages of a frame, for the pipelined loop (`pipeline::FrameLoop`, paper Fig. 1):
+    // `upload` of frame f + 2, `gtu` of f + 1 and `tni` of f run in one turn, each in its own
+    // device tree slot. A backend without a device does all of a frame's work in `tni`.
+
+    /// Three device tree slots and a GTU that does not wait (on), or one slot and the frame's
+    /// stages one after the other (off).
+    fn set_pipeline(&mut self, _on: bool) {}
+    /// The upload stage of a new frame: returns its sequence number, which the later stages take.
+    fn upload(&mut self, _f: &FrameInput, _s: &RenderSettings) -> anyhow::Result<u64> {
+        Ok(0)
+    }
+    /// The GTU stage of frame `seq`, submitted without waiting when pipelined.
+    fn gtu(&mut self, _seq: u64, _f: &FrameInput, _s: &RenderSettings) -> anyhow::Result<()> {
+        Ok(())
+    }
+    /// The T&I stage of frame `seq`: traces, shades, reads the image back and frees the slot.
+    fn tni(&mut self, _seq: u64, f: &FrameInput, s: &RenderSettings) -> anyhow::Result<FrameImage> {
+        self.render(f, s)
+    }
+    /// Frame `seq` will not reach its T&I stage (the loop was reset): its slot is freed.
+    fn drop_frame(&mut self, _seq: u64) {}
 }
 
 /// Pixels whose 8-bit colours differ between two images of the same size, and the largest

@@ -57,6 +57,9 @@ pub struct StatsConfig {
     /// `--normals`: what shading used.
     #[serde(default)]
     pub normals: crate::render::Normals,
+    /// `--pipeline`: triple-buffered tree slots, frame f + 1's GTU ahead of frame f's T&I.
+    #[serde(default)]
+    pub pipeline: bool,
 }
 
 /// One frame.
@@ -97,6 +100,9 @@ pub struct FrameStats {
     /// channel difference.
     pub cross_check_pixels_differing: Option<usize>,
     pub cross_check_max_channel_difference: Option<u8>,
+    /// The device tree slot of the frame and when its stages ran (`None` on the CPU backend).
+    #[serde(default)]
+    pub tree_slot: Option<crate::render::pipeline::SlotUse>,
 }
 
 impl FrameStats {
@@ -144,6 +150,7 @@ impl FrameStats {
             waves: img.waves.clone(),
             cross_check_pixels_differing: diff.map(|d| d.0),
             cross_check_max_channel_difference: diff.map(|d| d.1),
+            tree_slot: None,
         }
     }
 

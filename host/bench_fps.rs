@@ -1,0 +1,261 @@
+//! `hart bench --fps`: frames per second on the GPU backend with the pipeline off and on
+//! (paper Fig. 1, `render::pipeline`), alternated in one run on one adapter, per scene; the
+//! sequential runs' GTU and T&I times give the two bounds of the timing model's overlap
+//! assumption (a frame costs max(GTU, T&I) when they overlap, their sum when they do not),
+//! which the pipelined frame time is set against. Writes `fps.json` and `fps.png`.
+
+use hart::bvh::BuildParams;
+use hart::frame::{Rebuild, Scheduler, SchedulerConfig};
+use hart::gpu::wavefront::GpuBackend;
+use hart::gpu::GpuContext;
+use hart::render::pipeline::{FrameLoop, FrameSource};
+use hart::render::{shade_materials, Normals, RenderSettings};
+use indicatif::{ProgressBar, ProgressStyle};
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+use std::process::ExitCode;
+use std::time::Instant;
+
+/// Frames at the start of a run that are not timed: the first compiles the kernels, and the
+/// pipeline's first three frames give each tree slot its first, full GTU pass.
+const WARM_UP: u32 = 3;
+
+/// One scene with the pipeline off or on: the fastest of the repeats (by median frame time).
+#[derive(Clone, serde::Serialize)]
+pub struct FpsRow {
+    scene: String,
+    pipeline: bool,
+    frames: u32,
+    /// The median time from one frame's image to the next.
+    frame_ms: f64,
+    fps: f64,
+    /// Medians of the frames' GTU stage and of their T&I stage (tracing and shading); pipelined,
+    /// the GTU's is the time from its submit until the device was seen to finish it.
+    gtu_ms: f64,
+    tni_ms: f64,
+}
+
+pub struct Args {
+    pub scenes: Vec<String>,
+    pub width: u32,
+    pub height: u32,
+    pub depth: u32,
+    pub frames: u32,
+    pub repeat: u32,
+    pub out: std::path::PathBuf,
+    pub json: bool,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
+}
+
+/// One run of `a.frames` frames of `scene` through the frame loop.
+fn run_once(backend: &mut GpuBackend, scene: &hart::scene::Scene, a: &Args, pipeline: bool) -> anyhow::Result<FpsRow> {
+    let settings = RenderSettings {
+        width: a.width,
+        height: a.height,
+        depth: a.depth,
+        tni: Default::default(),
+        kernel: hart::gpu::tni::KernelKind::Fast,
+        unit: Default::default(),
+        forced: false,
+        counters: false,
+        offset: Default::default(),
+        normals: Normals::Flat,
+    };
+    let params = BuildParams { parallel: true, ..BuildParams::default() };
+    // Refit only: the frames' work is the GTU's and the T&I's, not the builder thread's.
+    let mut sched = Scheduler::new(SchedulerConfig { policy: Rebuild::Refit, params, heuristic_ratio: 1.2 });
+    let tables = shade_materials(scene);
+    let src = FrameSource { scene, tables: &tables, width: a.width, height: a.height, period_s: None };
+    let mut frames = FrameLoop::new(pipeline);
+    let (mut frame_ms, mut gtu_ms, mut tni_ms) = (Vec::new(), Vec::new(), Vec::new());
+    let mut t0 = Instant::now();
+    for f in 0..a.frames {
+        let upcoming: Vec<u32> = (f..a.frames.min(f + 3)).collect();
+        let r = frames
+            .next(backend, &mut sched, &src, &settings, &upcoming, None, &mut |_, _, _| {})
+            .map_err(|e| e.error.context(format!("{}: frame {}", scene.name, e.frame)))?;
+        let ms = t0.elapsed().as_secs_f64() * 1e3;
+        t0 = Instant::now();
+        if f >= WARM_UP {
+            frame_ms.push(ms);
+            gtu_ms.push(r.image.gtu.ms);
+            tni_ms.push(r.image.trace_ms + r.image.shade_ms);
+        }
+    }
+    let frame_ms = median(frame_ms);
+    Ok(FpsRow {
+        scene: scene.name.clone(),
+        pipeline,
+        frames: a.frames - WARM_UP,
+        frame_ms,
+        fps: 1e3 / frame_ms,
+        gtu_ms: median(gtu_ms),
+        tni_ms: median(tni_ms),
+    })
+}
+
+pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+    if a.frames <= WARM_UP + 1 || a.frames > 10_000 || !(1..=100).contains(&a.repeat) {
+        return Ok(crate::usage_error(format!(
+            "--fps needs --frames {}..=10000 (the first {WARM_UP} are not timed) and --repeat 1..=100",
+            WARM_UP + 2
+        )));
+    }
+    let mut backend = GpuBackend::new(GpuContext::new()?)?;
+    let mut scenes = Vec::new();
+    for name in &a.scenes {
+        match hart::scene::spec::load(name) {
+            Ok(s) => scenes.push(s),
+            Err(e) => return Ok(crate::usage_error(e)),
+        }
+    }
+    let pb = ProgressBar::new((scenes.len() as u32 * 2 * a.repeat) as u64);
+    pb.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} {msg} [{elapsed} < {eta}]").unwrap());
+    let mut rows: Vec<FpsRow> = Vec::new();
+    for s in &scenes {
+        let mut best: [Option<FpsRow>; 2] = [None, None];
+        // Off and on alternated, so that a drift of the machine's speed falls on both.
+        for _ in 0..a.repeat {
+            for (i, pipeline) in [false, true].into_iter().enumerate() {
+                pb.set_message(format!("{} pipeline {}", s.name, if pipeline { "on" } else { "off" }));
+                let r = run_once(&mut backend, s, &a, pipeline)?;
+                if best[i].as_ref().is_none_or(|b| r.frame_ms < b.frame_ms) {
+                    best[i] = Some(r);
+                }
+                pb.inc(1);
+            }
+        }
+        rows.extend(best.into_iter().flatten());
+    }
+    pb.finish_and_clear();
+    let adapter = backend.ctx.summary.to_string();
+    std::fs::create_dir_all(&a.out)?;
+    let json = serde_json::json!({
+        "adapter": adapter, "width": a.width, "height": a.height, "depth": a.depth,
+        "repeat": a.repeat, "rows": rows,
+    });
+    let text = serde_json::to_string_pretty(&json)?;
+    hart::render::output::write_atomic(&a.out.join("fps.json"), text.as_bytes()).map_err(anyhow::Error::msg)?;
+    let png = chart(&rows).map_err(|e| anyhow::anyhow!("fps.png: {e}"))?;
+    hart::render::output::write_atomic(&a.out.join("fps.png"), &png).map_err(anyhow::Error::msg)?;
+    if a.json {
+        println!("{text}");
+    } else {
+        print(&rows, &adapter, &a);
+        println!("wrote {} and {}", a.out.join("fps.json").display(), a.out.join("fps.png").display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print(rows: &[FpsRow], adapter: &str, a: &Args) {
+    println!("adapter: {adapter}; {}x{}, depth {}, fastest of {} runs", a.width, a.height, a.depth, a.repeat);
+    println!(
+        "{:<8} {:>8} {:>10} {:>7} {:>8} {:>8} | {:>14} {:>14}",
+        "scene", "pipeline", "frame ms", "FPS", "GTU ms", "T&I ms", "max(GTU, T&I)", "GTU + T&I"
+    );
+    for pair in rows.chunks(2) {
+        let off = &pair[0];
+        for r in pair {
+            // The bounds come from the sequential run, where each stage is timed on its own.
+            let (hi, lo) = if r.pipeline {
+                (format!("{:.1}", off.gtu_ms.max(off.tni_ms)), format!("{:.1}", off.gtu_ms + off.tni_ms))
+            } else {
+                (String::new(), String::new())
+            };
+            println!(
+                "{:<8} {:>8} {:>10.1} {:>7.2} {:>8.1} {:>8.1} | {:>14} {:>14}",
+                r.scene,
+                if r.pipeline { "on" } else { "off" },
+                r.frame_ms,
+                r.fps,
+                r.gtu_ms,
+                r.tni_ms,
+                hi,
+                lo
+            );
+        }
+        if let [off, on] = pair {
+            println!("{:<8} on/off frame rate {:.2}x", off.scene, on.fps / off.fps);
+        }
+    }
+}
+
+/// Frames per second per scene, pipeline off and on side by side.
+fn chart(rows: &[FpsRow]) -> Result<Vec<u8>, String> {
+    const W: u32 = 1000;
+    const H: u32 = 500;
+    let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, epaint_default_fonts::UBUNTU_LIGHT);
+    let mut rgb = vec![255u8; (W * H * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (W, H)).into_drawing_area();
+        let e = |x: DrawingAreaErrorKind<_>| format!("{x:?}");
+        root.fill(&WHITE).map_err(e)?;
+        let top = rows.iter().map(|r| r.fps).fold(1e-3, f64::max);
+        let pairs: Vec<&[FpsRow]> = rows.chunks(2).collect();
+        let n = pairs.len() as f64;
+        let mut c = ChartBuilder::on(&root)
+            .caption("Frames per second: tree pipeline off and on (paper Fig. 1)", ("sans-serif", 22))
+            .margin(20)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..n, 0.0..top * 1.2)
+            .map_err(e)?;
+        c.configure_mesh()
+            .disable_x_mesh()
+            .x_labels(0)
+            .y_desc("frames per second")
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(e)?;
+        let (off_c, on_c) = (RGBColor(150, 150, 150), RGBColor(70, 110, 190));
+        for (i, pair) in pairs.iter().enumerate() {
+            let x = i as f64;
+            for r in pair.iter() {
+                let (x0, colour) = if r.pipeline { (x + 0.5, on_c) } else { (x + 0.12, off_c) };
+                c.draw_series([Rectangle::new([(x0, 0.0), (x0 + 0.35, r.fps)], colour.filled())]).map_err(e)?;
+            }
+            c.draw_series(std::iter::once(Text::new(
+                pair[0].scene.clone(),
+                (x + 0.3, -top * 0.05),
+                ("sans-serif", 15),
+            )))
+            .map_err(e)?;
+        }
+        for (k, (name, colour)) in [("pipeline off", off_c), ("pipeline on", on_c)].into_iter().enumerate() {
+            let y = top * (1.15 - 0.08 * k as f64);
+            let x = (n - 0.9).max(0.05);
+            c.draw_series([Rectangle::new([(x, y), (x + 0.05, y - top * 0.05)], colour.filled())]).map_err(e)?;
+            c.draw_series(std::iter::once(Text::new(name, (x + 0.08, y), ("sans-serif", 15)))).map_err(e)?;
+        }
+        root.present().map_err(e)?;
+    }
+    hart::render::output::png_rgb(&rgb, W, H)
+}
+
+#[cfg(test)]
+mod tests {
+    /// The chart of two made-up rows decodes as a PNG of the stated size.
+    #[test]
+    fn the_chart_is_a_png() {
+        let row = |pipeline, fps| super::FpsRow {
+            scene: "cloth".into(),
+            pipeline,
+            frames: 4,
+            frame_ms: 1e3 / fps,
+            fps,
+            gtu_ms: 1.0,
+            tni_ms: 2.0,
+        };
+        let png = super::chart(&[row(false, 10.0), row(true, 12.0)]).unwrap();
+        let img = image::load_from_memory(&png).unwrap();
+        assert_eq!((img.width(), img.height()), (1000, 500));
+    }
+}
