@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # One prepared check for a machine with a real GPU: the adapter, trace throughput of every kernel
-# on every built-in scene, Table 4, and a default render, all into one folder, within 8 minutes.
+# on every built-in scene, Table 4, frames per second with the tree pipeline off and on, and a
+# default render, all into one folder, within 8 minutes.
 #
 #   tools/gpu_check.sh [OUT_DIR] [HART_BINARY]
 #
@@ -42,10 +43,11 @@ nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv >"$out/nvid
 step info 30 "$hart" info --json
 step trace 150 "$hart" bench --trace --json --repeat 3
 step table4 120 "$hart" tables --table 4 --json
+step fps 60 "$hart" bench --fps --json --frames 12 --repeat 2 --width 1920 --height 1200 --out "$out"
 # The default render (cloth, 16 frames, 1920x1200, D = 2) and the same at D = 0; of the frames
 # only the last is kept (the statistics hold the rest).
-step render 90 "$hart" render --backend gpu --out "$out/render" --stats "$out/render_stats.json"
-step render_d0 60 "$hart" render --backend gpu --depth 0 --out "$out/render_d0" --stats "$out/render_d0_stats.json"
+step render 70 "$hart" render --backend gpu --out "$out/render" --stats "$out/render_stats.json"
+step render_d0 50 "$hart" render --backend gpu --depth 0 --out "$out/render_d0" --stats "$out/render_d0_stats.json"
 for d in "$out/render" "$out/render_d0"; do
     ls "$d"/frame_*.png 2>/dev/null | head -n -1 | xargs -r rm -f
 done
