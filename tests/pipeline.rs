@@ -45,8 +45,8 @@ fn run_loop(
 }
 
 /// On every built-in scene, refitting one topology (so each slot's GTU recomputes only what
-/// moved since that slot's last frame): the pipelined images and T&I counters equal the
-/// sequential ones bit for bit, the slots rotate 0, 1, 2, … with the tree two turns old from the
+/// moved since that slot's last frame): the pipelined images, T&I counters and GTU counters
+/// equal the sequential ones bit for bit, the slots rotate 0, 1, 2, … with the tree two turns old from the
 /// third frame on (§5), and the device's slot check passes on every frame.
 #[test]
 fn pipelined_frames_equal_sequential_frames_on_every_scene() {
@@ -71,16 +71,16 @@ fn pipelined_frames_equal_sequential_frames_on_every_scene() {
             assert_eq!((off.3.slot, off.3.tree_age_frames), (0, 0), "{name} frame {f}: sequential slot");
             assert_eq!(on.3.slot, f as u32 % 3, "{name} frame {f}: the slots rotate");
             assert_eq!(on.3.tree_age_frames, (f as u32).min(2), "{name} frame {f}: the tree's age");
-            // Each slot's first pass computes every record; from then on a slot recomputes what
-            // moved since its own last frame, which for every built-in scene is what moved
-            // since the frame before.
-            if f >= 3 {
-                assert_eq!(
-                    (off.2.records, off.2.nodes_refit, off.2.levels),
-                    (on.2.records, on.2.nodes_refit, on.2.levels),
-                    "{name} frame {f}: GTU counters"
-                );
-            }
+            // A slot takes a new topology as a device copy of the previous frame's slot, and
+            // from then on recomputes what moved since its own last frame, which for every
+            // built-in scene is what moved since the frame before.
+            assert_eq!(
+                (off.2.records, off.2.nodes_refit, off.2.levels),
+                (on.2.records, on.2.nodes_refit, on.2.levels),
+                "{name} frame {f}: GTU counters"
+            );
+            assert_eq!(off.2.copied_bytes, 0, "{name} frame {f}: one slot copies nothing");
+            assert_eq!(on.2.copied_bytes > 0, f == 1 || f == 2, "{name} frame {f}: slots 1 and 2 start as copies");
         }
     }
 }

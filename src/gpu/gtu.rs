@@ -49,6 +49,8 @@ pub struct GtuReport {
     pub levels: u32,
     /// A new topology was uploaded this frame.
     pub new_topology: bool,
+    /// Bytes copied on the device from another tree slot holding the same topology.
+    pub copied_bytes: u64,
 }
 
 struct SkinBuffers {
@@ -303,11 +305,23 @@ impl GpuGtu {
         let tri_count = self.moved_host.len();
         let want_verts = self.want_verts;
         let paging = self.paging;
-        let s = &mut self.slots[slot];
-        ctx.queue.write_buffer(&s.generation, 0, bytemuck::cast_slice(&super::slots::stamp(generation, Stage::Upload)));
-        if s.topology.as_ref().is_some_and(|(i, _)| *i == id) {
+        ctx.queue.write_buffer(
+            &self.slots[slot].generation,
+            0,
+            bytemuck::cast_slice(&super::slots::stamp(generation, Stage::Upload)),
+        );
+        if self.slots[slot].topology.as_ref().is_some_and(|(i, _)| *i == id) {
             return Ok(rep);
         }
+        // The slot of the last GTU pass holds this topology: its tree is copied on the device (in
+        // queue order after that pass), so this slot's GTU then recomputes only what moved since
+        // that frame, as one slot would, instead of every record.
+        let last = self.last;
+        if last != slot && self.slots[last].topology.as_ref().is_some_and(|(i, _)| *i == id) {
+            rep.copied_bytes = self.copy_slot(ctx, last, slot);
+            return Ok(rep);
+        }
+        let s = &mut self.slots[slot];
         if bvh.perm.len() != tri_count {
             return Err(GpuError::Validation {
                 what: "gtu".into(),
@@ -353,6 +367,41 @@ impl GpuGtu {
         s.fresh = true;
         rep.new_topology = true;
         Ok(rep)
+    }
+
+    /// Makes slot `to` a copy of slot `from` (buffers of the same sizes, written on the device);
+    /// returns the bytes copied.
+    fn copy_slot(&mut self, ctx: &GpuContext, from: usize, to: usize) -> u64 {
+        let src = &self.slots[from];
+        let t = src.tree.as_ref().expect("a slot with a topology has a tree");
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        let mut bytes = 0;
+        let mut copy = |b: &wgpu::Buffer, label: &str| {
+            let d = storage_buffer(ctx, label, b.size());
+            enc.copy_buffer_to_buffer(b, 0, &d, 0, b.size());
+            bytes += b.size();
+            d
+        };
+        let tree = GpuTree {
+            nodes: copy(&t.nodes, "nodes"),
+            prims: copy(&t.prims, "primAABBs"),
+            tris: copy(&t.tris, "triAccels"),
+            verts: t.verts.as_ref().map(|v| copy(v, "triVerts")),
+            layout: t.layout,
+            bytes: t.bytes,
+            paging: t.paging,
+            generation: Some(self.slots[to].generation.clone()),
+        };
+        let perm = src.perm.as_ref().map(|p| copy(p, "leaf order"));
+        let (topology, samples) = (src.topology.clone(), src.samples.clone());
+        ctx.queue.submit([enc.finish()]);
+        let d = &mut self.slots[to];
+        d.tree = Some(tree);
+        d.perm = perm;
+        d.topology = topology;
+        d.samples = samples;
+        d.fresh = false;
+        bytes
     }
 
     /// The GTU stage: brings `slot`'s tree to time `t` — key frames, interpolation or

@@ -315,7 +315,7 @@ impl GpuBackend {
         let rep = rep?;
         self.slot_gtu[slot] = Some(SlotGtu {
             seq,
-            stats: GtuStats { upload_bytes: rep.upload_bytes, ..Default::default() },
+            stats: GtuStats { upload_bytes: rep.upload_bytes, copied_bytes: rep.copied_bytes, ..Default::default() },
             submitted: Instant::now(),
             done: Default::default(),
         });
@@ -347,6 +347,7 @@ impl GpuBackend {
             records: r.records,
             nodes_refit: r.nodes_refit,
             levels: r.levels,
+            copied_bytes: g.stats.copied_bytes,
         };
         g.submitted = Instant::now() - std::time::Duration::from_secs_f64(r.ms / 1e3);
         if !wait {

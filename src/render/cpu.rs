@@ -72,6 +72,7 @@ impl Backend for CpuBackend {
             nodes_refit: bvh.node_count() as u32,
             levels: bvh.levels.len() as u32,
             upload_bytes: 0,
+            copied_bytes: 0,
         };
         let smooth = input.smooth_normals(s.normals);
         let f = &ShadeScene {

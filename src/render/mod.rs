@@ -185,6 +185,10 @@ pub struct GtuStats {
     pub records: u32,
     pub nodes_refit: u32,
     pub levels: u32,
+    /// Bytes of tree copied on the device from the tree slot of the frame before (the
+    /// pipeline's upload stage, when that slot holds the same topology).
+    #[serde(default)]
+    pub copied_bytes: u64,
 }
 
 /// What a backend needs to render one frame.
