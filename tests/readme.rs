@@ -106,6 +106,14 @@ fn small(args: &[String]) -> Vec<String> {
         let at = out.iter().position(|a| a == "--frames").unwrap();
         out.drain(at..at + 2);
     }
+    if sub == Some("bench") && out.iter().any(|a| a == "--fps") {
+        // `--fps` times frames after its 3 untimed ones: its least count, and one repeat.
+        let at = out.iter().position(|a| a == "--frames").unwrap();
+        out[at + 1] = "5".into();
+        if !out.iter().any(|a| a == "--repeat") {
+            out.extend(["--repeat", "1"].map(String::from));
+        }
+    }
     out
 }
 
@@ -197,8 +205,9 @@ fn the_readmes_commands_work_as_written() {
     }
     // The README's first command, the sweep's three, the tables', the bench's, the demo's, the
     // example's: a README that lost its blocks would pass an empty walk.
-    assert!(ran >= 12, "only {ran} README commands ran");
+    assert!(ran >= 13, "only {ran} README commands ran");
     assert!(dir.join("sweep/merged.csv").is_file() && dir.join("bench/bench.csv").is_file());
+    assert!(dir.join("bench/fps.json").is_file() && dir.join("bench/fps.png").is_file());
 }
 
 #[test]
@@ -216,4 +225,8 @@ fn the_walk_reads_shell_words_and_shrinks_sizes() {
     assert_eq!(s("tables --table 1 --scene cloth"), "tables --table 1 --scene cloth");
     assert_eq!(s("tables --table 9 --chart f.png"), "tables --table 9 --chart f.png --width 64 --height 40");
     assert_eq!(s("bench --trace --scene cloth"), "bench --trace --scene cloth --width 64 --height 40");
+    assert_eq!(
+        s("bench --fps --scene cloth --frames 16"),
+        "bench --fps --scene cloth --frames 5 --width 64 --height 40 --repeat 1"
+    );
 }
