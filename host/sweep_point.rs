@@ -255,10 +255,22 @@ fn hardware(text: Option<&str>, keys: &[(&str, &str, &Value)]) -> Result<Hw, Str
         let parts: Vec<&str> = path.split('.').collect();
         for (i, part) in parts.iter().enumerate() {
             let table = at.as_table_mut().ok_or_else(|| format!("{key}: {part} is inside a value, not a table"))?;
+            let last = i + 1 == parts.len();
+            if last && !table.contains_key(*part) {
+                // An optional field left out (a pipeline depth that is derived unless given):
+                // set it, and let the parse below refuse a name the file does not have.
+                let new = toml::Value::try_from(v).map_err(|e| format!("{key}: {e}"))?;
+                table.insert(part.to_string(), new);
+                let text = toml::to_string(&tree).map_err(|e| e.to_string())?;
+                if Hw::parse(&text, "").is_err_and(|e| e.contains("unknown field")) {
+                    return Err(format!("{key}: the hardware file has no field {part} here (see hw/hart.toml)"));
+                }
+                break;
+            }
             let Some(next) = table.get_mut(*part) else {
                 return Err(format!("{key}: the hardware file has no field {part} here (see hw/hart.toml)"));
             };
-            if i + 1 == parts.len() {
+            if last {
                 let new = toml::Value::try_from(v).map_err(|e| format!("{key}: {e}"))?;
                 // An integer where the file has a float is the same setting.
                 *next = match (&*next, new) {

@@ -23,7 +23,9 @@ fn hand_computed_waves() {
         block_bytes: 64,
     };
     let e = wave(&hw, &w);
-    // 20-cycle pipeline + 1-cycle L1 against 32 rays in flight: latency is hidden.
+    // 9-cycle pipeline (the slab test's critical path) + 1-cycle L1 against 32 rays in flight:
+    // latency is hidden.
+    assert_eq!((hw.tni.trv_pipeline(), hw.tni.ist_pipeline()), (9.0, 37.0));
     assert_eq!(e.trv_issue, 1000.0);
     assert_eq!(e.trv_latency, 1000.0);
     assert_eq!(e.ist_issue, 500.0);
@@ -32,11 +34,11 @@ fn hand_computed_waves() {
     // 1000 rays in 1000 cycles at 500 MHz: 500 Mrays/s.
     assert!((mrays_per_s(&hw, &[w]) - 500.0).abs() < 1e-9);
 
-    // Every TRV step misses L1 and L2: a pass is 20 + 1 + (3 + 50) cycles (100 ns at 500 MHz),
-    // 74 cycles against 32 in flight: 74 / 32 of the issue bound.
+    // Every TRV step misses L1 and L2: a pass is 9 + 1 + (3 + 50) cycles (100 ns at 500 MHz),
+    // 63 cycles against 32 in flight: 63 / 32 of the issue bound.
     let c = UnitReport { trv_l1: stats(0, 96_000), trv_l2: stats(0, 96_000), ..Default::default() };
     let e = wave(&hw, &WaveCounters { caches: c, ..w });
-    assert!((e.trv_latency - 1000.0 * 74.0 / 32.0).abs() < 1e-6, "{e:?}");
+    assert!((e.trv_latency - 1000.0 * 63.0 / 32.0).abs() < 1e-6, "{e:?}");
     // 96,000 blocks of 64 B over 6 channels of 16 B per cycle.
     assert!((e.memory - 96_000.0 * 64.0 / 96.0).abs() < 1e-6);
     assert_eq!(e.bound, "memory");
@@ -159,6 +161,13 @@ fn the_settings_file_is_the_default_and_checked() {
     assert!(e.contains("warp_size"), "{e}");
     let e = Hw::parse("clock_mhz = -5.0\n", "x.toml").unwrap_err();
     assert!(e.contains("clock_mhz"), "{e}");
+    // A given depth overrides the derived one; a slower reciprocal lengthens the derived IST.
+    let h = Hw::parse("[tni]\nist_pipeline_cycles = 30\nfp = { rcp = 20 }\n", "x.toml").unwrap();
+    assert_eq!((h.tni.ist_pipeline(), h.tni.fp.rcp, h.tni.fp.add), (30.0, 20.0, 2.0));
+    let h = Hw::parse("[tni]\nfp = { rcp = 20 }\n", "x.toml").unwrap();
+    assert_eq!((h.tni.trv_pipeline(), h.tni.ist_pipeline()), (9.0, 41.0));
+    let e = Hw::parse("[tni]\nfp = { mul = 0 }\n", "x.toml").unwrap_err();
+    assert!(e.contains("tni.fp.mul"), "{e}");
 }
 
 /// A hardware file changes what is emulated: a 32 KB TRV L1 (the issue's example) never

@@ -3,6 +3,7 @@
 //! emulator's counters into cycles per frame by unit, utilisation, the bottleneck, memory
 //! traffic and frames per second. [`workloads`] makes the static-scene rays of Table 6.
 
+pub mod datapath;
 pub mod refit_cache;
 pub mod timing;
 pub mod workloads;
@@ -53,8 +54,12 @@ pub struct TniHw {
     pub slots_per_trv: u32,
     pub ist_per_unit: u32,
     pub accumulation_buffer: u32,
-    pub trv_pipeline_cycles: f64,
-    pub ist_pipeline_cycles: f64,
+    /// The floating-point units' latencies, from which the pipeline depths are derived.
+    pub fp: datapath::FpLatency,
+    /// The pipelines' depths in cycles when given; derived from the datapaths (`datapath`) when
+    /// not (the default).
+    pub trv_pipeline_cycles: Option<f64>,
+    pub ist_pipeline_cycles: Option<f64>,
     pub l1_latency: f64,
     pub l2_latency: f64,
     pub l2_conflict_cycles: f64,
@@ -88,6 +93,18 @@ pub struct GtuHw {
     pub memory_channels: u32,
 }
 
+impl TniHw {
+    /// The TRV pipeline's depth: given, or the ray-AABB datapath's critical path.
+    pub fn trv_pipeline(&self) -> f64 {
+        self.trv_pipeline_cycles.unwrap_or_else(|| datapath::depth(datapath::RAY_AABB, &self.fp))
+    }
+
+    /// The IST pipeline's depth: given, or the ray-triangle datapath's critical path.
+    pub fn ist_pipeline(&self) -> f64 {
+        self.ist_pipeline_cycles.unwrap_or_else(|| datapath::depth(datapath::RAY_TRIANGLE, &self.fp))
+    }
+}
+
 impl Default for TniHw {
     fn default() -> Self {
         TniHw {
@@ -96,8 +113,9 @@ impl Default for TniHw {
             slots_per_trv: 32,
             ist_per_unit: 1,
             accumulation_buffer: 32,
-            trv_pipeline_cycles: 20.0,
-            ist_pipeline_cycles: 30.0,
+            fp: datapath::FpLatency::default(),
+            trv_pipeline_cycles: None,
+            ist_pipeline_cycles: None,
             l1_latency: 1.0,
             l2_latency: 3.0,
             l2_conflict_cycles: 4.0,
@@ -180,8 +198,12 @@ impl Hw {
         }
         let rates = [
             ("clock_mhz", self.clock_mhz),
-            ("tni.trv_pipeline_cycles", self.tni.trv_pipeline_cycles),
-            ("tni.ist_pipeline_cycles", self.tni.ist_pipeline_cycles),
+            ("tni.trv_pipeline_cycles", self.tni.trv_pipeline()),
+            ("tni.ist_pipeline_cycles", self.tni.ist_pipeline()),
+            ("tni.fp.add", self.tni.fp.add),
+            ("tni.fp.mul", self.tni.fp.mul),
+            ("tni.fp.cmp", self.tni.fp.cmp),
+            ("tni.fp.rcp", self.tni.fp.rcp),
             ("tni.l1_latency", self.tni.l1_latency),
             ("tni.l2_latency", self.tni.l2_latency),
             ("memory.channel_gb_per_s", self.memory.channel_gb_per_s),

@@ -7,7 +7,8 @@
 //! Per wave (one ray type), in cycles:
 //! * **TRV issue**: `trv_steps / (units × trv_per_unit)` — one test per pipeline per cycle.
 //! * **TRV latency** (Little's law): each pipeline keeps `accumulation_buffer` rays in flight, and
-//!   a ray's pass takes `trv_pipeline_cycles` plus, per miss, the L2 latency (with its bank
+//!   a ray's pass takes the pipeline's depth (`TniHw::trv_pipeline`: the datapath's critical
+//!   path, `datapath`) and the L1 latency plus, per miss, the L2 latency (with its bank
 //!   conflicts) or the memory latency; a pipeline issues at most `buffer / pass` per cycle.
 //! * **IST**: the same two bounds for the IST pipelines and the IST L1.
 //! * **Memory**: every L2 and IST L1 miss moves one block over the T&I memory channels.
@@ -91,11 +92,10 @@ pub fn wave(hw: &Hw, w: &WaveCounters) -> WaveEstimate {
     // Misses per TRV step: an L1 miss waits for the L2 (and its conflicts), an L2 miss for memory.
     let steps = w.trv_steps.max(1) as f64;
     let l2_wait = t.l2_latency + t.l2_conflict_cycles * c.l2_conflicts as f64 / c.trv_l2.accesses().max(1) as f64;
-    let trv_pass = t.trv_pipeline_cycles
-        + t.l1_latency
-        + (c.trv_l1.misses as f64 * l2_wait + c.trv_l2.misses as f64 * mem_lat) / steps;
+    let trv_pass =
+        t.trv_pipeline() + t.l1_latency + (c.trv_l1.misses as f64 * l2_wait + c.trv_l2.misses as f64 * mem_lat) / steps;
     let ist_steps = w.ist_steps.max(1) as f64;
-    let ist_pass = t.ist_pipeline_cycles + t.l1_latency + c.ist_l1.misses as f64 * mem_lat / ist_steps;
+    let ist_pass = t.ist_pipeline() + t.l1_latency + c.ist_l1.misses as f64 * mem_lat / ist_steps;
     let buffer = t.accumulation_buffer as f64;
     let trv_issue = w.trv_steps as f64 / trv_pipes;
     let trv_latency = trv_issue * (trv_pass / buffer).max(1.0);
