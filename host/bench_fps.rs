@@ -9,7 +9,7 @@ use hart::frame::{Rebuild, Scheduler, SchedulerConfig};
 use hart::gpu::wavefront::GpuBackend;
 use hart::gpu::GpuContext;
 use hart::render::pipeline::{FrameLoop, FrameSource};
-use hart::render::{shade_materials, Normals, RenderSettings};
+use hart::render::{shade_materials, RenderSettings};
 use indicatif::{ProgressBar, ProgressStyle};
 use plotters::prelude::*;
 use plotters::style::FontStyle;
@@ -57,18 +57,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 /// One run of `a.frames` frames of `scene` through the frame loop.
 fn run_once(backend: &mut GpuBackend, scene: &hart::scene::Scene, a: &Args, pipeline: bool) -> anyhow::Result<FpsRow> {
-    let settings = RenderSettings {
-        width: a.width,
-        height: a.height,
-        depth: a.depth,
-        tni: Default::default(),
-        kernel: hart::gpu::tni::KernelKind::Fast,
-        unit: Default::default(),
-        forced: false,
-        counters: false,
-        offset: Default::default(),
-        normals: Normals::Flat,
-    };
+    let settings = RenderSettings::new(a.width, a.height, a.depth);
     let params = BuildParams { parallel: true, ..BuildParams::default() };
     // Refit only: the frames' work is the GTU's and the T&I's, not the builder thread's.
     let mut sched = Scheduler::new(SchedulerConfig { policy: Rebuild::Refit, params, heuristic_ratio: 1.2 });

@@ -15,18 +15,7 @@ fn a_lost_device_is_an_error() {
     let mut gpu = GpuBackend::new(ctx).unwrap();
     let s = hart::scene::spec::load("cloth").unwrap();
     let tables = shade_materials(&s);
-    let settings = RenderSettings {
-        width: 48,
-        height: 30,
-        depth: 2,
-        tni: Default::default(),
-        kernel: hart::gpu::tni::KernelKind::Fast,
-        unit: Default::default(),
-        forced: false,
-        counters: false,
-        offset: Default::default(),
-        normals: hart::render::Normals::Flat,
-    };
+    let settings = RenderSettings::new(48, 30, 2);
     let mut sched =
         Scheduler::new(SchedulerConfig { policy: Rebuild::Sync, params: BuildParams::default(), heuristic_ratio: 1.2 });
     let mut frame = |gpu: &mut GpuBackend, f: u32| {

@@ -74,6 +74,23 @@ pub struct RenderSettings {
 }
 
 impl RenderSettings {
+    /// `width` × `height`, `depth` bounces, on the `fast` kernel without counters, with the
+    /// default tree, offset and unit, flat shading: the paper's workload at its fastest.
+    pub fn new(width: u32, height: u32, depth: u32) -> RenderSettings {
+        RenderSettings {
+            width,
+            height,
+            depth,
+            tni: TniConfig::default(),
+            kernel: KernelKind::Fast,
+            unit: UnitConfig::default(),
+            forced: false,
+            counters: false,
+            offset: Default::default(),
+            normals: Normals::Flat,
+        }
+    }
+
     pub fn pixels(&self) -> usize {
         self.width as usize * self.height as usize
     }
