@@ -388,7 +388,7 @@ impl GpuBackend {
         let r = (|| {
             let tree = gtu.slot_tree(slot).expect("uploaded");
             self.shade_for(tree.paging)?;
-            let check = self.check_slots.then(|| self.slot_check(tree, seq)).transpose()?;
+            let check = self.check_slots.then(|| self.slot_check(tree, seq));
             let normals = (s.normals == crate::render::Normals::Smooth).then(|| self.upload_normals(f));
             let img = self.waves(f, s, &q, &m, tree, normals.as_ref().map(|n| (gtu.indices(), n)))?;
             if let Some(c) = check {
@@ -412,27 +412,27 @@ impl GpuBackend {
     }
 
     /// Dispatches the slot check at the start of a T&I stage; returns its buffers for the end.
-    fn slot_check(&self, tree: &GpuTree, seq: u64) -> Result<SlotCheck, GpuError> {
+    fn slot_check(&self, tree: &GpuTree, seq: u64) -> SlotCheck {
         let generation = tree.generation.clone().expect("a GTU tree has a generation word");
         let expected = crate::gpu::slots::stamp(seq, Stage::Gtu);
         let params =
             buffer_init(&self.ctx, "slot check params", bytemuck::cast_slice(&expected), wgpu::BufferUsages::UNIFORM);
         let result = storage_buffer(&self.ctx, "slot check result", 32);
         let c = SlotCheck { params, generation, result };
-        self.dispatch_check(&c)?;
-        Ok(c)
+        self.dispatch_check(&c);
+        c
     }
 
-    fn dispatch_check(&self, c: &SlotCheck) -> Result<(), GpuError> {
+    /// Submits one run of `check_slot` (queue order places it between the T&I stage's passes).
+    fn dispatch_check(&self, c: &SlotCheck) {
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         self.check_slot.encode(&self.ctx, &mut enc, &[(0, &c.params), (1, &c.generation), (2, &c.result)], 1);
         self.ctx.queue.submit([enc.finish()]);
-        Ok(())
     }
 
     /// The slot check at the end of a T&I stage: both checks must have found the frame's stamp.
     fn slot_check_end(&self, c: SlotCheck, slot: usize, seq: u64) -> Result<(), GpuError> {
-        self.dispatch_check(&c)?;
+        self.dispatch_check(&c);
         let r: Vec<u32> = read(&self.ctx, &c.result, 32)?;
         if r[0] != 2 || r[1] != 0 {
             let found = r[2] as u64 | (r[3] as u64) << 32;
@@ -449,7 +449,8 @@ impl GpuBackend {
         Ok(())
     }
 
-    /// Counts the slot checks' T&I stages since the backend was made (for the tests).
+    /// The tree slots' state transitions since the slots were last made (for the tests: four
+    /// per frame, upload, GTU, T&I and release).
     pub fn slot_transitions(&self) -> u64 {
         self.ring.transitions
     }
