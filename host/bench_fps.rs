@@ -4,6 +4,7 @@
 //! assumption (a frame costs max(GTU, T&I) when they overlap, their sum when they do not),
 //! which the pipelined frame time is set against. Writes `fps.json` and `fps.png`.
 
+use crate::bench_sweep::median;
 use hart::bvh::BuildParams;
 use hart::frame::{Rebuild, Scheduler, SchedulerConfig};
 use hart::gpu::wavefront::GpuBackend;
@@ -44,15 +45,6 @@ pub struct Args {
     pub repeat: u32,
     pub out: std::path::PathBuf,
     pub json: bool,
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    match v.len() {
-        0 => 0.0,
-        n if n % 2 == 1 => v[n / 2],
-        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
-    }
 }
 
 /// One run of `a.frames` frames of `scene` through the frame loop.

@@ -277,17 +277,18 @@ pub(crate) fn measure(
     }
     let (acc, img, trv, ist, hw) = last.expect("at least one frame");
     // Medians: a software adapter's frame times have outliers several times the typical one.
-    let median = |i: usize| {
-        let mut v: Vec<f64> = timed.iter().map(|t| t[i]).collect();
-        v.sort_by(f64::total_cmp);
-        let m = v.len() / 2;
-        if v.len() % 2 == 1 {
-            v[m]
-        } else {
-            0.5 * (v[m - 1] + v[m])
-        }
-    };
-    Ok(Measured { ms: std::array::from_fn(median), hw, acc, img, trv, ist })
+    let column = |i: usize| median(timed.iter().map(|t| t[i]).collect());
+    Ok(Measured { ms: std::array::from_fn(column), hw, acc, img, trv, ist })
+}
+
+/// The median of `v` (0 when empty).
+pub(crate) fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {

@@ -5,7 +5,7 @@
 
 use glam::Vec3;
 use hart::bvh::BuildParams;
-use hart::frame::{frame_time, Rebuild, Scheduler, SchedulerConfig};
+use hart::frame::{Rebuild, Scheduler, SchedulerConfig};
 use hart::golden::raygen::Pinhole;
 use hart::golden::shade::ShadeMaterial;
 use hart::golden::unit::UnitConfig;
@@ -283,7 +283,6 @@ impl Running {
     fn render(&mut self) -> anyhow::Result<()> {
         self.apply();
         let c = &self.applied;
-        let time = frame_time(self.frame) % self.scene.duration_s.max(1e-3);
         let (w, h) = (
             ((self.config.width as f32 * c.scale) as u32).max(8),
             ((self.config.height as f32 * c.scale) as u32).max(8),
@@ -325,7 +324,7 @@ impl Running {
             .next(&mut self.backend, &mut self.sched, &src, &settings, &upcoming, free, &mut hook)
             .map_err(|e| e.error.context(format!("frame {}'s {:?} stage", e.frame, e.stage)))?;
         if !self.camera.free {
-            let (eye, target, up, fov) = self.scene.camera_at(time);
+            let (eye, target, up, fov) = self.scene.camera_at(r.planned.time);
             self.camera = FreeCamera { eye, target, up, fov, free: false };
         }
         let (img, plan) = (r.image, r.planned.plan);

@@ -75,14 +75,6 @@ impl SlotRing {
         SlotRing { slots: vec![Holds::Free; slots.max(1)], base, transitions: 0 }
     }
 
-    pub fn len(&self) -> usize {
-        self.slots.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        false
-    }
-
     /// The slot of frame `seq`.
     pub fn slot_of(&self, seq: u64) -> usize {
         (seq.wrapping_sub(self.base) % self.slots.len() as u64) as usize

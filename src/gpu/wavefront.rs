@@ -98,7 +98,8 @@ pub struct GpuBackend {
 struct SlotGtu {
     seq: u64,
     stats: GtuStats,
-    submitted: Instant,
+    /// When the GTU stage began encoding.
+    gtu_start: Option<Instant>,
     /// When the device was seen to finish the GTU pass (pipelined: it was not waited for).
     done: std::sync::Arc<std::sync::Mutex<Option<Instant>>>,
 }
@@ -316,7 +317,7 @@ impl GpuBackend {
         self.slot_gtu[slot] = Some(SlotGtu {
             seq,
             stats: GtuStats { upload_bytes: rep.upload_bytes, copied_bytes: rep.copied_bytes, ..Default::default() },
-            submitted: Instant::now(),
+            gtu_start: None,
             done: Default::default(),
         });
         Ok(seq)
@@ -336,6 +337,7 @@ impl GpuBackend {
         }
         let wait = !self.pipeline;
         let (_, gtu) = self.gtu.as_mut().expect("made by the upload stage");
+        let start = Instant::now();
         let rep = gtu.gtu(&self.ctx, f.scene, f.time, slot, seq, wait);
         scope.pop("the GTU stage (buffers, records, refit)")?;
         let r = rep?;
@@ -349,7 +351,7 @@ impl GpuBackend {
             levels: r.levels,
             copied_bytes: g.stats.copied_bytes,
         };
-        g.submitted = Instant::now() - std::time::Duration::from_secs_f64(r.ms / 1e3);
+        g.gtu_start = Some(start);
         if !wait {
             // When the device finished the GTU pass: observed at the T&I stage's first wait.
             let done = g.done.clone();
@@ -404,8 +406,8 @@ impl GpuBackend {
         self.ring.release(seq).map_err(ownership)?;
         let g = self.slot_gtu[slot].take().filter(|g| g.seq == seq).expect("set by the GTU stage");
         img.gtu = g.stats;
-        if let Some(done) = *g.done.lock().unwrap_or_else(|e| e.into_inner()) {
-            img.gtu.ms = (done - g.submitted).as_secs_f64() * 1e3;
+        if let (Some(done), Some(start)) = (*g.done.lock().unwrap_or_else(|e| e.into_inner()), g.gtu_start) {
+            img.gtu.ms = (done - start).as_secs_f64() * 1e3;
         }
         img.slot = Some(slot as u32);
         Ok(img)

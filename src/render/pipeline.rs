@@ -115,12 +115,17 @@ impl FrameLoop {
 
     /// Drops every frame planned ahead (a scene or setting changed), freeing their slots.
     pub fn reset(&mut self, backend: &mut dyn Backend) {
-        for p in self.ahead.drain(..) {
+        self.drop_from(0, backend);
+        self.deferred = None;
+    }
+
+    /// Drops the frames planned ahead from `ahead[k]` on, freeing the slots of those uploaded.
+    fn drop_from(&mut self, k: usize, backend: &mut dyn Backend) {
+        for p in self.ahead.drain(k.min(self.ahead.len())..) {
             if let Some(seq) = p.seq {
                 backend.drop_frame(seq);
             }
         }
-        self.deferred = None;
     }
 
     /// Renders `frames[0]`; `frames` are the frames to come, in order (pipelined, the next two
@@ -138,13 +143,7 @@ impl FrameLoop {
     ) -> Result<Rendered, LoopError> {
         let f = *frames.first().expect("a frame to render");
         let keep = self.ahead.iter().zip(frames).take_while(|(p, &g)| p.frame == g).count();
-        if keep < self.ahead.len() {
-            for p in self.ahead.drain(keep..) {
-                if let Some(seq) = p.seq {
-                    backend.drop_frame(seq);
-                }
-            }
-        }
+        self.drop_from(keep, backend);
         if let Some(e) = self.deferred.take() {
             if e.frame == f {
                 return Err(e);
@@ -175,11 +174,7 @@ impl FrameLoop {
                 }
                 let upto = if k == 1 { Stage::Gtu } else { Stage::Upload };
                 if let Err((st, e)) = self.stage_to(k, upto, backend, src, s, cam, turn, hook) {
-                    for p in self.ahead.drain(k..) {
-                        if let Some(seq) = p.seq {
-                            backend.drop_frame(seq);
-                        }
-                    }
+                    self.drop_from(k, backend);
                     self.deferred = Some(LoopError { frame, stage: st, error: e });
                     break;
                 }
