@@ -141,7 +141,7 @@ impl Default for GtuHw {
             refit_nodes_per_cycle: 1.0,
             refit_level_cycles: 24.0,
             refit_block_bytes: 256,
-            refit_cache_bytes: 16384,
+            refit_cache_bytes: 8192,
             refit_cache_ways: 2,
             memory_channels: 2,
         }
