@@ -47,6 +47,9 @@ override DEFER_POP: bool = false;
 // Emulate: two TRV passes per inner node (Fig. 6's LCHD, then RCHD in the next round), as the
 // hardware file's `node_passes = 2`; the fast kernel tests both children in one pass.
 override TWO_PASS: bool = false;
+// Emulate: IST passes per round of the unit's IST queue (the hardware file's `ist_per_unit x
+// slots_per_trv` with `ist_queue = true`); 0 grants every slot in IST its pass.
+override IST_CAP: u32 = 0u;
 
 const SATO: u32 = 0x80000000u;
 const ST_TRV: u32 = 0u;
@@ -107,7 +110,10 @@ struct Slot {
     // Emulate with TWO_PASS: LCHD's (near, far) for the RCHD pass, as bits.
     lchd_near: u32,
     lchd_far: u32,
-    pad2: u32,
+    // Emulate: the slot's ticket in the unit's IST queue + 1 (0: none), and whether the queue
+    // granted its ray an IST pass in the next round.
+    ticket: u32,
+    granted: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
@@ -235,6 +241,8 @@ fn start_ray(index: u32) {
     s.prim_f = 0u;
     s.tri_f = 0u;
     s.discards = 0u;
+    s.ticket = 0u;
+    s.granted = 0u;
     stk.top = 0u;
     stk.len = 0u;
     enter(root_link, root_info, 0u);
@@ -379,26 +387,17 @@ fn step_ist() {
         advance();
 }
 
-// What a round of the emulated unit does for a slot: one pass through the TRV pipeline (a TRV
-// or PRIM step), then one through the IST pipeline if the ray is, or has just become, in IST —
-// the two pipelines work concurrently, as in the hardware.
-fn step() {
-    trv_fetch = vec2<u32>(0u);
-    ist_fetch0 = vec2<u32>(0u);
-    ist_fetch1 = vec2<u32>(0u);
-    if (s.state == ST_TRV) {
-        if (TWO_PASS) {
-            step_lchd();
-        } else {
-            step_trv();
-        }
-    } else if (s.state == ST_RCHD) {
+// The TRV half of a round of the emulated unit for a slot: one pass through the TRV pipeline
+// (a TRV, RCHD or PRIM step). The IST half comes first in the round, when the IST queue
+// granted it in the round before (`trace_emulate`): the two pipelines work concurrently.
+// Each step function is called once: llvmpipe inlines every call.
+fn step_trv_pipe() {
+    if (TWO_PASS && s.state == ST_TRV) {
+        step_lchd();
+    } else if (s.state == ST_TRV || s.state == ST_RCHD) {
         step_trv();
     } else if (s.state == ST_PRIM) {
         step_prim();
-    }
-    if (s.state == ST_IST) {
-        step_ist();
     }
 }
 
@@ -521,6 +520,44 @@ var<workgroup> wg_cursor: u32;
 var<workgroup> wg_flag: u32;
 // `wg_flag` when the dispatch's budget or the round log is spent.
 const STOP: u32 = 0xffffffffu;
+// The IST queue (IST_CAP): one bit per slot that asks for a ticket this round, and after the
+// count the bits and the tickets handed out before each word; the queue's (next, served)
+// tickets at the start of the round.
+var<workgroup> ist_mask: array<atomic<u32>, 16>;
+var<workgroup> ist_bits: array<u32, 16>;
+var<workgroup> ist_rank: array<u32, 16>;
+var<workgroup> wg_queue: vec2<u32>;
+// Invocation 0's copy of the queue's (next, served) tickets.
+var<private> queue: vec2<u32>;
+
+// The IST queue (twin: `IstQueue::grant` in src/golden/unit.rs), in two parts around the
+// round's barrier, so that it adds none to the round. Invocation 0, after the barrier: the
+// slots that asked (`ist_mask`) take tickets in slot order, and the IST_CAP oldest tickets are
+// granted; `queue` moves on. Every slot, after the uniform load: its ticket, and whether it is
+// granted its IST pass in the next round.
+fn ist_queue_count(n: u32) {
+    var acc = 0u;
+    // A bound the compiler cannot see (params.zero is 0), like the rest of the kernel's loops.
+    for (var w = 0u; w < (n + 31u) / 32u + params.zero; w = w + 1u) {
+        iters = iters + 1u;
+        let m = atomicExchange(&ist_mask[w], 0u);
+        ist_bits[w] = m;
+        ist_rank[w] = acc;
+        acc = acc + countOneBits(m);
+    }
+    wg_queue = queue;
+    let next = queue.x + acc;
+    queue = vec2<u32>(next, queue.y + min(IST_CAP, next - queue.y));
+}
+
+fn ist_queue_grant(lid: u32, wants: bool) -> bool {
+    let start = wg_queue;
+    if (wants && s.ticket == 0u) {
+        let w = lid >> 5u;
+        s.ticket = start.x + ist_rank[w] + countOneBits(ist_bits[w] & ((1u << (lid & 31u)) - 1u)) + 1u;
+    }
+    return wants && s.ticket - 1u - start.y < IST_CAP;
+}
 
 // A slot's round-log record: the byte addresses of its TRV fetch and its two IST fetches, and
 // their sizes in bytes (0: none) packed with the `fresh` bit (the ray's first round, which
@@ -625,6 +662,11 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     var round_start = iters;
     var round_max = 0u;
     let log_base = unit * params.round_cap * n + lid;
+    queue = vec2<u32>(0u);
+    var stalls = 0u;
+    if (IST_CAP != 0u && lid == 0u) {
+        queue = vec2<u32>(atomicLoad(&control[ctl_ist_next(units, unit)]), atomicLoad(&control[ctl_ist_served(units, unit)]));
+    }
     // A round: every busy slot makes one pipeline pass and logs its accesses, while the dealer
     // hands the slots that are free after this round their next rays.
     loop {
@@ -635,11 +677,17 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
         trv_fetch = vec2<u32>(0u);
         ist_fetch0 = vec2<u32>(0u);
         ist_fetch1 = vec2<u32>(0u);
-        // A ray's first round is the one before which it has made no step (every pass of a
-        // busy slot makes a TRV or an IST step; emulate always counts them).
+        // A ray's first round is the one before which it has made no step (emulate always
+        // counts them).
         let fresh = s.ray != 0u && s.trv + s.ist == 0u;
         if (s.ray != 0u) {
-            step();
+            // The IST pass the queue granted in the last round, then the TRV pipeline's pass.
+            if (s.granted != 0u) {
+                s.granted = 0u;
+                s.ticket = 0u;
+                step_ist();
+            }
+            step_trv_pipe();
         }
         round_log[log_base + rounds * n] = log_record(fresh);
         // Free after this round: idle, or finishing now.
@@ -649,6 +697,11 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
         }
         if (s.ray != 0u && s.state == ST_SHD) {
             finish_ray();
+        }
+        // Waiting for the IST: asks for a ticket if it has none.
+        let wants = s.ray != 0u && s.state == ST_IST;
+        if (IST_CAP != 0u && wants && s.ticket == 0u) {
+            atomicOr(&ist_mask[lid >> 5u], 1u << (lid & 31u));
         }
         rounds = rounds + 1u;
         workgroupBarrier();
@@ -666,8 +719,19 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
             } else {
                 deal(unit, n, cursor);
             }
+            if (IST_CAP != 0u) {
+                ist_queue_count(n);
+            }
         }
         flag = workgroupUniformLoad(&wg_flag);
+        var granted = wants;
+        if (IST_CAP != 0u) {
+            granted = ist_queue_grant(lid, wants);
+        }
+        s.granted = select(0u, 1u, granted);
+        if (wants && !granted) {
+            stalls = stalls + 1u;
+        }
         if (flag == STOP) {
             break;
         }
@@ -682,8 +746,13 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
         atomicStore(&control[ctl_cursor(units, unit)], cursor);
         atomicStore(&control[ctl_log_done(units, unit)], 0u);
         atomicStore(&control[ctl_log_rounds(units, unit)], rounds);
+        atomicStore(&control[ctl_ist_next(units, unit)], queue.x);
+        atomicStore(&control[ctl_ist_served(units, unit)], queue.y);
     }
     atomicAdd(&control[CTL_FINISHED], finished);
+    if (stalls != 0u) {
+        atomicAdd(&control[ctl_ist_stalls(units, unit)], stalls);
+    }
     atomicAdd(&control[guard], rounds);
     if (lid == 0u) {
         atomicAdd(&control[guard + 1u], rounds * n);

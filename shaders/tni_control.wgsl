@@ -21,7 +21,10 @@ const CTL_TRACE_GUARD: u32 = 1u;
 const CTL_LOG_ROUNDS: u32 = 4u;
 const CTL_LOG_DONE: u32 = 5u;
 const CTL_REPLAY_GUARD: u32 = 6u;
-const CTL_SECTIONS: u32 = 9u;
+const CTL_IST_NEXT: u32 = 9u;
+const CTL_IST_SERVED: u32 = 10u;
+const CTL_IST_STALLS: u32 = 11u;
+const CTL_SECTIONS: u32 = 12u;
 // Words per guard: rounds run, first invocation's rounds × invocations, invocations ended.
 const CTL_GUARD_WORDS: u32 = 3u;
 
@@ -43,6 +46,20 @@ fn ctl_log_rounds(units: u32, u: u32) -> u32 {
 
 fn ctl_log_done(units: u32, u: u32) -> u32 {
     return CTL_HEADER + CTL_LOG_DONE * units + u;
+}
+
+// The unit's IST queue between dispatches: the tickets handed out, and served.
+fn ctl_ist_next(units: u32, u: u32) -> u32 {
+    return CTL_HEADER + CTL_IST_NEXT * units + u;
+}
+
+fn ctl_ist_served(units: u32, u: u32) -> u32 {
+    return CTL_HEADER + CTL_IST_SERVED * units + u;
+}
+
+// Slot-rounds in which a ray of the unit waited in the IST queue, summed over dispatches.
+fn ctl_ist_stalls(units: u32, u: u32) -> u32 {
+    return CTL_HEADER + CTL_IST_STALLS * units + u;
 }
 
 // replay_caches' guard words.

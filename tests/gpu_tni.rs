@@ -160,6 +160,46 @@ fn one_and_two_passes_per_inner_node_equal_the_twin() {
     }
 }
 
+/// The IST queue (§3.4: the 16 TRV units share one IST) off, at the paper's 32 passes a round
+/// and at one: the GPU equals the twin in each, stalls included; the rays' hits and steps are the
+/// same in all three (the queue changes when a triangle is tested, not what); off, nothing
+/// stalls; an IST that serves one request a round stalls more and takes more rounds.
+#[test]
+fn the_ist_queue_on_and_off_equals_the_twin() {
+    let Some(ctx) = common::gpu() else { return };
+    let exact = common::exact(&ctx);
+    let mut g = Tni::new(&ctx).unwrap();
+    for name in ["cloth", "fairy"] {
+        let s = scene::spec::load(name).unwrap();
+        let t = 0.5 * s.duration_s;
+        let f = Frame::of(&s, t, &BuildParams { parallel: true, ..BuildParams::default() });
+        let tree = f.tree();
+        let gtree = g.upload(&ctx, &tree).unwrap();
+        for (wave, kind, rays) in waves(&s, &f, t) {
+            let mut per_mode = Vec::new();
+            for prim_aabb in [true, false] {
+                let cfg = TniConfig { prim_aabb, ..TniConfig::default() };
+                for ist_per_round in [0, 32, 1] {
+                    let ucfg = unit::UnitConfig { units: 3, ist_per_round, ..Default::default() };
+                    let what = format!("{name} {wave}, primAABB {prim_aabb}, {ist_per_round} IST passes a round");
+                    let em = g.trace(&ctx, &gtree, &rays, kind, &cfg, KernelKind::Emulate, &ucfg, true).unwrap();
+                    let (twin_rays, twin) = unit::emulate(&rays, kind, &tree, &cfg, &ucfg);
+                    let all = assert_rays_equal(&what, exact, &twin_rays, &em.results(), true);
+                    if exact || all {
+                        assert_eq!(em.caches.unwrap(), twin, "{what}: cache counters and stalls");
+                    }
+                    per_mode.push((twin_rays, twin));
+                }
+                let [(off, c_off), (_, c_32), (one, c_one)] = &per_mode[per_mode.len() - 3..] else { unreachable!() };
+                assert!(off == one, "{name} {wave}: hits and steps differ with the queue");
+                assert_eq!(c_off.ist_stalls, 0, "{name} {wave}: stalls without a queue");
+                assert!(c_one.ist_stalls > c_32.ist_stalls, "{name} {wave}: {c_one:?} against {c_32:?}");
+                assert!(c_one.rounds > c_off.rounds, "{name} {wave}: rounds");
+            }
+        }
+    }
+}
+
 /// Unit shapes other than the paper's: the cache replay's invocations for the TRV L1s, the IST
 /// lanes and the L2 banks then share SIMD batches in other ways (12 TRV units: IST lanes 12-19
 /// beside L1 lanes 8-11; one TRV unit: every role in one batch; 64 TRV units: 9 batches), and

@@ -69,6 +69,9 @@ fn the_control_words_are_laid_out_alike() {
             ("CTL_LOG_ROUNDS", control::LOG_ROUNDS),
             ("CTL_LOG_DONE", control::LOG_DONE),
             ("CTL_REPLAY_GUARD", control::REPLAY_GUARD),
+            ("CTL_IST_NEXT", control::IST_NEXT),
+            ("CTL_IST_SERVED", control::IST_SERVED),
+            ("CTL_IST_STALLS", control::IST_STALLS),
             ("CTL_SECTIONS", control::SECTIONS),
             ("CTL_GUARD_WORDS", control::GUARD_WORDS),
         ] {
@@ -90,6 +93,9 @@ fn the_control_words_are_laid_out_alike() {
             claim(control::word(control::CURSOR, units, u), "cursor");
             claim(control::word(control::LOG_ROUNDS, units, u), "log rounds");
             claim(control::word(control::LOG_DONE, units, u), "log done");
+            claim(control::word(control::IST_NEXT, units, u), "IST next");
+            claim(control::word(control::IST_SERVED, units, u), "IST served");
+            claim(control::word(control::IST_STALLS, units, u), "IST stalls");
             for g in 0..control::GUARD_WORDS as usize {
                 claim(control::guard(control::TRACE_GUARD, units, u) + g, "trace guard");
                 claim(control::guard(control::REPLAY_GUARD, units, u) + g, "replay guard");

@@ -361,16 +361,17 @@ impl RayState {
 }
 
 impl RayState {
-    /// One round of the emulated T&I unit for this ray (`step` in tni.wgsl's emulate kernel):
-    /// a pass through the TRV pipeline (TRV or PRIM), then one through the IST pipeline if the
-    /// ray is, or has just become, in IST — the two pipelines work concurrently.
-    pub fn round(&mut self, tree: &Tree, sink: &mut impl FetchSink) {
+    /// The TRV half of a round of the emulated T&I unit (`step_trv_pipe` in tni.wgsl): one pass
+    /// through the TRV pipeline (TRV, RCHD or PRIM); nothing while the ray is in IST or done.
+    pub fn trv_pass(&mut self, tree: &Tree, sink: &mut impl FetchSink) {
         if matches!(self.state, State::Trv | State::Rchd | State::Prim) {
             self.step(tree, sink);
         }
-        if self.state == State::Ist {
-            self.step(tree, sink);
-        }
+    }
+
+    /// Whether the ray waits for the IST: it is, or has just become, in IST.
+    pub fn wants_ist(&self) -> bool {
+        self.state == State::Ist
     }
 }
 

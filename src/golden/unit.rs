@@ -1,8 +1,9 @@
 //! The emulated T&I unit, the twin of `trace_emulate` in `shaders/tni.wgsl` (the rounds) and
 //! of `replay_caches` in `shaders/tni_caches.wgsl` ([`UnitCaches`]): T&I units of
 //! `trv_units × slots` ray slots, each ray a fixed function of its index away from its unit and
-//! slot; lock-step rounds in which every busy slot makes one pass through the TRV pipeline and,
-//! if it is (or has just become) in IST, one through the IST pipeline and records its accesses
+//! slot; lock-step rounds in which every busy slot makes the IST pass the unit's IST queue
+//! granted it in the round before ([`IstQueue`]: first come, first served, `ist_per_round`
+//! passes a round), then one pass through the TRV pipeline, and records its accesses
 //! ([`RoundRecord`]); then the caches see the round's accesses in a defined order — each TRV
 //! unit's L1 its slots in order (with cache-data reuse), the IST L1 all slots in order, each L2
 //! bank its requests in slot order — and empty slots are refilled in slot order. Hit rates are
@@ -34,6 +35,11 @@ pub struct UnitConfig {
     /// Two TRV passes per inner node (Fig. 6's LCHD and RCHD, one ray-AABB test each), else one
     /// pass testing both children (the hardware file's `node_passes`).
     pub two_pass: bool,
+    /// IST passes the unit's IST units make per round, served first come, first served to the
+    /// slots that wait for them (the hardware file's `ist_per_unit × slots_per_trv` with
+    /// `ist_queue = true`); 0 grants every request. A granted ray makes its IST pass at the start of
+    /// the next round.
+    pub ist_per_round: u32,
 }
 
 impl Default for UnitConfig {
@@ -50,6 +56,7 @@ impl Default for UnitConfig {
             reuse: true,
             order: super::raygen::RayOrder::Scanline,
             two_pass: true,
+            ist_per_round: 32,
         }
     }
 }
@@ -127,6 +134,8 @@ pub struct UnitReport {
     pub l2_conflicts: u64,
     pub ist_l1: CacheStats,
     pub rounds: u64,
+    /// Slot-rounds in which a ray waited in the IST queue and made no pass.
+    pub ist_stalls: u64,
 }
 
 impl UnitReport {
@@ -141,6 +150,7 @@ impl UnitReport {
         self.reuse_hits += o.reuse_hits;
         self.l2_conflicts += o.l2_conflicts;
         self.rounds += o.rounds;
+        self.ist_stalls += o.ist_stalls;
     }
 
     /// Bytes fetched from memory: L2 and IST L1 misses, one block each.
@@ -291,8 +301,52 @@ pub fn emulate(
     (out, rep)
 }
 
-/// One T&I unit's rounds (the twin of `trace_emulate`): refill the empty slots in slot order,
-/// one pipeline pass per busy slot, the round's records to the caches.
+/// The IST queue of a T&I unit (§3.4: its 16 TRV units share one IST): a slot whose ray waits
+/// for the IST takes a ticket, in slot order among those that ask in the same round; every
+/// round the IST units serve the `per_round` oldest tickets. Tickets are kept as number + 1,
+/// 0 for none (the kernel's `Slot::ticket`).
+pub(crate) struct IstQueue {
+    per_round: u32,
+    /// Tickets handed out, and served.
+    next: u32,
+    served: u32,
+    tickets: Vec<u32>,
+}
+
+impl IstQueue {
+    fn new(per_round: u32, slots: usize) -> Self {
+        IstQueue { per_round, next: 0, served: 0, tickets: vec![0; slots] }
+    }
+
+    /// This round's grants: `waiting[k]` says slot k's ray is in IST. Slots that ask for the
+    /// first time get their tickets in slot order; the oldest `per_round` are served.
+    fn grant(&mut self, waiting: &[bool]) -> Vec<bool> {
+        if self.per_round == 0 {
+            return waiting.to_vec();
+        }
+        for (t, &w) in self.tickets.iter_mut().zip(waiting) {
+            if w && *t == 0 {
+                self.next = self.next.wrapping_add(1);
+                *t = self.next;
+            }
+        }
+        let (served, cap) = (self.served, self.per_round);
+        let granted: Vec<bool> =
+            self.tickets.iter().zip(waiting).map(|(&t, &w)| w && (t - 1).wrapping_sub(served) < cap).collect();
+        for (t, &g) in self.tickets.iter_mut().zip(&granted) {
+            if g {
+                *t = 0;
+            }
+        }
+        self.served = served.wrapping_add(self.next.wrapping_sub(served).min(cap));
+        granted
+    }
+}
+
+/// One T&I unit's rounds (the twin of `trace_emulate`). A round: each busy slot makes the IST
+/// pass the queue granted it in the round before, then its TRV pipeline pass; finished rays
+/// leave; the rays in IST ask the queue, which grants the next round's IST passes; the round's
+/// records go to the caches; the empty slots are refilled in slot order.
 fn run_unit(
     u: u32,
     rays: &[Ray],
@@ -304,7 +358,9 @@ fn run_unit(
 ) -> (Vec<RayResult>, UnitReport) {
     let n = ucfg.slots_per_unit() as usize;
     let mut slots: Vec<Option<(u32, RayState)>> = vec![None; n];
+    let mut granted = vec![false; n];
     let mut caches = UnitCaches::new(ucfg);
+    let mut queue = IstQueue::new(ucfg.ist_per_round, n);
     let mut out = Vec::new();
     let mut cursor = 0u32;
     let count = rays.len() as u32;
@@ -324,23 +380,52 @@ fn run_unit(
         }
         let records: Vec<RoundRecord> = slots
             .iter_mut()
-            .map(|s| {
+            .zip(&mut granted)
+            .map(|(s, g)| {
                 let mut f = StepFetches { record: RoundRecord::default(), layout };
                 if let Some((_, st)) = s {
-                    // The ray's first round: every round makes a TRV or an IST step.
+                    // The ray's first round: it has made no step yet.
                     f.record.fresh = st.stats.trv_steps + st.stats.ist_steps == 0;
-                    st.round(tree, &mut f);
+                    if std::mem::take(g) {
+                        st.step(tree, &mut f);
+                    }
+                    st.trv_pass(tree, &mut f);
                 }
                 f.record
             })
             .collect();
-        caches.round(&records);
         for s in slots.iter_mut() {
             if s.as_ref().is_some_and(|(_, st)| st.done()) {
                 let (r, st) = s.take().unwrap();
                 out.push((r, st.hit, st.stats));
             }
         }
+        let waiting: Vec<bool> = slots.iter().map(|s| s.as_ref().is_some_and(|(_, st)| st.wants_ist())).collect();
+        granted = queue.grant(&waiting);
+        caches.report.ist_stalls += waiting.iter().zip(&granted).filter(|(&w, &g)| w && !g).count() as u64;
+        caches.round(&records);
     }
     (out, caches.report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::IstQueue;
+
+    /// First come, first served: tickets in slot order among those that ask in one round, the
+    /// oldest `per_round` served each round, a waiting slot keeps its ticket.
+    #[test]
+    fn the_ist_queue_serves_the_oldest_requests_first() {
+        let mut q = IstQueue::new(2, 4);
+        // Slots 1, 2 and 3 ask: 1 and 2 are served, 3 waits.
+        assert_eq!(q.grant(&[false, true, true, true]), [false, true, true, false]);
+        // Slot 0 asks after 3: 3 first, then 0 (one place left); slot 1 asks again and waits.
+        assert_eq!(q.grant(&[true, true, false, true]), [true, false, false, true]);
+        assert_eq!(q.tickets, [0, 5, 0, 0]);
+        assert_eq!(q.grant(&[false, true, false, false]), [false, true, false, false]);
+        assert_eq!((q.next, q.served), (5, 5));
+        // Without a limit every request is served in its round.
+        let mut all = IstQueue::new(0, 3);
+        assert_eq!(all.grant(&[true, false, true]), [true, false, true]);
+    }
 }

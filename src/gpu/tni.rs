@@ -109,7 +109,12 @@ pub mod control {
     pub const LOG_ROUNDS: u32 = 4;
     pub const LOG_DONE: u32 = 5;
     pub const REPLAY_GUARD: u32 = 6;
-    pub const SECTIONS: u32 = 9;
+    /// The IST queue's tickets handed out, and served.
+    pub const IST_NEXT: u32 = 9;
+    pub const IST_SERVED: u32 = 10;
+    /// Slot-rounds in which a ray waited in the IST queue.
+    pub const IST_STALLS: u32 = 11;
+    pub const SECTIONS: u32 = 12;
     /// Words per guard: rounds run, first invocation's rounds × invocations, invocations ended.
     pub const GUARD_WORDS: u32 = 3;
 
@@ -123,7 +128,8 @@ pub mod control {
         (HEADER + section * units + GUARD_WORDS * u) as usize
     }
 
-    /// Unit `u`'s word of a one-word section (`CURSOR`, `LOG_ROUNDS`, `LOG_DONE`).
+    /// Unit `u`'s word of a one-word section (`CURSOR`, `LOG_ROUNDS`, `LOG_DONE`, `IST_NEXT`,
+    /// `IST_SERVED`, `IST_STALLS`).
     pub fn word(section: u32, units: u32, u: u32) -> usize {
         (HEADER + section * units + u) as usize
     }
@@ -155,7 +161,7 @@ const ROUND_CAP: u32 = 128;
 /// consumed, so the count only trades idle dispatches against waiting ones.
 const REPLAYS_PER_ROUND_LOG: u32 = 2;
 
-/// Bytes per slot state (`Slot` in tni.wgsl, 108 bytes) and per short stack (`ShortStack`,
+/// Bytes per slot state (`Slot` in tni.wgsl, 112 bytes) and per short stack (`ShortStack`,
 /// 272 bytes), with headroom.
 pub const SLOT_BYTES: u64 = 128;
 pub const STACK_BYTES: u64 = 288;
@@ -275,6 +281,7 @@ struct PipelineKey {
     fast_budget: u32,
     paging: Paging,
     two_pass: bool,
+    ist_cap: u32,
 }
 
 /// The settings a `replay_caches` pipeline is specialised for.
@@ -463,6 +470,7 @@ impl Tni {
                 ("FAST_WG", u(FAST_WG)),
                 ("DEFER_POP", (key.kernel == KernelKind::Fast).to_string()),
                 ("TWO_PASS", key.two_pass.to_string()),
+                ("IST_CAP", u(key.ist_cap)),
             ];
             let (src, _) = expand(&specialise(&shaders::tni(), &values)?, &key.paging);
             let entry = match key.kernel {
@@ -571,7 +579,12 @@ impl Tni {
         let loops = control[control::LOOPS as usize];
         check_loops(w, &bounds, self.limits.fast_budget, loops)?;
         let caches = match &bound.replay {
-            Some(r) => Some(read_cache_counters(ctx, &r.counters, w.unit.units)?),
+            Some(r) => {
+                let mut c = read_cache_counters(ctx, &r.counters, w.unit.units)?;
+                let units = w.unit.units;
+                c.ist_stalls = (0..units).map(|u| control[control::word(control::IST_STALLS, units, u)] as u64).sum();
+                Some(c)
+            }
             None => None,
         };
         Ok(WaveOutput { caches, dispatches, max_iterations: loops, gpu_ms })
@@ -619,6 +632,7 @@ impl Tni {
             fast_budget: self.limits.fast_budget,
             paging: tree.paging,
             two_pass: emulate && unit.two_pass,
+            ist_cap: if emulate { unit.ist_per_round } else { 0 },
         };
         // Fast: enough slots to keep every core busy, not more than the rays.
         let fast_groups = ray_count.max(1).div_ceil(FAST_WG).min(self.limits.fast_groups.max(1));
@@ -727,7 +741,8 @@ struct RoundBounds {
 
 impl RoundBounds {
     fn of(unit: &UnitConfig, budget: u32) -> Self {
-        let trace_worst = 1 + unit.trv_units + 2 * unit.slots;
+        // The IST queue adds a pass per word of its slot mask.
+        let trace_worst = 1 + unit.trv_units + 2 * unit.slots + unit.slots_per_unit().div_ceil(32);
         let shift = unit.trv_l1.block_bytes.trailing_zeros();
         let max_blocks = |bytes: u32| ((bytes - 1) >> shift) + 2;
         let ticks = |ways: u32| 2 * ways + 1;

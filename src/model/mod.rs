@@ -70,6 +70,9 @@ pub struct TniHw {
     pub ray_tile: u32,
     /// TRV pipeline passes per inner node: 2 (Fig. 6's LCHD and RCHD) or 1 (both children).
     pub node_passes: u32,
+    /// The IST requests of a unit's TRV units queue to its `ist_per_unit` IST units, which take
+    /// `ist_per_unit × slots_per_trv` a round; off, every request is granted.
+    pub ist_queue: bool,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -123,6 +126,7 @@ impl Default for TniHw {
             ray_order: "scanline".into(),
             ray_tile: 16,
             node_passes: 2,
+            ist_queue: true,
         }
     }
 }
@@ -236,6 +240,9 @@ impl Hw {
             // `parse` checked the name.
             order: RayOrder::named(&self.tni.ray_order, self.tni.ray_tile).unwrap_or_default(),
             two_pass: self.tni.node_passes == 2,
+            // A round is `slots_per_trv` cycles of each TRV pipeline (one pass per slot), in
+            // which an IST pipeline issues as many tests.
+            ist_per_round: if self.tni.ist_queue { self.tni.ist_per_unit * self.tni.slots_per_trv } else { 0 },
             ..UnitConfig::default()
         }
     }
