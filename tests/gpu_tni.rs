@@ -84,12 +84,36 @@ fn watertight_kernels_equal_their_twins() {
     kernels_equal_their_twins(Ist::Watertight);
 }
 
+/// `emulate` on the GPU and its twin on the same rays: each ray's hit and counters equal, and the
+/// caches' counters (rounds and IST stalls among them) equal where the hits are. Returns the
+/// twin's rays and counters.
+#[allow(clippy::too_many_arguments)]
+fn emulate_equals_twin(
+    ctx: &hart::gpu::GpuContext,
+    g: &mut Tni,
+    gtree: &hart::gpu::tni::GpuTree,
+    tree: &tni::Tree,
+    rays: &[Ray],
+    kind: RayKind,
+    cfg: &TniConfig,
+    ucfg: &unit::UnitConfig,
+    what: &str,
+) -> (Vec<(Option<Hit>, RayStats)>, unit::UnitReport) {
+    let exact = common::exact(ctx);
+    let em = g.trace(ctx, gtree, rays, kind, cfg, KernelKind::Emulate, ucfg, true).unwrap();
+    let (twin_rays, twin) = unit::emulate(rays, kind, tree, cfg, ucfg);
+    let all = assert_rays_equal(what, exact, &twin_rays, &em.results(), true);
+    if exact || all {
+        assert_eq!(em.caches.unwrap(), twin, "{what}: cache counters");
+    }
+    (twin_rays, twin)
+}
+
 /// Without cache-data reuse: every scene and wave, both ISTs, at the paper's stack; the caches
 /// equal the twin's with reuse off, and reuse's hits are gone.
 #[test]
 fn caches_without_reuse_equal_the_twin() {
     let Some(ctx) = common::gpu() else { return };
-    let exact = common::exact(&ctx);
     let mut g = Tni::new(&ctx).unwrap();
     let ucfg = unit::UnitConfig { units: 3, reuse: false, ..Default::default() };
     for name in scene::spec::builtin_names() {
@@ -102,13 +126,7 @@ fn caches_without_reuse_equal_the_twin() {
             for ist in [Ist::Wald, Ist::Watertight] {
                 let cfg = TniConfig { ist, ..Default::default() };
                 let what = format!("{name} {wave} {ist:?} without reuse");
-                let em = g.trace(&ctx, &gtree, &rays, kind, &cfg, KernelKind::Emulate, &ucfg, true).unwrap();
-                let (twin_rays, twin) = unit::emulate(&rays, kind, &tree, &cfg, &ucfg);
-                let all = assert_rays_equal(&what, exact, &twin_rays, &em.results(), true);
-                let caches = em.caches.unwrap();
-                if exact || all {
-                    assert_eq!(caches, twin, "{what}: cache counters");
-                }
+                let (_, caches) = emulate_equals_twin(&ctx, &mut g, &gtree, &tree, &rays, kind, &cfg, &ucfg, &what);
                 assert_eq!(caches.reuse_hits, 0, "{what}");
             }
         }
@@ -122,7 +140,6 @@ fn caches_without_reuse_equal_the_twin() {
 #[test]
 fn one_and_two_passes_per_inner_node_equal_the_twin() {
     let Some(ctx) = common::gpu() else { return };
-    let exact = common::exact(&ctx);
     let mut g = Tni::new(&ctx).unwrap();
     for name in ["cloth", "dragon"] {
         let s = scene::spec::load(name).unwrap();
@@ -136,13 +153,7 @@ fn one_and_two_passes_per_inner_node_equal_the_twin() {
             for two_pass in [false, true] {
                 let ucfg = unit::UnitConfig { units: 3, two_pass, ..Default::default() };
                 let what = format!("{name} {wave}, two passes {two_pass}");
-                let em = g.trace(&ctx, &gtree, &rays, kind, &cfg, KernelKind::Emulate, &ucfg, true).unwrap();
-                let (twin_rays, twin) = unit::emulate(&rays, kind, &tree, &cfg, &ucfg);
-                let all = assert_rays_equal(&what, exact, &twin_rays, &em.results(), true);
-                if exact || all {
-                    assert_eq!(em.caches.unwrap(), twin, "{what}: cache counters");
-                }
-                per_mode.push((twin_rays, twin));
+                per_mode.push(emulate_equals_twin(&ctx, &mut g, &gtree, &tree, &rays, kind, &cfg, &ucfg, &what));
             }
             let ((one, c1), (two, c2)) = (&per_mode[0], &per_mode[1]);
             assert!(one == two, "{name} {wave}: hits and steps differ between one and two passes");
@@ -167,7 +178,6 @@ fn one_and_two_passes_per_inner_node_equal_the_twin() {
 #[test]
 fn the_ist_queue_on_and_off_equals_the_twin() {
     let Some(ctx) = common::gpu() else { return };
-    let exact = common::exact(&ctx);
     let mut g = Tni::new(&ctx).unwrap();
     for name in ["cloth", "fairy"] {
         let s = scene::spec::load(name).unwrap();
@@ -182,13 +192,7 @@ fn the_ist_queue_on_and_off_equals_the_twin() {
                 for ist_per_round in [0, 32, 1] {
                     let ucfg = unit::UnitConfig { units: 3, ist_per_round, ..Default::default() };
                     let what = format!("{name} {wave}, primAABB {prim_aabb}, {ist_per_round} IST passes a round");
-                    let em = g.trace(&ctx, &gtree, &rays, kind, &cfg, KernelKind::Emulate, &ucfg, true).unwrap();
-                    let (twin_rays, twin) = unit::emulate(&rays, kind, &tree, &cfg, &ucfg);
-                    let all = assert_rays_equal(&what, exact, &twin_rays, &em.results(), true);
-                    if exact || all {
-                        assert_eq!(em.caches.unwrap(), twin, "{what}: cache counters and stalls");
-                    }
-                    per_mode.push((twin_rays, twin));
+                    per_mode.push(emulate_equals_twin(&ctx, &mut g, &gtree, &tree, &rays, kind, &cfg, &ucfg, &what));
                 }
                 let [(off, c_off), (_, c_32), (one, c_one)] = &per_mode[per_mode.len() - 3..] else { unreachable!() };
                 assert!(off == one, "{name} {wave}: hits and steps differ with the queue");
