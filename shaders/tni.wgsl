@@ -537,8 +537,7 @@ var<private> queue: vec2<u32>;
 // granted its IST pass in the next round.
 fn ist_queue_count(n: u32) {
     var acc = 0u;
-    // A bound the compiler cannot see (params.zero is 0), like the rest of the kernel's loops.
-    for (var w = 0u; w < (n + 31u) / 32u + params.zero; w = w + 1u) {
+    for (var w = 0u; w < (n + 31u) / 32u; w = w + 1u) {
         iters = iters + 1u;
         let m = atomicExchange(&ist_mask[w], 0u);
         ist_bits[w] = m;
