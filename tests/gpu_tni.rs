@@ -186,15 +186,13 @@ fn the_ist_queue_on_and_off_equals_the_twin() {
         let tree = f.tree();
         let gtree = g.upload(&ctx, &tree).unwrap();
         for (wave, kind, rays) in waves(&s, &f, t) {
-            let mut per_mode = Vec::new();
             for prim_aabb in [true, false] {
                 let cfg = TniConfig { prim_aabb, ..TniConfig::default() };
-                for ist_per_round in [0, 32, 1] {
+                let [(off, c_off), (_, c_32), (one, c_one)] = [0, 32, 1].map(|ist_per_round| {
                     let ucfg = unit::UnitConfig { units: 3, ist_per_round, ..Default::default() };
                     let what = format!("{name} {wave}, primAABB {prim_aabb}, {ist_per_round} IST passes a round");
-                    per_mode.push(emulate_equals_twin(&ctx, &mut g, &gtree, &tree, &rays, kind, &cfg, &ucfg, &what));
-                }
-                let [(off, c_off), (_, c_32), (one, c_one)] = &per_mode[per_mode.len() - 3..] else { unreachable!() };
+                    emulate_equals_twin(&ctx, &mut g, &gtree, &tree, &rays, kind, &cfg, &ucfg, &what)
+                });
                 assert!(off == one, "{name} {wave}: hits and steps differ with the queue");
                 assert_eq!(c_off.ist_stalls, 0, "{name} {wave}: stalls without a queue");
                 assert!(c_one.ist_stalls > c_32.ist_stalls, "{name} {wave}: {c_one:?} against {c_32:?}");
