@@ -19,6 +19,7 @@ use std::time::Instant;
   hart bench --scene cloth --width 480 --height 300      time against error, bench.csv and bench.png in bench/
   hart bench --ist watertight --far 1e5                  the sweep 1e5 from the origin, watertight IST only
   hart bench --trace --scene fairy --json                Mrays/s per kernel and ray type
+  hart bench --trace --scene cloth --kernels plain,fast  the yardstick and the fast kernel only
   hart bench --fps --frames 16                           frames per second, tree pipeline off and on")]
 pub struct Args {
     /// Trace throughput per kernel instead of the time-against-error sweep.
@@ -41,6 +42,10 @@ pub struct Args {
     /// --trace: emulated T&I units (GPU workgroups of the emulate kernel).
     #[arg(long, default_value_t = 6)]
     units: u32,
+    /// --trace: the kernels to run, in the table's order (plain, fast, emulate, golden); all by
+    /// default.
+    #[arg(long, value_delimiter = ',', value_parser = ["plain", "fast", "emulate", "golden"])]
+    kernels: Vec<String>,
     /// --trace: runs per measurement; the fastest counts (a shared or software adapter's times
     /// have outliers well above the typical run).
     #[arg(long, default_value_t = 3)]
@@ -169,13 +174,15 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         Some(s) => vec![s.clone()],
         None => scene::spec::builtin_names().map(String::from).collect(),
     };
+    let kernels: Vec<TraceKernel> =
+        KERNELS.into_iter().filter(|k| a.kernels.is_empty() || a.kernels.iter().any(|n| n == k.name())).collect();
     let ctx = GpuContext::new()?;
     let mut tni = Tni::new(&ctx)?;
     let plain = Plain::new(&ctx)?;
     let ucfg = UnitConfig { units: a.units, ..Default::default() };
     let cfg = TniConfig { stack_size: a.stack, prim_aabb: true, ..Default::default() };
     let mut rows = Vec::new();
-    let pb = ProgressBar::new((names.len() * 3 * KERNELS.len()) as u64);
+    let pb = ProgressBar::new((names.len() * 3 * kernels.len()) as u64);
     pb.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").unwrap());
     for name in &names {
         let s = match scene::spec::load(name) {
@@ -204,7 +211,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             ("reflection", RayKind::Closest, &reflection),
         ] {
             if rays.is_empty() {
-                pb.inc(KERNELS.len() as u64);
+                pb.inc(kernels.len() as u64);
                 continue;
             }
             // Steps per ray on each tree: why a wave costs what it costs.
@@ -216,7 +223,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             let hart_steps = per_ray(wavefront::trace_wave(rays, kind, &tree, &cfg));
             let plain_steps =
                 per_ray(rays.par_iter().map(|r| hart::golden::plain::trace(r, kind, &plain_view)).collect());
-            for kernel in KERNELS {
+            for &kernel in &kernels {
                 pb.set_message(format!("{} {ray_type} {}", s.name, kernel.name()));
                 let (trv_steps_per_ray, ist_steps_per_ray) =
                     if kernel == TraceKernel::Plain { plain_steps } else { hart_steps };
