@@ -274,7 +274,8 @@ fn open_backends(
     let gpu = match a.backend {
         BackendKind::Cpu => None,
         BackendKind::Gpu => Some(gpu_backend()?),
-        // Only a missing adapter falls back; a kernel that fails to build is an error.
+        // Only a missing (or refused) adapter falls back; a kernel that fails to build is an
+        // error.
         BackendKind::Auto => match GpuContext::new() {
             Ok(ctx) if ctx.summary.is_software() => {
                 let p = crate::probe::run(&ctx, settings)?;
@@ -297,9 +298,8 @@ fn open_backends(
                 Some(GpuBackend::new(ctx)?)
             }
             Err(e) => {
-                eprintln!(
-                    "hart: backend cpu: no GPU adapter ({e:#}). For software Vulkan: apt-get install -y mesa-vulkan-drivers libvulkan1"
-                );
+                // The error says what to install.
+                eprintln!("hart: backend cpu: {e:#}");
                 None
             }
         },

@@ -12,6 +12,13 @@ pub enum GpuError {
         match .name { Some(n) => format!(" matching WGPU_ADAPTER_NAME={n:?}"), None => String::new() }
     )]
     NoAdapter { name: Option<String> },
+    #[error(
+        "the chosen adapter, {name}, is a software rasteriser through OpenGL: hart's kernels need \
+         its Vulkan driver (lavapipe), without which some exceed GL's limits and others take \
+         minutes to compile. On Debian/Ubuntu: `apt-get install -y mesa-vulkan-drivers libvulkan1`; \
+         WGPU_BACKEND=gl uses the GL adapter anyway"
+    )]
+    SoftwareGl { name: String },
     #[error("requesting a device from {adapter}: {source}")]
     RequestDevice { adapter: String, source: wgpu::RequestDeviceError },
     #[error("{what}: {message}")]
@@ -138,8 +145,23 @@ pub fn enumerate() -> Vec<wgpu::Adapter> {
 }
 
 /// The adapter hart uses: the one named by `WGPU_ADAPTER_NAME` (a case-insensitive substring),
-/// else the best-ranked.
+/// else the best-ranked; never a software GL adapter (llvmpipe through OpenGL, which wgpu
+/// offers when Mesa's Vulkan driver is missing) unless `WGPU_BACKEND` asks for GL.
 pub fn choose(adapters: &[wgpu::Adapter]) -> Result<usize, GpuError> {
+    let i = choose_any(adapters)?;
+    let info = adapters[i].get_info();
+    if refused(&info, std::env::var_os("WGPU_BACKEND").is_some()) {
+        return Err(GpuError::SoftwareGl { name: info.name });
+    }
+    Ok(i)
+}
+
+/// A software GL adapter, unless the backends were chosen by hand (`WGPU_BACKEND`).
+fn refused(info: &wgpu::AdapterInfo, backends_by_hand: bool) -> bool {
+    info.backend == wgpu::Backend::Gl && info.device_type == wgpu::DeviceType::Cpu && !backends_by_hand
+}
+
+fn choose_any(adapters: &[wgpu::Adapter]) -> Result<usize, GpuError> {
     match std::env::var("WGPU_ADAPTER_NAME") {
         Ok(name) if !name.is_empty() => {
             let want = name.to_lowercase();
@@ -229,5 +251,29 @@ impl GpuContext {
             Some(reason) => Err(GpuError::DeviceLost { reason }),
             None => Ok(()),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn info(backend: wgpu::Backend, device_type: wgpu::DeviceType) -> wgpu::AdapterInfo {
+        wgpu::AdapterInfo {
+            name: "llvmpipe (LLVM 15.0.6, 256 bits)".into(),
+            ..wgpu::AdapterInfo::new(device_type, backend)
+        }
+    }
+
+    #[test]
+    fn a_software_gl_adapter_is_refused_unless_gl_is_asked_for() {
+        use wgpu::{Backend, DeviceType};
+        assert!(refused(&info(Backend::Gl, DeviceType::Cpu), false));
+        assert!(!refused(&info(Backend::Gl, DeviceType::Cpu), true));
+        // lavapipe, and a hardware GPU through GL, are taken.
+        assert!(!refused(&info(Backend::Vulkan, DeviceType::Cpu), false));
+        assert!(!refused(&info(Backend::Gl, DeviceType::IntegratedGpu), false));
+        // And preferred: Vulkan lavapipe ranks before GL llvmpipe.
+        assert!(rank(&info(Backend::Vulkan, DeviceType::Cpu)) < rank(&info(Backend::Gl, DeviceType::Cpu)));
     }
 }
