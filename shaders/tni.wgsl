@@ -50,6 +50,8 @@ override TWO_PASS: bool = false;
 // Emulate: IST passes per round of the unit's IST queue (the hardware file's `ist_per_unit x
 // slots_per_trv` with `ist_queue = true`); 0 grants every slot in IST its pass.
 override IST_CAP: u32 = 0u;
+// log2 of the record textures' row width (`record_texture::row_shift`).
+override ROW_SHIFT: u32 = 13u;
 
 const SATO: u32 = 0x80000000u;
 const ST_TRV: u32 = 0u;
@@ -117,10 +119,12 @@ struct Slot {
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
-// Nodes, primAABBs and triAccels as pairs of vec4, read by common_records.wgsl.
-@group(0) @binding(1) var<storage, read> nodes: array<vec4<f32>>; // paged: nodes
-@group(0) @binding(2) var<storage, read> prims: array<vec4<f32>>; // paged: records
-@group(0) @binding(3) var<storage, read> tris: array<vec4<f32>>; // paged: verts
+// Nodes, primAABBs and triAccels (or triVerts) as textures of 16-byte texels, in rows of
+// 1 << ROW_SHIFT (src/gpu/record_texture.rs: llvmpipe loads a texel as one gather, a storage
+// buffer word by word and lane by lane), read as pairs of vec4 by common_records.wgsl.
+@group(0) @binding(1) var nodes_tex: texture_2d<u32>;
+@group(0) @binding(2) var prims_tex: texture_2d<u32>;
+@group(0) @binding(3) var tris_tex: texture_2d<u32>;
 @group(0) @binding(4) var<storage, read> rays: array<Ray>;
 @group(0) @binding(5) var<storage, read_write> hits: array<HitRecord>;
 @group(0) @binding(6) var<storage, read_write> slots: array<Slot>;
@@ -131,6 +135,22 @@ struct Slot {
 // Each slot's short stack, kept apart from `slots` so that the slot state is a small struct of
 // scalars the compiler can keep in registers.
 @group(0) @binding(9) var<storage, read_write> stacks: array<ShortStack>;
+
+fn texel_at(e: u32) -> vec2<u32> {
+    return vec2<u32>(e & ((1u << ROW_SHIFT) - 1u), e >> ROW_SHIFT);
+}
+
+fn nodes_ld(e: u32) -> vec4<f32> {
+    return bitcast<vec4<f32>>(textureLoad(nodes_tex, texel_at(e), 0));
+}
+
+fn prims_ld(e: u32) -> vec4<f32> {
+    return bitcast<vec4<f32>>(textureLoad(prims_tex, texel_at(e), 0));
+}
+
+fn tris_ld(e: u32) -> vec4<f32> {
+    return bitcast<vec4<f32>>(textureLoad(tris_tex, texel_at(e), 0));
+}
 
 var<private> s: Slot;
 // The slot's short stack (in `stacks` between dispatches). A variable of its own: naga 30's

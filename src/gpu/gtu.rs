@@ -361,6 +361,7 @@ impl GpuGtu {
             bytes,
             paging,
             generation: Some(s.generation.clone()),
+            records: Default::default(),
         });
         s.perm = Some(perm);
         s.topology = Some((id, bvh.clone()));
@@ -391,6 +392,7 @@ impl GpuGtu {
             bytes: t.bytes,
             paging: t.paging,
             generation: Some(self.slots[to].generation.clone()),
+            records: Default::default(),
         };
         let perm = src.perm.as_ref().map(|p| copy(p, "leaf order"));
         let (topology, samples) = (src.topology.clone(), src.samples.clone());
@@ -562,6 +564,7 @@ impl GpuGtu {
         let mut refit_start = None;
         let moved_tris = self.moved_host.iter().filter(|&&m| m != 0).count() as u32;
         if fresh || moved_tris > 0 {
+            tree.records.touch();
             for (first, count, groups) in dispatches(tri_count as u32, 256) {
                 let p = uniform(
                     ctx,

@@ -10,6 +10,7 @@ pub mod layout;
 pub mod pages;
 pub mod plain;
 pub mod raygen;
+pub mod record_texture;
 pub mod slots;
 pub mod tni;
 pub mod wavefront;

@@ -38,8 +38,8 @@ pub enum Role {
     Triangles,
     /// primAABBs and triAccels: 32 bytes per triangle.
     Records,
-    /// The watertight IST's triVerts: 48 bytes per triangle (tni.wgsl's `tris` binding holds
-    /// these or the triAccels).
+    /// The watertight IST's triVerts: 48 bytes per triangle (which the watertight IST reads
+    /// where Wald's reads the triAccels).
     Verts,
     /// Tree nodes (32 bytes) and the refit's node lists.
     Nodes,

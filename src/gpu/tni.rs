@@ -4,8 +4,8 @@
 //! ray is finished. `emulate` is two kernels in turn: `trace_emulate` runs the T&I units'
 //! rounds into a round log, `replay_caches` feeds the logged rounds to the emulated caches.
 
-use super::harness::bind_entries;
-use super::pages::{expand, PagedBinding, Paging, Role, PAGE_STRIDE};
+use super::pages::{Paging, Role};
+use super::record_texture::{RecordCache, RecordVersion};
 use super::{canary, check_binding, compile, shaders, validate_wgsl, GpuContext, GpuError};
 use crate::golden::ray::{Hit, Ray, RayKind};
 use crate::golden::tni::{Ist, RayStats, TniConfig, Tree};
@@ -227,6 +227,9 @@ pub struct GpuTree {
     pub(crate) paging: Paging,
     /// The tree slot's generation word (`gpu::slots`), for the GTU's trees.
     pub(crate) generation: Option<wgpu::Buffer>,
+    /// What the record buffers hold, for the T&I kernels' copy of them as textures: whatever
+    /// writes the buffers calls `touch`.
+    pub(crate) records: RecordVersion,
 }
 
 impl GpuTree {
@@ -279,7 +282,6 @@ struct PipelineKey {
     trv_units: u32,
     slots: u32,
     fast_budget: u32,
-    paging: Paging,
     two_pass: bool,
     ist_cap: u32,
 }
@@ -307,8 +309,11 @@ impl CacheKey {
 /// The T&I unit: pipelines (one per setting, made on first use) and the bind group layouts.
 pub struct Tni {
     pub limits: Limits,
-    /// The bind group layouts of tni.wgsl, per paging of its nodes and records.
-    layouts: HashMap<Paging, (wgpu::BindGroupLayout, wgpu::PipelineLayout)>,
+    /// tni.wgsl's bind group layout and pipeline layout.
+    layout: wgpu::BindGroupLayout,
+    pipeline_layout: wgpu::PipelineLayout,
+    /// The records of the tree traced last, as textures.
+    textures: RecordCache,
     pipelines: HashMap<PipelineKey, wgpu::ComputePipeline>,
     cache_layout: wgpu::BindGroupLayout,
     cache_pipeline_layout: wgpu::PipelineLayout,
@@ -361,6 +366,20 @@ fn uniform(binding: u32) -> wgpu::BindGroupLayoutEntry {
     }
 }
 
+/// A tree record array as a texture (`gpu::record_texture`).
+fn record_texture(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Uint,
+            view_dimension: wgpu::TextureViewDimension::D2,
+            multisampled: false,
+        },
+        count: None,
+    }
+}
+
 fn storage(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
@@ -389,13 +408,22 @@ impl Tni {
             });
             (layout, pipeline)
         };
+        // tni.wgsl: params; nodes, primAABBs, triAccels (or triVerts) as textures; rays; hits,
+        // slots, control, round log, stacks.
+        let mut entries = vec![uniform(0)];
+        entries.extend((1..=3).map(record_texture));
+        entries.push(storage(4, true));
+        entries.extend((5..=9).map(|b| storage(b, false)));
+        let (layout, pipeline_layout) = layout_of("tni", &entries);
         // tni_caches.wgsl: params; round log; control, tags, counters, reuse blocks.
         let mut entries = vec![uniform(0), storage(1, true)];
         entries.extend((2..=5).map(|b| storage(b, false)));
         let (cache_layout, cache_pipeline_layout) = layout_of("tni caches", &entries);
         Ok(Tni {
             limits: Limits::default(),
-            layouts: HashMap::new(),
+            layout,
+            pipeline_layout,
+            textures: RecordCache::default(),
             pipelines: HashMap::new(),
             cache_layout,
             cache_pipeline_layout,
@@ -403,26 +431,9 @@ impl Tni {
         })
     }
 
-    /// tni.wgsl's layout for `paging`: params; nodes, primAABBs, triAccels (or triVerts), each
-    /// in the pages of its role, rays; hits, slots, control, round log, stacks.
-    fn layout(&mut self, ctx: &GpuContext, paging: Paging) -> &(wgpu::BindGroupLayout, wgpu::PipelineLayout) {
-        self.layouts.entry(paging).or_insert_with(|| {
-            let mut entries = vec![uniform(0)];
-            for (b, role) in TREE_BINDINGS {
-                entries.extend((0..paging.of(role)).map(|p| storage(b + PAGE_STRIDE * p, true)));
-            }
-            entries.push(storage(4, true));
-            entries.extend((5..=9).map(|b| storage(b, false)));
-            let layout = ctx
-                .device
-                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("tni"), entries: &entries });
-            let pipeline = ctx.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("tni"),
-                bind_group_layouts: &[Some(&layout)],
-                immediate_size: 0,
-            });
-            (layout, pipeline)
-        })
+    /// The bytes of the record textures it holds (one tree's).
+    pub fn texture_bytes(&self) -> u64 {
+        self.textures.bytes()
     }
 
     fn cache_pipeline(&mut self, ctx: &GpuContext, key: CacheKey) -> Result<&wgpu::ComputePipeline, GpuError> {
@@ -471,14 +482,14 @@ impl Tni {
                 ("DEFER_POP", (key.kernel == KernelKind::Fast).to_string()),
                 ("TWO_PASS", key.two_pass.to_string()),
                 ("IST_CAP", u(key.ist_cap)),
+                ("ROW_SHIFT", u(super::record_texture::row_shift(ctx))),
             ];
-            let (src, _) = expand(&specialise(&shaders::tni(), &values)?, &key.paging);
+            let src = specialise(&shaders::tni(), &values)?;
             let entry = match key.kernel {
                 KernelKind::Fast => "trace_fast",
                 KernelKind::Emulate => "trace_emulate",
             };
-            let layout = &self.layout(ctx, key.paging).1;
-            let p = compile(ctx, "tni.wgsl (specialised)", &src, entry, Some(layout), &[])?;
+            let p = compile(ctx, "tni.wgsl (specialised)", &src, entry, Some(&self.pipeline_layout), &[])?;
             self.pipelines.insert(key, p);
         }
         Ok(&self.pipelines[&key])
@@ -491,7 +502,7 @@ impl Tni {
             ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some(what),
                 contents: data,
-                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC,
             })
         };
         let (n, p, t) =
@@ -507,6 +518,7 @@ impl Tni {
             bytes: (n.len() + p.len() + t.len() + v.len()) as u64,
             paging,
             generation: None,
+            records: Default::default(),
         })
     }
 
@@ -630,7 +642,6 @@ impl Tni {
             trv_units: unit.trv_units,
             slots: unit.slots,
             fast_budget: self.limits.fast_budget,
-            paging: tree.paging,
             two_pass: emulate && unit.two_pass,
             ist_cap: if emulate { unit.ist_per_round } else { 0 },
         };
@@ -673,13 +684,22 @@ impl Tni {
             bind_in_order(ctx, label, layout, bufs)
         };
         let pipeline = self.pipeline(ctx, key)?.clone();
-        let tni_bufs =
-            [&uniform, &tree.nodes, &tree.prims, tri_records, rays, hits, &slots, &control, &round_log, &stacks];
-        let pairs: Vec<(u32, &wgpu::Buffer)> = tni_bufs.iter().enumerate().map(|(i, b)| (i as u32, *b)).collect();
-        let paged = TREE_BINDINGS.map(|(binding, role)| PagedBinding { binding, elem_bytes: 16, role });
-        let entries = bind_entries(&pairs, &paged, &tree.paging);
-        // Made with the pipeline above.
-        let layout = &self.layouts[&tree.paging].0;
+        // The records as textures, copied (in queue order after the GTU pass that wrote the
+        // buffers) once per write.
+        let textures = self.textures.get(
+            ctx,
+            &tree.records,
+            [("nodes", &tree.nodes), ("primAABBs", &tree.prims), ("triangle records", tri_records)],
+            cfg.ist == Ist::Watertight,
+        )?;
+        let mut entries = vec![wgpu::BindGroupEntry { binding: 0, resource: uniform.as_entire_binding() }];
+        for (binding, t) in (1..).zip(&textures) {
+            entries.push(wgpu::BindGroupEntry { binding, resource: wgpu::BindingResource::TextureView(&t.view) });
+        }
+        for (binding, b) in [(4, rays), (5, hits), (6, &slots), (7, &control), (8, &round_log), (9, &stacks)] {
+            entries.push(wgpu::BindGroupEntry { binding, resource: b.as_entire_binding() });
+        }
+        let layout = &self.layout;
         let group =
             ctx.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("tni"), layout, entries: &entries });
         let replay = if emulate {
@@ -909,9 +929,6 @@ fn read_cache_counters(ctx: &GpuContext, counters: &wgpu::Buffer, units: u32) ->
     }
     Ok(r)
 }
-
-/// tni.wgsl's paged bindings: nodes, primAABBs, and triAccels or triVerts.
-const TREE_BINDINGS: [(u32, Role); 3] = [(1, Role::Nodes), (2, Role::Records), (3, Role::Verts)];
 
 /// The arrays of a tree on the GPU, as [`Paging::for_arrays`] counts them.
 pub(crate) fn tree_arrays(nodes: usize, records: usize, verts: bool) -> Vec<(Role, &'static str, u64)> {

@@ -617,6 +617,7 @@ impl Backend for GpuBackend {
 
     fn device_bytes(&self) -> Option<(u64, u64)> {
         let scene = self.gtu.as_ref().map_or(0, |(_, g)| g.bytes())
+            + self.tni.texture_bytes()
             + self.vertex_normals.as_ref().map_or(0, |b| b.size())
             + self.materials.as_ref().map_or(0, |m| m.materials.size() + m.tri_material.size());
         let q = self.queues.as_ref().map_or(0, |q| {
