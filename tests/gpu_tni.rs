@@ -30,6 +30,26 @@ fn waves(s: &scene::Scene, f: &Frame, t: f32) -> Vec<(&'static str, RayKind, Vec
     ]
 }
 
+/// For each of `names`: the scene's middle frame built and uploaded, then `body` on each of its
+/// waves, with the scene's name, its tree on both sides, the wave's name, ray type and rays.
+fn for_each_wave<'n>(
+    ctx: &hart::gpu::GpuContext,
+    g: &mut Tni,
+    names: impl IntoIterator<Item = &'n str>,
+    mut body: impl FnMut(&mut Tni, &str, &tni::Tree, &hart::gpu::tni::GpuTree, &'static str, RayKind, &[Ray]),
+) {
+    for name in names {
+        let s = scene::spec::load(name).unwrap();
+        let t = 0.5 * s.duration_s;
+        let f = Frame::of(&s, t, &BuildParams { parallel: true, ..BuildParams::default() });
+        let tree = f.tree();
+        let gtree = g.upload(ctx, &tree).unwrap();
+        for (wave, kind, rays) in waves(&s, &f, t) {
+            body(g, name, &tree, &gtree, wave, kind, &rays);
+        }
+    }
+}
+
 /// Every scene, wave and stack size with `ist`, with and without primAABB tests: emulate and
 /// fast against the golden model, and the caches against the unit's twin.
 fn kernels_equal_their_twins(ist: Ist) {
@@ -40,36 +60,29 @@ fn kernels_equal_their_twins(ist: Ist) {
     let mut compared = 0usize;
     // Hits per wave type over all scenes: each must have some, or nothing was compared.
     let mut hits: std::collections::BTreeMap<&str, usize> = Default::default();
-    for name in scene::spec::builtin_names() {
-        let s = scene::spec::load(name).unwrap();
-        let t = 0.5 * s.duration_s;
-        let f = Frame::of(&s, t, &BuildParams { parallel: true, ..BuildParams::default() });
-        let tree = f.tree();
-        let gtree = tni_gpu.upload(&ctx, &tree).unwrap();
-        for (wave, kind, rays) in waves(&s, &f, t) {
-            for stack_size in [0, 1, 2, 8] {
-                for prim_aabb in [true, false] {
-                    let cfg = TniConfig { stack_size, prim_aabb, ist };
-                    let what = format!("{name} {wave} {ist:?} stack {stack_size} primAABB {prim_aabb}");
-                    let golden: Vec<(Option<Hit>, RayStats)> =
-                        rays.iter().map(|r| tni::trace(*r, kind, &tree, &cfg, &mut ())).collect();
-                    *hits.entry(wave).or_default() += golden.iter().filter(|(h, _)| h.is_some()).count();
-                    let trace = |g: &mut Tni, k| g.trace(&ctx, &gtree, &rays, kind, &cfg, k, &ucfg, true).unwrap();
-                    let em = trace(&mut tni_gpu, KernelKind::Emulate);
-                    let fast = trace(&mut tni_gpu, KernelKind::Fast);
-                    let all = assert_rays_equal(&format!("{what} (emulate)"), exact, &golden, &em.results(), true);
-                    assert_rays_equal(&format!("{what} (fast)"), exact, &golden, &fast.results(), true);
-                    let (_, twin) = unit::emulate(&rays, kind, &tree, &cfg, &ucfg);
-                    let caches = em.caches.unwrap();
-                    if exact || all {
-                        assert_eq!(caches, twin, "{what}: cache counters differ from the twin");
-                    }
-                    assert!(caches.trv_l1.accesses() > 0 && caches.rounds > 0, "{what}: {caches:?}");
-                    compared += rays.len();
+    for_each_wave(&ctx, &mut tni_gpu, scene::spec::builtin_names(), |g, name, tree, gtree, wave, kind, rays| {
+        for stack_size in [0, 1, 2, 8] {
+            for prim_aabb in [true, false] {
+                let cfg = TniConfig { stack_size, prim_aabb, ist };
+                let what = format!("{name} {wave} {ist:?} stack {stack_size} primAABB {prim_aabb}");
+                let golden: Vec<(Option<Hit>, RayStats)> =
+                    rays.iter().map(|r| tni::trace(*r, kind, tree, &cfg, &mut ())).collect();
+                *hits.entry(wave).or_default() += golden.iter().filter(|(h, _)| h.is_some()).count();
+                let mut trace = |k| g.trace(&ctx, gtree, rays, kind, &cfg, k, &ucfg, true).unwrap();
+                let em = trace(KernelKind::Emulate);
+                let fast = trace(KernelKind::Fast);
+                let all = assert_rays_equal(&format!("{what} (emulate)"), exact, &golden, &em.results(), true);
+                assert_rays_equal(&format!("{what} (fast)"), exact, &golden, &fast.results(), true);
+                let (_, twin) = unit::emulate(rays, kind, tree, &cfg, &ucfg);
+                let caches = em.caches.unwrap();
+                if exact || all {
+                    assert_eq!(caches, twin, "{what}: cache counters differ from the twin");
                 }
+                assert!(caches.trv_l1.accesses() > 0 && caches.rounds > 0, "{what}: {caches:?}");
+                compared += rays.len();
             }
         }
-    }
+    });
     eprintln!("{ist:?}: {compared} rays compared, hits per wave type {hits:?} (exact: {exact})");
     assert!(hits.len() == 3 && hits.values().all(|&n| n > 0), "{hits:?}");
 }
@@ -116,21 +129,14 @@ fn caches_without_reuse_equal_the_twin() {
     let Some(ctx) = common::gpu() else { return };
     let mut g = Tni::new(&ctx).unwrap();
     let ucfg = unit::UnitConfig { units: 3, reuse: false, ..Default::default() };
-    for name in scene::spec::builtin_names() {
-        let s = scene::spec::load(name).unwrap();
-        let t = 0.5 * s.duration_s;
-        let f = Frame::of(&s, t, &BuildParams { parallel: true, ..BuildParams::default() });
-        let tree = f.tree();
-        let gtree = g.upload(&ctx, &tree).unwrap();
-        for (wave, kind, rays) in waves(&s, &f, t) {
-            for ist in [Ist::Wald, Ist::Watertight] {
-                let cfg = TniConfig { ist, ..Default::default() };
-                let what = format!("{name} {wave} {ist:?} without reuse");
-                let (_, caches) = emulate_equals_twin(&ctx, &mut g, &gtree, &tree, &rays, kind, &cfg, &ucfg, &what);
-                assert_eq!(caches.reuse_hits, 0, "{what}");
-            }
+    for_each_wave(&ctx, &mut g, scene::spec::builtin_names(), |g, name, tree, gtree, wave, kind, rays| {
+        for ist in [Ist::Wald, Ist::Watertight] {
+            let cfg = TniConfig { ist, ..Default::default() };
+            let what = format!("{name} {wave} {ist:?} without reuse");
+            let (_, caches) = emulate_equals_twin(&ctx, g, gtree, tree, rays, kind, &cfg, &ucfg, &what);
+            assert_eq!(caches.reuse_hits, 0, "{what}");
         }
-    }
+    });
 }
 
 /// One TRV pass per inner node (`node_passes = 1`) and Fig. 6's two: the GPU equals the twin in
@@ -141,34 +147,25 @@ fn caches_without_reuse_equal_the_twin() {
 fn one_and_two_passes_per_inner_node_equal_the_twin() {
     let Some(ctx) = common::gpu() else { return };
     let mut g = Tni::new(&ctx).unwrap();
-    for name in ["cloth", "dragon"] {
-        let s = scene::spec::load(name).unwrap();
-        let t = 0.5 * s.duration_s;
-        let f = Frame::of(&s, t, &BuildParams { parallel: true, ..BuildParams::default() });
-        let tree = f.tree();
-        let gtree = g.upload(&ctx, &tree).unwrap();
-        for (wave, kind, rays) in waves(&s, &f, t) {
-            let cfg = TniConfig::default();
-            let mut per_mode = Vec::new();
-            for two_pass in [false, true] {
-                let ucfg = unit::UnitConfig { units: 3, two_pass, ..Default::default() };
-                let what = format!("{name} {wave}, two passes {two_pass}");
-                per_mode.push(emulate_equals_twin(&ctx, &mut g, &gtree, &tree, &rays, kind, &cfg, &ucfg, &what));
-            }
-            let ((one, c1), (two, c2)) = (&per_mode[0], &per_mode[1]);
-            assert!(one == two, "{name} {wave}: hits and steps differ between one and two passes");
-            let nodes: u64 = one.iter().map(|(_, st)| st.node_fetches as u64).sum();
-            let accesses = |c: &unit::UnitReport| c.trv_l1.hits + c.trv_l1.misses;
-            assert_eq!(accesses(c2), accesses(c1) + nodes, "{name} {wave}: one more L1 access per inner node");
-            assert!(
-                c2.reuse_hits >= c1.reuse_hits + nodes * 9 / 10,
-                "{name} {wave}: {} reuse hits against {} ({nodes} inner nodes)",
-                c2.reuse_hits,
-                c1.reuse_hits
-            );
-            assert!(c2.rounds > c1.rounds, "{name} {wave}: rounds");
-        }
-    }
+    for_each_wave(&ctx, &mut g, ["cloth", "dragon"], |g, name, tree, gtree, wave, kind, rays| {
+        let cfg = TniConfig::default();
+        let [(one, c1), (two, c2)] = [false, true].map(|two_pass| {
+            let ucfg = unit::UnitConfig { units: 3, two_pass, ..Default::default() };
+            let what = format!("{name} {wave}, two passes {two_pass}");
+            emulate_equals_twin(&ctx, g, gtree, tree, rays, kind, &cfg, &ucfg, &what)
+        });
+        assert!(one == two, "{name} {wave}: hits and steps differ between one and two passes");
+        let nodes: u64 = one.iter().map(|(_, st)| st.node_fetches as u64).sum();
+        let accesses = |c: &unit::UnitReport| c.trv_l1.hits + c.trv_l1.misses;
+        assert_eq!(accesses(&c2), accesses(&c1) + nodes, "{name} {wave}: one more L1 access per inner node");
+        assert!(
+            c2.reuse_hits >= c1.reuse_hits + nodes * 9 / 10,
+            "{name} {wave}: {} reuse hits against {} ({nodes} inner nodes)",
+            c2.reuse_hits,
+            c1.reuse_hits
+        );
+        assert!(c2.rounds > c1.rounds, "{name} {wave}: rounds");
+    });
 }
 
 /// The IST queue (§3.4: the 16 TRV units share one IST) off, at the paper's 32 passes a round
@@ -179,27 +176,20 @@ fn one_and_two_passes_per_inner_node_equal_the_twin() {
 fn the_ist_queue_on_and_off_equals_the_twin() {
     let Some(ctx) = common::gpu() else { return };
     let mut g = Tni::new(&ctx).unwrap();
-    for name in ["cloth", "fairy"] {
-        let s = scene::spec::load(name).unwrap();
-        let t = 0.5 * s.duration_s;
-        let f = Frame::of(&s, t, &BuildParams { parallel: true, ..BuildParams::default() });
-        let tree = f.tree();
-        let gtree = g.upload(&ctx, &tree).unwrap();
-        for (wave, kind, rays) in waves(&s, &f, t) {
-            for prim_aabb in [true, false] {
-                let cfg = TniConfig { prim_aabb, ..TniConfig::default() };
-                let [(off, c_off), (_, c_32), (one, c_one)] = [0, 32, 1].map(|ist_per_round| {
-                    let ucfg = unit::UnitConfig { units: 3, ist_per_round, ..Default::default() };
-                    let what = format!("{name} {wave}, primAABB {prim_aabb}, {ist_per_round} IST passes a round");
-                    emulate_equals_twin(&ctx, &mut g, &gtree, &tree, &rays, kind, &cfg, &ucfg, &what)
-                });
-                assert!(off == one, "{name} {wave}: hits and steps differ with the queue");
-                assert_eq!(c_off.ist_stalls, 0, "{name} {wave}: stalls without a queue");
-                assert!(c_one.ist_stalls > c_32.ist_stalls, "{name} {wave}: {c_one:?} against {c_32:?}");
-                assert!(c_one.rounds > c_off.rounds, "{name} {wave}: rounds");
-            }
+    for_each_wave(&ctx, &mut g, ["cloth", "fairy"], |g, name, tree, gtree, wave, kind, rays| {
+        for prim_aabb in [true, false] {
+            let cfg = TniConfig { prim_aabb, ..TniConfig::default() };
+            let [(off, c_off), (_, c_32), (one, c_one)] = [0, 32, 1].map(|ist_per_round| {
+                let ucfg = unit::UnitConfig { units: 3, ist_per_round, ..Default::default() };
+                let what = format!("{name} {wave}, primAABB {prim_aabb}, {ist_per_round} IST passes a round");
+                emulate_equals_twin(&ctx, g, gtree, tree, rays, kind, &cfg, &ucfg, &what)
+            });
+            assert!(off == one, "{name} {wave}: hits and steps differ with the queue");
+            assert_eq!(c_off.ist_stalls, 0, "{name} {wave}: stalls without a queue");
+            assert!(c_one.ist_stalls > c_32.ist_stalls, "{name} {wave}: {c_one:?} against {c_32:?}");
+            assert!(c_one.rounds > c_off.rounds, "{name} {wave}: rounds");
         }
-    }
+    });
 }
 
 /// Unit shapes other than the paper's: the cache replay's invocations for the TRV L1s, the IST
