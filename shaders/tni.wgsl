@@ -1,7 +1,7 @@
 // The T&I unit (paper §3.4, Fig. 6; DESIGN §5-§7): RD, TRV and IST as persistent threads.
 // Twin: src/golden/tni.rs (the FSM, step for step) and src/golden/unit.rs (the emulated unit:
 // ray slots, lock-step rounds, its round log). Prepended on the host: common_ray.wgsl,
-// common_records.wgsl, common_trail.wgsl, tni_control.wgsl.
+// common_records.wgsl, common_trail.wgsl, tni_control.wgsl, cache.wgsl, tni_caches.wgsl.
 //
 // Two entry points from one source:
 // - `trace_fast`: one ray slot per invocation, rays fetched dynamically from a global queue;
@@ -9,13 +9,16 @@
 // - `trace_emulate`: a workgroup is one T&I unit of TRV_UNITS x SLOTS ray slots; every round
 //   each busy slot makes one pipeline pass and writes the round's accesses to the unit's round
 //   log; empty slots are refilled in slot order from the unit's own ray sequence (chunks of
-//   `chunk` rays dealt round-robin to the units). `replay_caches` (tni_caches.wgsl) then feeds
+//   `chunk` rays dealt round-robin to the units). `replay_caches` (tni_replay.wgsl) then feeds
 //   the logged rounds to the unit's caches in the defined order. Counters are a function of the
 //   input only.
 //
 // Why the caches are a kernel of their own: llvmpipe (Mesa 22.3) runs both sides of every `if`
 // with the lanes masked off, so code that a few invocations of 512 run costs every SIMD batch
-// of the workgroup every round. Inside this kernel the cache phases took half its time.
+// of the workgroup every round. Inside this kernel the cache phases took half its time. With
+// the ray accumulation buffers' waits (TIMED) the next round depends on this round's caches,
+// and a dispatch per round cost more than that: the kernel then replays each round itself
+// with the phases of tni_caches.wgsl, 24 of its invocations at work.
 //
 // Both keep every slot's state in `slots` between dispatches and stop within an iteration
 // budget, so llvmpipe's cap of 65,535 loop iterations per invocation is never reached; the
@@ -53,9 +56,9 @@ override IST_CAP: u32 = 0u;
 // log2 of the record textures' row width (`record_texture::row_shift`).
 override ROW_SHIFT: u32 = 13u;
 // Emulate: the ray accumulation buffers' waits are on (the hardware file's memory latency in
-// rounds is above 0): a slot makes no pass before the round `slot_ready` names, which
-// replay_caches decides from the round before, so a dispatch runs one round (the host's
-// round log is one round long).
+// rounds is above 0): a slot makes no pass before the round `slot_ready` names, which the
+// caches decide from the round before, so the kernel replays each round's caches itself
+// (tni_caches.wgsl) between the round's pass and the next, from a round log one round long.
 override TIMED: bool = false;
 
 const SATO: u32 = 0x80000000u;
@@ -84,6 +87,9 @@ struct Params {
     zero: u32,
     // Rounds the round log holds per T&I unit: an emulate dispatch stops after as many.
     round_cap: u32,
+    // With TIMED: where a tag's arrival round is, in words after the tag (`unit_words` is the
+    // tag words per T&I unit, for the caches this kernel then replays).
+    ready_at: u32,
 }
 
 // Everything a ray slot holds; kept in `slots` between dispatches. `ray` is the ray index + 1
@@ -140,8 +146,13 @@ struct Slot {
 // Each slot's short stack, kept apart from `slots` so that the slot state is a small struct of
 // scalars the compiler can keep in registers.
 @group(0) @binding(9) var<storage, read_write> stacks: array<ShortStack>;
-// Per slot, the first round in which it may make a pass (TIMED): written by replay_caches.
-@group(0) @binding(10) var<storage, read> slot_ready: array<u32>;
+// Per slot, the first round in which it may make a pass (TIMED): written by the caches.
+@group(0) @binding(10) var<storage, read_write> slot_ready: array<u32>;
+// With TIMED, the unit's caches (tni_caches.wgsl): tags and arrival rounds, counters, and the
+// slots' reuse blocks between dispatches.
+@group(0) @binding(11) var<storage, read_write> cache_tags: array<u32>;
+@group(0) @binding(12) var<storage, read_write> cache_counters: array<atomic<u32>>;
+@group(0) @binding(13) var<storage, read_write> reuse_blocks: array<u32>;
 
 fn texel_at(e: u32) -> vec2<u32> {
     return vec2<u32>(e & ((1u << ROW_SHIFT) - 1u), e >> ROW_SHIFT);
@@ -693,6 +704,12 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     if (lid < 16u) {
         atomicStore(&empty_mask[lid], 0u);
     }
+    if (TIMED) {
+        replay = Replay(unit, params.reuse != 0u, params.unit_words, params.ready_at);
+        replay_begin(lid);
+        // Its loops and replay_end's.
+        iters = iters + 2u * SLOTS + C_COUNT + 2u;
+    }
     workgroupBarrier();
     var cursor = atomicLoad(&control[ctl_cursor(units, unit)]);
     var rounds = 0u;
@@ -751,7 +768,7 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
             }
             step_trv_pipe();
         }
-        round_log[log_base + rounds * n] = log_record(fresh);
+        round_log[log_base + select(rounds * n, 0u, TIMED)] = log_record(fresh);
         // Free after this round: idle, or finishing now.
         let leaving = s.ray == 0u || s.state == ST_SHD;
         if (leaving) {
@@ -766,18 +783,34 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
         if (IST_CAP != 0u && wants && s.ticket == 0u) {
             atomicOr(&ist_mask[lid >> 5u], 1u << (lid & 31u));
         }
+        // The round's global index (the accumulation buffers' clock).
+        let round_now = now + rounds;
         rounds = rounds + 1u;
+        if (TIMED) {
+            storageBarrier();
+        }
         workgroupBarrier();
+        // With the waits the next round depends on this one's caches: the TRV L1s now, the
+        // IST L1 and the L2 after the dealer's barrier.
+        if (TIMED && lid < TRV_UNITS) {
+            replay_trv_l1(lid, unit * n, round_now);
+        }
 
         // Stop when the round log is full, or before a round is likely to run past the budget:
         // twice the longest round so far, or `round_worst`'s bound scaled down (the host
         // detects and retries a dispatch that was cut anyway). Else deal the next round's rays.
         // Invocation 0 counts the most loop iterations: every invocation's, and the dealer's.
         if (lid == 0u) {
+            if (TIMED) {
+                // The caches' sections as llvmpipe counts them (tni_caches.wgsl): the TRV L1s'
+                // at their bound, as the other TRV L1 invocations may not have counted yet,
+                // and the IST L1's and the L2's of the round before.
+                iters = iters + trv_l1_ticks(2u * SLOTS, 3u * SLOTS) + replay_ticks();
+            }
             round_max = max(round_max, iters - round_start);
             round_start = iters;
             let spent = iters + max(2u * round_max, params.round_worst) > params.budget;
-            if (spent || rounds == params.round_cap) {
+            if (spent || (!TIMED && rounds == params.round_cap)) {
                 wg_flag = STOP;
             } else {
                 deal(unit, n, cursor);
@@ -786,7 +819,13 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
                 ist_queue_count(n);
             }
         }
+        if (TIMED) {
+            storageBarrier();
+        }
         flag = workgroupUniformLoad(&wg_flag);
+        if (TIMED) {
+            replay_ist_l2(lid, round_now);
+        }
         var granted = wants;
         if (IST_CAP != 0u) {
             granted = ist_queue_grant(lid, wants);
@@ -805,10 +844,17 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     }
     store_stack(slot);
     slots[slot] = s;
+    if (TIMED) {
+        replay_end(lid);
+    }
     if (lid == 0u) {
         atomicStore(&control[ctl_cursor(units, unit)], cursor);
         atomicStore(&control[ctl_log_done(units, unit)], 0u);
-        atomicStore(&control[ctl_log_rounds(units, unit)], rounds);
+        // With TIMED the log is replayed already.
+        atomicStore(&control[ctl_log_rounds(units, unit)], select(rounds, 0u, TIMED));
+        if (TIMED) {
+            atomicStore(&control[ctl_replayed(units, unit)], now + rounds);
+        }
         atomicStore(&control[ctl_ist_next(units, unit)], queue.x);
         atomicStore(&control[ctl_ist_served(units, unit)], queue.y);
     }

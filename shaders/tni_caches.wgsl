@@ -1,6 +1,6 @@
 // The emulated T&I unit's caches (paper §4.2; DESIGN §6): the TRV L1 of each TRV unit (with
-// cache-data reuse), the IST L1 and the banked TRV L2, fed the rounds that `trace_emulate`
-// (tni.wgsl) logged, round by round in the defined order:
+// cache-data reuse), the IST L1 and the banked TRV L2, fed one round of the round log that
+// `trace_emulate` (tni.wgsl) writes, in the defined order:
 // - each TRV L1 sees its slots' TRV fetches in slot order;
 // - the IST L1 sees every slot's IST fetches in slot order;
 // - each L2 bank (sets modulo BANKS) sees the TRV L1 misses of its sets in slot order; a bank
@@ -9,19 +9,22 @@
 // invocation writes each of its slots' `slot_ready`, the round from which trace_emulate lets the
 // slot make passes again (the ray accumulation buffers; see `UnitCaches` in the twin for the
 // rule).
-// Twin: `UnitCaches` in src/golden/unit.rs. Prepended on the host: cache.wgsl,
-// tni_control.wgsl.
+// Twin: `UnitCaches` in src/golden/unit.rs. Prepended on the host: cache.wgsl.
 //
-// A workgroup replays one T&I unit: invocation t < TRV_UNITS plays TRV L1 t, the IST_LANES
-// invocations from TRV_UNITS share the IST L1 (each the sets of one class, set % IST_LANES:
-// sets are independent, so the order within each set is the defined one), b < BANKS plays L2
-// bank b. It keeps to as few invocations as that because llvmpipe runs every SIMD batch
-// through all of the code.
+// The phases of a round as functions, for the two kernels that replay: `replay_caches`
+// (tni_replay.wgsl), a workgroup of CACHE_WG invocations per T&I unit that replays a logged
+// batch of rounds, and `trace_emulate` with the waits on, which replays each round in the
+// workgroup that traced it. Invocation t < TRV_UNITS plays TRV L1 t, invocations TRV_UNITS +
+// IST_LANES share the IST L1 (each the sets of one class, set % IST_LANES: sets are
+// independent, so the order within each set is the defined one), b < BANKS plays L2 bank b.
+// They keep to as few invocations as that because llvmpipe runs every SIMD batch through all of
+// the code.
+//
+// The including kernel declares TRV_UNITS, SLOTS and TIMED, and the storage arrays `round_log`
+// (vec4<u32> records), `cache_tags` (read-write), `cache_counters` (atomic), `reuse_blocks` and
+// `slot_ready` (read-write), and sets `replay` before the first phase.
 
-override TRV_UNITS: u32 = 16u;
-override SLOTS: u32 = 32u;
 override BANKS: u32 = 8u;
-override CACHE_WG: u32 = 24u;
 const IST_LANES: u32 = 8u;
 // The cache geometry (sets, ways, block size as a shift), constants of the pipeline so that the
 // tag loops unroll and the set index is a mask.
@@ -38,37 +41,6 @@ override MEMORY_ROUNDS: u32 = 0u;
 // The ray accumulation buffers: only the waiting slot waits. Without them every slot of the TRV
 // unit waits for the slowest block its slots fetched in the round.
 override ACCUMULATE: bool = true;
-// MEMORY_ROUNDS > 0 (the host sets both).
-override TIMED: bool = false;
-
-struct CacheParams {
-    units: u32,
-    reuse: u32,
-    // Tag words per T&I unit.
-    unit_words: u32,
-    // The iteration budget of one invocation in one dispatch, and a floor for the margin a
-    // round keeps below it.
-    budget: u32,
-    round_worst: u32,
-    // Rounds the round log holds per T&I unit.
-    round_cap: u32,
-    // With TIMED: where a tag's arrival round is, in words after the tag (the unit's tag words).
-    ready_at: u32,
-    pad0: u32,
-}
-
-@group(0) @binding(0) var<uniform> params: CacheParams;
-// Written by trace_emulate: see `log_record` in tni.wgsl.
-@group(0) @binding(1) var<storage, read> round_log: array<vec4<u32>>;
-// See tni_control.wgsl.
-@group(0) @binding(2) var<storage, read_write> control: array<atomic<u32>>;
-@group(0) @binding(3) var<storage, read_write> cache_tags: array<u32>;
-// Per T&I unit, C_STRIDE words: see `C_*`.
-@group(0) @binding(4) var<storage, read_write> counters: array<atomic<u32>>;
-// Per slot, the block its last TRV fetch ended in (cache-data reuse), between dispatches.
-@group(0) @binding(5) var<storage, read_write> reuse_blocks: array<u32>;
-// Per slot, the first round in which it may make a pass (TIMED), read by trace_emulate.
-@group(0) @binding(6) var<storage, read_write> slot_ready: array<u32>;
 
 const C_L1_HIT: u32 = 0u;
 const C_L1_MISS: u32 = 1u;
@@ -83,15 +55,32 @@ const C_ROUNDS: u32 = 8u;
 const C_COUNT: u32 = 9u;
 const C_STRIDE: u32 = 16u;
 
+// What the phases need of the kernel's parameters.
+struct Replay {
+    unit: u32,
+    reuse: bool,
+    // Tag words per T&I unit.
+    unit_words: u32,
+    // With TIMED: where a tag's arrival round is, in words after the tag; else 0.
+    ready_at: u32,
+}
+
+var<private> replay: Replay;
+// This invocation's counts (C_*), added to `cache_counters` once, by `replay_end`.
+var<private> counts: array<u32, C_COUNT>;
+
 const MAX_SLOTS: u32 = 512u;
 // Per slot: its reuse block.
 var<workgroup> last_block: array<u32, MAX_SLOTS>;
 // Per TRV unit t, in slot order: its L2 requests (blocks; two per slot at most) from
-// 2 SLOTS t, and its IST blocks (four per slot at most) from IST_LISTS + 4 SLOTS t; as they
-// come in `unsorted`, then sorted stably by L2 bank and by IST class in `lists`.
+// 2 SLOTS t, and its IST blocks (three per slot at most: a triangle record of at most 48 bytes
+// on a 16-byte boundary and a primAABB's 8 bytes, in blocks of at least 32 B) from
+// IST_LISTS + 3 SLOTS t; as they come in `unsorted`, then sorted stably by L2 bank and by IST
+// class in `lists`.
 const IST_LISTS: u32 = 1024u;
-var<workgroup> lists: array<u32, 3072>;
-var<workgroup> unsorted: array<u32, 3072>;
+const LIST_WORDS: u32 = 2560u;
+var<workgroup> lists: array<u32, LIST_WORDS>;
+var<workgroup> unsorted: array<u32, LIST_WORDS>;
 // Per TRV unit: its L2 requests and IST blocks, and the largest bank's and class's share.
 var<workgroup> list_len: array<vec4<u32>, 64>;
 // Per TRV unit t, where each bank's requests start in its part of `lists`, 16 bits per bank,
@@ -102,8 +91,6 @@ var<workgroup> segs: array<u32, 768>;
 // This round's loop iterations per section (TRV L1, IST L1, L2), as llvmpipe counts them: see
 // "Counting loop iterations" below.
 var<workgroup> wg_ticks: array<atomic<u32>, 3>;
-var<workgroup> wg_range: vec2<u32>;
-var<workgroup> wg_flag: u32;
 
 // Counting loop iterations. llvmpipe caps the loop iterations of each SIMD batch (all loops
 // together), and it runs every loop of the kernel in every batch: at least one pass when no
@@ -125,11 +112,25 @@ fn access_ticks(ways: u32) -> u32 {
     return 2u * ways + 1u;
 }
 
+// The TRV L1 section's count at most, whatever the round holds (its lists at their longest):
+// the slot loop with a bound per slot (lanes of a batch fetch different blocks); the sorts'
+// loops over this unit's blocks, their class and packing loops, and one leaving pass per loop.
+// With TIMED, the peeks (three IST blocks and two L2 blocks a slot at most) and the stall loop.
+fn trv_l1_ticks(nl2: u32, nist: u32) -> u32 {
+    var per_slot = 1u + max_blocks(64u) * (1u + access_ticks(L1_WAYS));
+    var timed_ticks = 0u;
+    if (TIMED) {
+        per_slot = per_slot + 1u + 3u * (IST_WAYS + 1u) + max_blocks(64u) * (L2_WAYS + 1u);
+        timed_ticks = SLOTS + 1u;
+    }
+    return SLOTS * per_slot + 2u * max(nl2, 1u) + 2u * max(nist, 1u) + BANKS + IST_LANES + 24u + timed_ticks;
+}
+
 // Appends the blocks of an access of `bytes` bytes at `addr` (none when `bytes` is 0) to the
-// list at `at` in `unsorted`, which holds `len`. Returns the new length. At most two blocks
-// for the IST's records: triAccels (32 B) on 32-byte boundaries, TriVerts (48 B) on 16-byte
-// ones, the primAABB's 8 bytes, and blocks of at least 32 B (the twin walks every block, so the
-// GPU tests would show a third).
+// list at `at` in `unsorted`, which holds `len`. Returns the new length. At most two blocks:
+// triAccels (32 B) on 32-byte boundaries, TriVerts (48 B) on 16-byte ones, the primAABB's 8
+// bytes, and blocks of at least 32 B (the twin walks every block, so the GPU tests would show a
+// third).
 fn push_blocks(at: u32, len: u32, addr: u32, bytes: u32) -> u32 {
     if (bytes == 0u) {
         return len;
@@ -180,235 +181,204 @@ fn sort_by_class(base: u32, len: u32, sets: u32, classes: u32, seg_at: u32) -> u
     return most;
 }
 
-@compute @workgroup_size(CACHE_WG)
-fn replay_caches(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3<u32>) {
-    let unit = wid.x;
+// Tag regions of the unit: TRV L1 per TRV unit, then the IST L1, then the L2.
+fn ist_tags() -> u32 {
+    return replay.unit * replay.unit_words + TRV_UNITS * L1_SETS * L1_WAYS;
+}
+
+fn l2_tags() -> u32 {
+    return ist_tags() + IST_SETS * IST_WAYS;
+}
+
+// Before the first round: the unit's reuse blocks in, the section counts cleared.
+fn replay_begin(lid: u32) {
     let n = TRV_UNITS * SLOTS;
-    let units = params.units;
-    if (lid == 0u) {
-        wg_range = vec2<u32>(atomicLoad(&control[ctl_log_done(units, unit)]), atomicLoad(&control[ctl_log_rounds(units, unit)]));
+    if (lid < TRV_UNITS) {
+        for (var j = 0u; j < SLOTS; j = j + 1u) {
+            last_block[lid * SLOTS + j] = reuse_blocks[replay.unit * n + lid * SLOTS + j];
+        }
     }
     if (lid < 3u) {
         atomicStore(&wg_ticks[lid], 0u);
     }
-    let range = workgroupUniformLoad(&wg_range);
-    // The loops before and after the rounds: the reuse blocks in and out, the counters out.
-    var iters = 2u * SLOTS + 9u;
-    var round_max = 0u;
-    var c: array<u32, C_COUNT>;
-    // Tag regions of this unit: TRV L1 per TRV unit, then the IST L1, then the L2.
-    let l1_words = L1_SETS * L1_WAYS;
-    let ist_base = unit * params.unit_words + TRV_UNITS * l1_words;
-    let l2_base = ist_base + IST_SETS * IST_WAYS;
-    let shift = BLOCK_SHIFT;
-    let reuse = params.reuse != 0u;
-    if (lid < TRV_UNITS) {
-        for (var j = 0u; j < SLOTS; j = j + 1u) {
-            last_block[lid * SLOTS + j] = reuse_blocks[unit * n + lid * SLOTS + j];
+}
+
+// TRV L1 t: its slots' accesses of the round at `log_base` in slot order, with cache-data reuse;
+// the round's global index is `now`. The same invocation lists its slots' L2 requests and IST
+// accesses in slot order, so that the L2 banks and the IST L1 walk lists rather than every slot.
+fn replay_trv_l1(t: u32, log_base: u32, now: u32) {
+    let n = TRV_UNITS * SLOTS;
+    let ra = replay.ready_at;
+    let arrive = now + 1u + MEMORY_ROUNDS;
+    let l1_base = replay.unit * replay.unit_words + t * L1_SETS * L1_WAYS;
+    let ist_base = ist_tags();
+    let l2_base = l2_tags();
+    let base = 2u * t * SLOTS;
+    let ist_at = IST_LISTS + 3u * t * SLOTS;
+    var slowest = 0u;
+    var nl2 = 0u;
+    var nist = 0u;
+    for (var j = 0u; j < SLOTS; j = j + 1u) {
+        let k = t * SLOTS + j;
+        let r = round_log[log_base + k];
+        // The IST's blocks: the triangle record's, then the primAABB's (n_u, n_v).
+        let ist0 = nist;
+        nist = push_blocks(ist_at, nist, r.y, (r.w >> 8u) & 0xffu);
+        nist = push_blocks(ist_at, nist, r.z, (r.w >> 16u) & 0xffu);
+        var wait = 0u;
+        if (TIMED) {
+            // The IST L1 as it is at the start of the round (its lanes run after this).
+            for (var i = ist0; i < nist; i = i + 1u) {
+                let p = cache_peek(ist_base, IST_SETS, IST_WAYS, unsorted[ist_at + i], ra);
+                wait = max(wait, select(p, arrive, p == 0xffffffffu));
+            }
+        }
+        if ((r.w >> 24u) != 0u) {
+            last_block[k] = 0xffffffffu;
+        }
+        let trv_bytes = r.w & 0xffu;
+        if (trv_bytes != 0u) {
+            let b0 = r.x >> BLOCK_SHIFT;
+            let b1 = (r.x + trv_bytes - 1u) >> BLOCK_SHIFT;
+            for (var b = b0; b <= b1; b = b + 1u) {
+                if (replay.reuse && b == last_block[k]) {
+                    counts[C_REUSE] = counts[C_REUSE] + 1u;
+                    counts[C_L1_HIT] = counts[C_L1_HIT] + 1u;
+                } else if (cache_access(l1_base, L1_SETS, L1_WAYS, b, ra)) {
+                    counts[C_L1_HIT] = counts[C_L1_HIT] + 1u;
+                    if (TIMED) {
+                        wait = max(wait, cache_tags[cache_front(l1_base, L1_SETS, L1_WAYS, b) + ra]);
+                    }
+                } else {
+                    counts[C_L1_MISS] = counts[C_L1_MISS] + 1u;
+                    unsorted[base + nl2] = b;
+                    nl2 = nl2 + 1u;
+                    if (TIMED) {
+                        // The L2's copy as the L2 holds it at the start of the round.
+                        let p = cache_peek(l2_base, L2_SETS, L2_WAYS, b, ra);
+                        let arrives = select(max(p, now + 1u), arrive, p == 0xffffffffu);
+                        cache_tags[cache_front(l1_base, L1_SETS, L1_WAYS, b) + ra] = arrives;
+                        wait = max(wait, arrives);
+                    }
+                }
+            }
+            last_block[k] = b1;
+        }
+        if (TIMED && (trv_bytes != 0u || ist0 != nist)) {
+            slot_ready[replay.unit * n + k] = wait;
+            slowest = max(slowest, wait);
         }
     }
-    var round = range.x;
-    var rounds = 0u;
-    // The unit's rounds replayed before this dispatch: the global index of the log's round 0.
-    let replayed = atomicLoad(&control[ctl_replayed(units, unit)]) - range.x;
-    let ra = select(0u, params.ready_at, TIMED);
-    loop {
-        if (round >= range.y) {
-            break;
+    // Without accumulation buffers the TRV pipeline waits for its slowest block.
+    if (TIMED && !ACCUMULATE) {
+        for (var j = 0u; j < SLOTS; j = j + 1u) {
+            let k = replay.unit * n + t * SLOTS + j;
+            slot_ready[k] = max(slot_ready[k], slowest);
         }
-        let log_base = (unit * params.round_cap + round) * n;
-        // The round's global index, and where a block from memory it fetches arrives: after the
-        // next round and MEMORY_ROUNDS more.
-        let now = replayed + round;
-        let arrive = now + 1u + MEMORY_ROUNDS;
-        // TRV L1, one per TRV unit: its slots' accesses in slot order, with cache-data reuse.
-        // The same invocation lists its slots' L2 requests and IST accesses in slot order, so
-        // that the L2 banks and the IST L1 below walk lists rather than every slot.
-        if (lid < TRV_UNITS) {
-            let l1_base = unit * params.unit_words + lid * l1_words;
-            let base = 2u * lid * SLOTS;
-            let ist_at = IST_LISTS + 4u * lid * SLOTS;
-            var slowest = 0u;
-            var nl2 = 0u;
-            var nist = 0u;
-            for (var j = 0u; j < SLOTS; j = j + 1u) {
-                let k = lid * SLOTS + j;
-                let r = round_log[log_base + k];
-                // The IST's blocks: the triangle record's, then the primAABB's (n_u, n_v).
-                let ist0 = nist;
-                nist = push_blocks(ist_at, nist, r.y, (r.w >> 8u) & 0xffu);
-                nist = push_blocks(ist_at, nist, r.z, (r.w >> 16u) & 0xffu);
-                var wait = 0u;
+    }
+    // Sorted by L2 bank and IST class, so that each bank and each IST lane walks only its own
+    // part.
+    let l2_most = sort_by_class(base, nl2, L2_SETS, BANKS, 8u * t);
+    let ist_most = sort_by_class(ist_at, nist, IST_SETS, IST_LANES, IST_SEGS + 4u * t);
+    list_len[t] = vec4<u32>(nl2, nist, l2_most, ist_most);
+    atomicMax(&wg_ticks[0], trv_l1_ticks(nl2, nist));
+}
+
+// The IST L1's class `cls`: its blocks of the round, TRV unit by TRV unit, i.e. in slot order.
+fn replay_ist_l1(cls: u32, now: u32) {
+    let ra = replay.ready_at;
+    let arrive = now + 1u + MEMORY_ROUNDS;
+    let ist_base = ist_tags();
+    // Bounded by the largest class of each TRV unit: the IST lanes share a batch.
+    var ticks = 0u;
+    for (var t = 0u; t < TRV_UNITS; t = t + 1u) {
+        ticks = ticks + 1u + max(list_len[t].w, 1u) * (1u + access_ticks(IST_WAYS));
+        let s0 = seg_start(IST_SEGS + 4u * t, cls);
+        var s1 = list_len[t].y;
+        if (cls + 1u < IST_LANES) {
+            s1 = seg_start(IST_SEGS + 4u * t, cls + 1u);
+        }
+        for (var i = s0; i < s1; i = i + 1u) {
+            let b = lists[IST_LISTS + 3u * t * SLOTS + i];
+            if (cache_access(ist_base, IST_SETS, IST_WAYS, b, ra)) {
+                counts[C_IST_HIT] = counts[C_IST_HIT] + 1u;
+            } else {
+                counts[C_IST_MISS] = counts[C_IST_MISS] + 1u;
                 if (TIMED) {
-                    // The IST L1 as it is at the start of the round (its lanes run after this).
-                    for (var i = ist0; i < nist; i = i + 1u) {
-                        let p = cache_peek(ist_base, IST_SETS, IST_WAYS, unsorted[ist_at + i], ra);
-                        wait = max(wait, select(p, arrive, p == 0xffffffffu));
-                    }
-                }
-                if ((r.w >> 24u) != 0u) {
-                    last_block[k] = 0xffffffffu;
-                }
-                let trv_bytes = r.w & 0xffu;
-                if (trv_bytes != 0u) {
-                    let b0 = r.x >> shift;
-                    let b1 = (r.x + trv_bytes - 1u) >> shift;
-                    for (var b = b0; b <= b1; b = b + 1u) {
-                        if (reuse && b == last_block[k]) {
-                            c[C_REUSE] = c[C_REUSE] + 1u;
-                            c[C_L1_HIT] = c[C_L1_HIT] + 1u;
-                        } else if (cache_access(l1_base, L1_SETS, L1_WAYS, b, ra)) {
-                            c[C_L1_HIT] = c[C_L1_HIT] + 1u;
-                            if (TIMED) {
-                                wait = max(wait, cache_tags[cache_front(l1_base, L1_SETS, L1_WAYS, b) + ra]);
-                            }
-                        } else {
-                            c[C_L1_MISS] = c[C_L1_MISS] + 1u;
-                            unsorted[base + nl2] = b;
-                            nl2 = nl2 + 1u;
-                            if (TIMED) {
-                                // The L2's copy as the L2 holds it at the start of the round.
-                                let p = cache_peek(l2_base, L2_SETS, L2_WAYS, b, ra);
-                                let arrives = select(max(p, now + 1u), arrive, p == 0xffffffffu);
-                                cache_tags[cache_front(l1_base, L1_SETS, L1_WAYS, b) + ra] = arrives;
-                                wait = max(wait, arrives);
-                            }
-                        }
-                    }
-                    last_block[k] = b1;
-                }
-                if (TIMED && (trv_bytes != 0u || ist0 != nist)) {
-                    slot_ready[unit * n + k] = wait;
-                    slowest = max(slowest, wait);
+                    cache_tags[cache_front(ist_base, IST_SETS, IST_WAYS, b) + ra] = arrive;
                 }
             }
-            // Without accumulation buffers the TRV pipeline waits for its slowest block.
-            if (TIMED && !ACCUMULATE) {
-                for (var j = 0u; j < SLOTS; j = j + 1u) {
-                    let k = unit * n + lid * SLOTS + j;
-                    slot_ready[k] = max(slot_ready[k], slowest);
-                }
-            }
-            // Sorted by L2 bank and IST class, so that each bank and each IST lane below walks
-            // only its own part.
-            let l2_most = sort_by_class(base, nl2, L2_SETS, BANKS, 8u * lid);
-            let ist_most = sort_by_class(ist_at, nist, IST_SETS, IST_LANES, IST_SEGS + 4u * lid);
-            list_len[lid] = vec4<u32>(nl2, nist, l2_most, ist_most);
-            // The slot loop, with a bound per slot (lanes of a batch fetch different blocks);
-            // the sorts' loops over this unit's blocks, their class and packing loops, and one
-            // leaving pass per loop.
-            // With TIMED, the peeks (four IST blocks and two L2 blocks a slot at most) and the
-            // stall loop.
-            var per_slot = 1u + max_blocks(64u) * (1u + access_ticks(L1_WAYS));
-            var timed_ticks = 0u;
-            if (TIMED) {
-                per_slot = per_slot + 1u + 4u * (IST_WAYS + 1u) + max_blocks(64u) * (L2_WAYS + 1u);
-                timed_ticks = SLOTS + 1u;
-            }
-            atomicMax(&wg_ticks[0], SLOTS * per_slot + 2u * max(nl2, 1u) + 2u * max(nist, 1u) + BANKS + IST_LANES + 24u + timed_ticks);
-        }
-        workgroupBarrier();
-
-        // IST L1: each IST lane its class's blocks, TRV unit by TRV unit, i.e. in slot order.
-        if (lid >= TRV_UNITS && lid < TRV_UNITS + IST_LANES) {
-            let cls = lid - TRV_UNITS;
-            // Bounded by the largest class of each TRV unit: the IST lanes share a batch.
-            var ticks = 0u;
-            for (var t = 0u; t < TRV_UNITS; t = t + 1u) {
-                ticks = ticks + 1u + max(list_len[t].w, 1u) * (1u + access_ticks(IST_WAYS));
-                let s0 = seg_start(IST_SEGS + 4u * t, cls);
-                var s1 = list_len[t].y;
-                if (cls + 1u < IST_LANES) {
-                    s1 = seg_start(IST_SEGS + 4u * t, cls + 1u);
-                }
-                for (var i = s0; i < s1; i = i + 1u) {
-                    let b = lists[IST_LISTS + 4u * t * SLOTS + i];
-                    if (cache_access(ist_base, IST_SETS, IST_WAYS, b, ra)) {
-                        c[C_IST_HIT] = c[C_IST_HIT] + 1u;
-                    } else {
-                        c[C_IST_MISS] = c[C_IST_MISS] + 1u;
-                        if (TIMED) {
-                            cache_tags[cache_front(ist_base, IST_SETS, IST_WAYS, b) + ra] = arrive;
-                        }
-                    }
-                }
-            }
-            atomicMax(&wg_ticks[1], ticks);
-        }
-
-        // TRV L2: each bank sees its requests in slot order.
-        if (lid < BANKS) {
-            var seen = 0u;
-            // Bounded by the largest bank of each TRV unit: the banks share a batch.
-            var ticks = 0u;
-            for (var t = 0u; t < TRV_UNITS; t = t + 1u) {
-                ticks = ticks + 1u + max(list_len[t].z, 1u) * (1u + access_ticks(L2_WAYS));
-                let s0 = seg_start(8u * t, lid);
-                var s1 = list_len[t].x;
-                if (lid + 1u < BANKS) {
-                    s1 = seg_start(8u * t, lid + 1u);
-                }
-                for (var i = s0; i < s1; i = i + 1u) {
-                    let b = lists[2u * t * SLOTS + i];
-                    seen = seen + 1u;
-                    if (cache_access(l2_base, L2_SETS, L2_WAYS, b, ra)) {
-                        c[C_L2_HIT] = c[C_L2_HIT] + 1u;
-                    } else {
-                        c[C_L2_MISS] = c[C_L2_MISS] + 1u;
-                        if (TIMED) {
-                            cache_tags[cache_front(l2_base, L2_SETS, L2_WAYS, b) + ra] = arrive;
-                        }
-                    }
-                }
-            }
-            if (seen > 1u) {
-                c[C_L2_CONFLICT] = c[C_L2_CONFLICT] + seen - 1u;
-            }
-            atomicMax(&wg_ticks[2], ticks);
-        }
-        if (lid == 0u) {
-            c[C_ROUNDS] = c[C_ROUNDS] + 1u;
-        }
-        round = round + 1u;
-        rounds = rounds + 1u;
-        // The next round's TRV L1 invocations peek at the tags the IST lanes and banks wrote.
-        storageBarrier();
-        workgroupBarrier();
-        // Stop before a round is likely to run past the budget: twice the longest round so
-        // far, or `round_worst`'s bound scaled down; the host dispatches the replay again
-        // until the log is consumed.
-        if (lid == 0u) {
-            let ticks = 1u + atomicExchange(&wg_ticks[0], 0u) + atomicExchange(&wg_ticks[1], 0u) + atomicExchange(&wg_ticks[2], 0u);
-            iters = iters + ticks;
-            round_max = max(round_max, ticks);
-            let spent = iters + max(2u * round_max, params.round_worst) > params.budget;
-            wg_flag = select(0u, 1u, spent);
-        }
-        if (workgroupUniformLoad(&wg_flag) != 0u) {
-            break;
         }
     }
+    atomicMax(&wg_ticks[1], ticks);
+}
+
+// L2 bank `bank`: its requests of the round in slot order.
+fn replay_l2(bank: u32, now: u32) {
+    let ra = replay.ready_at;
+    let arrive = now + 1u + MEMORY_ROUNDS;
+    let l2_base = l2_tags();
+    var seen = 0u;
+    // Bounded by the largest bank of each TRV unit: the banks share a batch.
+    var ticks = 0u;
+    for (var t = 0u; t < TRV_UNITS; t = t + 1u) {
+        ticks = ticks + 1u + max(list_len[t].z, 1u) * (1u + access_ticks(L2_WAYS));
+        let s0 = seg_start(8u * t, bank);
+        var s1 = list_len[t].x;
+        if (bank + 1u < BANKS) {
+            s1 = seg_start(8u * t, bank + 1u);
+        }
+        for (var i = s0; i < s1; i = i + 1u) {
+            let b = lists[2u * t * SLOTS + i];
+            seen = seen + 1u;
+            if (cache_access(l2_base, L2_SETS, L2_WAYS, b, ra)) {
+                counts[C_L2_HIT] = counts[C_L2_HIT] + 1u;
+            } else {
+                counts[C_L2_MISS] = counts[C_L2_MISS] + 1u;
+                if (TIMED) {
+                    cache_tags[cache_front(l2_base, L2_SETS, L2_WAYS, b) + ra] = arrive;
+                }
+            }
+        }
+    }
+    if (seen > 1u) {
+        counts[C_L2_CONFLICT] = counts[C_L2_CONFLICT] + seen - 1u;
+    }
+    atomicMax(&wg_ticks[2], ticks);
+}
+
+// The second part of a round, after a barrier behind `replay_trv_l1`: the IST L1 and the L2.
+// Invocation 0 counts the round.
+fn replay_ist_l2(lid: u32, now: u32) {
+    if (lid >= TRV_UNITS && lid < TRV_UNITS + IST_LANES) {
+        replay_ist_l1(lid - TRV_UNITS, now);
+    }
+    if (lid < BANKS) {
+        replay_l2(lid, now);
+    }
+    if (lid == 0u) {
+        counts[C_ROUNDS] = counts[C_ROUNDS] + 1u;
+    }
+}
+
+// Invocation 0: the loop iterations of the sections since the last call, which it clears.
+fn replay_ticks() -> u32 {
+    return atomicExchange(&wg_ticks[0], 0u) + atomicExchange(&wg_ticks[1], 0u) + atomicExchange(&wg_ticks[2], 0u);
+}
+
+// After the last round: the reuse blocks out, and each invocation's own counts added once
+// (order-independent sums, so deterministic).
+fn replay_end(lid: u32) {
+    let n = TRV_UNITS * SLOTS;
     if (lid < TRV_UNITS) {
         for (var j = 0u; j < SLOTS; j = j + 1u) {
-            reuse_blocks[unit * n + lid * SLOTS + j] = last_block[lid * SLOTS + j];
+            reuse_blocks[replay.unit * n + lid * SLOTS + j] = last_block[lid * SLOTS + j];
         }
     }
-    let guard = ctl_replay_guard(units, unit);
-    if (lid == 0u) {
-        atomicStore(&control[ctl_log_done(units, unit)], round);
-        atomicStore(&control[ctl_replayed(units, unit)], replayed + round);
-        atomicAdd(&control[guard + 1u], rounds * CACHE_WG);
-    }
-    atomicAdd(&control[guard], rounds);
-    atomicAdd(&control[guard + 2u], 1u);
-    // Each invocation's own counts, added once: order-independent sums, so deterministic.
-    let cb = unit * C_STRIDE;
+    let cb = replay.unit * C_STRIDE;
     for (var i = 0u; i < C_COUNT; i = i + 1u) {
-        if (c[i] != 0u) {
-            atomicAdd(&counters[cb + i], c[i]);
+        if (counts[i] != 0u) {
+            atomicAdd(&cache_counters[cb + i], counts[i]);
         }
-    }
-    if (lid == 0u) {
-        atomicMax(&control[CTL_LOOPS], iters);
     }
 }

@@ -260,8 +260,10 @@ fn every_mechanism_off_equals_the_twin() {
 /// Unit shapes other than the paper's: the cache replay's invocations for the TRV L1s, the IST
 /// lanes and the L2 banks then share SIMD batches in other ways (12 TRV units: IST lanes 12-19
 /// beside L1 lanes 8-11; one TRV unit: every role in one batch; 64 TRV units: 9 batches), and
-/// 32-byte blocks make every fetch span two. Per-ray counters and cache counters still equal
-/// the twin's exactly.
+/// 32-byte blocks make every fetch span two. With the waits (the default) `trace_emulate`
+/// replays the caches with these invocations of its own; a unit of 8 slots, too few for that,
+/// runs without waits (`replay_caches`). Per-ray counters and cache counters still equal the
+/// twin's exactly.
 #[test]
 fn other_unit_shapes_equal_the_twin() {
     use hart::golden::cache::CacheConfig;
@@ -287,6 +289,8 @@ fn other_unit_shapes_equal_the_twin() {
             ..Default::default()
         },
         unit::UnitConfig { units: 1, trv_units: 64, slots: 8, ..Default::default() },
+        // Fewer slots than the caches' invocations with the waits: only without them.
+        unit::UnitConfig { units: 2, trv_units: 2, slots: 4, memory_rounds: 0, ..Default::default() },
     ] {
         let what = format!("{} units of {} x {}", ucfg.units, ucfg.trv_units, ucfg.slots);
         let em = g.trace(&ctx, &gt, &rays, RayKind::Closest, &cfg, KernelKind::Emulate, &ucfg, true).unwrap();
@@ -334,6 +338,8 @@ fn bad_unit_configurations_are_errors() {
         unit::UnitConfig { slots: 64, ..Default::default() }, // 1024 slots
         unit::UnitConfig { trv_units: 65, slots: 4, ..Default::default() }, // more TRV L1s than the replay has lists for
         unit::UnitConfig { l2_banks: 32, ..Default::default() },
+        // With the waits the unit's slots replay its caches: 8 are fewer than 2 TRV L1s and 8 IST lanes.
+        unit::UnitConfig { trv_units: 2, slots: 4, ..Default::default() },
         unit::UnitConfig {
             trv_l1: hart::golden::cache::CacheConfig { block_bytes: 48, ..hart::golden::cache::CacheConfig::TRV_L1 },
             ..Default::default()

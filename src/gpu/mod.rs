@@ -32,6 +32,7 @@ pub mod shaders {
     pub const TNI: &str = include_str!("../../shaders/tni.wgsl");
     pub const PLAIN: &str = include_str!("../../shaders/plain.wgsl");
     pub const TNI_CACHES: &str = include_str!("../../shaders/tni_caches.wgsl");
+    pub const TNI_REPLAY: &str = include_str!("../../shaders/tni_replay.wgsl");
     pub const TNI_CONTROL: &str = include_str!("../../shaders/tni_control.wgsl");
     pub const RAYGEN: &str = include_str!("../../shaders/raygen.wgsl");
     pub const COMMON_PATH: &str = include_str!("../../shaders/common_path.wgsl");
@@ -57,9 +58,9 @@ pub mod shaders {
         super::pages::expand(src, &super::pages::Paging::ONE).0
     }
 
-    /// The T&I kernels.
+    /// The T&I kernels (the emulated unit replays its caches itself with the waits on).
     pub fn tni() -> String {
-        compose(&[COMMON_RAY, COMMON_RECORDS, COMMON_TRAIL, TNI_CONTROL, TNI])
+        compose(&[COMMON_RAY, COMMON_RECORDS, COMMON_TRAIL, TNI_CONTROL, CACHE, TNI_CACHES, TNI])
     }
 
     /// The benchmark's textbook traversal.
@@ -67,8 +68,9 @@ pub mod shaders {
         compose(&[COMMON_RAY, COMMON_RECORDS, PLAIN])
     }
 
+    /// The emulated unit's caches replayed from its round log.
     pub fn tni_caches() -> String {
-        compose(&[CACHE, TNI_CONTROL, TNI_CACHES])
+        compose(&[CACHE, TNI_CONTROL, TNI_CACHES, TNI_REPLAY])
     }
 
     /// The ray-generation kernel.

@@ -76,6 +76,8 @@ crate::wgsl_struct! {
         /// Always 0: the uniform zero that keeps the IST's products out of FMA contraction.
         zero: u32,
         round_cap: u32,
+        /// With the accumulation buffers' waits: words from a tag to its arrival round.
+        ready_at: u32,
     }
 }
 
@@ -290,8 +292,9 @@ struct PipelineKey {
     fast_budget: u32,
     two_pass: bool,
     ist_cap: u32,
-    /// The accumulation buffers' waits (emulate with `memory_rounds` > 0).
-    timed: bool,
+    /// The accumulation buffers' waits (emulate with `memory_rounds` > 0): `trace_emulate`
+    /// then replays the caches itself, with these settings.
+    timed: Option<CacheKey>,
 }
 
 /// The settings a `replay_caches` pipeline is specialised for.
@@ -308,6 +311,23 @@ struct CacheKey {
 }
 
 impl CacheKey {
+    /// The values of tni_caches.wgsl's overrides.
+    fn values(&self) -> Vec<(&'static str, String)> {
+        let u = |x: u32| format!("{x}u");
+        vec![
+            ("BANKS", u(self.banks)),
+            ("L1_SETS", u(self.caches[0].0)),
+            ("L1_WAYS", u(self.caches[0].1)),
+            ("L2_SETS", u(self.caches[1].0)),
+            ("L2_WAYS", u(self.caches[1].1)),
+            ("IST_SETS", u(self.caches[2].0)),
+            ("IST_WAYS", u(self.caches[2].1)),
+            ("BLOCK_SHIFT", u(self.block_shift)),
+            ("MEMORY_ROUNDS", u(self.memory_rounds)),
+            ("ACCUMULATE", self.accumulate.to_string()),
+        ]
+    }
+
     /// Invocations per workgroup: one per TRV L1, the eight IST lanes (`IST_LANES`), and the L2
     /// banks among them, in whole SIMD batches of 8: with 17 invocations llvmpipe lost the
     /// seventeenth (its end was never counted).
@@ -419,12 +439,12 @@ impl Tni {
             (layout, pipeline)
         };
         // tni.wgsl: params; nodes, primAABBs, triAccels (or triVerts) as textures; rays; hits,
-        // slots, control, round log, stacks; the slots' ready rounds.
+        // slots, control, round log, stacks; the slots' ready rounds; the cache tags,
+        // counters and reuse blocks.
         let mut entries = vec![uniform(0)];
         entries.extend((1..=3).map(record_texture));
         entries.push(storage(4, true));
-        entries.extend((5..=9).map(|b| storage(b, false)));
-        entries.push(storage(10, true));
+        entries.extend((5..=13).map(|b| storage(b, false)));
         let (layout, pipeline_layout) = layout_of("tni", &entries);
         // tni_caches.wgsl: params; round log; control, tags, counters, reuse blocks, the slots'
         // ready rounds.
@@ -451,22 +471,13 @@ impl Tni {
     fn cache_pipeline(&mut self, ctx: &GpuContext, key: CacheKey) -> Result<&wgpu::ComputePipeline, GpuError> {
         if !self.cache_pipelines.contains_key(&key) {
             let u = |x: u32| format!("{x}u");
-            let values = [
+            let mut values = vec![
                 ("TRV_UNITS", u(key.trv_units)),
                 ("SLOTS", u(key.slots)),
-                ("BANKS", u(key.banks)),
                 ("CACHE_WG", u(key.workgroup())),
-                ("L1_SETS", u(key.caches[0].0)),
-                ("L1_WAYS", u(key.caches[0].1)),
-                ("L2_SETS", u(key.caches[1].0)),
-                ("L2_WAYS", u(key.caches[1].1)),
-                ("IST_SETS", u(key.caches[2].0)),
-                ("IST_WAYS", u(key.caches[2].1)),
-                ("BLOCK_SHIFT", u(key.block_shift)),
-                ("MEMORY_ROUNDS", u(key.memory_rounds)),
-                ("ACCUMULATE", key.accumulate.to_string()),
                 ("TIMED", (key.memory_rounds > 0).to_string()),
             ];
+            values.extend(key.values());
             let src = specialise(&shaders::tni_caches(), &values)?;
             let p = compile(
                 ctx,
@@ -484,7 +495,7 @@ impl Tni {
     fn pipeline(&mut self, ctx: &GpuContext, key: PipelineKey) -> Result<&wgpu::ComputePipeline, GpuError> {
         if !self.pipelines.contains_key(&key) {
             let u = |x: u32| format!("{x}u");
-            let values = [
+            let mut values = vec![
                 ("STACK_SIZE", u(key.stack)),
                 ("PRIM_AABB", key.prim_aabb.to_string()),
                 ("WATERTIGHT", key.watertight.to_string()),
@@ -498,8 +509,11 @@ impl Tni {
                 ("TWO_PASS", key.two_pass.to_string()),
                 ("IST_CAP", u(key.ist_cap)),
                 ("ROW_SHIFT", u(super::record_texture::row_shift(ctx))),
-                ("TIMED", key.timed.to_string()),
+                ("TIMED", key.timed.is_some().to_string()),
             ];
+            if let Some(c) = key.timed {
+                values.extend(c.values());
+            }
             let src = specialise(&shaders::tni(), &values)?;
             let entry = match key.kernel {
                 KernelKind::Fast => "trace_fast",
@@ -599,6 +613,22 @@ impl Tni {
     /// the loop-count check, and the caches' counters.
     fn trace_with_budget(&mut self, ctx: &GpuContext, w: &Wave, budget: u32) -> Result<WaveOutput, GpuError> {
         w.unit.validate().map_err(|m| GpuError::Validation { what: "unit configuration".into(), message: m })?;
+        if w.kernel == KernelKind::Emulate && w.unit.memory_rounds > 0 {
+            // trace_emulate replays the caches with its own invocations (tni_caches.wgsl): one
+            // per TRV L1, eight IST lanes after them, and the L2 banks.
+            let needs = (w.unit.trv_units + 8).max(w.unit.l2_banks);
+            if w.unit.slots_per_unit() < needs {
+                return Err(GpuError::Validation {
+                    what: "unit configuration".into(),
+                    message: format!(
+                        "{} TRV units x {} slots: with the accumulation buffers' waits (memory_rounds = {}) the GPU's \
+                         T&I unit replays its caches with {needs} of its slots' invocations; give it at least {needs} \
+                         slots, or set memory_rounds = 0",
+                        w.unit.trv_units, w.unit.slots, w.unit.memory_rounds
+                    ),
+                });
+            }
+        }
         let bounds = RoundBounds::of(w.unit, budget);
         let bound = self.bind_wave(ctx, w, &bounds)?;
         let t0 = std::time::Instant::now();
@@ -606,9 +636,9 @@ impl Tni {
         let gpu_ms = t0.elapsed().as_secs_f64() * 1e3;
         let loops = control[control::LOOPS as usize];
         check_loops(w, &bounds, self.limits.fast_budget, loops)?;
-        let caches = match &bound.replay {
-            Some(r) => {
-                let mut c = read_cache_counters(ctx, &r.counters, w.unit.units)?;
+        let caches = match &bound.counters {
+            Some(counters) => {
+                let mut c = read_cache_counters(ctx, counters, w.unit.units)?;
                 let units = w.unit.units;
                 let sum = |section| (0..units).map(|u| control[control::word(section, units, u)] as u64).sum();
                 c.ist_stalls = sum(control::IST_STALLS);
@@ -640,6 +670,15 @@ impl Tni {
         if emulate {
             check_binding(ctx, "tni", "round log", round_cap.max(1) as u64, round_bytes, "rounds")?;
         }
+        let cache_key = CacheKey {
+            trv_units: unit.trv_units,
+            slots: unit.slots,
+            banks: unit.l2_banks,
+            caches: [unit.trv_l1, unit.trv_l2, unit.ist_l1].map(|c| (c.sets(), c.ways)),
+            block_shift: unit.trv_l1.block_bytes.trailing_zeros(),
+            memory_rounds: unit.memory_rounds,
+            accumulate: unit.accumulate,
+        };
         let params = Params {
             ray_count,
             units: unit.units,
@@ -653,6 +692,7 @@ impl Tni {
             budget: bounds.budget,
             zero: 0,
             round_cap,
+            ready_at: if timed { tag_words } else { 0 },
         };
         let key = PipelineKey {
             kernel,
@@ -666,7 +706,7 @@ impl Tni {
             fast_budget: self.limits.fast_budget,
             two_pass: emulate && unit.two_pass,
             ist_cap: if emulate { unit.ist_per_round } else { 0 },
-            timed,
+            timed: timed.then_some(cache_key),
         };
         // Fast: enough slots to keep every core busy, not more than the rays.
         let fast_groups = ray_count.max(1).div_ceil(FAST_WG).min(self.limits.fast_groups.max(1));
@@ -696,6 +736,19 @@ impl Tni {
             zeroed("round log", if emulate { round_cap as u64 * round_bytes } else { 16 }, wgpu::BufferUsages::empty());
         let ready =
             zeroed("slot ready rounds", if timed { slot_count as u64 * 4 } else { 16 }, wgpu::BufferUsages::empty());
+        // The caches (emulate): with the waits `trace_emulate` replays them, else `replay_caches`.
+        let tags = zeroed(
+            "cache tags",
+            if emulate { unit.units as u64 * unit_words as u64 * 4 } else { 16 },
+            wgpu::BufferUsages::empty(),
+        );
+        let counters = zeroed(
+            "cache counters",
+            if emulate { (unit.units as usize * counter::STRIDE * 4) as u64 } else { 16 },
+            wgpu::BufferUsages::COPY_SRC,
+        );
+        let reuse =
+            zeroed("reuse blocks", if emulate { slot_count as u64 * 4 } else { 16 }, wgpu::BufferUsages::empty());
 
         // The watertight IST reads the vertex records where Wald's reads the triAccels.
         let tri_records = match cfg.ist {
@@ -721,15 +774,24 @@ impl Tni {
         for (binding, t) in (1..).zip(&textures) {
             entries.push(wgpu::BindGroupEntry { binding, resource: wgpu::BindingResource::TextureView(&t.view) });
         }
-        for (binding, b) in
-            [(4, rays), (5, hits), (6, &slots), (7, &control), (8, &round_log), (9, &stacks), (10, &ready)]
-        {
+        for (binding, b) in [
+            (4, rays),
+            (5, hits),
+            (6, &slots),
+            (7, &control),
+            (8, &round_log),
+            (9, &stacks),
+            (10, &ready),
+            (11, &tags),
+            (12, &counters),
+            (13, &reuse),
+        ] {
             entries.push(wgpu::BindGroupEntry { binding, resource: b.as_entire_binding() });
         }
         let layout = &self.layout;
         let group =
             ctx.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("tni"), layout, entries: &entries });
-        let replay = if emulate {
+        let replay = if emulate && !timed {
             let cache_params = CacheParams {
                 units: unit.units,
                 reuse: unit.reuse as u32,
@@ -737,25 +799,9 @@ impl Tni {
                 budget: bounds.replay_budget,
                 round_worst: bounds.replay_worst / 4,
                 round_cap,
-                ready_at: if timed { tag_words } else { 0 },
+                ready_at: 0,
                 pad0: 0,
             };
-            let cache_key = CacheKey {
-                trv_units: unit.trv_units,
-                slots: unit.slots,
-                banks: unit.l2_banks,
-                caches: [unit.trv_l1, unit.trv_l2, unit.ist_l1].map(|c| (c.sets(), c.ways)),
-                block_shift: unit.trv_l1.block_bytes.trailing_zeros(),
-                memory_rounds: unit.memory_rounds,
-                accumulate: unit.accumulate,
-            };
-            let tags = zeroed("cache tags", unit.units as u64 * unit_words as u64 * 4, wgpu::BufferUsages::empty());
-            let counters = zeroed(
-                "cache counters",
-                (unit.units as usize * counter::STRIDE * 4) as u64,
-                wgpu::BufferUsages::COPY_SRC,
-            );
-            let reuse = zeroed("reuse blocks", slot_count as u64 * 4, wgpu::BufferUsages::empty());
             let cache_uniform = uniform_of("tni cache params", bytemuck::bytes_of(&cache_params));
             let group = bind(
                 "tni caches",
@@ -763,19 +809,20 @@ impl Tni {
                 &[&cache_uniform, &round_log, &control, &tags, &counters, &reuse, &ready],
             );
             let pipeline = self.cache_pipeline(ctx, cache_key)?.clone();
-            Some(BoundReplay { pipeline, group, counters, workgroup: cache_key.workgroup() })
+            Some(BoundReplay { pipeline, group, workgroup: cache_key.workgroup() })
         } else {
             None
         };
         let groups = if emulate { unit.units } else { fast_groups };
-        Ok(BoundWave { pipeline, group, groups, control, control_words, replay, timed })
+        let counters = emulate.then_some(counters);
+        Ok(BoundWave { pipeline, group, groups, control, control_words, replay, counters })
     }
 }
 
 /// The loop iterations one emulate round can take at worst, counted as the kernels count them,
 /// and the budgets the two kernels run under.
 struct RoundBounds {
-    /// `trace_emulate`'s budget.
+    /// `trace_emulate`'s budget (with the waits, the replay's: it replays the caches itself).
     budget: u32,
     /// trace_emulate: the round itself and the dealer's walk over the empty slots.
     trace_worst: u32,
@@ -809,17 +856,18 @@ impl RoundBounds {
             + 24;
         let ist = unit.trv_units * (1 + 4 * unit.slots * (1 + ticks(unit.ist_l1.ways)));
         let l2 = unit.trv_units * (1 + 2 * unit.slots * (1 + ticks(unit.trv_l2.ways)));
-        RoundBounds { budget, trace_worst, replay_worst: 1 + l1 + ist + l2, replay_budget: 2 * budget }
-    }
-}
-
-impl BoundWave {
-    fn replays_per_log(&self) -> u32 {
-        if self.timed {
-            1
-        } else {
-            REPLAYS_PER_ROUND_LOG
+        let replay_worst = 1 + l1 + ist + l2;
+        if unit.memory_rounds > 0 {
+            // trace_emulate replays each round itself, counting the caches' sections as the
+            // replay does: its rounds take both, on the replay's budget.
+            return RoundBounds {
+                budget: 2 * budget,
+                trace_worst: trace_worst + replay_worst,
+                replay_worst,
+                replay_budget: 2 * budget,
+            };
         }
+        RoundBounds { budget, trace_worst, replay_worst, replay_budget: 2 * budget }
     }
 }
 
@@ -831,16 +879,15 @@ struct BoundWave {
     groups: u32,
     control: wgpu::Buffer,
     control_words: u64,
-    /// The caches' replay (emulate only).
+    /// The caches' replay (emulate without the waits).
     replay: Option<BoundReplay>,
-    /// One round per dispatch (the accumulation buffers' waits).
-    timed: bool,
+    /// The caches' counters (emulate).
+    counters: Option<wgpu::Buffer>,
 }
 
 struct BoundReplay {
     pipeline: wgpu::ComputePipeline,
     group: wgpu::BindGroup,
-    counters: wgpu::Buffer,
     /// Invocations per workgroup ([`CacheKey::workgroup`]), each of which ends once per dispatch.
     workgroup: u32,
 }
@@ -864,24 +911,26 @@ fn dispatch_until_done(ctx: &GpuContext, w: &Wave, b: &BoundWave, budget: u32) -
             if let Some(r) = &b.replay {
                 pass.set_pipeline(&r.pipeline);
                 pass.set_bind_group(0, &r.group, &[]);
-                for _ in 0..b.replays_per_log() {
+                for _ in 0..REPLAYS_PER_ROUND_LOG {
                     pass.dispatch_workgroups(unit.units, 1, 1);
                 }
             }
         }
         dispatches += batch;
         if b.replay.is_some() {
-            replays += batch * b.replays_per_log();
+            replays += batch * REPLAYS_PER_ROUND_LOG;
         }
         ctx.queue.submit([enc.finish()]);
         let c: Vec<u32> = read(ctx, &b.control, b.control_words * 4)?;
         let mut logs_consumed = true;
-        if let Some(r) = &b.replay {
+        if b.counters.is_some() {
             for u in 0..unit.units {
                 let trace = control::guard(control::TRACE_GUARD, unit.units, u);
                 check_guard(&c, u, "trace_emulate", trace, dispatches, unit.slots_per_unit(), budget)?;
-                let replay = control::guard(control::REPLAY_GUARD, unit.units, u);
-                check_guard(&c, u, "replay_caches", replay, replays, r.workgroup, budget)?;
+                if let Some(r) = &b.replay {
+                    let replay = control::guard(control::REPLAY_GUARD, unit.units, u);
+                    check_guard(&c, u, "replay_caches", replay, replays, r.workgroup, budget)?;
+                }
                 let logged = control::word(control::LOG_ROUNDS, unit.units, u);
                 let consumed = control::word(control::LOG_DONE, unit.units, u);
                 logs_consumed &= c[logged] == c[consumed];
@@ -890,8 +939,8 @@ fn dispatch_until_done(ctx: &GpuContext, w: &Wave, b: &BoundWave, budget: u32) -
         if c[control::FINISHED as usize] >= w.count && logs_consumed {
             return Ok((c, dispatches + replays));
         }
-        // A wave that makes no progress; with the accumulation buffers' waits a dispatch is a round.
-        if dispatches > if b.timed { 10_000_000 } else { 100_000 } {
+        // A wave that makes no progress.
+        if dispatches > 100_000 {
             return Err(GpuError::Validation {
                 what: "tni".into(),
                 message: format!(
@@ -901,7 +950,7 @@ fn dispatch_until_done(ctx: &GpuContext, w: &Wave, b: &BoundWave, budget: u32) -
                 ),
             });
         }
-        batch = (batch * 2).min(if b.timed { 256 } else { 16 });
+        batch = (batch * 2).min(16);
     }
 }
 
