@@ -1,5 +1,6 @@
 //! The emulated T&I unit, the twin of `trace_emulate` in `shaders/tni.wgsl` (the rounds) and
-//! of `replay_caches` in `shaders/tni_caches.wgsl` ([`UnitCaches`]): T&I units of
+//! of the caches' round in `shaders/tni_caches.wgsl` ([`UnitCaches`]; `replay_caches` in
+//! `tni_replay.wgsl` and, with the waits, `trace_emulate` run it): T&I units of
 //! `trv_units × slots` ray slots, each ray a fixed function of its index away from its unit and
 //! slot; lock-step rounds in which every busy slot makes the IST pass the unit's IST queue
 //! granted it in the round before ([`IstQueue`]: first come, first served, `ist_per_round`
@@ -207,8 +208,8 @@ fn blocks((addr, bytes): (u32, u32), shift: u32) -> std::ops::RangeInclusive<u32
     (addr >> shift)..=((addr + bytes - 1) >> shift)
 }
 
-/// The caches of one emulated T&I unit, fed a round of records at a time: the twin of
-/// `replay_caches` (tni_caches.wgsl). The order is the defined one: each TRV L1 its slots in
+/// The caches of one emulated T&I unit, fed a round of records at a time: the twin of the
+/// phases of tni_caches.wgsl (`replay_trv_l1`, then `replay_ist_l2`). The order is the defined one: each TRV L1 its slots in
 /// slot order (with cache-data reuse), the IST L1 every slot's blocks in slot order, each L2
 /// bank the L1 misses of its sets in slot order. (The kernel splits the IST L1's walk by set
 /// class over eight invocations; sets are independent, so the hits are the same.)

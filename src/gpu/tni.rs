@@ -165,8 +165,8 @@ const LOG_RECORD_BYTES: u64 = 16;
 const ROUND_CAP: u32 = 128;
 /// `replay_caches` dispatches after each `trace_emulate` one: a replay stops within its budget
 /// and the next one goes on, and `trace_emulate` waits (returns at once) while its log is not
-/// consumed, so the count only trades idle dispatches against waiting ones. A log of one round
-/// (the accumulation buffers' waits) takes one replay, far within its budget.
+/// consumed, so the count only trades idle dispatches against waiting ones (6 ran no faster
+/// than 2). With the accumulation buffers' waits `trace_emulate` replays the caches itself.
 const REPLAYS_PER_ROUND_LOG: u32 = 2;
 
 /// Bytes per slot state (`Slot` in tni.wgsl, 112 bytes) and per short stack (`ShortStack`,
@@ -663,7 +663,8 @@ impl Tni {
         let unit_words = if timed { 2 * tag_words } else { tag_words };
         let slots_per_unit = unit.slots_per_unit();
         // The round log: `round_cap` rounds of every slot of every unit, within the adapter's
-        // binding limit; one round when the next round's waits depend on this round's caches.
+        // binding limit; one round, replayed by trace_emulate itself, when the next round's
+        // waits depend on this round's caches.
         let round_bytes = unit.units as u64 * slots_per_unit as u64 * LOG_RECORD_BYTES;
         let most = if timed { 1 } else { ROUND_CAP as u64 };
         let round_cap = (ctx.summary.max_storage_buffer_binding_size / round_bytes).min(most) as u32;
