@@ -803,9 +803,9 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
         if (lid == 0u) {
             if (TIMED) {
                 // The caches' sections as llvmpipe counts them (tni_caches.wgsl): the TRV L1s'
-                // at their bound, as the other TRV L1 invocations may not have counted yet,
-                // and the IST L1's and the L2's of the round before.
-                iters = iters + trv_l1_ticks(2u * SLOTS, 3u * SLOTS) + replay_ticks();
+                // (their bound, which this invocation's own has set) and the IST L1's and the
+                // L2's of the round before.
+                iters = iters + replay_ticks();
             }
             round_max = max(round_max, iters - round_start);
             round_start = iters;

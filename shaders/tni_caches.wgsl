@@ -75,19 +75,13 @@ var<workgroup> last_block: array<u32, MAX_SLOTS>;
 // Per TRV unit t, in slot order: its L2 requests (blocks; two per slot at most) from
 // 2 SLOTS t, and its IST blocks (three per slot at most: a triangle record of at most 48 bytes
 // on a 16-byte boundary and a primAABB's 8 bytes, in blocks of at least 32 B) from
-// IST_LISTS + 3 SLOTS t; as they come in `unsorted`, then sorted stably by L2 bank and by IST
-// class in `lists`.
+// IST_LISTS + 3 SLOTS t. Each L2 bank and IST lane walks every list and takes its own blocks:
+// a round's lists are short (a few blocks per TRV unit), and all lanes of a batch then loop
+// alike.
 const IST_LISTS: u32 = 1024u;
-const LIST_WORDS: u32 = 2560u;
-var<workgroup> lists: array<u32, LIST_WORDS>;
-var<workgroup> unsorted: array<u32, LIST_WORDS>;
-// Per TRV unit: its L2 requests and IST blocks, and the largest bank's and class's share.
-var<workgroup> list_len: array<vec4<u32>, 64>;
-// Per TRV unit t, where each bank's requests start in its part of `lists`, 16 bits per bank,
-// 16 banks in 8 words from 8 t; and where each IST class's blocks start, 8 classes in 4 words
-// from IST_SEGS + 4 t.
-const IST_SEGS: u32 = 512u;
-var<workgroup> segs: array<u32, 768>;
+var<workgroup> unsorted: array<u32, 2560>;
+// Per TRV unit: its L2 requests and IST blocks.
+var<workgroup> list_len: array<vec2<u32>, 64>;
 // This round's loop iterations per section (TRV L1, IST L1, L2), as llvmpipe counts them: see
 // "Counting loop iterations" below.
 var<workgroup> wg_ticks: array<atomic<u32>, 3>;
@@ -112,18 +106,17 @@ fn access_ticks(ways: u32) -> u32 {
     return 2u * ways + 1u;
 }
 
-// The TRV L1 section's count at most, whatever the round holds (its lists at their longest):
-// the slot loop with a bound per slot (lanes of a batch fetch different blocks); the sorts'
-// loops over this unit's blocks, their class and packing loops, and one leaving pass per loop.
-// With TIMED, the peeks (three IST blocks and two L2 blocks a slot at most) and the stall loop.
-fn trv_l1_ticks(nl2: u32, nist: u32) -> u32 {
+// The TRV L1 section's count at most: the slot loop with a bound per slot (lanes of a batch
+// fetch different blocks) and its leaving pass; with TIMED, the peeks (three IST blocks and
+// two L2 blocks a slot at most) and the stall loop.
+fn trv_l1_ticks() -> u32 {
     var per_slot = 1u + max_blocks(64u) * (1u + access_ticks(L1_WAYS));
     var timed_ticks = 0u;
     if (TIMED) {
         per_slot = per_slot + 1u + 3u * (IST_WAYS + 1u) + max_blocks(64u) * (L2_WAYS + 1u);
         timed_ticks = SLOTS + 1u;
     }
-    return SLOTS * per_slot + 2u * max(nl2, 1u) + 2u * max(nist, 1u) + BANKS + IST_LANES + 24u + timed_ticks;
+    return SLOTS * per_slot + 1u + timed_ticks;
 }
 
 // Appends the blocks of an access of `bytes` bytes at `addr` (none when `bytes` is 0) to the
@@ -143,42 +136,6 @@ fn push_blocks(at: u32, len: u32, addr: u32, bytes: u32) -> u32 {
     }
     unsorted[at + len + 1u] = b1;
     return len + 2u;
-}
-
-// Where class `q` starts in the sorted list whose segment words start at `at`.
-fn seg_start(at: u32, q: u32) -> u32 {
-    return (segs[at + (q >> 1u)] >> (16u * (q & 1u))) & 0xffffu;
-}
-
-// Sorts the `len` blocks from `base` in `unsorted` into `lists`, stably by class ((block %
-// sets) % classes: the L2 bank, or the IST lane), and writes where each class starts to `segs`
-// from `seg_at`. Stable, so each class keeps slot order. Returns the largest class's count.
-fn sort_by_class(base: u32, len: u32, sets: u32, classes: u32, seg_at: u32) -> u32 {
-    var cnt: array<u32, 16>;
-    for (var i = 0u; i < len; i = i + 1u) {
-        let q = (unsorted[base + i] % sets) % classes;
-        cnt[q] = cnt[q] + 1u;
-    }
-    var start: array<u32, 16>;
-    var packed: array<u32, 8>;
-    var acc = 0u;
-    var most = 0u;
-    for (var q = 0u; q < classes; q = q + 1u) {
-        start[q] = acc;
-        packed[q >> 1u] = packed[q >> 1u] | (acc << (16u * (q & 1u)));
-        acc = acc + cnt[q];
-        most = max(most, cnt[q]);
-    }
-    for (var w = 0u; w < (classes + 1u) / 2u; w = w + 1u) {
-        segs[seg_at + w] = packed[w];
-    }
-    for (var i = 0u; i < len; i = i + 1u) {
-        let b = unsorted[base + i];
-        let q = (b % sets) % classes;
-        lists[base + start[q]] = b;
-        start[q] = start[q] + 1u;
-    }
-    return most;
 }
 
 // Tag regions of the unit: TRV L1 per TRV unit, then the IST L1, then the L2.
@@ -276,12 +233,8 @@ fn replay_trv_l1(t: u32, log_base: u32, now: u32) {
             slot_ready[k] = max(slot_ready[k], slowest);
         }
     }
-    // Sorted by L2 bank and IST class, so that each bank and each IST lane walks only its own
-    // part.
-    let l2_most = sort_by_class(base, nl2, L2_SETS, BANKS, 8u * t);
-    let ist_most = sort_by_class(ist_at, nist, IST_SETS, IST_LANES, IST_SEGS + 4u * t);
-    list_len[t] = vec4<u32>(nl2, nist, l2_most, ist_most);
-    atomicMax(&wg_ticks[0], trv_l1_ticks(nl2, nist));
+    list_len[t] = vec2<u32>(nl2, nist);
+    atomicMax(&wg_ticks[0], trv_l1_ticks());
 }
 
 // The IST L1's class `cls`: its blocks of the round, TRV unit by TRV unit, i.e. in slot order.
@@ -289,17 +242,16 @@ fn replay_ist_l1(cls: u32, now: u32) {
     let ra = replay.ready_at;
     let arrive = now + 1u + MEMORY_ROUNDS;
     let ist_base = ist_tags();
-    // Bounded by the largest class of each TRV unit: the IST lanes share a batch.
+    // Every lane of the batch walks every list.
     var ticks = 0u;
     for (var t = 0u; t < TRV_UNITS; t = t + 1u) {
-        ticks = ticks + 1u + max(list_len[t].w, 1u) * (1u + access_ticks(IST_WAYS));
-        let s0 = seg_start(IST_SEGS + 4u * t, cls);
-        var s1 = list_len[t].y;
-        if (cls + 1u < IST_LANES) {
-            s1 = seg_start(IST_SEGS + 4u * t, cls + 1u);
-        }
-        for (var i = s0; i < s1; i = i + 1u) {
-            let b = lists[IST_LISTS + 3u * t * SLOTS + i];
+        let len = list_len[t].y;
+        ticks = ticks + 1u + max(len, 1u) * (1u + access_ticks(IST_WAYS));
+        for (var i = 0u; i < len; i = i + 1u) {
+            let b = unsorted[IST_LISTS + 3u * t * SLOTS + i];
+            if ((b % IST_SETS) % IST_LANES != cls) {
+                continue;
+            }
             if (cache_access(ist_base, IST_SETS, IST_WAYS, b, ra)) {
                 counts[C_IST_HIT] = counts[C_IST_HIT] + 1u;
             } else {
@@ -319,17 +271,16 @@ fn replay_l2(bank: u32, now: u32) {
     let arrive = now + 1u + MEMORY_ROUNDS;
     let l2_base = l2_tags();
     var seen = 0u;
-    // Bounded by the largest bank of each TRV unit: the banks share a batch.
+    // Every lane of the batch walks every list.
     var ticks = 0u;
     for (var t = 0u; t < TRV_UNITS; t = t + 1u) {
-        ticks = ticks + 1u + max(list_len[t].z, 1u) * (1u + access_ticks(L2_WAYS));
-        let s0 = seg_start(8u * t, bank);
-        var s1 = list_len[t].x;
-        if (bank + 1u < BANKS) {
-            s1 = seg_start(8u * t, bank + 1u);
-        }
-        for (var i = s0; i < s1; i = i + 1u) {
-            let b = lists[2u * t * SLOTS + i];
+        let len = list_len[t].x;
+        ticks = ticks + 1u + max(len, 1u) * (1u + access_ticks(L2_WAYS));
+        for (var i = 0u; i < len; i = i + 1u) {
+            let b = unsorted[2u * t * SLOTS + i];
+            if ((b % L2_SETS) % BANKS != bank) {
+                continue;
+            }
             seen = seen + 1u;
             if (cache_access(l2_base, L2_SETS, L2_WAYS, b, ra)) {
                 counts[C_L2_HIT] = counts[C_L2_HIT] + 1u;

@@ -1,17 +1,18 @@
 // The caches' replay as a kernel of its own (DESIGN §6): a workgroup per T&I unit feeds the
 // rounds that `trace_emulate` logged to the unit's caches, round by round, within an iteration
 // budget; the host dispatches it again until the log is consumed. Used when the caches' answer
-// does not decide the next round (no accumulation buffers' waits), so that `trace_emulate` runs
-// many rounds per dispatch without its 512 invocations passing through the cache code (llvmpipe
-// runs every SIMD batch through all of the code). The phases are in tni_caches.wgsl. Twin:
+// does not decide the next round (no accumulation buffers' waits: with them `trace_emulate`
+// replays each round itself), so that `trace_emulate` runs many rounds per dispatch without its
+// 512 invocations passing through the cache code (llvmpipe runs every SIMD batch through all of
+// the code). The phases are in tni_caches.wgsl. Twin:
 // `UnitCaches` in src/golden/unit.rs. Prepended on the host: cache.wgsl, tni_control.wgsl,
 // tni_caches.wgsl.
 
 override TRV_UNITS: u32 = 16u;
 override SLOTS: u32 = 32u;
 override CACHE_WG: u32 = 24u;
-// MEMORY_ROUNDS > 0 (the host sets both).
-override TIMED: bool = false;
+// No arrival rounds: the waits are trace_emulate's own replay.
+const TIMED: bool = false;
 
 struct CacheParams {
     units: u32,
@@ -24,9 +25,8 @@ struct CacheParams {
     round_worst: u32,
     // Rounds the round log holds per T&I unit.
     round_cap: u32,
-    // With TIMED: where a tag's arrival round is, in words after the tag (the unit's tag words).
-    ready_at: u32,
     pad0: u32,
+    pad1: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: CacheParams;
@@ -39,7 +39,7 @@ struct CacheParams {
 @group(0) @binding(4) var<storage, read_write> cache_counters: array<atomic<u32>>;
 // Per slot, the block its last TRV fetch ended in (cache-data reuse), between dispatches.
 @group(0) @binding(5) var<storage, read_write> reuse_blocks: array<u32>;
-// Per slot, the first round in which it may make a pass (TIMED), read by trace_emulate.
+// Per slot, the first round in which it may make a pass: with TIMED only, so never written here.
 @group(0) @binding(6) var<storage, read_write> slot_ready: array<u32>;
 
 var<workgroup> wg_range: vec2<u32>;
@@ -50,7 +50,7 @@ fn replay_caches(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     let unit = wid.x;
     let n = TRV_UNITS * SLOTS;
     let units = params.units;
-    replay = Replay(unit, params.reuse != 0u, params.unit_words, select(0u, params.ready_at, TIMED));
+    replay = Replay(unit, params.reuse != 0u, params.unit_words, 0u);
     if (lid == 0u) {
         wg_range = vec2<u32>(atomicLoad(&control[ctl_log_done(units, unit)]), atomicLoad(&control[ctl_log_rounds(units, unit)]));
     }

@@ -91,9 +91,8 @@ crate::wgsl_struct! {
         budget: u32,
         round_worst: u32,
         round_cap: u32,
-        /// With the accumulation buffers' waits: words from a tag to its arrival round.
-        ready_at: u32,
         pad0: u32,
+        pad1: u32,
     }
 }
 
@@ -471,12 +470,8 @@ impl Tni {
     fn cache_pipeline(&mut self, ctx: &GpuContext, key: CacheKey) -> Result<&wgpu::ComputePipeline, GpuError> {
         if !self.cache_pipelines.contains_key(&key) {
             let u = |x: u32| format!("{x}u");
-            let mut values = vec![
-                ("TRV_UNITS", u(key.trv_units)),
-                ("SLOTS", u(key.slots)),
-                ("CACHE_WG", u(key.workgroup())),
-                ("TIMED", (key.memory_rounds > 0).to_string()),
-            ];
+            let mut values =
+                vec![("TRV_UNITS", u(key.trv_units)), ("SLOTS", u(key.slots)), ("CACHE_WG", u(key.workgroup()))];
             values.extend(key.values());
             let src = specialise(&shaders::tni_caches(), &values)?;
             let p = compile(
@@ -800,8 +795,8 @@ impl Tni {
                 budget: bounds.replay_budget,
                 round_worst: bounds.replay_worst / 4,
                 round_cap,
-                ready_at: 0,
                 pad0: 0,
+                pad1: 0,
             };
             let cache_uniform = uniform_of("tni cache params", bytemuck::bytes_of(&cache_params));
             let group = bind(
@@ -845,17 +840,12 @@ impl RoundBounds {
         let ticks = |ways: u32| 2 * ways + 1;
         // With the accumulation buffers' waits, a slot's peeks and the stall loop.
         let timed = if unit.memory_rounds > 0 {
-            unit.slots * (1 + 4 * (unit.ist_l1.ways + 1) + max_blocks(64) * (unit.trv_l2.ways + 1)) + unit.slots + 1
+            unit.slots * (1 + 3 * (unit.ist_l1.ways + 1) + max_blocks(64) * (unit.trv_l2.ways + 1)) + unit.slots + 1
         } else {
             0
         };
-        let l1 = unit.slots * (1 + max_blocks(64) * (1 + ticks(unit.trv_l1.ways)))
-            + timed
-            + 2 * (2 + 4) * unit.slots
-            + unit.l2_banks
-            + 8
-            + 24;
-        let ist = unit.trv_units * (1 + 4 * unit.slots * (1 + ticks(unit.ist_l1.ways)));
+        let l1 = unit.slots * (1 + max_blocks(64) * (1 + ticks(unit.trv_l1.ways))) + timed + 1;
+        let ist = unit.trv_units * (1 + 3 * unit.slots * (1 + ticks(unit.ist_l1.ways)));
         let l2 = unit.trv_units * (1 + 2 * unit.slots * (1 + ticks(unit.trv_l2.ways)));
         let replay_worst = 1 + l1 + ist + l2;
         if unit.memory_rounds > 0 {
