@@ -79,7 +79,7 @@ var<workgroup> last_block: array<u32, MAX_SLOTS>;
 // a round's lists are short (a few blocks per TRV unit), and all lanes of a batch then loop
 // alike.
 const IST_LISTS: u32 = 1024u;
-var<workgroup> unsorted: array<u32, 2560>;
+var<workgroup> round_blocks: array<u32, 2560>;
 // Per TRV unit: its L2 requests and IST blocks.
 var<workgroup> list_len: array<vec2<u32>, 64>;
 // This round's loop iterations per section (TRV L1, IST L1, L2), as llvmpipe counts them: see
@@ -120,7 +120,7 @@ fn trv_l1_ticks() -> u32 {
 }
 
 // Appends the blocks of an access of `bytes` bytes at `addr` (none when `bytes` is 0) to the
-// list at `at` in `unsorted`, which holds `len`. Returns the new length. At most two blocks:
+// list at `at` in `round_blocks`, which holds `len`. Returns the new length. At most two blocks:
 // triAccels (32 B) on 32-byte boundaries, TriVerts (48 B) on 16-byte ones, the primAABB's 8
 // bytes, and blocks of at least 32 B (the twin walks every block, so the GPU tests would show a
 // third).
@@ -130,11 +130,11 @@ fn push_blocks(at: u32, len: u32, addr: u32, bytes: u32) -> u32 {
     }
     let b0 = addr >> BLOCK_SHIFT;
     let b1 = (addr + bytes - 1u) >> BLOCK_SHIFT;
-    unsorted[at + len] = b0;
+    round_blocks[at + len] = b0;
     if (b1 == b0) {
         return len + 1u;
     }
-    unsorted[at + len + 1u] = b1;
+    round_blocks[at + len + 1u] = b1;
     return len + 2u;
 }
 
@@ -186,7 +186,7 @@ fn replay_trv_l1(t: u32, log_base: u32, now: u32) {
         if (TIMED) {
             // The IST L1 as it is at the start of the round (its lanes run after this).
             for (var i = ist0; i < nist; i = i + 1u) {
-                let p = cache_peek(ist_base, IST_SETS, IST_WAYS, unsorted[ist_at + i], ra);
+                let p = cache_peek(ist_base, IST_SETS, IST_WAYS, round_blocks[ist_at + i], ra);
                 wait = max(wait, select(p, arrive, p == 0xffffffffu));
             }
         }
@@ -208,7 +208,7 @@ fn replay_trv_l1(t: u32, log_base: u32, now: u32) {
                     }
                 } else {
                     counts[C_L1_MISS] = counts[C_L1_MISS] + 1u;
-                    unsorted[base + nl2] = b;
+                    round_blocks[base + nl2] = b;
                     nl2 = nl2 + 1u;
                     if (TIMED) {
                         // The L2's copy as the L2 holds it at the start of the round.
@@ -248,7 +248,7 @@ fn replay_ist_l1(cls: u32, now: u32) {
         let len = list_len[t].y;
         ticks = ticks + 1u + max(len, 1u) * (1u + access_ticks(IST_WAYS));
         for (var i = 0u; i < len; i = i + 1u) {
-            let b = unsorted[IST_LISTS + 3u * t * SLOTS + i];
+            let b = round_blocks[IST_LISTS + 3u * t * SLOTS + i];
             if ((b % IST_SETS) % IST_LANES != cls) {
                 continue;
             }
@@ -277,7 +277,7 @@ fn replay_l2(bank: u32, now: u32) {
         let len = list_len[t].x;
         ticks = ticks + 1u + max(len, 1u) * (1u + access_ticks(L2_WAYS));
         for (var i = 0u; i < len; i = i + 1u) {
-            let b = unsorted[2u * t * SLOTS + i];
+            let b = round_blocks[2u * t * SLOTS + i];
             if ((b % L2_SETS) % BANKS != bank) {
                 continue;
             }
