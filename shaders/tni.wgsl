@@ -470,9 +470,8 @@ fn finish_ray() {
     s.ray = 0u;
 }
 
-// The slot's short stack in and out of `stacks`, its `len` live entries only: a dispatch of one
-// round (the accumulation buffers' waits) would otherwise spend most of its time moving 16
-// entries per slot through llvmpipe's lane-by-lane loads.
+// The slot's short stack in and out of `stacks`, its `len` live entries only: moving all 16
+// entries per slot at every dispatch through llvmpipe's lane-by-lane loads costs more.
 fn load_stack(slot: u32) {
     stk.top = stacks[slot].top;
     stk.len = stacks[slot].len;

@@ -42,6 +42,7 @@ override MEMORY_ROUNDS: u32 = 0u;
 // unit waits for the slowest block its slots fetched in the round.
 override ACCUMULATE: bool = true;
 
+// Each cache's miss counter follows its hit counter (`replay_class`).
 const C_L1_HIT: u32 = 0u;
 const C_L1_MISS: u32 = 1u;
 const C_REUSE: u32 = 2u;
@@ -237,65 +238,52 @@ fn replay_trv_l1(t: u32, log_base: u32, now: u32) {
     atomicMax(&wg_ticks[0], trv_l1_ticks());
 }
 
-// The IST L1's class `cls`: its blocks of the round, TRV unit by TRV unit, i.e. in slot order.
-fn replay_ist_l1(cls: u32, now: u32) {
+// One class of the round's blocks through one cache, TRV unit by TRV unit, i.e. in slot order:
+// of each TRV unit t's list (from `at + stride t`, its length `list_len[t][which]`) the blocks
+// whose set's class (set % classes) is `cls`, through the cache of `sets` x `ways` at `tags`. A
+// hit counts in `counts[hit]`, a miss in the next counter, and a miss's way arrives after the
+// next round and MEMORY_ROUNDS more. Every lane of the batch walks every list. Returns the
+// blocks taken and the loop passes, bounded by the lists' lengths.
+fn replay_class(tags: u32, sets: u32, ways: u32, at: u32, stride: u32, which: u32, classes: u32, cls: u32, hit: u32, now: u32) -> vec2<u32> {
     let ra = replay.ready_at;
     let arrive = now + 1u + MEMORY_ROUNDS;
-    let ist_base = ist_tags();
-    // Every lane of the batch walks every list.
-    var ticks = 0u;
-    for (var t = 0u; t < TRV_UNITS; t = t + 1u) {
-        let len = list_len[t].y;
-        ticks = ticks + 1u + max(len, 1u) * (1u + access_ticks(IST_WAYS));
-        for (var i = 0u; i < len; i = i + 1u) {
-            let b = round_blocks[IST_LISTS + 3u * t * SLOTS + i];
-            if ((b % IST_SETS) % IST_LANES != cls) {
-                continue;
-            }
-            if (cache_access(ist_base, IST_SETS, IST_WAYS, b, ra)) {
-                counts[C_IST_HIT] = counts[C_IST_HIT] + 1u;
-            } else {
-                counts[C_IST_MISS] = counts[C_IST_MISS] + 1u;
-                if (TIMED) {
-                    cache_tags[cache_front(ist_base, IST_SETS, IST_WAYS, b) + ra] = arrive;
-                }
-            }
-        }
-    }
-    atomicMax(&wg_ticks[1], ticks);
-}
-
-// L2 bank `bank`: its requests of the round in slot order.
-fn replay_l2(bank: u32, now: u32) {
-    let ra = replay.ready_at;
-    let arrive = now + 1u + MEMORY_ROUNDS;
-    let l2_base = l2_tags();
     var seen = 0u;
-    // Every lane of the batch walks every list.
     var ticks = 0u;
     for (var t = 0u; t < TRV_UNITS; t = t + 1u) {
-        let len = list_len[t].x;
-        ticks = ticks + 1u + max(len, 1u) * (1u + access_ticks(L2_WAYS));
+        let len = list_len[t][which];
+        ticks = ticks + 1u + max(len, 1u) * (1u + access_ticks(ways));
         for (var i = 0u; i < len; i = i + 1u) {
-            let b = round_blocks[2u * t * SLOTS + i];
-            if ((b % L2_SETS) % BANKS != bank) {
+            let b = round_blocks[at + stride * t + i];
+            if ((b % sets) % classes != cls) {
                 continue;
             }
             seen = seen + 1u;
-            if (cache_access(l2_base, L2_SETS, L2_WAYS, b, ra)) {
-                counts[C_L2_HIT] = counts[C_L2_HIT] + 1u;
+            if (cache_access(tags, sets, ways, b, ra)) {
+                counts[hit] = counts[hit] + 1u;
             } else {
-                counts[C_L2_MISS] = counts[C_L2_MISS] + 1u;
+                counts[hit + 1u] = counts[hit + 1u] + 1u;
                 if (TIMED) {
-                    cache_tags[cache_front(l2_base, L2_SETS, L2_WAYS, b) + ra] = arrive;
+                    cache_tags[cache_front(tags, sets, ways, b) + ra] = arrive;
                 }
             }
         }
     }
-    if (seen > 1u) {
-        counts[C_L2_CONFLICT] = counts[C_L2_CONFLICT] + seen - 1u;
+    return vec2<u32>(seen, ticks);
+}
+
+// The IST L1's class `cls`: its blocks of the round.
+fn replay_ist_l1(cls: u32, now: u32) {
+    let r = replay_class(ist_tags(), IST_SETS, IST_WAYS, IST_LISTS, 3u * SLOTS, 1u, IST_LANES, cls, C_IST_HIT, now);
+    atomicMax(&wg_ticks[1], r.y);
+}
+
+// L2 bank `bank`: its requests of the round; a bank that gets more than one has conflicts.
+fn replay_l2(bank: u32, now: u32) {
+    let r = replay_class(l2_tags(), L2_SETS, L2_WAYS, 0u, 2u * SLOTS, 0u, BANKS, bank, C_L2_HIT, now);
+    if (r.x > 1u) {
+        counts[C_L2_CONFLICT] = counts[C_L2_CONFLICT] + r.x - 1u;
     }
-    atomicMax(&wg_ticks[2], ticks);
+    atomicMax(&wg_ticks[2], r.y);
 }
 
 // The second part of a round, after a barrier behind `replay_trv_l1`: the IST L1 and the L2.

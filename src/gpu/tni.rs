@@ -327,11 +327,28 @@ impl CacheKey {
         ]
     }
 
-    /// Invocations per workgroup: one per TRV L1, the eight IST lanes (`IST_LANES`), and the L2
-    /// banks among them, in whole SIMD batches of 8: with 17 invocations llvmpipe lost the
-    /// seventeenth (its end was never counted).
+    fn of(unit: &UnitConfig) -> Self {
+        CacheKey {
+            trv_units: unit.trv_units,
+            slots: unit.slots,
+            banks: unit.l2_banks,
+            caches: [unit.trv_l1, unit.trv_l2, unit.ist_l1].map(|c| (c.sets(), c.ways)),
+            block_shift: unit.trv_l1.block_bytes.trailing_zeros(),
+            memory_rounds: unit.memory_rounds,
+            accumulate: unit.accumulate,
+        }
+    }
+
+    /// The invocations the caches' phases use: one per TRV L1, the eight IST lanes
+    /// (`IST_LANES`) after them, and the L2 banks among them.
+    fn roles(&self) -> u32 {
+        (self.trv_units + 8).max(self.banks)
+    }
+
+    /// `replay_caches`' invocations per workgroup: the roles in whole SIMD batches of 8: with 17
+    /// invocations llvmpipe lost the seventeenth (its end was never counted).
     fn workgroup(&self) -> u32 {
-        (self.trv_units + 8).max(self.banks).next_multiple_of(8)
+        self.roles().next_multiple_of(8)
     }
 }
 
@@ -609,9 +626,8 @@ impl Tni {
     fn trace_with_budget(&mut self, ctx: &GpuContext, w: &Wave, budget: u32) -> Result<WaveOutput, GpuError> {
         w.unit.validate().map_err(|m| GpuError::Validation { what: "unit configuration".into(), message: m })?;
         if w.kernel == KernelKind::Emulate && w.unit.memory_rounds > 0 {
-            // trace_emulate replays the caches with its own invocations (tni_caches.wgsl): one
-            // per TRV L1, eight IST lanes after them, and the L2 banks.
-            let needs = (w.unit.trv_units + 8).max(w.unit.l2_banks);
+            // trace_emulate replays the caches with its own invocations.
+            let needs = CacheKey::of(w.unit).roles();
             if w.unit.slots_per_unit() < needs {
                 return Err(GpuError::Validation {
                     what: "unit configuration".into(),
@@ -666,15 +682,7 @@ impl Tni {
         if emulate {
             check_binding(ctx, "tni", "round log", round_cap.max(1) as u64, round_bytes, "rounds")?;
         }
-        let cache_key = CacheKey {
-            trv_units: unit.trv_units,
-            slots: unit.slots,
-            banks: unit.l2_banks,
-            caches: [unit.trv_l1, unit.trv_l2, unit.ist_l1].map(|c| (c.sets(), c.ways)),
-            block_shift: unit.trv_l1.block_bytes.trailing_zeros(),
-            memory_rounds: unit.memory_rounds,
-            accumulate: unit.accumulate,
-        };
+        let cache_key = CacheKey::of(unit);
         let params = Params {
             ray_count,
             units: unit.units,
