@@ -18,7 +18,8 @@
 // of the workgroup every round. Inside this kernel the cache phases took half its time. With
 // the ray accumulation buffers' waits (TIMED) the next round depends on this round's caches,
 // and a dispatch per round cost more than that: the kernel then replays each round itself
-// with the phases of tni_caches.wgsl, 24 of its invocations at work.
+// with the phases of tni_caches.wgsl, 24 of its invocations at work, and each invocation plays
+// up to four slots, so that fewer SIMD batches pass through the caches' code.
 //
 // Both keep every slot's state in `slots` between dispatches and stop within an iteration
 // budget, so llvmpipe's cap of 65,535 loop iterations per invocation is never reached; the
@@ -170,13 +171,19 @@ fn tris_ld(e: u32) -> vec4<f32> {
     return bitcast<vec4<f32>>(textureLoad(tris_tex, texel_at(e), 0));
 }
 
+// A slot's state in three variables, which the FSM's functions below take by pointer (`sp`,
+// `kp`, `rp`), so that one invocation can play several slots (trace_emulate with the waits):
+// the slot, its short stack (in `stacks` between dispatches; a variable of its own, as naga 30's
+// SPIR-V writer fails on a pointer to a struct member as a call argument) and its ray.
 var<private> s: Slot;
-// The slot's short stack (in `stacks` between dispatches). A variable of its own: naga 30's
-// SPIR-V writer fails on a pointer to a struct member as a call argument.
 var<private> stk: ShortStack;
-var<private> ray: Ray;
-var<private> inv: vec3<f32>;
-var<private> par: vec3<bool>;
+// A slot's ray, with its reciprocal direction and parallel axes.
+struct RayState {
+    ray: Ray,
+    inv: vec3<f32>,
+    par: vec3<bool>,
+}
+var<private> rs: RayState;
 // The accesses of the current step: (byte address, bytes); bytes 0 for none.
 var<private> trv_fetch: vec2<u32>;
 var<private> ist_fetch0: vec2<u32>;
@@ -198,17 +205,17 @@ fn leaf_state() -> u32 {
     return ST_IST;
 }
 
-fn enter(link: u32, info: u32, depth: u32) {
-    s.link = link;
-    s.info = info;
-    s.depth = depth;
+fn enter(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>, link: u32, info: u32, depth: u32) {
+    (*sp).link = link;
+    (*sp).info = info;
+    (*sp).depth = depth;
     let count = info & ~SATO;
     if (count == 0u) {
-        s.state = ST_TRV;
+        (*sp).state = ST_TRV;
     } else {
-        s.cursor = link;
-        s.end = link + count;
-        s.state = leaf_state();
+        (*sp).cursor = link;
+        (*sp).end = link + count;
+        (*sp).state = leaf_state();
     }
 }
 
@@ -216,179 +223,179 @@ fn enter(link: u32, info: u32, depth: u32) {
 // stacked far child or, with the stack empty, the root again (a restart) — or w = 0 at the end.
 // The kernels go there through one `go`: llvmpipe runs the code of every branch, so one
 // `enter` at the end of a step costs less than one on each path.
-fn next_after_pop() -> vec4<u32> {
-    if (s.depth == 0u) {
+fn next_after_pop(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>) -> vec4<u32> {
+    if ((*sp).depth == 0u) {
         return vec4<u32>(0u);
     }
-    let r = trail_pop(s.trail, s.depth);
-    s.trail = r.x;
+    let r = trail_pop((*sp).trail, (*sp).depth);
+    (*sp).trail = r.x;
     if (r.y == 0u) {
         return vec4<u32>(0u);
     }
     var e = vec3<u32>(0u);
-    if (stack_pop(&stk, stack_cap, &e)) {
+    if (stack_pop(kp, stack_cap, &e)) {
         return vec4<u32>(e, 1u);
     }
     if (COUNT) {
-        s.restarts = s.restarts + 1u;
+        (*sp).restarts = (*sp).restarts + 1u;
     }
     return vec4<u32>(root_link, root_info, 0u, 1u);
 }
 
-fn go(e: vec4<u32>) {
+fn go(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>, e: vec4<u32>) {
     if (e.w == 0u) {
-        s.state = ST_SHD;
+        (*sp).state = ST_SHD;
     } else {
-        enter(e.x, e.y, e.z);
+        enter(sp, kp, rp, e.x, e.y, e.z);
     }
 }
 
-fn pop_node() {
-    go(next_after_pop());
+fn pop_node(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>) {
+    go(sp, kp, rp, next_after_pop(sp, kp, rp));
 }
 
-fn advance() {
-    s.cursor = s.cursor + 1u;
-    if (s.cursor == s.end) {
+fn advance(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>) {
+    (*sp).cursor = (*sp).cursor + 1u;
+    if ((*sp).cursor == (*sp).end) {
         if (DEFER_POP) {
-            s.state = ST_POP;
+            (*sp).state = ST_POP;
         } else {
-            pop_node();
+            pop_node(sp, kp, rp);
         }
     } else {
-        s.state = leaf_state();
+        (*sp).state = leaf_state();
     }
 }
 
 // The RD unit: a new ray in this slot. Fields are reset one by one: zeroing the whole slot,
 // stack included, costs more than tracing a ray that misses.
-fn start_ray(index: u32) {
-    ray = rays[index];
-    inv = ray_inv(ray.dir);
-    par = ray_par(ray.dir);
-    s.ray = index + 1u;
-    s.trail = 0u;
-    s.tmax = ray.tmax;
-    s.has_hit = 0u;
-    s.hit_beta = 0.0;
-    s.hit_gamma = 0.0;
-    s.trv = 0u;
-    s.ist = 0u;
-    s.restarts = 0u;
-    s.node_f = 0u;
-    s.prim_f = 0u;
-    s.tri_f = 0u;
-    s.discards = 0u;
-    s.ticket = 0u;
-    s.granted = 0u;
-    stk.top = 0u;
-    stk.len = 0u;
-    enter(root_link, root_info, 0u);
+fn start_ray(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>, index: u32) {
+    (*rp).ray = rays[index];
+    (*rp).inv = ray_inv((*rp).ray.dir);
+    (*rp).par = ray_par((*rp).ray.dir);
+    (*sp).ray = index + 1u;
+    (*sp).trail = 0u;
+    (*sp).tmax = (*rp).ray.tmax;
+    (*sp).has_hit = 0u;
+    (*sp).hit_beta = 0.0;
+    (*sp).hit_gamma = 0.0;
+    (*sp).trv = 0u;
+    (*sp).ist = 0u;
+    (*sp).restarts = 0u;
+    (*sp).node_f = 0u;
+    (*sp).prim_f = 0u;
+    (*sp).tri_f = 0u;
+    (*sp).discards = 0u;
+    (*sp).ticket = 0u;
+    (*sp).granted = 0u;
+    (*kp).top = 0u;
+    (*kp).len = 0u;
+    enter(sp, kp, rp, root_link, root_info, 0u);
 }
 
 // Reloads a slot's ray after a dispatch boundary.
-fn resume_ray() {
-    ray = rays[s.ray - 1u];
-    inv = ray_inv(ray.dir);
-    par = ray_par(ray.dir);
+fn resume_ray(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>) {
+    (*rp).ray = rays[(*sp).ray - 1u];
+    (*rp).inv = ray_inv((*rp).ray.dir);
+    (*rp).par = ray_par((*rp).ray.dir);
 }
 
 // LCHD with TWO_PASS (emulate): the left child's box in this pass, the rest in RCHD's. 1 TRV step.
-fn step_lchd() {
-    let first = s.link;
+fn step_lchd(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>) {
+    let first = (*sp).link;
     trv_fetch = vec2<u32>(first * 32u, 32u);
-    s.trv = s.trv + 1u;
+    (*sp).trv = (*sp).trv + 1u;
     let l = load_node(first);
-    let hl = ray_box(ray.origin, inv, par, ray.tmin, s.tmax, node_lo(l), node_hi(l));
-    s.lchd_near = bitcast<u32>(hl.x);
-    s.lchd_far = bitcast<u32>(hl.y);
-    s.state = ST_RCHD;
+    let hl = ray_box((*rp).ray.origin, (*rp).inv, (*rp).par, (*rp).ray.tmin, (*sp).tmax, node_lo(l), node_hi(l));
+    (*sp).lchd_near = bitcast<u32>(hl.x);
+    (*sp).lchd_far = bitcast<u32>(hl.y);
+    (*sp).state = ST_RCHD;
 }
 
 // TRV (with LCHD, RCHD, TRV_POST): visit an inner node. 2 TRV steps; with TWO_PASS this is the
 // RCHD pass, 1 step. In the fast kernel also the deferred pop of a finished leaf (ST_POP), which
 // is no TRV step.
-fn step_trv() {
+fn step_trv(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>) {
     var e: vec4<u32>;
     var pop = false;
-    if (DEFER_POP && s.state == ST_POP) {
+    if (DEFER_POP && (*sp).state == ST_POP) {
         pop = true;
     } else {
-        let first = s.link;
+        let first = (*sp).link;
         let l = load_node(first);
         let r = load_node(first + 1u);
-        let hr = ray_box(ray.origin, inv, par, ray.tmin, s.tmax, node_lo(r), node_hi(r));
+        let hr = ray_box((*rp).ray.origin, (*rp).inv, (*rp).par, (*rp).ray.tmin, (*sp).tmax, node_lo(r), node_hi(r));
         var hl: vec2<f32>;
         if (TWO_PASS) {
             trv_fetch = vec2<u32>(first * 32u + 32u, 32u);
-            s.trv = s.trv + 1u;
-            hl = vec2<f32>(bitcast<f32>(s.lchd_near), bitcast<f32>(s.lchd_far));
+            (*sp).trv = (*sp).trv + 1u;
+            hl = vec2<f32>(bitcast<f32>((*sp).lchd_near), bitcast<f32>((*sp).lchd_far));
         } else {
             trv_fetch = vec2<u32>(first * 32u, 64u);
             if (COUNT) {
-                s.trv = s.trv + 2u;
+                (*sp).trv = (*sp).trv + 2u;
             }
-            hl = ray_box(ray.origin, inv, par, ray.tmin, s.tmax, node_lo(l), node_hi(l));
+            hl = ray_box((*rp).ray.origin, (*rp).inv, (*rp).par, (*rp).ray.tmin, (*sp).tmax, node_lo(l), node_hi(l));
         }
         if (COUNT) {
-            s.node_f = s.node_f + 1u;
+            (*sp).node_f = (*sp).node_f + 1u;
         }
-        let d = s.depth + 1u;
+        let d = (*sp).depth + 1u;
         let bl = hl.x <= hl.y;
         let br = hr.x <= hr.y;
         if (bl && br) {
             var right_first = hr.x < hl.x;
             if (SHADOW) {
-                right_first = (s.info & SATO) != 0u;
+                right_first = ((*sp).info & SATO) != 0u;
             }
             // First and second child in visiting order, as selects (no struct select in WGSL).
             let a = vec4<u32>(select(l.link, r.link, right_first), select(l.info, r.info, right_first), d, 1u);
             let b = vec4<u32>(select(r.link, l.link, right_first), select(r.info, l.info, right_first), d, 1u);
             // The trail bit: the first child was finished before a restart; go to the second.
-            let done_first = (s.trail & trail_bit(d)) != 0u;
+            let done_first = ((*sp).trail & trail_bit(d)) != 0u;
             if (!done_first) {
-                let discarded = stack_push(&stk, stack_cap, b.xyz);
+                let discarded = stack_push(kp, stack_cap, b.xyz);
                 if (discarded && COUNT) {
-                    s.discards = s.discards + 1u;
+                    (*sp).discards = (*sp).discards + 1u;
                 }
             }
             e = select(a, b, done_first);
         } else if (bl || br) {
-            s.trail = s.trail | trail_bit(d);
+            (*sp).trail = (*sp).trail | trail_bit(d);
             e = select(vec4<u32>(r.link, r.info, d, 1u), vec4<u32>(l.link, l.info, d, 1u), bl);
         } else {
             pop = true;
         }
     }
     if (pop) {
-        e = next_after_pop();
+        e = next_after_pop(sp, kp, rp);
     }
-    go(e);
+    go(sp, kp, rp, e);
 }
 
 // PRIM: one ray-primAABB test. 1 TRV step.
-fn step_prim() {
-        let i = s.cursor;
+fn step_prim(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>) {
+        let i = (*sp).cursor;
         trv_fetch = vec2<u32>(params.prim_base + i * 32u, 32u);
         if (COUNT) {
-            s.trv = s.trv + 1u;
-            s.prim_f = s.prim_f + 1u;
+            (*sp).trv = (*sp).trv + 1u;
+            (*sp).prim_f = (*sp).prim_f + 1u;
         }
         let p = load_prim(i);
-        let h = ray_box(ray.origin, inv, par, ray.tmin, s.tmax, prim_lo(p), prim_hi(p));
+        let h = ray_box((*rp).ray.origin, (*rp).inv, (*rp).par, (*rp).ray.tmin, (*sp).tmax, prim_lo(p), prim_hi(p));
         if (h.x <= h.y) {
-            s.state = ST_IST;
+            (*sp).state = ST_IST;
         } else {
-            advance();
+            advance(sp, kp, rp);
         }
 }
 
 // IST: one Wald test (or one watertight test). 1 IST step.
-fn step_ist() {
-        let i = s.cursor;
+fn step_ist(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>) {
+        let i = (*sp).cursor;
         if (COUNT) {
-            s.ist = s.ist + 1u;
-            s.tri_f = s.tri_f + 1u;
+            (*sp).ist = (*sp).ist + 1u;
+            (*sp).tri_f = (*sp).tri_f + 1u;
         }
         var w: vec4<f32>;
         var id_k: u32;
@@ -398,7 +405,7 @@ fn step_ist() {
             let vb = tris_ld(3u * i + 1u);
             let vc = tris_ld(3u * i + 2u);
             id_k = bitcast<u32>(va.w);
-            w = watertight(ray.origin, ray.dir, ray.tmin, s.tmax, va.xyz, vb.xyz, vc.xyz, id_k, params.zero);
+            w = watertight((*rp).ray.origin, (*rp).ray.dir, (*rp).ray.tmin, (*sp).tmax, va.xyz, vb.xyz, vc.xyz, id_k, params.zero);
         } else {
             if (!PRIM_AABB) {
                 ist_fetch1 = vec2<u32>(params.prim_base + i * 32u + 24u, 8u);
@@ -407,90 +414,90 @@ fn step_ist() {
             let p = load_prim(i);
             let a = load_tri(i);
             id_k = a.id_k;
-            w = wald(ray.origin, ray.dir, ray.tmin, s.tmax, p.n_u, p.n_v, a, params.zero);
+            w = wald((*rp).ray.origin, (*rp).ray.dir, (*rp).ray.tmin, (*sp).tmax, p.n_u, p.n_v, a, params.zero);
         }
         if (w.w == 1.0) {
-            s.has_hit = 1u;
-            s.hit_t = w.x;
-            s.hit_prim = i;
-            s.hit_id = id_k & 0x3fffffffu;
-            s.hit_beta = w.y;
-            s.hit_gamma = w.z;
-            s.tmax = w.x;
+            (*sp).has_hit = 1u;
+            (*sp).hit_t = w.x;
+            (*sp).hit_prim = i;
+            (*sp).hit_id = id_k & 0x3fffffffu;
+            (*sp).hit_beta = w.y;
+            (*sp).hit_gamma = w.z;
+            (*sp).tmax = w.x;
             if (SHADOW) {
-                s.state = ST_SHD;
+                (*sp).state = ST_SHD;
                 return;
             }
         }
-        advance();
+        advance(sp, kp, rp);
 }
 
 // The TRV half of a round of the emulated unit for a slot: one pass through the TRV pipeline
 // (a TRV, RCHD or PRIM step). The IST half comes first in the round, when the IST queue
 // granted it in the round before (`trace_emulate`): the two pipelines work concurrently.
 // Each step function is called once: llvmpipe inlines every call.
-fn step_trv_pipe() {
-    if (TWO_PASS && s.state == ST_TRV) {
-        step_lchd();
-    } else if (s.state == ST_TRV || s.state == ST_RCHD) {
-        step_trv();
-    } else if (s.state == ST_PRIM) {
-        step_prim();
+fn step_trv_pipe(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>) {
+    if (TWO_PASS && (*sp).state == ST_TRV) {
+        step_lchd(sp, kp, rp);
+    } else if ((*sp).state == ST_TRV || (*sp).state == ST_RCHD) {
+        step_trv(sp, kp, rp);
+    } else if ((*sp).state == ST_PRIM) {
+        step_prim(sp, kp, rp);
     }
 }
 
 // The fast kernel's leaf work: a PRIM test, then the IST if the ray is, or has just become,
 // in IST (one iteration of its leaf loop).
-fn step_leaf() {
-    if (s.state == ST_PRIM) {
-        step_prim();
+fn step_leaf(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>) {
+    if ((*sp).state == ST_PRIM) {
+        step_prim(sp, kp, rp);
     }
-    if (s.state == ST_IST) {
-        step_ist();
+    if ((*sp).state == ST_IST) {
+        step_ist(sp, kp, rp);
     }
 }
 
 // SHD: the ray goes to the shaders.
-fn finish_ray() {
+fn finish_ray(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>) {
     var h: HitRecord;
-    h.t = select(-1.0, s.hit_t, s.has_hit == 1u);
-    h.prim = select(0xffffffffu, s.hit_prim, s.has_hit == 1u);
-    h.id = select(0xffffffffu, s.hit_id, s.has_hit == 1u);
-    h.beta = s.hit_beta;
-    h.gamma = s.hit_gamma;
-    h.trv = s.trv;
-    h.ist = s.ist;
-    h.restarts = s.restarts;
-    h.node_fetches = s.node_f;
-    h.prim_fetches = s.prim_f;
-    h.tri_fetches = s.tri_f;
-    h.discards = s.discards;
-    hits[s.ray - 1u] = h;
+    h.t = select(-1.0, (*sp).hit_t, (*sp).has_hit == 1u);
+    h.prim = select(0xffffffffu, (*sp).hit_prim, (*sp).has_hit == 1u);
+    h.id = select(0xffffffffu, (*sp).hit_id, (*sp).has_hit == 1u);
+    h.beta = (*sp).hit_beta;
+    h.gamma = (*sp).hit_gamma;
+    h.trv = (*sp).trv;
+    h.ist = (*sp).ist;
+    h.restarts = (*sp).restarts;
+    h.node_fetches = (*sp).node_f;
+    h.prim_fetches = (*sp).prim_f;
+    h.tri_fetches = (*sp).tri_f;
+    h.discards = (*sp).discards;
+    hits[(*sp).ray - 1u] = h;
     finished = finished + 1u;
-    s.ray = 0u;
+    (*sp).ray = 0u;
 }
 
 // The slot's short stack in and out of `stacks`, its `len` live entries only: moving all 16
 // entries per slot at every dispatch through llvmpipe's lane-by-lane loads costs more.
-fn load_stack(slot: u32) {
-    stk.top = stacks[slot].top;
-    stk.len = stacks[slot].len;
-    var j = stk.top;
-    for (var i = 0u; i < stk.len; i = i + 1u) {
+fn load_stack(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>, slot: u32) {
+    (*kp).top = stacks[slot].top;
+    (*kp).len = stacks[slot].len;
+    var j = (*kp).top;
+    for (var i = 0u; i < (*kp).len; i = i + 1u) {
         iters = iters + 1u;
         j = select(j - 1u, stack_cap - 1u, j == 0u);
-        stk.e[min(j, 15u)] = stacks[slot].e[min(j, 15u)];
+        (*kp).e[min(j, 15u)] = stacks[slot].e[min(j, 15u)];
     }
 }
 
-fn store_stack(slot: u32) {
-    stacks[slot].top = stk.top;
-    stacks[slot].len = stk.len;
-    var j = stk.top;
-    for (var i = 0u; i < stk.len; i = i + 1u) {
+fn store_stack(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>, slot: u32) {
+    stacks[slot].top = (*kp).top;
+    stacks[slot].len = (*kp).len;
+    var j = (*kp).top;
+    for (var i = 0u; i < (*kp).len; i = i + 1u) {
         iters = iters + 1u;
         j = select(j - 1u, stack_cap - 1u, j == 0u);
-        stacks[slot].e[min(j, 15u)] = stk.e[min(j, 15u)];
+        stacks[slot].e[min(j, 15u)] = (*kp).e[min(j, 15u)];
     }
 }
 
@@ -504,7 +511,7 @@ fn trace_fast(@builtin(global_invocation_id) gid: vec3<u32>) {
     s = slots[slot];
     stk = stacks[slot];
     if (s.ray != 0u) {
-        resume_ray();
+        resume_ray(&s, &stk, &rs);
     }
     iters = 0u;
     finished = 0u;
@@ -527,7 +534,7 @@ fn trace_fast(@builtin(global_invocation_id) gid: vec3<u32>) {
                 s.end_batch = end;
                 break;
             }
-            start_ray(next);
+            start_ray(&s, &stk, &rs, next);
             s.next = next + 1u;
             s.end_batch = end;
         }
@@ -551,18 +558,18 @@ fn trace_fast(@builtin(global_invocation_id) gid: vec3<u32>) {
                     break;
                 }
                 iters = iters + 1u;
-                step_trv();
+                step_trv(&s, &stk, &rs);
             }
             loop {
                 if (!(s.state == ST_PRIM || s.state == ST_IST) || iters >= BUDGET) {
                     break;
                 }
                 iters = iters + 1u;
-                step_leaf();
+                step_leaf(&s, &stk, &rs);
             }
         }
         if (s.state == ST_SHD) {
-            finish_ray();
+            finish_ray(&s, &stk, &rs);
         }
     }
     stacks[slot] = stk;
@@ -611,13 +618,13 @@ fn ist_queue_count(n: u32) {
     queue = vec2<u32>(next, queue.y + min(IST_CAP, next - queue.y));
 }
 
-fn ist_queue_grant(lid: u32, wants: bool) -> bool {
+fn ist_queue_grant(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>, k: u32, wants: bool) -> bool {
     let start = wg_queue;
-    if (wants && s.ticket == 0u) {
-        let w = lid >> 5u;
-        s.ticket = start.x + ist_rank[w] + countOneBits(ist_bits[w] & ((1u << (lid & 31u)) - 1u)) + 1u;
+    if (wants && (*sp).ticket == 0u) {
+        let w = k >> 5u;
+        (*sp).ticket = start.x + ist_rank[w] + countOneBits(ist_bits[w] & ((1u << (k & 31u)) - 1u)) + 1u;
     }
-    return wants && s.ticket - 1u - start.y < IST_CAP;
+    return wants && (*sp).ticket - 1u - start.y < IST_CAP;
 }
 
 // A slot's round-log record: the byte addresses of its TRV fetch and its two IST fetches, and
@@ -673,11 +680,122 @@ fn deal(unit: u32, n: u32, cursor: u32) {
     wg_flag = busy;
 }
 
-@compute @workgroup_size(TRV_UNITS * SLOTS)
+// Emulate with TIMED: an invocation plays SLOTS_PER_INVOCATION slots (1, 2 or 4), `lid` and
+// then every `wg`-th (the workgroup's size) after it, so that the caches' phases, which 24
+// invocations run each round, pass through as many times fewer idle SIMD batches (llvmpipe runs
+// every batch through all of the code). Each slot has its own variables, which the FSM's
+// functions take by pointer: copying a slot's state in and out costs more than the idle batches.
+override SLOTS_PER_INVOCATION: u32 = 1u;
+var<private> s_b: Slot;
+var<private> stk_b: ShortStack;
+var<private> rs_b: RayState;
+var<private> s_c: Slot;
+var<private> stk_c: ShortStack;
+var<private> rs_c: RayState;
+var<private> s_d: Slot;
+var<private> stk_d: ShortStack;
+var<private> rs_d: RayState;
+// This invocation's slot-rounds in the IST queue and waiting for a block.
+var<private> stalls: u32;
+var<private> waits: u32;
+
+// A slot (`slot` of all units) in from `slots` and `stacks`, and out.
+fn load_slot(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>, slot: u32) {
+    *sp = slots[slot];
+    load_stack(sp, kp, rp, slot);
+    if ((*sp).ray != 0u) {
+        resume_ray(sp, kp, rp);
+    }
+}
+
+fn store_slot(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>, slot: u32) {
+    store_stack(sp, kp, rp, slot);
+    slots[slot] = *sp;
+}
+
+// The first part of a round for slot `k` of the unit (`slot` of all): its pass (unless it
+// waits for a block), its round-log record at `log_at`, its end, and its asks for a new ray (a
+// bit in `empty_mask`) and for an IST ticket.
+fn round_pass(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>, k: u32, slot: u32, log_at: u32, round_now: u32) {
+    trv_fetch = vec2<u32>(0u);
+    ist_fetch0 = vec2<u32>(0u);
+    ist_fetch1 = vec2<u32>(0u);
+    // A ray's first round is the one before which it has made no step (emulate always
+    // counts them).
+    let fresh = (*sp).ray != 0u && (*sp).trv + (*sp).ist == 0u;
+    // Waiting for a block in the TRV unit's ray accumulation buffer: no pass this round.
+    let waiting = TIMED && slot_ready[slot] > round_now;
+    if (waiting && (*sp).ray != 0u) {
+        waits = waits + 1u;
+    }
+    if ((*sp).ray != 0u && !waiting) {
+        // The IST pass the queue granted in the last round, then the TRV pipeline's pass.
+        if ((*sp).granted != 0u) {
+            (*sp).granted = 0u;
+            (*sp).ticket = 0u;
+            step_ist(sp, kp, rp);
+        }
+        step_trv_pipe(sp, kp, rp);
+    }
+    round_log[log_at] = log_record(fresh);
+    // Free after this round: idle, or finishing now (afterwards `ray` is 0 exactly then).
+    let leaving = (*sp).ray == 0u || (*sp).state == ST_SHD;
+    if (leaving) {
+        atomicOr(&empty_mask[k >> 5u], 1u << (k & 31u));
+    }
+    if ((*sp).ray != 0u && (*sp).state == ST_SHD) {
+        finish_ray(sp, kp, rp);
+    }
+    // Waiting for the IST: asks for a ticket if it has none. A granted ray keeps its grant
+    // while it waits for a block.
+    if (IST_CAP != 0u && ist_wants(sp) && (*sp).ticket == 0u) {
+        atomicOr(&ist_mask[k >> 5u], 1u << (k & 31u));
+    }
+}
+
+// The slot's ray waits for an IST pass.
+fn ist_wants(sp: ptr<private, Slot>) -> bool {
+    return (*sp).ray != 0u && (*sp).state == ST_IST && (*sp).granted == 0u;
+}
+
+// After the dealer: whether the IST queue grants slot `k` its pass in the next round.
+fn round_grant(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>, k: u32) {
+    let wants = ist_wants(sp);
+    var granted = wants;
+    if (IST_CAP != 0u) {
+        granted = ist_queue_grant(sp, kp, rp, k, wants);
+    }
+    (*sp).granted = select((*sp).granted, 1u, granted);
+    if (wants && !granted) {
+        stalls = stalls + 1u;
+    }
+}
+
+// The ray the dealer gave slot `k`, if it is free.
+fn round_refill(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>, k: u32) {
+    if ((*sp).ray == 0u && assign[k] != 0u) {
+        start_ray(sp, kp, rp, assign[k] - 1u);
+    }
+}
+
+// Slot `k`'s ask for a ray at the start of a dispatch.
+fn ask_if_empty(sp: ptr<private, Slot>, k: u32) {
+    if ((*sp).ray == 0u) {
+        atomicOr(&empty_mask[k >> 5u], 1u << (k & 31u));
+    }
+}
+
+@compute @workgroup_size(TRV_UNITS * SLOTS / SLOTS_PER_INVOCATION)
 fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3<u32>) {
     let unit = wid.x;
     let n = TRV_UNITS * SLOTS;
-    let slot = unit * n + lid;
+    let spi = SLOTS_PER_INVOCATION;
+    let wg = n / spi;
+    // This invocation's slots in the unit: lid, kb, kc, kd (as many as `spi`).
+    let kb = lid + wg;
+    let kc = lid + 2u * wg;
+    let kd = lid + 3u * wg;
+    let slot = unit * n;
     let units = params.units;
     let guard = ctl_trace_guard(units, unit);
     // The round log still holds rounds the caches have not seen: wait for `replay_caches`
@@ -693,13 +811,18 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     let root = load_node(0u);
     root_link = root.link;
     root_info = root.info;
-    s = slots[slot];
     iters = 0u;
-    load_stack(slot);
-    if (s.ray != 0u) {
-        resume_ray();
+    load_slot(&s, &stk, &rs, slot + lid);
+    if (spi >= 2u) {
+        load_slot(&s_b, &stk_b, &rs_b, slot + kb);
+    }
+    if (spi >= 4u) {
+        load_slot(&s_c, &stk_c, &rs_c, slot + kc);
+        load_slot(&s_d, &stk_d, &rs_d, slot + kd);
     }
     finished = 0u;
+    stalls = 0u;
+    waits = 0u;
     if (lid < 16u) {
         atomicStore(&empty_mask[lid], 0u);
     }
@@ -713,9 +836,13 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     var cursor = atomicLoad(&control[ctl_cursor(units, unit)]);
     var rounds = 0u;
     // Prologue: the slots empty at the start of the dispatch get their rays.
-    let first_empty = s.ray == 0u;
-    if (first_empty) {
-        atomicOr(&empty_mask[lid >> 5u], 1u << (lid & 31u));
+    ask_if_empty(&s, lid);
+    if (spi >= 2u) {
+        ask_if_empty(&s_b, kb);
+    }
+    if (spi >= 4u) {
+        ask_if_empty(&s_c, kc);
+        ask_if_empty(&s_d, kd);
     }
     workgroupBarrier();
     if (lid == 0u) {
@@ -723,15 +850,18 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     }
     var flag = workgroupUniformLoad(&wg_flag);
     cursor = wg_cursor;
-    if (first_empty && assign[lid] != 0u) {
-        start_ray(assign[lid] - 1u);
+    round_refill(&s, &stk, &rs, lid);
+    if (spi >= 2u) {
+        round_refill(&s_b, &stk_b, &rs_b, kb);
+    }
+    if (spi >= 4u) {
+        round_refill(&s_c, &stk_c, &rs_c, kc);
+        round_refill(&s_d, &stk_d, &rs_d, kd);
     }
     var round_start = iters;
     var round_max = 0u;
-    let log_base = unit * params.round_cap * n + lid;
+    let log_base = unit * params.round_cap * n;
     queue = vec2<u32>(0u);
-    var stalls = 0u;
-    var waits = 0u;
     // The global index of this dispatch's first round: every logged round has been replayed.
     var now = 0u;
     if (TIMED) {
@@ -747,43 +877,17 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
             break;
         }
         iters = iters + 1u;
-        trv_fetch = vec2<u32>(0u);
-        ist_fetch0 = vec2<u32>(0u);
-        ist_fetch1 = vec2<u32>(0u);
-        // A ray's first round is the one before which it has made no step (emulate always
-        // counts them).
-        let fresh = s.ray != 0u && s.trv + s.ist == 0u;
-        // Waiting for a block in the TRV unit's ray accumulation buffer: no pass this round.
-        let waiting = TIMED && slot_ready[slot] > now + rounds;
-        if (waiting && s.ray != 0u) {
-            waits = waits + 1u;
-        }
-        if (s.ray != 0u && !waiting) {
-            // The IST pass the queue granted in the last round, then the TRV pipeline's pass.
-            if (s.granted != 0u) {
-                s.granted = 0u;
-                s.ticket = 0u;
-                step_ist();
-            }
-            step_trv_pipe();
-        }
-        round_log[log_base + select(rounds * n, 0u, TIMED)] = log_record(fresh);
-        // Free after this round: idle, or finishing now.
-        let leaving = s.ray == 0u || s.state == ST_SHD;
-        if (leaving) {
-            atomicOr(&empty_mask[lid >> 5u], 1u << (lid & 31u));
-        }
-        if (s.ray != 0u && s.state == ST_SHD) {
-            finish_ray();
-        }
-        // Waiting for the IST: asks for a ticket if it has none. A granted ray keeps its grant
-        // while it waits for a block.
-        let wants = s.ray != 0u && s.state == ST_IST && s.granted == 0u;
-        if (IST_CAP != 0u && wants && s.ticket == 0u) {
-            atomicOr(&ist_mask[lid >> 5u], 1u << (lid & 31u));
-        }
         // The round's global index (the accumulation buffers' clock).
         let round_now = now + rounds;
+        let log_round = log_base + select(rounds * n, 0u, TIMED);
+        round_pass(&s, &stk, &rs, lid, slot + lid, log_round + lid, round_now);
+        if (spi >= 2u) {
+            round_pass(&s_b, &stk_b, &rs_b, kb, slot + kb, log_round + kb, round_now);
+        }
+        if (spi >= 4u) {
+            round_pass(&s_c, &stk_c, &rs_c, kc, slot + kc, log_round + kc, round_now);
+            round_pass(&s_d, &stk_d, &rs_d, kd, slot + kd, log_round + kd, round_now);
+        }
         rounds = rounds + 1u;
         if (TIMED) {
             storageBarrier();
@@ -825,24 +929,35 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
         if (TIMED) {
             replay_ist_l2(lid, round_now);
         }
-        var granted = wants;
-        if (IST_CAP != 0u) {
-            granted = ist_queue_grant(lid, wants);
+        round_grant(&s, &stk, &rs, lid);
+        if (spi >= 2u) {
+            round_grant(&s_b, &stk_b, &rs_b, kb);
         }
-        s.granted = select(s.granted, 1u, granted);
-        if (wants && !granted) {
-            stalls = stalls + 1u;
+        if (spi >= 4u) {
+            round_grant(&s_c, &stk_c, &rs_c, kc);
+            round_grant(&s_d, &stk_d, &rs_d, kd);
         }
         if (flag == STOP) {
             break;
         }
         cursor = wg_cursor;
-        if (leaving && assign[lid] != 0u) {
-            start_ray(assign[lid] - 1u);
+        round_refill(&s, &stk, &rs, lid);
+        if (spi >= 2u) {
+            round_refill(&s_b, &stk_b, &rs_b, kb);
+        }
+        if (spi >= 4u) {
+            round_refill(&s_c, &stk_c, &rs_c, kc);
+            round_refill(&s_d, &stk_d, &rs_d, kd);
         }
     }
-    store_stack(slot);
-    slots[slot] = s;
+    store_slot(&s, &stk, &rs, slot + lid);
+    if (spi >= 2u) {
+        store_slot(&s_b, &stk_b, &rs_b, slot + kb);
+    }
+    if (spi >= 4u) {
+        store_slot(&s_c, &stk_c, &rs_c, slot + kc);
+        store_slot(&s_d, &stk_d, &rs_d, slot + kd);
+    }
     if (TIMED) {
         replay_end(lid);
     }
@@ -866,7 +981,7 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     }
     atomicAdd(&control[guard], rounds);
     if (lid == 0u) {
-        atomicAdd(&control[guard + 1u], rounds * n);
+        atomicAdd(&control[guard + 1u], rounds * wg);
     }
     atomicAdd(&control[guard + 2u], 1u);
     atomicMax(&control[CTL_LOOPS], iters);

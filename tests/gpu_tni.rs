@@ -276,6 +276,7 @@ fn other_unit_shapes_equal_the_twin() {
     let gt = g.upload(&ctx, &tree).unwrap();
     let cfg = TniConfig::default();
     let small = |c: CacheConfig| CacheConfig { size_bytes: c.size_bytes / 8, block_bytes: 32, ..c };
+    let mut spis = Vec::new();
     for ucfg in [
         unit::UnitConfig { units: 2, trv_units: 12, slots: 8, l2_banks: 4, ..Default::default() },
         unit::UnitConfig {
@@ -289,10 +290,15 @@ fn other_unit_shapes_equal_the_twin() {
             ..Default::default()
         },
         unit::UnitConfig { units: 1, trv_units: 64, slots: 8, ..Default::default() },
+        // With the waits, two slots an invocation (a fourth of the slots is fewer than the
+        // caches' 12 invocations), and one (half of them is fewer than 10).
+        unit::UnitConfig { units: 2, trv_units: 4, slots: 8, ..Default::default() },
+        unit::UnitConfig { units: 2, trv_units: 2, slots: 8, ..Default::default() },
         // Fewer slots than the caches' invocations with the waits: only without them.
         unit::UnitConfig { units: 2, trv_units: 2, slots: 4, memory_rounds: 0, ..Default::default() },
     ] {
         let what = format!("{} units of {} x {}", ucfg.units, ucfg.trv_units, ucfg.slots);
+        spis.push(hart::gpu::tni::slots_per_invocation(&ucfg));
         let em = g.trace(&ctx, &gt, &rays, RayKind::Closest, &cfg, KernelKind::Emulate, &ucfg, true).unwrap();
         let (twin, report) = unit::emulate(&rays, RayKind::Closest, &tree, &cfg, &ucfg);
         for (i, (_, stats)) in twin.iter().enumerate() {
@@ -301,6 +307,8 @@ fn other_unit_shapes_equal_the_twin() {
         assert!(report.trv_l2.accesses() > 0 && report.ist_l1.accesses() > 0, "{what}: {report:?}");
         assert_eq!(em.caches.unwrap(), report, "{what}: cache counters");
     }
+    // Every way trace_emulate lays slots on invocations is among the shapes.
+    assert_eq!(spis, [4, 4, 4, 2, 1, 1]);
 }
 
 #[test]

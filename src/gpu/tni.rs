@@ -294,6 +294,8 @@ struct PipelineKey {
     /// The accumulation buffers' waits (emulate with `memory_rounds` > 0): `trace_emulate`
     /// then replays the caches itself, with these settings.
     timed: Option<CacheKey>,
+    /// Emulate: [`slots_per_invocation`].
+    slots_per_invocation: u32,
 }
 
 /// The settings a `replay_caches` pipeline is specialised for.
@@ -350,6 +352,19 @@ impl CacheKey {
     fn workgroup(&self) -> u32 {
         self.roles().next_multiple_of(8)
     }
+}
+
+/// Slots each `trace_emulate` invocation plays (its `SLOTS_PER_INVOCATION`: 1, 2 or 4). With
+/// the accumulation buffers' waits the kernel replays the caches itself and every SIMD batch of
+/// its workgroup passes through their code, so as many as leave the caches' invocations
+/// ([`CacheKey::roles`]) in the workgroup; without them, one.
+pub fn slots_per_invocation(unit: &UnitConfig) -> u32 {
+    let n = unit.slots_per_unit();
+    let roles = CacheKey::of(unit).roles();
+    if unit.memory_rounds == 0 {
+        return 1;
+    }
+    [4, 2].into_iter().find(|&k| n.is_multiple_of(k) && n / k >= roles).unwrap_or(1)
 }
 
 /// The T&I unit: pipelines (one per setting, made on first use) and the bind group layouts.
@@ -522,6 +537,7 @@ impl Tni {
                 ("IST_CAP", u(key.ist_cap)),
                 ("ROW_SHIFT", u(super::record_texture::row_shift(ctx))),
                 ("TIMED", key.timed.is_some().to_string()),
+                ("SLOTS_PER_INVOCATION", u(key.slots_per_invocation)),
             ];
             if let Some(c) = key.timed {
                 values.extend(c.values());
@@ -711,6 +727,7 @@ impl Tni {
             two_pass: emulate && unit.two_pass,
             ist_cap: if emulate { unit.ist_per_round } else { 0 },
             timed: timed.then_some(cache_key),
+            slots_per_invocation: if emulate { slots_per_invocation(unit) } else { 1 },
         };
         // Fast: enough slots to keep every core busy, not more than the rays.
         let fast_groups = ray_count.max(1).div_ceil(FAST_WG).min(self.limits.fast_groups.max(1));
@@ -896,6 +913,8 @@ struct BoundReplay {
 /// dispatch the driver cut short (its guard words disagree) is an error.
 fn dispatch_until_done(ctx: &GpuContext, w: &Wave, b: &BoundWave, budget: u32) -> Result<(Vec<u32>, u32), GpuError> {
     let unit = w.unit;
+    // trace_emulate's invocations per workgroup, each of which ends once per dispatch.
+    let invocations = unit.slots_per_unit() / slots_per_invocation(unit);
     let mut dispatches = 0u32;
     let mut replays = 0u32;
     let mut batch = 1u32;
@@ -925,7 +944,7 @@ fn dispatch_until_done(ctx: &GpuContext, w: &Wave, b: &BoundWave, budget: u32) -
         if b.counters.is_some() {
             for u in 0..unit.units {
                 let trace = control::guard(control::TRACE_GUARD, unit.units, u);
-                check_guard(&c, u, "trace_emulate", trace, dispatches, unit.slots_per_unit(), budget)?;
+                check_guard(&c, u, "trace_emulate", trace, dispatches, invocations, budget)?;
                 if let Some(r) = &b.replay {
                     let replay = control::guard(control::REPLAY_GUARD, unit.units, u);
                     check_guard(&c, u, "replay_caches", replay, replays, r.workgroup, budget)?;
