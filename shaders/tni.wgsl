@@ -785,16 +785,59 @@ fn ask_if_empty(sp: ptr<private, Slot>, k: u32) {
     }
 }
 
+// A slot's parts of a dispatch and of a round, for `each_slot`.
+const PART_LOAD: u32 = 0u;
+const PART_ASK: u32 = 1u;
+const PART_PASS: u32 = 2u;
+const PART_GRANT: u32 = 3u;
+const PART_REFILL: u32 = 4u;
+const PART_STORE: u32 = 5u;
+
+// Part `part` of slot `k` of the unit (`slot` of all); a round's log at `log_round`, its clock
+// `round_now`. Every call passes a constant `part`, so that one case is left once inlined.
+fn slot_part(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>, part: u32, k: u32, slot: u32, log_round: u32, round_now: u32) {
+    switch part {
+        case PART_LOAD: {
+            load_slot(sp, kp, rp, slot);
+        }
+        case PART_ASK: {
+            ask_if_empty(sp, k);
+        }
+        case PART_PASS: {
+            round_pass(sp, kp, rp, k, slot, log_round + k, round_now);
+        }
+        case PART_GRANT: {
+            round_grant(sp, kp, rp, k);
+        }
+        case PART_REFILL: {
+            round_refill(sp, kp, rp, k);
+        }
+        default: {
+            store_slot(sp, kp, rp, slot);
+        }
+    }
+}
+
+// Part `part` of every slot this invocation plays: `lid` of the unit, then every workgroup-size-th
+// slot after it (`base`: the unit's first slot of all).
+fn each_slot(part: u32, lid: u32, base: u32, log_round: u32, round_now: u32) {
+    let wg = TRV_UNITS * SLOTS / SLOTS_PER_INVOCATION;
+    slot_part(&s, &stk, &rs, part, lid, base + lid, log_round, round_now);
+    if (SLOTS_PER_INVOCATION >= 2u) {
+        slot_part(&s_b, &stk_b, &rs_b, part, lid + wg, base + lid + wg, log_round, round_now);
+    }
+    if (SLOTS_PER_INVOCATION >= 4u) {
+        slot_part(&s_c, &stk_c, &rs_c, part, lid + 2u * wg, base + lid + 2u * wg, log_round, round_now);
+        slot_part(&s_d, &stk_d, &rs_d, part, lid + 3u * wg, base + lid + 3u * wg, log_round, round_now);
+    }
+}
+
 @compute @workgroup_size(TRV_UNITS * SLOTS / SLOTS_PER_INVOCATION)
 fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3<u32>) {
     let unit = wid.x;
     let n = TRV_UNITS * SLOTS;
-    let spi = SLOTS_PER_INVOCATION;
-    let wg = n / spi;
-    // This invocation's slots in the unit: lid, kb, kc, kd (as many as `spi`).
-    let kb = lid + wg;
-    let kc = lid + 2u * wg;
-    let kd = lid + 3u * wg;
+    let wg = n / SLOTS_PER_INVOCATION;
+    // The unit's first slot of all.
     let slot = unit * n;
     let units = params.units;
     let guard = ctl_trace_guard(units, unit);
@@ -812,14 +855,7 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     root_link = root.link;
     root_info = root.info;
     iters = 0u;
-    load_slot(&s, &stk, &rs, slot + lid);
-    if (spi >= 2u) {
-        load_slot(&s_b, &stk_b, &rs_b, slot + kb);
-    }
-    if (spi >= 4u) {
-        load_slot(&s_c, &stk_c, &rs_c, slot + kc);
-        load_slot(&s_d, &stk_d, &rs_d, slot + kd);
-    }
+    each_slot(PART_LOAD, lid, slot, 0u, 0u);
     finished = 0u;
     stalls = 0u;
     waits = 0u;
@@ -836,28 +872,14 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     var cursor = atomicLoad(&control[ctl_cursor(units, unit)]);
     var rounds = 0u;
     // Prologue: the slots empty at the start of the dispatch get their rays.
-    ask_if_empty(&s, lid);
-    if (spi >= 2u) {
-        ask_if_empty(&s_b, kb);
-    }
-    if (spi >= 4u) {
-        ask_if_empty(&s_c, kc);
-        ask_if_empty(&s_d, kd);
-    }
+    each_slot(PART_ASK, lid, slot, 0u, 0u);
     workgroupBarrier();
     if (lid == 0u) {
         deal(unit, n, cursor);
     }
     var flag = workgroupUniformLoad(&wg_flag);
     cursor = wg_cursor;
-    round_refill(&s, &stk, &rs, lid);
-    if (spi >= 2u) {
-        round_refill(&s_b, &stk_b, &rs_b, kb);
-    }
-    if (spi >= 4u) {
-        round_refill(&s_c, &stk_c, &rs_c, kc);
-        round_refill(&s_d, &stk_d, &rs_d, kd);
-    }
+    each_slot(PART_REFILL, lid, slot, 0u, 0u);
     var round_start = iters;
     var round_max = 0u;
     let log_base = unit * params.round_cap * n;
@@ -880,14 +902,7 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
         // The round's global index (the accumulation buffers' clock).
         let round_now = now + rounds;
         let log_round = log_base + select(rounds * n, 0u, TIMED);
-        round_pass(&s, &stk, &rs, lid, slot + lid, log_round + lid, round_now);
-        if (spi >= 2u) {
-            round_pass(&s_b, &stk_b, &rs_b, kb, slot + kb, log_round + kb, round_now);
-        }
-        if (spi >= 4u) {
-            round_pass(&s_c, &stk_c, &rs_c, kc, slot + kc, log_round + kc, round_now);
-            round_pass(&s_d, &stk_d, &rs_d, kd, slot + kd, log_round + kd, round_now);
-        }
+        each_slot(PART_PASS, lid, slot, log_round, round_now);
         rounds = rounds + 1u;
         if (TIMED) {
             storageBarrier();
@@ -929,35 +944,14 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
         if (TIMED) {
             replay_ist_l2(lid, round_now);
         }
-        round_grant(&s, &stk, &rs, lid);
-        if (spi >= 2u) {
-            round_grant(&s_b, &stk_b, &rs_b, kb);
-        }
-        if (spi >= 4u) {
-            round_grant(&s_c, &stk_c, &rs_c, kc);
-            round_grant(&s_d, &stk_d, &rs_d, kd);
-        }
+        each_slot(PART_GRANT, lid, slot, 0u, 0u);
         if (flag == STOP) {
             break;
         }
         cursor = wg_cursor;
-        round_refill(&s, &stk, &rs, lid);
-        if (spi >= 2u) {
-            round_refill(&s_b, &stk_b, &rs_b, kb);
-        }
-        if (spi >= 4u) {
-            round_refill(&s_c, &stk_c, &rs_c, kc);
-            round_refill(&s_d, &stk_d, &rs_d, kd);
-        }
+        each_slot(PART_REFILL, lid, slot, 0u, 0u);
     }
-    store_slot(&s, &stk, &rs, slot + lid);
-    if (spi >= 2u) {
-        store_slot(&s_b, &stk_b, &rs_b, slot + kb);
-    }
-    if (spi >= 4u) {
-        store_slot(&s_c, &stk_c, &rs_c, slot + kc);
-        store_slot(&s_d, &stk_d, &rs_d, slot + kd);
-    }
+    each_slot(PART_STORE, lid, slot, 0u, 0u);
     if (TIMED) {
         replay_end(lid);
     }
