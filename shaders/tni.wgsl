@@ -738,14 +738,11 @@ fn round_pass(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<priv
         step_trv_pipe(sp, kp, rp);
     }
     round_log[log_at] = log_record(fresh);
-    // Free after this round: idle, or finishing now (afterwards `ray` is 0 exactly then).
-    let leaving = (*sp).ray == 0u || (*sp).state == ST_SHD;
-    if (leaving) {
-        atomicOr(&empty_mask[k >> 5u], 1u << (k & 31u));
-    }
     if ((*sp).ray != 0u && (*sp).state == ST_SHD) {
         finish_ray(sp, kp, rp);
     }
+    // Free after this round: idle, or finished now.
+    ask_if_empty(sp, k);
     // Waiting for the IST: asks for a ticket if it has none. A granted ray keeps its grant
     // while it waits for a block.
     if (IST_CAP != 0u && ist_wants(sp) && (*sp).ticket == 0u) {
@@ -778,7 +775,7 @@ fn round_refill(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<pr
     }
 }
 
-// Slot `k`'s ask for a ray at the start of a dispatch.
+// Slot `k`'s ask for a ray, when it has none (at the start of a dispatch, or after its round).
 fn ask_if_empty(sp: ptr<private, Slot>, k: u32) {
     if ((*sp).ray == 0u) {
         atomicOr(&empty_mask[k >> 5u], 1u << (k & 31u));
@@ -812,7 +809,7 @@ fn slot_part(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<priva
         case PART_REFILL: {
             round_refill(sp, kp, rp, k);
         }
-        default: {
+        case PART_STORE, default: {
             store_slot(sp, kp, rp, slot);
         }
     }

@@ -359,11 +359,11 @@ impl CacheKey {
 /// its workgroup passes through their code, so as many as leave the caches' invocations
 /// ([`CacheKey::roles`]) in the workgroup; without them, one.
 pub fn slots_per_invocation(unit: &UnitConfig) -> u32 {
-    let n = unit.slots_per_unit();
-    let roles = CacheKey::of(unit).roles();
     if unit.memory_rounds == 0 {
         return 1;
     }
+    let n = unit.slots_per_unit();
+    let roles = CacheKey::of(unit).roles();
     [4, 2].into_iter().find(|&k| n.is_multiple_of(k) && n / k >= roles).unwrap_or(1)
 }
 
@@ -836,7 +836,8 @@ impl Tni {
         };
         let groups = if emulate { unit.units } else { fast_groups };
         let counters = emulate.then_some(counters);
-        Ok(BoundWave { pipeline, group, groups, control, control_words, replay, counters })
+        let workgroup = slots_per_unit / key.slots_per_invocation;
+        Ok(BoundWave { pipeline, group, groups, workgroup, control, control_words, replay, counters })
     }
 }
 
@@ -893,6 +894,8 @@ struct BoundWave {
     group: wgpu::BindGroup,
     /// Workgroups per dispatch: one per T&I unit (emulate) or enough to cover the rays (fast).
     groups: u32,
+    /// Emulate: `trace_emulate`'s invocations per workgroup, each of which ends once per dispatch.
+    workgroup: u32,
     control: wgpu::Buffer,
     control_words: u64,
     /// The caches' replay (emulate without the waits).
@@ -913,8 +916,6 @@ struct BoundReplay {
 /// dispatch the driver cut short (its guard words disagree) is an error.
 fn dispatch_until_done(ctx: &GpuContext, w: &Wave, b: &BoundWave, budget: u32) -> Result<(Vec<u32>, u32), GpuError> {
     let unit = w.unit;
-    // trace_emulate's invocations per workgroup, each of which ends once per dispatch.
-    let invocations = unit.slots_per_unit() / slots_per_invocation(unit);
     let mut dispatches = 0u32;
     let mut replays = 0u32;
     let mut batch = 1u32;
@@ -944,7 +945,7 @@ fn dispatch_until_done(ctx: &GpuContext, w: &Wave, b: &BoundWave, budget: u32) -
         if b.counters.is_some() {
             for u in 0..unit.units {
                 let trace = control::guard(control::TRACE_GUARD, unit.units, u);
-                check_guard(&c, u, "trace_emulate", trace, dispatches, invocations, budget)?;
+                check_guard(&c, u, "trace_emulate", trace, dispatches, b.workgroup, budget)?;
                 if let Some(r) = &b.replay {
                     let replay = control::guard(control::REPLAY_GUARD, unit.units, u);
                     check_guard(&c, u, "replay_caches", replay, replays, r.workgroup, budget)?;
