@@ -1,10 +1,11 @@
 //! `hart bench`: without `--trace`, the time-against-error sweep (`bench_sweep`); with it,
-//! traversal throughput (Mrays/s) of the `fast` and `emulate` kernels, of the golden model on
-//! all threads and of the `plain` yardstick (a textbook traversal on a 1:1 tree,
-//! `shaders/plain.wgsl`), per scene and ray type, on the same rays in one run on one adapter.
+//! traversal throughput (Mrays/s) of the `fast` and `emulate` kernels, of their twins on all
+//! threads (the golden model's wave, and its emulated units: `golden-emulate`) and of the
+//! `plain` yardstick (a textbook traversal on a 1:1 tree, `shaders/plain.wgsl`), per scene and
+//! ray type, on the same rays in one run on one adapter.
 
 use hart::bvh::{build, BuildParams};
-use hart::golden::{gtu, raygen, unit::UnitConfig, wavefront, RayKind, TniConfig, Tree};
+use hart::golden::{gtu, raygen, unit, unit::UnitConfig, wavefront, RayKind, TniConfig, Tree};
 use hart::gpu::plain::Plain;
 use hart::gpu::tni::{KernelKind, Tni};
 use hart::gpu::GpuContext;
@@ -46,9 +47,9 @@ pub struct Args {
     /// `hw/hart.toml`); `--units` still sets the unit count.
     #[arg(long)]
     hw: Option<String>,
-    /// --trace: the kernels to run, in the table's order (plain, fast, emulate, golden); all by
-    /// default.
-    #[arg(long, value_delimiter = ',', value_parser = ["plain", "fast", "emulate", "golden"])]
+    /// --trace: the kernels to run, in the table's order (plain, fast, emulate, golden,
+    /// golden-emulate); all by default.
+    #[arg(long, value_delimiter = ',', value_parser = ["plain", "fast", "emulate", "golden", "golden-emulate"])]
     kernels: Vec<String>,
     /// --trace: runs per measurement; the fastest counts (a shared or software adapter's times
     /// have outliers well above the typical run).
@@ -89,14 +90,19 @@ pub struct Args {
 enum TraceKernel {
     Plain,
     Tni(KernelKind),
+    /// `fast`'s twin: the golden model's wave.
     Golden,
+    /// `emulate`'s twin: the golden model's emulated units (`golden::unit::emulate`), the same
+    /// rounds, caches and counters, what the CPU backend runs for `--kernel emulate`.
+    GoldenEmulate,
 }
 
-const KERNELS: [TraceKernel; 4] = [
+const KERNELS: [TraceKernel; 5] = [
     TraceKernel::Plain,
     TraceKernel::Tni(KernelKind::Fast),
     TraceKernel::Tni(KernelKind::Emulate),
     TraceKernel::Golden,
+    TraceKernel::GoldenEmulate,
 ];
 
 impl TraceKernel {
@@ -105,7 +111,13 @@ impl TraceKernel {
             TraceKernel::Plain => "plain",
             TraceKernel::Tni(k) => k.name(),
             TraceKernel::Golden => "golden",
+            TraceKernel::GoldenEmulate => "golden-emulate",
         }
+    }
+
+    /// Runs on the CPU: no pipeline to compile before the timed runs.
+    fn on_cpu(self) -> bool {
+        matches!(self, TraceKernel::Golden | TraceKernel::GoldenEmulate)
     }
 }
 
@@ -248,10 +260,14 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
                             let _ = wavefront::trace_wave(rays, kind, &tree, &cfg);
                             t0.elapsed().as_secs_f64() * 1e3
                         }
+                        TraceKernel::GoldenEmulate => {
+                            let _ = unit::emulate(rays, kind, &tree, &cfg, &ucfg);
+                            t0.elapsed().as_secs_f64() * 1e3
+                        }
                     })
                 };
                 // Warm-up on a few rays: compiles the pipeline.
-                if kernel != TraceKernel::Golden {
+                if !kernel.on_cpu() {
                     run(&rays[..rays.len().min(4096)])?;
                 }
                 let (mut ms, mut e2e_ms) = (f64::MAX, f64::MAX);
@@ -283,12 +299,12 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     } else {
         println!("adapter: {}", ctx.summary);
         println!(
-            "{:<7} {:<10} {:<8} {:>9} {:>12} {:>10} {:>12} {:>16}",
+            "{:<7} {:<10} {:<14} {:>9} {:>12} {:>10} {:>12} {:>16}",
             "scene", "rays", "kernel", "rays", "TRV/IST/ray", "ms", "Mrays/s", "end-to-end Mr/s"
         );
         for r in &rows {
             println!(
-                "{:<7} {:<10} {:<8} {:>9} {:>12} {:>10.1} {:>12.2} {:>16.2}",
+                "{:<7} {:<10} {:<14} {:>9} {:>12} {:>10.1} {:>12.2} {:>16.2}",
                 r.scene,
                 r.ray_type,
                 r.kernel,

@@ -97,7 +97,7 @@ fn bench_trace_json_has_every_kernel_and_ray_type() {
     assert!(v["adapter"].as_str().is_some_and(|a| !a.is_empty()));
     let rows = v["rows"].as_array().unwrap();
     for ray_type in ["primary", "shadow", "reflection"] {
-        for kernel in ["plain", "fast", "emulate", "golden"] {
+        for kernel in ["plain", "fast", "emulate", "golden", "golden-emulate"] {
             let r = rows
                 .iter()
                 .find(|r| r["ray_type"] == ray_type && r["kernel"] == kernel)
