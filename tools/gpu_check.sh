@@ -41,7 +41,9 @@ step() {
 : >"$out/summary.txt"
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv >"$out/nvidia-smi.csv" 2>/dev/null || true
 step info 30 "$hart" info --json
-step trace 150 "$hart" bench --trace --json --repeat 3
+# The GPU kernels and the golden model's wave (the goal fast >= golden); golden-emulate, the
+# emulated units' twin, would add CPU minutes that say nothing of the GPU.
+step trace 150 "$hart" bench --trace --json --repeat 3 --kernels plain,fast,emulate,golden
 step table4 120 "$hart" tables --table 4 --json
 step fps 60 "$hart" bench --fps --json --frames 12 --repeat 2 --width 1920 --height 1200 --out "$out"
 # The default render (cloth, 16 frames, 1920x1200, D = 2) and the same at D = 0; of the frames
