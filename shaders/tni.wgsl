@@ -373,15 +373,14 @@ fn step_trv(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<privat
     go(sp, kp, rp, e);
 }
 
-// PRIM: one ray-primAABB test. 1 TRV step.
-fn step_prim(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>) {
+// PRIM: one ray-primAABB test of `p`, the primAABB at the cursor. 1 TRV step.
+fn step_prim(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>, p: PrimAabb) {
         let i = (*sp).cursor;
         trv_fetch = vec2<u32>(params.prim_base + i * 32u, 32u);
         if (COUNT) {
             (*sp).trv = (*sp).trv + 1u;
             (*sp).prim_f = (*sp).prim_f + 1u;
         }
-        let p = load_prim(i);
         let h = ray_box((*rp).ray.origin, (*rp).inv, (*rp).par, (*rp).ray.tmin, (*sp).tmax, prim_lo(p), prim_hi(p));
         if (h.x <= h.y) {
             (*sp).state = ST_IST;
@@ -390,8 +389,9 @@ fn step_prim(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<priva
         }
 }
 
-// IST: one Wald test (or one watertight test). 1 IST step.
-fn step_ist(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>) {
+// IST: one Wald test (or one watertight test) of the triangle at the cursor; `p` is its
+// primAABB (Wald's test takes n_u and n_v from it). 1 IST step.
+fn step_ist(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>, p: PrimAabb) {
         let i = (*sp).cursor;
         if (COUNT) {
             (*sp).ist = (*sp).ist + 1u;
@@ -411,7 +411,6 @@ fn step_ist(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<privat
                 ist_fetch1 = vec2<u32>(params.prim_base + i * 32u + 24u, 8u);
             }
             ist_fetch0 = vec2<u32>(params.tri_base + i * 32u, 32u);
-            let p = load_prim(i);
             let a = load_tri(i);
             id_k = a.id_k;
             w = wald((*rp).ray.origin, (*rp).ray.dir, (*rp).ray.tmin, (*sp).tmax, p.n_u, p.n_v, a, params.zero);
@@ -442,18 +441,20 @@ fn step_trv_pipe(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<p
     } else if ((*sp).state == ST_TRV || (*sp).state == ST_RCHD) {
         step_trv(sp, kp, rp);
     } else if ((*sp).state == ST_PRIM) {
-        step_prim(sp, kp, rp);
+        step_prim(sp, kp, rp, load_prim((*sp).cursor));
     }
 }
 
 // The fast kernel's leaf work: a PRIM test, then the IST if the ray is, or has just become,
-// in IST (one iteration of its leaf loop).
+// in IST (one iteration of its leaf loop). A PRIM hit leaves the cursor where it is, so both
+// tests take one load of the primAABB: llvmpipe runs each texel fetch for the whole batch.
 fn step_leaf(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>) {
+    let p = load_prim((*sp).cursor);
     if ((*sp).state == ST_PRIM) {
-        step_prim(sp, kp, rp);
+        step_prim(sp, kp, rp, p);
     }
     if ((*sp).state == ST_IST) {
-        step_ist(sp, kp, rp);
+        step_ist(sp, kp, rp, p);
     }
 }
 
@@ -733,7 +734,7 @@ fn round_pass(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<priv
         if ((*sp).granted != 0u) {
             (*sp).granted = 0u;
             (*sp).ticket = 0u;
-            step_ist(sp, kp, rp);
+            step_ist(sp, kp, rp, load_prim((*sp).cursor));
         }
         step_trv_pipe(sp, kp, rp);
     }
