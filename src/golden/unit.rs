@@ -236,6 +236,8 @@ pub struct UnitCaches {
     /// Per slot, the first round in which it may make a pass.
     pub ready: Vec<u32>,
     pub report: UnitReport,
+    /// The round's L2 requests, kept to save an allocation a round.
+    l2_req: Vec<u32>,
 }
 
 impl UnitCaches {
@@ -254,6 +256,7 @@ impl UnitCaches {
             last_block: vec![u32::MAX; n],
             ready: vec![0; n],
             report: UnitReport::default(),
+            l2_req: Vec::with_capacity(2 * n),
         }
     }
 
@@ -264,7 +267,9 @@ impl UnitCaches {
         let now = rep.rounds as u32;
         // Where a block from memory arrives: after the next round and `memory_rounds` more.
         let arrive = now + 1 + self.memory_rounds;
-        let mut l2_req = vec![[None::<u32>; 2]; records.len()];
+        // The TRV L1 misses in slot order (the walk below is in slot order), for the L2.
+        let mut l2_req = std::mem::take(&mut self.l2_req);
+        l2_req.clear();
         for (t, cache) in self.l1.iter_mut().enumerate() {
             let mut slowest = 0;
             for j in 0..self.slots {
@@ -284,6 +289,8 @@ impl UnitCaches {
                 if let Some(f) = r.trv {
                     let bs = blocks(f, shift);
                     let (b0, b1) = (*bs.start(), *bs.end());
+                    // Two L2 requests a slot at most, as the kernel's log holds (`validate`).
+                    debug_assert!(b1 <= b0 + 1, "a fetch spans at most two blocks");
                     for b in bs {
                         if self.reuse && b == self.last_block[k] {
                             rep.reuse_hits += 1;
@@ -293,7 +300,7 @@ impl UnitCaches {
                             wait = wait.max(*cache.ready_mut(b));
                         } else {
                             rep.trv_l1.record(false);
-                            l2_req[k][(b != b0) as usize] = Some(b);
+                            l2_req.push(b);
                             if timed {
                                 let r = self.l2.peek(b).map_or(arrive, |r| r.max(now + 1));
                                 *cache.ready_mut(b) = r;
@@ -326,23 +333,19 @@ impl UnitCaches {
                 }
             }
         }
-        for bank in 0..self.banks {
-            let mut seen = 0;
-            for req in &l2_req {
-                for &b in req.iter().flatten() {
-                    if (b % self.l2.sets) % self.banks != bank {
-                        continue;
-                    }
-                    seen += 1;
-                    let hit = self.l2.access(b);
-                    rep.trv_l2.record(hit);
-                    if timed && !hit {
-                        *self.l2.ready_mut(b) = arrive;
-                    }
-                }
+        // Each bank sees its requests in slot order. The banks own disjoint sets, so one walk in
+        // slot order gives every set the accesses it would get bank by bank.
+        let mut seen = [0u64; 16];
+        for &b in &l2_req {
+            seen[(self.l2.set_of(b) % self.banks) as usize] += 1;
+            let hit = self.l2.access(b);
+            rep.trv_l2.record(hit);
+            if timed && !hit {
+                *self.l2.ready_mut(b) = arrive;
             }
-            rep.l2_conflicts += seen.max(1) - 1;
         }
+        rep.l2_conflicts += seen[..self.banks as usize].iter().map(|&n| n.max(1) - 1).sum::<u64>();
+        self.l2_req = l2_req;
         rep.rounds += 1;
     }
 }
