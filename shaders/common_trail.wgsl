@@ -15,11 +15,14 @@ fn trail_pop(trail: u32, d: u32) -> vec2<u32> {
     return vec2<u32>(t, 32u - countTrailingZeros(t));
 }
 
-// The short stack: a ring of `cap` (0..16) entries whose bottom entry is overwritten when it is
-// full. An entry is (link, meta, depth) of a far child.
+// The short stack: `cap` (0..16) entries, the newest in e[0], whose bottom entry is dropped
+// when it is full. An entry is (link, meta, depth) of a far child. Push and pop shift the
+// entries by one with constant indices (the twin keeps a ring: the same entries come out):
+// through a per-lane index llvmpipe reads and writes a private array lane by lane, a branch per
+// lane, and that cost more than these whole-vector moves. `cap` is a constant in the kernels,
+// so that the shifts past it fold away.
 struct ShortStack {
     e: array<vec3<u32>, 16>,
-    top: u32,
     len: u32,
 }
 
@@ -28,11 +31,52 @@ fn stack_push(s: ptr<private, ShortStack>, cap: u32, e: vec3<u32>) -> bool {
     if (cap == 0u) {
         return true;
     }
-    (*s).e[min((*s).top, 15u)] = e;
-    // A wrap by compare, not `% cap`: SIMD has no vector integer division (llvmpipe would
-    // divide lane by lane).
-    let next = (*s).top + 1u;
-    (*s).top = select(next, 0u, next >= cap);
+    if (cap > 15u) {
+        (*s).e[15] = (*s).e[14];
+    }
+    if (cap > 14u) {
+        (*s).e[14] = (*s).e[13];
+    }
+    if (cap > 13u) {
+        (*s).e[13] = (*s).e[12];
+    }
+    if (cap > 12u) {
+        (*s).e[12] = (*s).e[11];
+    }
+    if (cap > 11u) {
+        (*s).e[11] = (*s).e[10];
+    }
+    if (cap > 10u) {
+        (*s).e[10] = (*s).e[9];
+    }
+    if (cap > 9u) {
+        (*s).e[9] = (*s).e[8];
+    }
+    if (cap > 8u) {
+        (*s).e[8] = (*s).e[7];
+    }
+    if (cap > 7u) {
+        (*s).e[7] = (*s).e[6];
+    }
+    if (cap > 6u) {
+        (*s).e[6] = (*s).e[5];
+    }
+    if (cap > 5u) {
+        (*s).e[5] = (*s).e[4];
+    }
+    if (cap > 4u) {
+        (*s).e[4] = (*s).e[3];
+    }
+    if (cap > 3u) {
+        (*s).e[3] = (*s).e[2];
+    }
+    if (cap > 2u) {
+        (*s).e[2] = (*s).e[1];
+    }
+    if (cap > 1u) {
+        (*s).e[1] = (*s).e[0];
+    }
+    (*s).e[0] = e;
     if ((*s).len == cap) {
         return true;
     }
@@ -45,8 +89,52 @@ fn stack_pop(s: ptr<private, ShortStack>, cap: u32, out: ptr<function, vec3<u32>
     if ((*s).len == 0u) {
         return false;
     }
-    (*s).top = select((*s).top - 1u, cap - 1u, (*s).top == 0u);
     (*s).len = (*s).len - 1u;
-    *out = (*s).e[min((*s).top, 15u)];
+    *out = (*s).e[0];
+    if (cap > 1u) {
+        (*s).e[0] = (*s).e[1];
+    }
+    if (cap > 2u) {
+        (*s).e[1] = (*s).e[2];
+    }
+    if (cap > 3u) {
+        (*s).e[2] = (*s).e[3];
+    }
+    if (cap > 4u) {
+        (*s).e[3] = (*s).e[4];
+    }
+    if (cap > 5u) {
+        (*s).e[4] = (*s).e[5];
+    }
+    if (cap > 6u) {
+        (*s).e[5] = (*s).e[6];
+    }
+    if (cap > 7u) {
+        (*s).e[6] = (*s).e[7];
+    }
+    if (cap > 8u) {
+        (*s).e[7] = (*s).e[8];
+    }
+    if (cap > 9u) {
+        (*s).e[8] = (*s).e[9];
+    }
+    if (cap > 10u) {
+        (*s).e[9] = (*s).e[10];
+    }
+    if (cap > 11u) {
+        (*s).e[10] = (*s).e[11];
+    }
+    if (cap > 12u) {
+        (*s).e[11] = (*s).e[12];
+    }
+    if (cap > 13u) {
+        (*s).e[12] = (*s).e[13];
+    }
+    if (cap > 14u) {
+        (*s).e[13] = (*s).e[14];
+    }
+    if (cap > 15u) {
+        (*s).e[14] = (*s).e[15];
+    }
     return true;
 }

@@ -99,7 +99,6 @@ fn test_stack(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (64u * i + 63u >= arrayLength(&words_in)) {
         return;
     }
-    stack.top = 0u;
     stack.len = 0u;
     let cap = words_in[64u * i];
     for (var k = 1u; k < 64u; k = k + 1u) {

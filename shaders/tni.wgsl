@@ -191,8 +191,6 @@ var<private> ist_fetch1: vec2<u32>;
 var<private> iters: u32;
 // Rays this invocation finished in this dispatch (added to control[CTL_FINISHED] once, at the end).
 var<private> finished: u32;
-// The stack capacity as a run-time value (the stack functions take it as an argument).
-var<private> stack_cap: u32;
 // The root node's link and info, loaded once per dispatch: a restart and every new ray enter it.
 var<private> root_link: u32;
 var<private> root_info: u32;
@@ -233,7 +231,7 @@ fn next_after_pop(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<
         return vec4<u32>(0u);
     }
     var e = vec3<u32>(0u);
-    if (stack_pop(kp, stack_cap, &e)) {
+    if (stack_pop(kp, STACK_SIZE, &e)) {
         return vec4<u32>(e, 1u);
     }
     if (COUNT) {
@@ -288,7 +286,6 @@ fn start_ray(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<priva
     (*sp).discards = 0u;
     (*sp).ticket = 0u;
     (*sp).granted = 0u;
-    (*kp).top = 0u;
     (*kp).len = 0u;
     enter(sp, kp, rp, root_link, root_info, 0u);
 }
@@ -354,7 +351,7 @@ fn step_trv(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<privat
             // The trail bit: the first child was finished before a restart; go to the second.
             let done_first = ((*sp).trail & trail_bit(d)) != 0u;
             if (!done_first) {
-                let discarded = stack_push(kp, stack_cap, b.xyz);
+                let discarded = stack_push(kp, STACK_SIZE, b.xyz);
                 if (discarded && COUNT) {
                     (*sp).discards = (*sp).discards + 1u;
                 }
@@ -478,34 +475,116 @@ fn finish_ray(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<priv
     (*sp).ray = 0u;
 }
 
-// The slot's short stack in and out of `stacks`, its `len` live entries only: moving all 16
-// entries per slot at every dispatch through llvmpipe's lane-by-lane loads costs more.
+// The slot's short stack in and out of `stacks`, its `len` live entries only (moving all 16
+// entries per slot at every dispatch through llvmpipe's lane-by-lane loads costs more), each
+// at a constant index (see ShortStack).
 fn load_stack(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>, slot: u32) {
-    (*kp).top = stacks[slot].top;
     (*kp).len = stacks[slot].len;
-    var j = (*kp).top;
-    for (var i = 0u; i < (*kp).len; i = i + 1u) {
-        iters = iters + 1u;
-        j = select(j - 1u, stack_cap - 1u, j == 0u);
-        (*kp).e[min(j, 15u)] = stacks[slot].e[min(j, 15u)];
+    if (STACK_SIZE > 0u && (*kp).len > 0u) {
+        (*kp).e[0] = stacks[slot].e[0];
+    }
+    if (STACK_SIZE > 1u && (*kp).len > 1u) {
+        (*kp).e[1] = stacks[slot].e[1];
+    }
+    if (STACK_SIZE > 2u && (*kp).len > 2u) {
+        (*kp).e[2] = stacks[slot].e[2];
+    }
+    if (STACK_SIZE > 3u && (*kp).len > 3u) {
+        (*kp).e[3] = stacks[slot].e[3];
+    }
+    if (STACK_SIZE > 4u && (*kp).len > 4u) {
+        (*kp).e[4] = stacks[slot].e[4];
+    }
+    if (STACK_SIZE > 5u && (*kp).len > 5u) {
+        (*kp).e[5] = stacks[slot].e[5];
+    }
+    if (STACK_SIZE > 6u && (*kp).len > 6u) {
+        (*kp).e[6] = stacks[slot].e[6];
+    }
+    if (STACK_SIZE > 7u && (*kp).len > 7u) {
+        (*kp).e[7] = stacks[slot].e[7];
+    }
+    if (STACK_SIZE > 8u && (*kp).len > 8u) {
+        (*kp).e[8] = stacks[slot].e[8];
+    }
+    if (STACK_SIZE > 9u && (*kp).len > 9u) {
+        (*kp).e[9] = stacks[slot].e[9];
+    }
+    if (STACK_SIZE > 10u && (*kp).len > 10u) {
+        (*kp).e[10] = stacks[slot].e[10];
+    }
+    if (STACK_SIZE > 11u && (*kp).len > 11u) {
+        (*kp).e[11] = stacks[slot].e[11];
+    }
+    if (STACK_SIZE > 12u && (*kp).len > 12u) {
+        (*kp).e[12] = stacks[slot].e[12];
+    }
+    if (STACK_SIZE > 13u && (*kp).len > 13u) {
+        (*kp).e[13] = stacks[slot].e[13];
+    }
+    if (STACK_SIZE > 14u && (*kp).len > 14u) {
+        (*kp).e[14] = stacks[slot].e[14];
+    }
+    if (STACK_SIZE > 15u && (*kp).len > 15u) {
+        (*kp).e[15] = stacks[slot].e[15];
     }
 }
 
 fn store_stack(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>, slot: u32) {
-    stacks[slot].top = (*kp).top;
     stacks[slot].len = (*kp).len;
-    var j = (*kp).top;
-    for (var i = 0u; i < (*kp).len; i = i + 1u) {
-        iters = iters + 1u;
-        j = select(j - 1u, stack_cap - 1u, j == 0u);
-        stacks[slot].e[min(j, 15u)] = (*kp).e[min(j, 15u)];
+    if (STACK_SIZE > 0u && (*kp).len > 0u) {
+        stacks[slot].e[0] = (*kp).e[0];
+    }
+    if (STACK_SIZE > 1u && (*kp).len > 1u) {
+        stacks[slot].e[1] = (*kp).e[1];
+    }
+    if (STACK_SIZE > 2u && (*kp).len > 2u) {
+        stacks[slot].e[2] = (*kp).e[2];
+    }
+    if (STACK_SIZE > 3u && (*kp).len > 3u) {
+        stacks[slot].e[3] = (*kp).e[3];
+    }
+    if (STACK_SIZE > 4u && (*kp).len > 4u) {
+        stacks[slot].e[4] = (*kp).e[4];
+    }
+    if (STACK_SIZE > 5u && (*kp).len > 5u) {
+        stacks[slot].e[5] = (*kp).e[5];
+    }
+    if (STACK_SIZE > 6u && (*kp).len > 6u) {
+        stacks[slot].e[6] = (*kp).e[6];
+    }
+    if (STACK_SIZE > 7u && (*kp).len > 7u) {
+        stacks[slot].e[7] = (*kp).e[7];
+    }
+    if (STACK_SIZE > 8u && (*kp).len > 8u) {
+        stacks[slot].e[8] = (*kp).e[8];
+    }
+    if (STACK_SIZE > 9u && (*kp).len > 9u) {
+        stacks[slot].e[9] = (*kp).e[9];
+    }
+    if (STACK_SIZE > 10u && (*kp).len > 10u) {
+        stacks[slot].e[10] = (*kp).e[10];
+    }
+    if (STACK_SIZE > 11u && (*kp).len > 11u) {
+        stacks[slot].e[11] = (*kp).e[11];
+    }
+    if (STACK_SIZE > 12u && (*kp).len > 12u) {
+        stacks[slot].e[12] = (*kp).e[12];
+    }
+    if (STACK_SIZE > 13u && (*kp).len > 13u) {
+        stacks[slot].e[13] = (*kp).e[13];
+    }
+    if (STACK_SIZE > 14u && (*kp).len > 14u) {
+        stacks[slot].e[14] = (*kp).e[14];
+    }
+    if (STACK_SIZE > 15u && (*kp).len > 15u) {
+        stacks[slot].e[15] = (*kp).e[15];
     }
 }
 
 @compute @workgroup_size(FAST_WG)
 fn trace_fast(@builtin(global_invocation_id) gid: vec3<u32>) {
     let slot = gid.x;
-    stack_cap = STACK_SIZE;
     let root = load_node(0u);
     root_link = root.link;
     root_info = root.info;
@@ -848,7 +927,6 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
         atomicAdd(&control[guard + 2u], 1u);
         return;
     }
-    stack_cap = STACK_SIZE;
     let root = load_node(0u);
     root_link = root.link;
     root_info = root.info;
