@@ -20,7 +20,9 @@ fn trail_pop(trail: u32, d: u32) -> vec2<u32> {
 // entries by one with constant indices (the twin keeps a ring: the same entries come out):
 // through a per-lane index llvmpipe reads and writes a private array lane by lane, a branch per
 // lane, and that cost more than these whole-vector moves. `cap` is a constant in the kernels,
-// so that the shifts past it fold away.
+// so that the shifts past it fold away. The shifts are written out: as a loop over k, which
+// llvmpipe does not unroll, the index is a variable again and `fast` ran 2.5-3.9x slower
+// (cloth, 960x600, 2026-12-21).
 struct ShortStack {
     e: array<vec3<u32>, 16>,
     len: u32,
