@@ -95,6 +95,21 @@ fn ray_inv(d: vec3<f32>) -> vec3<f32> {
     return vec3<f32>(1.0) / select(d, z, ray_par(d));
 }
 
+// The RD unit's ray order in the fast kernel: the ray at place `i` of the wave's queue, which
+// hands out runs of `batch` places. In each whole block of `batch * lanes` places the k-th place
+// of the q-th run is ray `k * lanes + q` of the block, so that `lanes` invocations that took
+// consecutive runs trace neighbouring rays side by side; a last, partial block keeps its order.
+// Twin: `golden::ray::batch_ray`.
+fn batch_ray(i: u32, batch: u32, lanes: u32, count: u32) -> u32 {
+    let block = batch * lanes;
+    let base = i - i % block;
+    if (count - base < block) {
+        return i;
+    }
+    let r = i - base;
+    return base + (r % batch) * lanes + r / batch;
+}
+
 // Entry and exit distance of one axis.
 fn slab(o: f32, inv: f32, par: bool, lo: f32, hi: f32) -> vec2<f32> {
     let t0 = (lo - o) * inv;

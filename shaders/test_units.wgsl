@@ -76,6 +76,16 @@ fn test_watertight(@builtin(global_invocation_id) gid: vec3<u32>) {
     out[4u * i + 3u] = bitcast<u32>(r.w);
 }
 
+// words_in: (count, batch, lanes); out[i] = batch_ray(i, batch, lanes, count) for i < count.
+@compute @workgroup_size(64)
+fn test_ray_order(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i >= words_in[0]) {
+        return;
+    }
+    out[i] = batch_ray(i, words_in[1], words_in[2], words_in[0]);
+}
+
 // words_in: pairs (trail, depth).
 @compute @workgroup_size(64)
 fn test_trail(@builtin(global_invocation_id) gid: vec3<u32>) {

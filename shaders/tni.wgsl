@@ -582,6 +582,11 @@ fn store_stack(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<pri
     }
 }
 
+// Invocations that take consecutive runs of FAST_BATCH rays from the queue and then trace
+// neighbouring rays side by side (`batch_ray` in common_ray.wgsl): a warp of 32 lanes, and
+// llvmpipe's SIMD batch of 8 within it.
+const FAST_LANES: u32 = 32u;
+
 @compute @workgroup_size(FAST_WG)
 fn trace_fast(@builtin(global_invocation_id) gid: vec3<u32>) {
     let slot = gid.x;
@@ -601,8 +606,11 @@ fn trace_fast(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
         iters = iters + 1u;
         if (s.ray == 0u) {
-            // Dynamic ray fetching, a batch of FAST_BATCH rays per atomic: one contended
-            // atomic per ray costs more than tracing a ray that misses everything.
+            // Dynamic ray fetching, a run of FAST_BATCH queue places per atomic: one contended
+            // atomic per ray costs more than tracing a ray that misses everything. The place
+            // maps to a ray so that neighbouring lanes trace neighbouring rays (`batch_ray`):
+            // a run of consecutive rays per lane put lanes 16 pixels apart, whose paths through
+            // the tree diverge, and a SIMD batch runs until its longest ray is done.
             var next = s.next;
             var end = s.end_batch;
             if (next >= end) {
@@ -614,7 +622,7 @@ fn trace_fast(@builtin(global_invocation_id) gid: vec3<u32>) {
                 s.end_batch = end;
                 break;
             }
-            start_ray(&s, &stk, &rs, next);
+            start_ray(&s, &stk, &rs, batch_ray(next, FAST_BATCH, FAST_LANES, params.ray_count));
             s.next = next + 1u;
             s.end_batch = end;
         }

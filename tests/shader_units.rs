@@ -5,7 +5,7 @@ mod common;
 
 use glam::Vec3;
 use hart::golden::cache::Cache;
-use hart::golden::ray::{inv_dir, ray_box_interval, Ray};
+use hart::golden::ray::{batch_ray, inv_dir, ray_box_interval, Ray};
 use hart::golden::trail::{RestartTrail, ShortStack, StackEntry};
 use hart::golden::{ist, raygen};
 use hart::gpu::{shaders, Binding, GpuContext, Kernel};
@@ -224,6 +224,28 @@ fn wald_test_matches_its_twin() {
     eprintln!("wald: {hits} hits of {N}; {inexact} not bit-exact, {flipped} hit/miss flips (exact: {exact})");
     assert!(hits > N / 4);
     assert!(flipped <= N / 1000, "{flipped} hit/miss flips");
+}
+
+#[test]
+fn ray_order_matches_its_twin_and_is_a_permutation() {
+    let Some(ctx) = common::gpu() else { return };
+    // Whole blocks only, a partial block after whole ones, fewer rays than one block; the
+    // fast kernel's runs and lanes (16, 32) and others.
+    for (count, batch, lanes) in [(N as u32, 16, 32), (3 * 512 + 300, 16, 32), (500, 16, 32), (N as u32, 3, 5)] {
+        let words = [count, batch, lanes];
+        let got = run(&ctx, "test_ray_order", &[], &[], bytemuck::cast_slice(&words), N, 0);
+        let mut seen = vec![false; count as usize];
+        for i in 0..count {
+            let want = batch_ray(i, batch, lanes, count);
+            assert_eq!(got[i as usize], want, "place {i} of {count} (runs of {batch}, {lanes} lanes)");
+            assert!(!std::mem::replace(&mut seen[want as usize], true), "ray {want} twice");
+        }
+        // The k-th places of neighbouring runs of one whole block are neighbouring rays.
+        let block = batch * lanes;
+        for i in (0..count / block * block).filter(|i| (i / batch) % lanes != lanes - 1) {
+            assert_eq!(batch_ray(i + batch, batch, lanes, count), batch_ray(i, batch, lanes, count) + 1, "place {i}");
+        }
+    }
 }
 
 #[test]

@@ -61,6 +61,21 @@ pub fn inv_dir(d: [f32; 3]) -> [f32; 3] {
     d.map(|c| 1.0 / if c.abs() < MIN_DIR { 0.0f32.copysign(c) } else { c })
 }
 
+/// The RD unit's ray order in the fast kernel (`batch_ray` in `shaders/common_ray.wgsl`): the ray
+/// at place `i` of a wave's queue of `count` rays, handed out in runs of `batch` places. In each
+/// whole block of `batch * lanes` places, the k-th place of the q-th run is ray `k * lanes + q`
+/// of the block: invocations that took consecutive runs trace neighbouring rays side by side.
+/// A last, partial block keeps its order. A permutation of `0..count`.
+pub fn batch_ray(i: u32, batch: u32, lanes: u32, count: u32) -> u32 {
+    let block = batch * lanes;
+    let base = i - i % block;
+    if count - base < block {
+        return i;
+    }
+    let r = i - base;
+    base + (r % batch) * lanes + r / batch
+}
+
 /// `1 + 2γ₃` rounded up (Ize 2013): scaling the far distance of a slab test by this makes it
 /// conservative against the rounding of its operations, so a box is never missed by a ray that
 /// hits what it bounds.
