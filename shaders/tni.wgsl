@@ -131,12 +131,13 @@ struct Slot {
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
-// Nodes, primAABBs and triAccels (or triVerts) as textures of 16-byte texels, in rows of
-// 1 << ROW_SHIFT (src/gpu/record_texture.rs: llvmpipe loads a texel as one gather, a storage
-// buffer word by word and lane by lane), read as pairs of vec4 by common_records.wgsl.
-@group(0) @binding(1) var nodes_tex: texture_2d<u32>;
-@group(0) @binding(2) var prims_tex: texture_2d<u32>;
-@group(0) @binding(3) var tris_tex: texture_2d<u32>;
+// Nodes, primAABBs and triAccels (or triVerts) as read-only storage textures of 16-byte texels,
+// in rows of 1 << ROW_SHIFT (src/gpu/record_texture.rs: llvmpipe loads a storage buffer word by
+// word and lane by lane, a texel as one 16-byte load per lane), read as pairs of vec4 by
+// common_records.wgsl.
+@group(0) @binding(1) var nodes_tex: texture_storage_2d<rgba32uint, read>;
+@group(0) @binding(2) var prims_tex: texture_storage_2d<rgba32uint, read>;
+@group(0) @binding(3) var tris_tex: texture_storage_2d<rgba32uint, read>;
 @group(0) @binding(4) var<storage, read> rays: array<Ray>;
 @group(0) @binding(5) var<storage, read_write> hits: array<HitRecord>;
 @group(0) @binding(6) var<storage, read_write> slots: array<Slot>;
@@ -160,15 +161,15 @@ fn texel_at(e: u32) -> vec2<u32> {
 }
 
 fn nodes_ld(e: u32) -> vec4<f32> {
-    return bitcast<vec4<f32>>(textureLoad(nodes_tex, texel_at(e), 0));
+    return bitcast<vec4<f32>>(textureLoad(nodes_tex, texel_at(e)));
 }
 
 fn prims_ld(e: u32) -> vec4<f32> {
-    return bitcast<vec4<f32>>(textureLoad(prims_tex, texel_at(e), 0));
+    return bitcast<vec4<f32>>(textureLoad(prims_tex, texel_at(e)));
 }
 
 fn tris_ld(e: u32) -> vec4<f32> {
-    return bitcast<vec4<f32>>(textureLoad(tris_tex, texel_at(e), 0));
+    return bitcast<vec4<f32>>(textureLoad(tris_tex, texel_at(e)));
 }
 
 // A slot's state in three variables, which the FSM's functions below take by pointer (`sp`,

@@ -2,11 +2,14 @@
 //! the T&I kernels, copied from the storage buffers that hold them (the GTU writes buffers).
 //!
 //! Why textures: Mesa 22.3's llvmpipe loads from a storage buffer lane by lane, in a loop over
-//! the SIMD batch that puts each word into the result through memory, while `textureLoad` runs
-//! as one vector gather: about 5× the loads per second on the development machine (a scratch
-//! kernel of dependent 16-byte loads, 2026-12-18), and loads are most of a traversal's time
-//! (docs/performance.md). Aila and Laine's GPU traversals read their nodes through the texture
-//! path for the same reason on the hardware of their day. The texel is the 16 bytes of one
+//! the SIMD batch that puts each word into the result through memory, while a texel load runs
+//! as one 16-byte load per lane: about 5× the loads per second on the development machine (a
+//! scratch kernel of dependent 16-byte loads, 2026-12-18), and loads are most of a traversal's
+//! time (docs/performance.md). They are bound as read-only storage textures: llvmpipe inlines
+//! an image load, where a `textureLoad` of a sampled texture calls a fetch routine that also
+//! looks up the mip level's offset and stride lane by lane (measured in docs/performance.md).
+//! Aila and Laine's GPU traversals read their nodes through the texture path for the same
+//! reason on the hardware of their day. The texel is the 16 bytes of one
 //! `vec4` of `common_records.wgsl`: element `e` is texel `(e & (W - 1), e >> shift)` of rows of
 //! `W = 1 << shift` texels. An integer format keeps every bit (a link or a count read as a
 //! float would be a denormal, which a float path may flush).
@@ -131,7 +134,7 @@ fn copy_of(
         sample_count: 1,
         dimension: wgpu::TextureDimension::D2,
         format: wgpu::TextureFormat::Rgba32Uint,
-        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::COPY_DST,
         view_formats: &[],
     });
     // Whole rows in one copy, the last, partial row in another.
