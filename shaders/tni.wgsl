@@ -138,8 +138,12 @@ struct Slot {
 @group(0) @binding(1) var nodes_tex: texture_storage_2d<rgba32uint, read>;
 @group(0) @binding(2) var prims_tex: texture_storage_2d<rgba32uint, read>;
 @group(0) @binding(3) var tris_tex: texture_storage_2d<rgba32uint, read>;
-@group(0) @binding(4) var<storage, read> rays: array<Ray>;
-@group(0) @binding(5) var<storage, read_write> hits: array<HitRecord>;
+// The rays (`Ray`, 32 bytes) and the hit records (`HitRecord`, 48 bytes) as vec4 words:
+// llvmpipe loads and stores a storage buffer in a loop over the SIMD batch's lanes per
+// load or store, so a record moved as two or three vec4 takes that many loops, where the
+// structs' members took one each (twelve for a hit record).
+@group(0) @binding(4) var<storage, read> rays: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read_write> hits: array<vec4<u32>>;
 @group(0) @binding(6) var<storage, read_write> slots: array<Slot>;
 // See tni_control.wgsl.
 @group(0) @binding(7) var<storage, read_write> control: array<atomic<u32>>;
@@ -269,7 +273,7 @@ fn advance(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private
 // The RD unit: a new ray in this slot. Fields are reset one by one: zeroing the whole slot,
 // stack included, costs more than tracing a ray that misses.
 fn start_ray(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>, index: u32) {
-    (*rp).ray = rays[index];
+    (*rp).ray = load_ray(index);
     (*rp).inv = ray_inv((*rp).ray.dir);
     (*rp).par = ray_par((*rp).ray.dir);
     (*sp).ray = index + 1u;
@@ -291,9 +295,16 @@ fn start_ray(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<priva
     enter(sp, kp, rp, root_link, root_info, 0u);
 }
 
+// Ray `index` from its two vec4 words.
+fn load_ray(index: u32) -> Ray {
+    let a = rays[2u * index];
+    let b = rays[2u * index + 1u];
+    return Ray(a.xyz, a.w, b.xyz, b.w);
+}
+
 // Reloads a slot's ray after a dispatch boundary.
 fn resume_ray(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>) {
-    (*rp).ray = rays[(*sp).ray - 1u];
+    (*rp).ray = load_ray((*sp).ray - 1u);
     (*rp).inv = ray_inv((*rp).ray.dir);
     (*rp).par = ray_par((*rp).ray.dir);
 }
@@ -456,22 +467,16 @@ fn step_leaf(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<priva
     }
 }
 
-// SHD: the ray goes to the shaders.
+// SHD: the ray goes to the shaders: its `HitRecord`, word for word.
 fn finish_ray(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>) {
-    var h: HitRecord;
-    h.t = select(-1.0, (*sp).hit_t, (*sp).has_hit == 1u);
-    h.prim = select(0xffffffffu, (*sp).hit_prim, (*sp).has_hit == 1u);
-    h.id = select(0xffffffffu, (*sp).hit_id, (*sp).has_hit == 1u);
-    h.beta = (*sp).hit_beta;
-    h.gamma = (*sp).hit_gamma;
-    h.trv = (*sp).trv;
-    h.ist = (*sp).ist;
-    h.restarts = (*sp).restarts;
-    h.node_fetches = (*sp).node_f;
-    h.prim_fetches = (*sp).prim_f;
-    h.tri_fetches = (*sp).tri_f;
-    h.discards = (*sp).discards;
-    hits[(*sp).ray - 1u] = h;
+    let hit = (*sp).has_hit == 1u;
+    let at = 3u * ((*sp).ray - 1u);
+    let t = bitcast<u32>(select(-1.0, (*sp).hit_t, hit));
+    let prim = select(0xffffffffu, (*sp).hit_prim, hit);
+    let id = select(0xffffffffu, (*sp).hit_id, hit);
+    hits[at] = vec4<u32>(t, prim, id, bitcast<u32>((*sp).hit_beta));
+    hits[at + 1u] = vec4<u32>(bitcast<u32>((*sp).hit_gamma), (*sp).trv, (*sp).ist, (*sp).restarts);
+    hits[at + 2u] = vec4<u32>((*sp).node_f, (*sp).prim_f, (*sp).tri_f, (*sp).discards);
     finished = finished + 1u;
     (*sp).ray = 0u;
 }
