@@ -16,16 +16,32 @@ fn trail_pop(trail: u32, d: u32) -> vec2<u32> {
 }
 
 // The short stack: `cap` (0..16) entries, the newest in e[0], whose bottom entry is dropped
-// when it is full. An entry is (link, meta, depth) of a far child. Push and pop shift the
-// entries by one with constant indices (the twin keeps a ring: the same entries come out):
-// through a per-lane index llvmpipe reads and writes a private array lane by lane, a branch per
-// lane, and that cost more than these whole-vector moves. `cap` is a constant in the kernels,
-// so that the shifts past it fold away. The shifts are written out: as a loop over k, which
-// llvmpipe does not unroll, the index is a variable again and `fast` ran 2.5-3.9x slower
+// when it is full. An entry is (link, meta, depth) of a far child, kept in two words:
+// (link, meta | depth << STACK_DEPTH_SHIFT), as meta's count is below 1 << 25 (a leaf's
+// triangles, at most `BuildParams::max_leaf`) and depth at most 32, and bit 31 is SATO's.
+// Push and pop shift the entries by one with constant indices (the twin keeps a ring: the same
+// entries come out): through a per-lane index llvmpipe reads and writes a private array lane by
+// lane, a branch per lane, and that cost more than these whole-vector moves, which in two words
+// an entry take a third fewer registers and blends than in three. `cap` is a constant in the
+// kernels, so that the shifts past it fold away. The shifts are written out: as a loop over k,
+// which llvmpipe does not unroll, the index is a variable again and `fast` ran 2.5-3.9x slower
 // (cloth, 960x600, 2026-12-21).
 struct ShortStack {
-    e: array<vec3<u32>, 16>,
+    e: array<vec2<u32>, 16>,
     len: u32,
+}
+
+// Twin: `golden::trail::STACK_DEPTH_SHIFT`.
+const STACK_DEPTH_SHIFT: u32 = 25u;
+// Bits 25..30 of an entry's second word.
+const STACK_DEPTH_BITS: u32 = 0x7e000000u;
+
+fn stack_pack(e: vec3<u32>) -> vec2<u32> {
+    return vec2<u32>(e.x, e.y | (e.z << STACK_DEPTH_SHIFT));
+}
+
+fn stack_unpack(p: vec2<u32>) -> vec3<u32> {
+    return vec3<u32>(p.x, p.y & ~STACK_DEPTH_BITS, (p.y & STACK_DEPTH_BITS) >> STACK_DEPTH_SHIFT);
 }
 
 // Pushes; returns true when an entry was discarded (or, with cap 0, the pushed one).
@@ -78,7 +94,7 @@ fn stack_push(s: ptr<private, ShortStack>, cap: u32, e: vec3<u32>) -> bool {
     if (cap > 1u) {
         (*s).e[1] = (*s).e[0];
     }
-    (*s).e[0] = e;
+    (*s).e[0] = stack_pack(e);
     if ((*s).len == cap) {
         return true;
     }
@@ -92,7 +108,7 @@ fn stack_pop(s: ptr<private, ShortStack>, cap: u32, out: ptr<function, vec3<u32>
         return false;
     }
     (*s).len = (*s).len - 1u;
-    *out = (*s).e[0];
+    *out = stack_unpack((*s).e[0]);
     if (cap > 1u) {
         (*s).e[0] = (*s).e[1];
     }

@@ -99,8 +99,10 @@ fn test_trail(@builtin(global_invocation_id) gid: vec3<u32>) {
 }
 
 // words_in: per case 64 words: word 0 the capacity, then 63 operations — 0 is a pop, anything
-// else a push of (op, op * 3, op % 33). Output per case 64 words: each pop's link or
-// 0xffffffff when empty, each push's discard flag; the last word the final length.
+// else a push of (op, op * 3 with the SATO bit when op is odd, op % 33). Output per case 64
+// words: each pop's entry as link | (meta & 0xfff) << 10 | depth << 22 | SATO << 28 (ops are
+// at most 1000) or 0xffffffff when empty, each push's discard flag; the last word the final
+// length.
 var<private> stack: ShortStack;
 
 @compute @workgroup_size(64)
@@ -116,9 +118,10 @@ fn test_stack(@builtin(global_invocation_id) gid: vec3<u32>) {
         if (op == 0u) {
             var e = vec3<u32>(0u);
             let ok = stack_pop(&stack, cap, &e);
-            out[64u * i + k - 1u] = select(0xffffffffu, e.x, ok);
+            out[64u * i + k - 1u] = select(0xffffffffu, e.x | ((e.y & 0xfffu) << 10u) | (e.z << 22u) | ((e.y >> 31u) << 28u), ok);
         } else {
-            out[64u * i + k - 1u] = select(0u, 1u, stack_push(&stack, cap, vec3<u32>(op, op * 3u, op % 33u)));
+            let info = (op * 3u) | ((op & 1u) << 31u);
+            out[64u * i + k - 1u] = select(0u, 1u, stack_push(&stack, cap, vec3<u32>(op, info, op % 33u)));
         }
     }
     out[64u * i + 63u] = stack.len;

@@ -284,9 +284,10 @@ fn short_stack_matches_its_twin() {
         let mut s = ShortStack::new(w[0] as usize);
         for (k, &op) in w[1..].iter().enumerate() {
             let want = if op == 0 {
-                s.pop().map_or(u32::MAX, |e| e.link)
+                s.pop()
+                    .map_or(u32::MAX, |e| e.link | ((e.meta & 0xfff) << 10) | (e.depth << 22) | ((e.meta >> 31) << 28))
             } else {
-                s.push(StackEntry { link: op, meta: op * 3, depth: op % 33 }) as u32
+                s.push(StackEntry { link: op, meta: (op * 3) | ((op & 1) << 31), depth: op % 33 }) as u32
             };
             assert_eq!(got[64 * i + k], want, "case {i}, op {k}");
         }

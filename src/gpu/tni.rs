@@ -169,9 +169,9 @@ const ROUND_CAP: u32 = 128;
 const REPLAYS_PER_ROUND_LOG: u32 = 2;
 
 /// Bytes per slot state (`Slot` in tni.wgsl, 112 bytes) and per short stack (`ShortStack`,
-/// 272 bytes), with headroom.
+/// 136 bytes), with headroom.
 pub const SLOT_BYTES: u64 = 128;
-pub const STACK_BYTES: u64 = 288;
+pub const STACK_BYTES: u64 = 144;
 /// Invocations of the fast kernel (its ray slots).
 const FAST_WG: u32 = 64;
 /// Its workgroups at most: enough slots to keep every core of a large GPU busy.
