@@ -141,7 +141,7 @@ struct Slot {
 // The rays (`Ray`, 32 bytes) and the hit records (`HitRecord`, 48 bytes) as vec4 words:
 // llvmpipe loads and stores a storage buffer in a loop over the SIMD batch's lanes per
 // load or store, so a record moved as two or three vec4 takes that many loops, where the
-// structs' members took one each (twelve for a hit record).
+// structs would take one per member (twelve for a hit record).
 @group(0) @binding(4) var<storage, read> rays: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read_write> hits: array<vec4<u32>>;
 @group(0) @binding(6) var<storage, read_write> slots: array<Slot>;
@@ -615,8 +615,9 @@ fn trace_fast(@builtin(global_invocation_id) gid: vec3<u32>) {
             // Dynamic ray fetching, a run of FAST_BATCH queue places per atomic: one contended
             // atomic per ray costs more than tracing a ray that misses everything. The place
             // maps to a ray so that neighbouring lanes trace neighbouring rays (`batch_ray`):
-            // a run of consecutive rays per lane put lanes 16 pixels apart, whose paths through
-            // the tree diverge, and a SIMD batch runs until its longest ray is done.
+            // with a run of consecutive rays per lane a batch's lanes would be 16 pixels apart,
+            // their paths through the tree would diverge, and a SIMD batch runs until its
+            // longest ray is done.
             var next = s.next;
             var end = s.end_batch;
             if (next >= end) {
