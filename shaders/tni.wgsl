@@ -588,6 +588,20 @@ fn store_stack(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<pri
     }
 }
 
+// A slot (`slot` of all slots) in from `slots` and `stacks`, and out, in both kernels.
+fn load_slot(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>, slot: u32) {
+    *sp = slots[slot];
+    load_stack(sp, kp, rp, slot);
+    if ((*sp).ray != 0u) {
+        resume_ray(sp, kp, rp);
+    }
+}
+
+fn store_slot(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>, slot: u32) {
+    store_stack(sp, kp, rp, slot);
+    slots[slot] = *sp;
+}
+
 // Invocations that take consecutive runs of FAST_BATCH rays from the queue and then trace
 // neighbouring rays side by side (`batch_ray` in common_ray.wgsl): a warp of 32 lanes, and
 // llvmpipe's SIMD batch of 8 within it.
@@ -599,11 +613,7 @@ fn trace_fast(@builtin(global_invocation_id) gid: vec3<u32>) {
     let root = load_node(0u);
     root_link = root.link;
     root_info = root.info;
-    s = slots[slot];
-    stk = stacks[slot];
-    if (s.ray != 0u) {
-        resume_ray(&s, &stk, &rs);
-    }
+    load_slot(&s, &stk, &rs, slot);
     iters = 0u;
     finished = 0u;
     loop {
@@ -667,8 +677,7 @@ fn trace_fast(@builtin(global_invocation_id) gid: vec3<u32>) {
             finish_ray(&s, &stk, &rs);
         }
     }
-    stacks[slot] = stk;
-    slots[slot] = s;
+    store_slot(&s, &stk, &rs, slot);
     atomicAdd(&control[CTL_FINISHED], finished);
     atomicMax(&control[CTL_LOOPS], iters);
 }
@@ -793,20 +802,6 @@ var<private> rs_d: RayState;
 // This invocation's slot-rounds in the IST queue and waiting for a block.
 var<private> stalls: u32;
 var<private> waits: u32;
-
-// A slot (`slot` of all units) in from `slots` and `stacks`, and out.
-fn load_slot(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>, slot: u32) {
-    *sp = slots[slot];
-    load_stack(sp, kp, rp, slot);
-    if ((*sp).ray != 0u) {
-        resume_ray(sp, kp, rp);
-    }
-}
-
-fn store_slot(sp: ptr<private, Slot>, kp: ptr<private, ShortStack>, rp: ptr<private, RayState>, slot: u32) {
-    store_stack(sp, kp, rp, slot);
-    slots[slot] = *sp;
-}
 
 // The first part of a round for slot `k` of the unit (`slot` of all): its pass (unless it
 // waits for a block), its round-log record at `log_at`, its end, and its asks for a new ray (a
