@@ -298,65 +298,81 @@ fn skip_rules_show_in_the_ray_counts() {
 
 // ---- Kernel twins ---------------------------------------------------------------------------
 
-/// Compaction keeps the emitted rays in slot order, on random sparse inputs of awkward sizes.
+/// Compaction keeps the emitted rays in slot order, on random sparse inputs of awkward sizes:
+/// blocks of one run an invocation (as many blocks as slots / 256, so that the top scan carries
+/// over several chunks of 256 blocks) and of the renderer's runs (sizes about one block, and one
+/// of over 256 blocks).
 #[test]
 fn compaction_kernel_matches_its_twin() {
+    use hart::gpu::wavefront::COMPACT_RUN;
     let Some(ctx) = common::gpu() else { return };
-    let k = |e: &str| hart::gpu::Kernel::new(&ctx, e, &hart::gpu::shaders::compact(), e, &[]).unwrap();
-    let (scan_blocks, scan_tops, scatter) = (k("scan_blocks"), k("scan_tops"), k("scatter"));
     let mut rng = Rng::new(5);
-    for (n, density) in [(1usize, 1.0), (255, 0.5), (256, 1.0), (257, 0.3), (70_001, 0.1), (70_001, 0.0)] {
-        let emits: Vec<Emit> = (0..n)
-            .map(|i| {
-                if rng.f32() < density {
-                    let v = rng.f32();
-                    Emit {
-                        ray: Ray::new(Vec3::splat(v), Vec3::X, 0.0, v),
-                        path: Path { weight: [v; 3], pixel: i as u32 },
-                    }
-                } else {
-                    Emit::NONE
-                }
-            })
-            .collect();
-        let blocks = n.div_ceil(256) as u32;
-        let params: [u32; 4] = [n as u32, blocks, 0, 0];
-        use hart::gpu::Binding::*;
-        let u = bytemuck::cast_slice(&params);
-        let e = bytemuck::cast_slice(&emits);
-        let r1 = scan_blocks
-            .run(
-                &ctx,
-                &[Uniform(u), Read(e), ReadWrite(&vec![0u8; n * 4]), ReadWrite(&vec![0u8; blocks as usize * 4])],
-                [blocks, 1, 1],
-            )
-            .unwrap();
-        let r2 = scan_tops
-            .run(
-                &ctx,
-                &[Uniform(u), Unused, Unused, ReadWrite(&r1[1]), Unused, Unused, ReadWrite(&[0u8; 4])],
-                [1, 1, 1],
-            )
-            .unwrap();
-        let r3 = scatter
-            .run(
-                &ctx,
-                &[
-                    Uniform(u),
-                    Read(e),
-                    Read(&r1[0]),
-                    Read(&r2[0]),
-                    ReadWrite(&vec![0u8; n * 32]),
-                    ReadWrite(&vec![0u8; n * 16]),
-                ],
-                [blocks, 1, 1],
-            )
-            .unwrap();
-        let (rays, paths) = compact(&emits);
-        let count = bytemuck::cast_slice::<u8, u32>(&r2[1])[0] as usize;
-        assert_eq!(count, rays.len(), "n {n}");
-        assert_eq!(&bytemuck::cast_slice::<u8, Ray>(&r3[0])[..count], &rays[..], "n {n}");
-        assert_eq!(&bytemuck::cast_slice::<u8, Path>(&r3[1])[..count], &paths[..], "n {n}");
-        assert!(paths.iter().all(|p| p.pixel != NO_PIXEL));
+    let small: &[(usize, f32)] = &[(1, 1.0), (255, 0.5), (256, 1.0), (257, 0.3), (70_001, 0.1), (70_001, 0.0)];
+    let big: &[(usize, f32)] = &[(1, 1.0), (4095, 0.5), (4096, 1.0), (4097, 0.3), (70_001, 0.1), (1_100_001, 0.02)];
+    for (run, sizes) in [(1u32, small), (COMPACT_RUN, big)] {
+        let constants = [("RUN", run as f64)];
+        let k = |e: &str| hart::gpu::Kernel::new(&ctx, e, &hart::gpu::shaders::compact(), e, &constants).unwrap();
+        let (scan_blocks, scan_tops, scatter) = (k("scan_blocks"), k("scan_tops"), k("scatter"));
+        for &(n, density) in sizes {
+            check_compaction(&ctx, [&scan_blocks, &scan_tops, &scatter], run, n, density, &mut rng);
+        }
     }
+}
+
+/// One pass of the three compaction kernels (`run` slots an invocation) over `n` random slots,
+/// `density` of them emitting, against the twin.
+fn check_compaction(
+    ctx: &hart::gpu::GpuContext,
+    [scan_blocks, scan_tops, scatter]: [&hart::gpu::Kernel; 3],
+    run: u32,
+    n: usize,
+    density: f32,
+    rng: &mut Rng,
+) {
+    let emits: Vec<Emit> = (0..n)
+        .map(|i| {
+            if rng.f32() < density {
+                let v = rng.f32();
+                Emit { ray: Ray::new(Vec3::splat(v), Vec3::X, 0.0, v), path: Path { weight: [v; 3], pixel: i as u32 } }
+            } else {
+                Emit::NONE
+            }
+        })
+        .collect();
+    let blocks = compact_blocks(n as u32, run);
+    let params: [u32; 4] = [n as u32, blocks, 0, 0];
+    use hart::gpu::wavefront::compact_blocks;
+    use hart::gpu::Binding::*;
+    let u = bytemuck::cast_slice(&params);
+    let e = bytemuck::cast_slice(&emits);
+    let r1 = scan_blocks
+        .run(
+            ctx,
+            &[Uniform(u), Read(e), ReadWrite(&vec![0u8; n * 4]), ReadWrite(&vec![0u8; blocks as usize * 4])],
+            [blocks, 1, 1],
+        )
+        .unwrap();
+    let r2 = scan_tops
+        .run(ctx, &[Uniform(u), Unused, Unused, ReadWrite(&r1[1]), Unused, Unused, ReadWrite(&[0u8; 4])], [1, 1, 1])
+        .unwrap();
+    let r3 = scatter
+        .run(
+            ctx,
+            &[
+                Uniform(u),
+                Read(e),
+                Read(&r1[0]),
+                Read(&r2[0]),
+                ReadWrite(&vec![0u8; n * 32]),
+                ReadWrite(&vec![0u8; n * 16]),
+            ],
+            [n.div_ceil(256) as u32, 1, 1],
+        )
+        .unwrap();
+    let (rays, paths) = compact(&emits);
+    let count = bytemuck::cast_slice::<u8, u32>(&r2[1])[0] as usize;
+    assert_eq!(count, rays.len(), "n {n}, run {run}");
+    assert_eq!(&bytemuck::cast_slice::<u8, Ray>(&r3[0])[..count], &rays[..], "n {n}, run {run}");
+    assert_eq!(&bytemuck::cast_slice::<u8, Path>(&r3[1])[..count], &paths[..], "n {n}, run {run}");
+    assert!(paths.iter().all(|p| p.pixel != NO_PIXEL));
 }

@@ -19,6 +19,14 @@ use std::time::Instant;
 /// Rays per workgroup of the shading, compaction and counting kernels.
 const WG: u32 = 256;
 
+/// Slots each invocation of compact.wgsl's `scan_blocks` counts (its `RUN`).
+pub const COMPACT_RUN: u32 = 16;
+
+/// `scan_blocks`' workgroups (the scan's blocks) for `count` slots in runs of `run`.
+pub fn compact_blocks(count: u32, run: u32) -> u32 {
+    count.div_ceil(WG * run)
+}
+
 crate::wgsl_struct! {
     /// `ShadeParams` in shade.wgsl.
     #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -211,7 +219,7 @@ impl GpuBackend {
         rays: &wgpu::Buffer,
         paths: &wgpu::Buffer,
     ) -> Result<u32, GpuError> {
-        let blocks = count.div_ceil(WG);
+        let blocks = compact_blocks(count, COMPACT_RUN);
         let params = buffer_init(
             &self.ctx,
             "compact params",
@@ -231,7 +239,7 @@ impl GpuBackend {
             &self.ctx,
             &mut enc,
             &[(0, p), (1, emits), (2, &q.offsets), (3, &q.block_sums), (4, rays), (5, paths)],
-            blocks,
+            count.div_ceil(WG),
         );
         self.finish(enc)?;
         Ok(read::<u32>(&self.ctx, &q.total, 4)?[0])
