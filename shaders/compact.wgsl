@@ -6,9 +6,9 @@
 //
 // Each invocation of `scan_blocks` counts a run of RUN slots in turn and invocation 0 scans the
 // workgroup's counts: two barriers a block of BLOCK * RUN slots, where a tree scan of one slot an
-// invocation takes sixteen a block of BLOCK (llvmpipe switches every SIMD batch of the workgroup
-// at each barrier). The slots are read and written as vec4 words: llvmpipe loads and stores a
-// struct member by member, each in its own per-lane loop.
+// invocation takes eight workgroup-memory loads a slot (llvmpipe loads lane by lane) and sixteen
+// barriers a block of BLOCK. The slots are read and written as vec4 words: llvmpipe loads and
+// stores a struct member by member, each in its own per-lane loop.
 
 const BLOCK: u32 = 256u;
 // Slots per invocation in `scan_blocks`: a block is BLOCK * RUN slots (`compact_blocks` on the
