@@ -8,7 +8,7 @@ use crate::golden::oracle::{edge_distance, traverse};
 use crate::golden::shade::{FrameNormals, ShadeScene};
 use crate::golden::unit::UnitReport;
 use crate::golden::{Hit, Ray, RayKind, RayStats};
-use crate::render::cpu::wavefront;
+use crate::render::cpu::{wavefront, SHADE_CHUNK};
 use crate::render::{Backend, FrameImage, FrameInput, GtuStats, RenderSettings};
 use glam::Vec3;
 use rayon::prelude::*;
@@ -161,6 +161,6 @@ impl Backend for OracleBackend {
             (res, None::<UnitReport>)
         };
         let settings = RenderSettings { counters: false, ..*s };
-        Ok(wavefront(input, &settings, &f, GtuStats::default(), &tracer))
+        Ok(wavefront(input, &settings, &f, GtuStats::default(), &tracer, SHADE_CHUNK))
     }
 }

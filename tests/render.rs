@@ -12,7 +12,7 @@ use hart::golden::Ray;
 use hart::gpu::tni::KernelKind;
 use hart::gpu::wavefront::GpuBackend;
 use hart::render::cpu::CpuBackend;
-use hart::render::{pixel_differences, Backend, FrameImage, Normals, RenderSettings, WaveKind};
+use hart::render::{pixel_differences, Backend, FrameImage, FrameInput, Normals, RenderSettings, WaveKind};
 use hart::scene::{rng::Rng, Camera, Material, Mesh, PointLight, Scene};
 
 fn settings(w: u32, h: u32, depth: u32) -> RenderSettings {
@@ -90,6 +90,42 @@ fn emulate_renders_the_same_image_with_caches() {
         assert!((0.0..=1.0).contains(&r) && r > 0.0, "{g:?}");
     }
     assert!(fast.caches().is_none());
+}
+
+/// The CPU backend shades each wave in tasks on all threads and gathers their emitted rays in
+/// ray order: tasks of one ray, of a few, of the default size and one task for the whole wave
+/// give the same image, skip counts, rays and counters per wave, and emulated caches, which
+/// see the order of every queue (the units are dealt rays by their place in it).
+#[test]
+fn cpu_shading_tasks_keep_the_queues_in_order() {
+    use hart::render::cpu::SHADE_CHUNK;
+    struct Chunked(usize);
+    impl Backend for Chunked {
+        fn label(&self) -> String {
+            format!("cpu, shading tasks of {} rays", self.0)
+        }
+        fn render(&mut self, f: &FrameInput, s: &RenderSettings) -> anyhow::Result<FrameImage> {
+            Ok(CpuBackend.render_in_chunks(f, s, self.0))
+        }
+    }
+    let scene = hart::scene::spec::load("cloth").unwrap();
+    let s = RenderSettings { kernel: KernelKind::Emulate, ..settings(96, 60, 2) };
+    let want = render(&mut Chunked(usize::MAX), &scene, 3, &s);
+    assert!(
+        want.waves.len() >= 3 && want.waves.iter().all(|w| w.rays > 0),
+        "a frame of several waves: {:?}",
+        want.waves.iter().map(|w| (w.kind, w.rays)).collect::<Vec<_>>()
+    );
+    for chunk in [1, 7, SHADE_CHUNK] {
+        let got = render(&mut Chunked(chunk), &scene, 3, &s);
+        assert_eq!(got.linear, want.linear, "tasks of {chunk} rays: linear colours");
+        assert_eq!(got.skips, want.skips, "tasks of {chunk} rays: skips");
+        for (a, b) in got.waves.iter().zip(&want.waves) {
+            assert_eq!((a.kind, a.bounce, a.rays), (b.kind, b.bounce, b.rays), "tasks of {chunk} rays");
+            assert_eq!((a.stats, a.caches), (b.stats, b.caches), "tasks of {chunk} rays: {:?} counters", a.kind);
+        }
+        assert_eq!(got.waves.len(), want.waves.len());
+    }
 }
 
 /// The ray order (`[tni] ray_order`) changes what the emulated caches see, not the image: each

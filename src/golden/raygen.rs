@@ -120,7 +120,9 @@ impl Pinhole {
 
     /// All primary rays in `order`, and each one's pixel index (y · width + x).
     pub fn rays_in(&self, order: RayOrder) -> (Vec<Ray>, Vec<u32>) {
+        use rayon::prelude::*;
         (0..self.width * self.height)
+            .into_par_iter()
             .map(|i| {
                 let (x, y) = order.pixel(i, self.width, self.height);
                 (self.ray(x, y), y * self.width + x)

@@ -5,7 +5,7 @@ use super::KernelKind;
 use super::{Backend, FrameImage, FrameInput, GtuStats, RenderSettings, WaveKind, WaveReport};
 use crate::golden::gtu;
 use crate::golden::shade::{
-    compact, count_skips, shade_hit, shade_shadow, FrameNormals, Path, ShadeRules, ShadeScene, Shaded, Skips,
+    count_skips, shade_hit, shade_shadow, Emit, FrameNormals, Path, ShadeRules, ShadeScene, Skips,
 };
 use crate::golden::unit::{emulate, UnitReport};
 use crate::golden::wavefront::{trace_wave, WaveStats};
@@ -58,6 +58,14 @@ impl Backend for CpuBackend {
     }
 
     fn render(&mut self, input: &FrameInput, s: &RenderSettings) -> anyhow::Result<FrameImage> {
+        Ok(self.render_in_chunks(input, s, SHADE_CHUNK))
+    }
+}
+
+impl CpuBackend {
+    /// A frame with its waves shaded in tasks of `shade_chunk` rays ([`shade_wave`]): the image,
+    /// queues and counters do not depend on it (the tests render with several).
+    pub fn render_in_chunks(&self, input: &FrameInput, s: &RenderSettings, shade_chunk: usize) -> FrameImage {
         // The GTU's twin: records in leaf order and the refit of the frame's topology.
         let tg = Instant::now();
         let mut bvh = (*input.topology.bvh).clone();
@@ -82,18 +90,106 @@ impl Backend for CpuBackend {
             light: input.light,
             normals: smooth.as_ref().map(FrameNormals::view),
         };
-        Ok(wavefront(input, s, f, gtu, &trace))
+        wavefront(input, s, f, gtu, &trace, shade_chunk)
     }
 }
 
+/// Rays shaded per task of [`shade_wave`]: large enough that the tasks' own vectors cost
+/// little, small enough that both threads get work on a short wave.
+pub const SHADE_CHUNK: usize = 4096;
+
+/// The part of a wave that one task shades: what it adds to which pixel, in ray order, its skip
+/// counts, and the shadow and reflection rays it emits, in ray order.
+#[derive(Default)]
+struct ShadedChunk {
+    adds: Vec<(u32, glam::Vec3)>,
+    out: Emitted,
+}
+
+/// A queue of rays and their paths.
+type Queue = (Vec<Ray>, Vec<Path>);
+
+/// What shading emits: the shadow and reflection queues, and the counts of rays it did not.
+#[derive(Default)]
+struct Emitted {
+    shadow: Queue,
+    reflection: Queue,
+    skips: Skips,
+}
+
+fn emit(queue: &mut Queue, e: Emit) {
+    if e.is_some() {
+        queue.0.push(e.ray);
+        queue.1.push(e.path);
+    }
+}
+
+/// Shades a wave's closest hits in chunks of `chunk` rays on all threads, then adds their light
+/// to `image` and gathers the emitted rays chunk by chunk: the queues come out as
+/// `golden::shade::compact` of the whole wave's slots would make them (the twin of
+/// compact.wgsl), and each pixel, which a wave reaches at most once, gets its light in the same
+/// order, without a wave-long vector of every ray's `Shaded` and two of its emitted-ray slots.
+fn shade_wave(
+    rays: &[Ray],
+    res: &[(Option<Hit>, RayStats)],
+    paths: &[Path],
+    f: &ShadeScene,
+    rules: ShadeRules,
+    chunk: usize,
+    image: &mut [[f32; 4]],
+) -> Emitted {
+    let chunks: Vec<ShadedChunk> = rays
+        .par_chunks(chunk)
+        .zip(res.par_chunks(chunk))
+        .zip(paths.par_chunks(chunk))
+        .map(|((rays, res), paths)| {
+            let mut c = ShadedChunk { adds: Vec::with_capacity(rays.len()), ..Default::default() };
+            for ((r, (h, _)), p) in rays.iter().zip(res).zip(paths) {
+                let sh = shade_hit(r, *h, *p, f, rules);
+                c.adds.push((p.pixel, sh.add));
+                count_skips(&mut c.out.skips, sh.skips);
+                emit(&mut c.out.shadow, sh.shadow);
+                emit(&mut c.out.reflection, sh.reflection);
+            }
+            c
+        })
+        .collect();
+    let len = |q: fn(&Emitted) -> &Queue| chunks.iter().map(|c| q(&c.out).0.len()).sum::<usize>();
+    let (ns, nr) = (len(|e| &e.shadow), len(|e| &e.reflection));
+    let mut out = Emitted {
+        shadow: (Vec::with_capacity(ns), Vec::with_capacity(ns)),
+        reflection: (Vec::with_capacity(nr), Vec::with_capacity(nr)),
+        skips: Skips::default(),
+    };
+    for c in chunks {
+        for (pixel, a) in c.adds {
+            add_light(image, pixel, a);
+        }
+        out.skips.merge(&c.out.skips);
+        out.shadow.0.extend(c.out.shadow.0);
+        out.shadow.1.extend(c.out.shadow.1);
+        out.reflection.0.extend(c.out.reflection.0);
+        out.reflection.1.extend(c.out.reflection.1);
+    }
+    out
+}
+
+fn add_light(image: &mut [[f32; 4]], pixel: u32, c: glam::Vec3) {
+    let p = &mut image[pixel as usize];
+    p[0] += c.x;
+    p[1] += c.y;
+    p[2] += c.z;
+}
+
 /// The frame's waves on the CPU with `tracer`: the golden model, or the f64 oracle for a
-/// reference image (`crate::accuracy`).
+/// reference image (`crate::accuracy`); shaded in tasks of `shade_chunk` rays.
 pub fn wavefront(
     input: &FrameInput,
     s: &RenderSettings,
     f: &ShadeScene,
     gtu: GtuStats,
     tracer: &TraceFn,
+    shade_chunk: usize,
 ) -> FrameImage {
     let t0 = Instant::now();
     let (mut rays, pixels) = input.cam.rays_in(s.unit.order);
@@ -102,12 +198,6 @@ pub fn wavefront(
     let mut waves = Vec::new();
     let mut skips = Skips::default();
     let mut trace_ms = 0.0;
-    let add = |image: &mut [[f32; 4]], pixel: u32, c: glam::Vec3| {
-        let p = &mut image[pixel as usize];
-        p[0] += c.x;
-        p[1] += c.y;
-        p[2] += c.z;
-    };
     for bounce in 0..=s.depth {
         let last = bounce == s.depth;
         let t = Instant::now();
@@ -117,14 +207,9 @@ pub fn wavefront(
         let kind = if bounce == 0 { WaveKind::Primary } else { WaveKind::Reflection };
         waves.push(report(kind, bounce, &res, caches, s, ms));
         let rules = ShadeRules { last, forced: s.forced, offset: s.offset };
-        let shaded: Vec<Shaded> =
-            rays.par_iter().zip(&res).zip(&paths).map(|((r, (h, _)), p)| shade_hit(r, *h, *p, f, rules)).collect();
-        for (sh, p) in shaded.iter().zip(&paths) {
-            add(&mut image, p.pixel, sh.add);
-            count_skips(&mut skips, sh.skips);
-        }
-        let (srays, spaths) = compact(&shaded.iter().map(|x| x.shadow).collect::<Vec<_>>());
-        let (rrays, rpaths) = compact(&shaded.iter().map(|x| x.reflection).collect::<Vec<_>>());
+        let e = shade_wave(&rays, &res, &paths, f, rules, shade_chunk, &mut image);
+        skips.merge(&e.skips);
+        let ((srays, spaths), (rrays, rpaths)) = (e.shadow, e.reflection);
         if !srays.is_empty() {
             let t = Instant::now();
             let (sres, caches) = tracer(&srays, RayKind::Shadow, f, s);
@@ -132,7 +217,7 @@ pub fn wavefront(
             trace_ms += ms;
             waves.push(report(WaveKind::Shadow, bounce, &sres, caches, s, ms));
             for ((h, _), p) in sres.iter().zip(&spaths) {
-                add(&mut image, p.pixel, shade_shadow(h.is_some(), *p));
+                add_light(&mut image, p.pixel, shade_shadow(h.is_some(), *p));
             }
         }
         if last || rrays.is_empty() {
