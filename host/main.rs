@@ -7,6 +7,7 @@ mod bench_sweep;
 mod demo;
 mod fig9;
 mod info;
+mod memory;
 mod probe;
 mod render;
 mod scenes;
@@ -91,6 +92,7 @@ fn quiet_headless() {
 }
 
 fn main() -> ExitCode {
+    memory::keep_freed_memory();
     let cli = Cli::parse();
     if !matches!(cli.command, Command::Demo(_)) {
         quiet_headless();

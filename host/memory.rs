@@ -1,0 +1,19 @@
+//! The process's heap. Every frame and every wave allocates and frees buffers of tens to
+//! hundreds of MiB (rays, hit records, queues, images). glibc serves a block above its mmap
+//! threshold (which it moves up to 32 MiB at most) with a fresh mapping and unmaps it when it is
+//! freed, so each frame pays a page fault for every 4 KiB again, and on a virtual machine a fault
+//! costs microseconds: on a 2-core VM (docs/performance.md, "The CPU backend's buffers") that was
+//! half of the CPU renderer's shading time. Served from the heap and kept there when freed, the
+//! next frame's buffers reuse the pages the last one touched; the peak resident memory does not
+//! change, since a frame needs all of it anyway.
+
+/// Makes glibc serve large blocks from the heap and keep freed memory (no-op elsewhere). Call
+/// before any other thread starts.
+pub fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets two of the allocator's thresholds, before other threads exist.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, i32::MAX);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, i32::MAX);
+    }
+}
