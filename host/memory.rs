@@ -2,10 +2,10 @@
 //! hundreds of MiB (rays, hit records, queues, images). glibc serves a block above its mmap
 //! threshold (which it moves up to 32 MiB at most) with a fresh mapping and unmaps it when it is
 //! freed, so each frame pays a page fault for every 4 KiB again, and on a virtual machine a fault
-//! costs microseconds: on a 2-core VM (docs/performance.md, "The CPU backend's buffers") that was
-//! half of the CPU renderer's shading time. Served from the heap and kept there when freed, the
-//! next frame's buffers reuse the pages the last one touched; the peak resident memory does not
-//! change, since a frame needs all of it anyway.
+//! costs microseconds: on a 2-core VM it was half of the CPU renderer's shading time
+//! (docs/performance.md, "The CPU backend's shading and buffers"). Served from the heap and kept
+//! there when freed, the next frame's buffers reuse the pages the last one touched; the peak
+//! resident memory hardly changes, since a frame needs all of its buffers at once anyway.
 
 /// Makes glibc serve large blocks from the heap and keep freed memory (no-op elsewhere). Call
 /// before any other thread starts.
