@@ -109,7 +109,8 @@ struct ShadedChunk {
 /// A queue of rays and their paths.
 type Queue = (Vec<Ray>, Vec<Path>);
 
-/// What shading emits: the shadow and reflection queues, and the counts of rays it did not.
+/// What shading emits: the shadow and reflection queues, and the counts of the rays it did not
+/// emit, by reason.
 #[derive(Default)]
 struct Emitted {
     shadow: Queue,
@@ -124,11 +125,10 @@ fn emit(queue: &mut Queue, e: Emit) {
     }
 }
 
-/// Shades a wave's closest hits in chunks of `chunk` rays on all threads, then adds their light
-/// to `image` and gathers the emitted rays chunk by chunk: the queues come out as
-/// `golden::shade::compact` of the whole wave's slots would make them (the twin of
-/// compact.wgsl), and each pixel, which a wave reaches at most once, gets its light in the same
-/// order, without a wave-long vector of every ray's `Shaded` and two of its emitted-ray slots.
+/// Shades a wave's closest hits in chunks of `chunk` rays on all threads, then, chunk by chunk,
+/// adds their light to `image` and gathers their emitted rays: in ray order, so the queues come
+/// out as `golden::shade::compact` (the twin of compact.wgsl) makes them from the whole wave's
+/// slots, without a wave-long vector of every ray's `Shaded` and two of its emitted-ray slots.
 fn shade_wave(
     rays: &[Ray],
     res: &[(Option<Hit>, RayStats)],
