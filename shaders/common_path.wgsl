@@ -6,6 +6,9 @@ struct Path {
     pixel: u32,
 }
 
+// `Path.pixel` of an `Emit` slot that emits nothing (golden `shade::NO_PIXEL`).
+const NO_PIXEL: u32 = 0xffffffffu;
+
 struct Emit {
     ray: Ray,
     path: Path,

@@ -14,8 +14,6 @@ const BLOCK: u32 = 256u;
 // Slots per invocation in `scan_blocks`: a block is BLOCK * RUN slots (`compact_blocks` on the
 // host). A pipeline constant so that the tests can make blocks small.
 override RUN: u32 = 16u;
-// `Emit.path.pixel` of a slot that emits nothing.
-const NONE: u32 = 0xffffffffu;
 
 struct CompactParams {
     count: u32,
@@ -41,7 +39,7 @@ var<workgroup> scan: array<u32, BLOCK>;
 
 // Whether slot `i` (below the count) holds a ray.
 fn emitted(i: u32) -> bool {
-    return emits[3u * i + 2u].w != NONE;
+    return emits[3u * i + 2u].w != NO_PIXEL;
 }
 
 // Inclusive Hillis-Steele scan of `scan`; every invocation of the workgroup calls it.
@@ -116,7 +114,7 @@ fn scatter(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let p = emits[3u * i + 2u];
-    if (p.w != NONE) {
+    if (p.w != NO_PIXEL) {
         let j = block_sums[i / (BLOCK * RUN)] + offsets[i];
         out_rays[2u * j] = emits[3u * i];
         out_rays[2u * j + 1u] = emits[3u * i + 1u];

@@ -8,7 +8,6 @@
 const AMBIENT: f32 = 0.08;
 const SKY_HORIZON: vec3<f32> = vec3<f32>(0.80, 0.85, 0.90);
 const SKY_ZENITH: vec3<f32> = vec3<f32>(0.25, 0.45, 0.80);
-const NO_PIXEL: u32 = 0xffffffffu;
 const NO_HIT: u32 = 0xffffffffu;
 
 struct ShadeParams {

@@ -365,6 +365,8 @@ fn check_compaction(
     density: f32,
     rng: &mut Rng,
 ) {
+    use hart::gpu::wavefront::compact_blocks;
+    use hart::gpu::Binding::*;
     let emits: Vec<Emit> = (0..n)
         .map(|i| {
             if rng.f32() < density {
@@ -377,8 +379,6 @@ fn check_compaction(
         .collect();
     let blocks = compact_blocks(n as u32, run);
     let params: [u32; 4] = [n as u32, blocks, 0, 0];
-    use hart::gpu::wavefront::compact_blocks;
-    use hart::gpu::Binding::*;
     let u = bytemuck::cast_slice(&params);
     let e = bytemuck::cast_slice(&emits);
     let r1 = scan_blocks
