@@ -211,6 +211,7 @@ fn settings(a: &Args, c: &Config) -> RenderSettings {
         counters: false,
         offset: c.offset,
         normals: hart::render::Normals::Flat,
+        tile_rays: hart::render::MAX_TILE_RAYS,
     }
 }
 

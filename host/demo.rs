@@ -298,6 +298,7 @@ impl Running {
             counters: true,
             offset: Default::default(),
             normals: self.normals,
+            tile_rays: hart::render::MAX_TILE_RAYS,
         };
         let t0 = Instant::now();
         let cam = &self.camera;

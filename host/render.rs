@@ -248,6 +248,7 @@ impl Job {
             counters: a.kernel == KernelKind::Emulate || a.stats.is_some(),
             offset: a.offset,
             normals: a.normals,
+            tile_rays: hart::render::MAX_TILE_RAYS,
         };
         settings.validate().map_err(|e| e.to_string())?;
         if a.rebuild_ratio.is_nan() || a.rebuild_ratio < 1.0 {
@@ -265,7 +266,8 @@ impl Job {
 }
 
 /// The backend that renders, and with `--cross-check` the other one. The outer error is a
-/// failure (a kernel that does not build); the inner one a usage message (a frame too large).
+/// failure (a kernel that does not build); the inner one a usage message (an adapter whose
+/// bindings hold less than a tile).
 #[allow(clippy::type_complexity)]
 fn open_backends(
     a: &Args,
@@ -305,12 +307,12 @@ fn open_backends(
         },
     };
     if let Some(b) = &gpu {
-        if settings.pixels() as u64 > b.max_pixels() {
+        // Every WebGPU device holds tiles of MAX_TILE_RAYS; one below the WebGPU minimum may not.
+        let tile = settings.tiles().iter().map(|t| t.len() as u64).max().unwrap_or(0);
+        if tile > b.max_tile_rays() {
             return Ok(Err(format!(
-                "{}x{} is too large for one frame on this adapter: at most {} pixels",
-                a.width,
-                a.height,
-                b.max_pixels()
+                "this adapter holds waves of at most {} rays, fewer than the {tile} of a tile",
+                b.max_tile_rays()
             )));
         }
     }
@@ -524,6 +526,7 @@ fn stats_config(a: &Args, job: &Job, backend: String) -> StatsConfig {
         ground: a.ground,
         normals: a.normals,
         pipeline: a.pipeline,
+        tile_rays: job.settings.tile_rays,
     }
 }
 

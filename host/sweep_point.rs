@@ -236,6 +236,7 @@ impl PointSettings {
             counters,
             offset: self.offset,
             normals: hart::render::Normals::Flat,
+            tile_rays: hart::render::MAX_TILE_RAYS,
         }
     }
 }

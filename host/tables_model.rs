@@ -119,6 +119,7 @@ pub fn table4(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Table4R
                 counters: true,
                 offset: Default::default(),
                 normals: hart::render::Normals::Flat,
+                tile_rays: hart::render::MAX_TILE_RAYS,
             };
             rows.push(emulated_row(s, &fr, &settings, hw)?);
             pb.inc(1);

@@ -1,5 +1,6 @@
 // Ray generation (a programmable shader of paper §3.1): pinhole primary rays, one per pixel,
-// in the hardware file's ray order, each with its path (the pixel it shades). Twin:
+// in the hardware file's ray order, a tile of that order at a time, each with its path and its
+// pixel. Twin:
 // `Pinhole::ray` and `RayOrder::pixel` in src/golden/raygen.rs, the same operations in the same
 // order, every product that feeds an add kept from FMA contraction (`opaque_with` and the
 // uniform `zero`), so the two agree bit for bit. Prepended on the host: common_ray.wgsl
@@ -17,11 +18,18 @@ struct Camera {
     up: vec3<f32>,
     // `RayOrder::word`: 0 scanline, 1 tiles, 2 morton; the tile side above bit 8.
     order: u32,
+    // The frame's tile (render::tiles): rays first .. first + count of the order.
+    first: u32,
+    count: u32,
+    pad0: u32,
+    pad1: u32,
 }
 
 @group(0) @binding(0) var<uniform> cam: Camera;
 @group(0) @binding(1) var<storage, read_write> rays: array<Ray>;
 @group(0) @binding(2) var<storage, read_write> paths: array<Path>;
+// Each ray's pixel (y * width + x), where the host puts the tile's image slot.
+@group(0) @binding(3) var<storage, read_write> pixels: array<u32>;
 
 // golden `raygen::even_bits`.
 fn even_bits(k: u32) -> u32 {
@@ -55,11 +63,11 @@ fn issue_pixel(i: u32) -> vec2<u32> {
 
 @compute @workgroup_size(64)
 fn raygen(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    if (i >= cam.width * cam.height) {
+    let j = gid.x;
+    if (j >= cam.count) {
         return;
     }
-    let xy = issue_pixel(i);
+    let xy = issue_pixel(cam.first + j);
     let x = xy.x;
     let y = xy.y;
     let px = (f32(x) + 0.5) / f32(cam.width) * 2.0 - 1.0;
@@ -75,6 +83,11 @@ fn raygen(@builtin(global_invocation_id) gid: vec3<u32>) {
     // glam's normalize: d times the reciprocal of its length.
     let len2 = opaque_with(d.x * d.x, z) + opaque_with(d.y * d.y, z) + opaque_with(d.z * d.z, z);
     let dir = d * (1.0 / sqrt(len2));
-    rays[i] = Ray(cam.eye, 0.0, dir, inf());
-    paths[i] = Path(vec3<f32>(1.0), y * cam.width + x);
+    rays[j] = Ray(cam.eye, 0.0, dir, inf());
+    // A path's pixel is its slot in the tile's image: the pixel itself in a frame of one tile,
+    // else its primary ray's place in the tile (render::tiles).
+    let pixel = y * cam.width + x;
+    let whole = cam.count == cam.width * cam.height;
+    paths[j] = Path(vec3<f32>(1.0), select(j, pixel, whole));
+    pixels[j] = pixel;
 }

@@ -70,6 +70,7 @@ fn golden_images_match_the_oracle_reference() {
         counters: false,
         offset: Default::default(),
         normals: hart::render::Normals::Flat,
+        tile_rays: hart::render::MAX_TILE_RAYS,
     };
     for name in hart::scene::spec::builtin_names() {
         let s = hart::scene::spec::load(name).unwrap();

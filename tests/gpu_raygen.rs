@@ -24,31 +24,42 @@ fn raygen_matches_its_twin() {
         for ((w, h), order) in [(257, 161), (64, 480)].into_iter().flat_map(|s| orders.map(|o| (s, o))) {
             let (eye, target, up, fov) = s.camera_at(0.5 * s.duration_s);
             let cam = Pinhole::new(eye, target, up, fov, w, h);
-            let (gpu, gpu_pixels) = hart::gpu::raygen::primary_rays(&ctx, &cam, order).unwrap();
-            let (cpu, cpu_pixels) = cam.rays_in(order);
-            assert_eq!(gpu.len(), cpu.len());
-            assert_eq!(gpu_pixels, cpu_pixels, "{name} {w}x{h} {order:?}: pixels");
-            for (i, (g, c)) in gpu.iter().zip(&cpu).enumerate() {
-                let bits = |r: &hart::golden::Ray| {
-                    [r.origin, r.dir]
-                        .map(|v| v.map(f32::to_bits))
-                        .concat()
-                        .into_iter()
-                        .chain([r.tmin.to_bits(), r.tmax.to_bits()])
-                        .collect::<Vec<u32>>()
-                };
-                if exact {
-                    assert_eq!(bits(g), bits(c), "{name} {w}x{h} ray {i}: {g:?} vs {c:?}");
-                    continue;
+            // The whole frame as one tile, and a tile from its middle.
+            let n = w * h;
+            for tile in [0..n, n / 3..n / 3 + 1000] {
+                let hart::gpu::raygen::PrimaryRays { rays: gpu, pixels: gpu_pixels, paths } =
+                    hart::gpu::raygen::primary_rays(&ctx, &cam, order, tile.clone()).unwrap();
+                let (cpu, cpu_pixels) = cam.rays_of(order, tile.clone());
+                assert_eq!(gpu.len(), cpu.len());
+                assert_eq!(gpu_pixels, cpu_pixels, "{name} {w}x{h} {order:?} {tile:?}: pixels");
+                // A path's pixel is its slot in the tile's image: the pixel in a frame of one
+                // tile, else its ray's place in the tile.
+                for (j, p) in paths.iter().enumerate() {
+                    let slot = if tile.len() as u32 == n { cpu_pixels[j] } else { j as u32 };
+                    assert_eq!((p.weight, p.pixel), ([1.0; 3], slot), "{name} {w}x{h} {order:?} {tile:?}: path {j}");
                 }
-                assert_eq!((g.origin, g.tmin, g.tmax), (c.origin, c.tmin, c.tmax), "{name} ray {i}");
-                for a in 0..3 {
-                    let d = (g.dir[a].to_bits() as i64 - c.dir[a].to_bits() as i64).unsigned_abs() as u32;
-                    let tiny = (g.dir[a] - c.dir[a]).abs() < 1e-6;
-                    assert!(d <= DIR_ULPS || tiny, "{name} ray {i}: {:?} vs {:?}", g.dir, c.dir);
+                for (i, (g, c)) in gpu.iter().zip(&cpu).enumerate() {
+                    let bits = |r: &hart::golden::Ray| {
+                        [r.origin, r.dir]
+                            .map(|v| v.map(f32::to_bits))
+                            .concat()
+                            .into_iter()
+                            .chain([r.tmin.to_bits(), r.tmax.to_bits()])
+                            .collect::<Vec<u32>>()
+                    };
+                    if exact {
+                        assert_eq!(bits(g), bits(c), "{name} {w}x{h} ray {i}: {g:?} vs {c:?}");
+                        continue;
+                    }
+                    assert_eq!((g.origin, g.tmin, g.tmax), (c.origin, c.tmin, c.tmax), "{name} ray {i}");
+                    for a in 0..3 {
+                        let d = (g.dir[a].to_bits() as i64 - c.dir[a].to_bits() as i64).unsigned_abs() as u32;
+                        let tiny = (g.dir[a] - c.dir[a]).abs() < 1e-6;
+                        assert!(d <= DIR_ULPS || tiny, "{name} ray {i}: {:?} vs {:?}", g.dir, c.dir);
+                    }
                 }
+                total += cpu.len();
             }
-            total += cpu.len();
         }
     }
     eprintln!("raygen: {total} rays compared (exact: {exact})");

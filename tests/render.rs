@@ -155,6 +155,57 @@ fn ray_order_changes_the_caches_not_the_image() {
     assert_ne!(caches[0], caches[1], "tiles reach the units in another order");
 }
 
+/// A frame traced in tiles of its ray order (`RenderSettings::tile_rays`) has the image, skips,
+/// rays and per-ray counters of the frame in one tile, in tiles of any size and in a ray order
+/// whose tiles are scattered over the image; both backends tile alike, so their images and
+/// emulated caches agree. The caches, which see each tile as a sequence of its own, differ
+/// from the one-tile frame's (the tiles were traced apart).
+#[test]
+fn frames_in_tiles_render_the_image_of_one_tile() {
+    let Some(ctx) = common::gpu() else { return };
+    let exact = common::exact(&ctx);
+    let mut gpu = GpuBackend::new(ctx).unwrap();
+    let scene = hart::scene::spec::load("cloth").unwrap();
+    let base = settings(96, 61, 2);
+    let base = RenderSettings { forced: true, unit: UnitConfig { order: RayOrder::Morton(8), ..base.unit }, ..base };
+    for kernel in [KernelKind::Fast, KernelKind::Emulate] {
+        let one = RenderSettings { kernel, ..base };
+        assert_eq!(one.tiles().len(), 1);
+        let want = render(&mut CpuBackend, &scene, 3, &one);
+        assert_eq!(want.waves.len(), 6, "{kernel:?}: a frame of every wave");
+        // In scanline order a tile's slots are its pixels: the Morton tiles' image goes to them.
+        let scan = RenderSettings { unit: UnitConfig { order: RayOrder::Scanline, ..one.unit }, ..one };
+        assert_eq!(render(&mut CpuBackend, &scene, 3, &scan).linear, want.linear, "{kernel:?}: Morton order");
+        for tile_rays in [1000, 96 * 61 - 1] {
+            let s = RenderSettings { tile_rays, ..one };
+            let what = format!("{kernel:?}, {} tiles of up to {tile_rays} rays", s.tiles().len());
+            let c = render(&mut CpuBackend, &scene, 3, &s);
+            let g = render(&mut gpu, &scene, 3, &s);
+            assert_eq!(c.linear, want.linear, "{what}: the CPU's image");
+            assert_eq!(c.skips, want.skips, "{what}: the CPU's skips");
+            assert_eq!(c.waves.len(), want.waves.len(), "{what}: waves");
+            for (a, b) in c.waves.iter().zip(&want.waves) {
+                assert_eq!((a.kind, a.bounce, a.rays, a.stats), (b.kind, b.bounce, b.rays, b.stats), "{what}");
+            }
+            if kernel == KernelKind::Emulate {
+                assert_ne!(c.caches(), want.caches(), "{what}: the units saw one sequence of rays");
+            }
+            let (n, _) = pixel_differences(&g, &c);
+            if exact {
+                assert_eq!(g.linear, c.linear, "{what}: the GPU's image");
+            }
+            if exact || n == 0 {
+                assert_eq!(g.skips, c.skips, "{what}: the GPU's skips");
+                assert_eq!(g.waves.len(), c.waves.len(), "{what}: the GPU's waves");
+                for (a, b) in g.waves.iter().zip(&c.waves) {
+                    let key = |w: &hart::render::WaveReport| (w.kind, w.bounce, w.rays, w.stats, w.caches);
+                    assert_eq!(key(a), key(b), "{what}: the GPU's wave");
+                }
+            }
+        }
+    }
+}
+
 // ---- Hand-built scenes with known answers -------------------------------------------------
 
 fn quad(name: &str, corners: [Vec3; 4], material: usize) -> Mesh {

@@ -145,6 +145,7 @@ fn gpu_and_cpu_images_of_the_mirror_sphere_agree() {
                     counters: false,
                     offset: method,
                     normals: hart::render::Normals::Flat,
+                    tile_rays: hart::render::MAX_TILE_RAYS,
                 };
                 let a = CpuBackend.render(&input, &st).unwrap();
                 let b = gpu_b.render(&input, &st).unwrap();

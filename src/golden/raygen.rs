@@ -120,8 +120,13 @@ impl Pinhole {
 
     /// All primary rays in `order`, and each one's pixel index (y · width + x).
     pub fn rays_in(&self, order: RayOrder) -> (Vec<Ray>, Vec<u32>) {
+        self.rays_of(order, 0..self.width * self.height)
+    }
+
+    /// The primary rays `range` of `order` (a tile of the frame), and each one's pixel index.
+    pub fn rays_of(&self, order: RayOrder, range: std::ops::Range<u32>) -> (Vec<Ray>, Vec<u32>) {
         use rayon::prelude::*;
-        (0..self.width * self.height)
+        range
             .into_par_iter()
             .map(|i| {
                 let (x, y) = order.pixel(i, self.width, self.height);

@@ -17,7 +17,8 @@ use super::tni::Tree;
 use glam::Vec3;
 
 crate::wgsl_struct! {
-    /// Which pixel a ray shades and with what weight. 16 bytes (`Path` in shade.wgsl).
+    /// Which pixel a ray shades (its slot in the tile's image, `render::tiles`) and with what
+    /// weight. 16 bytes (`Path` in common_path.wgsl).
     #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
     pub struct Path {
         pub weight: [f32; 3],

@@ -2,7 +2,9 @@
 
 use super::{shaders, Binding, GpuContext, GpuError, Kernel};
 use crate::golden::raygen::{Pinhole, RayOrder};
+use crate::golden::shade::Path;
 use crate::golden::Ray;
+use std::ops::Range;
 
 crate::wgsl_struct! {
     @wgsl Camera;
@@ -19,11 +21,16 @@ crate::wgsl_struct! {
         up: [f32; 3],
         /// `RayOrder::word`.
         order: u32,
+        /// The tile: rays `first..first + count` of the order.
+        first: u32,
+        count: u32,
+        pad0: u32,
+        pad1: u32,
     }
 }
 
 impl CameraUniform {
-    pub(crate) fn of(cam: &Pinhole, order: RayOrder) -> Self {
+    pub(crate) fn of(cam: &Pinhole, order: RayOrder, tile: Range<u32>) -> Self {
         CameraUniform {
             eye: cam.eye.to_array(),
             width: cam.width,
@@ -33,22 +40,47 @@ impl CameraUniform {
             zero: 0,
             up: cam.up.to_array(),
             order: order.word(),
+            first: tile.start,
+            count: tile.len() as u32,
+            pad0: 0,
+            pad1: 0,
         }
     }
 }
 
-/// The primary rays of `cam` in `order`, generated on the GPU and read back, with each one's
-/// pixel index.
-pub fn primary_rays(ctx: &GpuContext, cam: &Pinhole, order: RayOrder) -> Result<(Vec<Ray>, Vec<u32>), GpuError> {
-    let n = cam.width as usize * cam.height as usize;
-    let u = CameraUniform::of(cam, order);
+/// What the ray generation writes for a tile, read back.
+pub struct PrimaryRays {
+    pub rays: Vec<Ray>,
+    /// Each ray's pixel index (y · width + x).
+    pub pixels: Vec<u32>,
+    pub paths: Vec<Path>,
+}
+
+/// The primary rays `tile` of `cam` in `order`, generated on the GPU and read back, with each
+/// one's pixel index and path.
+pub fn primary_rays(
+    ctx: &GpuContext,
+    cam: &Pinhole,
+    order: RayOrder,
+    tile: Range<u32>,
+) -> Result<PrimaryRays, GpuError> {
+    let n = tile.len();
+    let u = CameraUniform::of(cam, order, tile);
     let k = Kernel::new(ctx, "raygen", &shaders::raygen(), "raygen", &[])?;
-    let (rays, paths) = (vec![0u8; n * 32], vec![0u8; n * 16]);
+    let (rays, paths, pixels) = (vec![0u8; n * 32], vec![0u8; n * 16], vec![0u8; n * 4]);
     let res = k.run(
         ctx,
-        &[Binding::Uniform(bytemuck::bytes_of(&u)), Binding::ReadWrite(&rays), Binding::ReadWrite(&paths)],
+        &[
+            Binding::Uniform(bytemuck::bytes_of(&u)),
+            Binding::ReadWrite(&rays),
+            Binding::ReadWrite(&paths),
+            Binding::ReadWrite(&pixels),
+        ],
         [(n as u32).div_ceil(64), 1, 1],
     )?;
-    let paths: &[crate::golden::shade::Path] = bytemuck::cast_slice(&res[1]);
-    Ok((bytemuck::cast_slice(&res[0]).to_vec(), paths.iter().map(|p| p.pixel).collect()))
+    Ok(PrimaryRays {
+        rays: bytemuck::cast_slice(&res[0]).to_vec(),
+        pixels: bytemuck::cast_slice(&res[2]).to_vec(),
+        paths: bytemuck::cast_slice(&res[1]).to_vec(),
+    })
 }

@@ -44,9 +44,9 @@ crate::wgsl_struct! {
     }
 }
 
-/// The buffers of one frame size, kept between frames.
+/// The buffers of one tile size (the most rays a tile of the frame has), kept between frames.
 struct Queues {
-    pixels: u32,
+    tile_rays: u32,
     /// The closest-hit wave being traced, and the reflection queue being filled (swapped per
     /// bounce), each with its paths.
     rays: [wgpu::Buffer; 2],
@@ -59,7 +59,9 @@ struct Queues {
     offsets: wgpu::Buffer,
     block_sums: wgpu::Buffer,
     total: wgpu::Buffer,
+    /// The tile's image, a slot per primary ray, and each primary ray's pixel.
     image: wgpu::Buffer,
+    pixels: wgpu::Buffer,
     skips: wgpu::Buffer,
     partials: wgpu::Buffer,
 }
@@ -154,33 +156,35 @@ impl GpuBackend {
         })
     }
 
-    /// The most pixels one frame may have: every per-ray buffer must fit one storage binding,
-    /// and a dispatch has at most 65,535 workgroups.
-    pub fn max_pixels(&self) -> u64 {
+    /// The most rays one tile of a frame may have: every per-ray buffer must fit one storage
+    /// binding, and a dispatch has at most 65,535 workgroups. At least
+    /// [`crate::render::MAX_TILE_RAYS`] on every WebGPU device.
+    pub fn max_tile_rays(&self) -> u64 {
         let per_ray = std::mem::size_of::<crate::gpu::tni::HitRecord>() as u64;
         (self.ctx.summary.max_storage_buffer_binding_size / per_ray).min(65_535 * WG as u64)
     }
 
-    fn queues(&mut self, pixels: u32) -> &Queues {
-        if self.queues.as_ref().is_none_or(|q| q.pixels != pixels) {
+    fn queues(&mut self, tile_rays: u32) -> &Queues {
+        if self.queues.as_ref().is_none_or(|q| q.tile_rays != tile_rays) {
             let ctx = &self.ctx;
-            let n = pixels as u64;
-            let blocks = pixels.div_ceil(WG) as u64;
+            let n = tile_rays as u64;
+            let blocks = tile_rays.div_ceil(WG) as u64;
             let ray = |l: &str| storage_buffer(ctx, l, n * 32);
             let path = |l: &str| storage_buffer(ctx, l, n * 16);
             self.queues = Some(Queues {
-                pixels,
+                tile_rays,
                 rays: [ray("rays a"), ray("rays b")],
                 paths: [path("paths a"), path("paths b")],
                 shadow_rays: ray("shadow rays"),
                 shadow_paths: path("shadow paths"),
-                hits: hit_buffer(ctx, pixels as usize),
+                hits: hit_buffer(ctx, tile_rays as usize),
                 emit_shadow: storage_buffer(ctx, "emitted shadow rays", n * 48),
                 emit_reflection: storage_buffer(ctx, "emitted reflection rays", n * 48),
                 offsets: storage_buffer(ctx, "compaction offsets", n * 4),
                 block_sums: storage_buffer(ctx, "compaction block sums", blocks * 4),
                 total: storage_buffer(ctx, "queue length", 16),
                 image: storage_buffer(ctx, "image", n * 16),
+                pixels: storage_buffer(ctx, "pixels", n * 4),
                 skips: storage_buffer(ctx, "skips", 32),
                 partials: storage_buffer(ctx, "wave counter partials", blocks * 6 * 4),
             });
@@ -373,16 +377,14 @@ impl GpuBackend {
     /// The T&I stage of frame `seq`: the waves on its slot's tree, with the slot check at the
     /// start and the end when it is on.
     fn stage_tni(&mut self, seq: u64, f: &FrameInput, s: &RenderSettings) -> Result<FrameImage, GpuError> {
-        let pixels = s.pixels() as u64;
-        if pixels > self.max_pixels() {
+        let tile_rays = s.tiles().iter().map(|t| t.len() as u32).max().unwrap_or(0);
+        if tile_rays as u64 > self.max_tile_rays() {
             return Err(GpuError::Validation {
                 what: "render".into(),
                 message: format!(
-                    "{}x{} = {pixels} pixels exceeds the {} pixels a frame may have on this adapter \
-                     (storage binding limit {} MiB)",
-                    s.width,
-                    s.height,
-                    self.max_pixels(),
+                    "tiles of {tile_rays} rays exceed the {} a tile may have on this adapter \
+                     (storage binding limit {} MiB): lower RenderSettings::tile_rays",
+                    self.max_tile_rays(),
                     self.ctx.summary.max_storage_buffer_binding_size >> 20
                 ),
             });
@@ -390,7 +392,7 @@ impl GpuBackend {
         let slot = self.ring.enter(seq, Stage::Tni).map_err(ownership)?;
         let scope = StageScope::push(&self.ctx.device);
         self.materials(f.materials, f.tri_material);
-        self.queues(pixels as u32);
+        self.queues(tile_rays);
         // Taken out of `self` for the frame, so the kernels can be borrowed beside them.
         let q = self.queues.take().expect("made above");
         let m = self.materials.take().expect("made above");
@@ -498,8 +500,8 @@ impl GpuBackend {
         b.clone()
     }
 
-    /// The frame's waves; `smooth` holds the GTU's index buffer and the vertex normals when
-    /// shading interpolates normals.
+    /// The frame's waves, tile by tile ([`crate::render::tiles`]); `smooth` holds the GTU's index
+    /// buffer and the vertex normals when shading interpolates normals.
     #[allow(clippy::too_many_arguments)]
     fn waves(
         &mut self,
@@ -511,16 +513,76 @@ impl GpuBackend {
         smooth: Option<(&wgpu::Buffer, &wgpu::Buffer)>,
     ) -> Result<FrameImage, GpuError> {
         let t0 = Instant::now();
-        let n = s.pixels() as u32;
-        let cu = CameraUniform::of(&f.cam, s.unit.order);
+        let mut linear = Vec::new();
+        let mut waves = Vec::new();
+        let mut trace_ms = 0.0;
+        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+        enc.clear_buffer(&q.skips, 0, None);
+        self.finish(enc)?;
+        let tiles = s.tiles();
+        for tile in &tiles {
+            let n = tile.len() as u64;
+            trace_ms += self.tile_waves(f, s, q, m, tree, smooth, tile.clone(), &mut waves)?;
+            let image: Vec<[f32; 4]> = read(&self.ctx, &q.image, n * 16)?;
+            if tiles.len() == 1 {
+                // The slots are the pixels.
+                linear = image;
+            } else {
+                linear.resize(s.pixels(), [0.0; 4]);
+                let pixels: Vec<u32> = read(&self.ctx, &q.pixels, n * 4)?;
+                crate::render::tiles::scatter(&mut linear, &image, &pixels);
+            }
+        }
+        let k: Vec<u32> = read(&self.ctx, &q.skips, 20)?;
+        let skips = Skips {
+            shadow_facing: k[0] as u64,
+            shadow_no_light: k[1] as u64,
+            shadow_zero_weight: k[2] as u64,
+            reflection_not_reflective: k[3] as u64,
+            reflection_depth: k[4] as u64,
+        };
+        let total = t0.elapsed().as_secs_f64() * 1e3;
+        Ok(FrameImage {
+            width: s.width,
+            height: s.height,
+            linear,
+            waves: crate::render::tiles::merge_waves(waves),
+            skips,
+            gtu: GtuStats::default(),
+            trace_ms,
+            shade_ms: total - trace_ms,
+            slot: None,
+        })
+    }
+
+    /// One tile's waves, from its primary rays to the last bounce, into `q.image` (a slot per
+    /// primary ray) and `q.pixels`; its waves added to `waves`, its skips to `q.skips`. Returns
+    /// its trace time.
+    #[allow(clippy::too_many_arguments)]
+    fn tile_waves(
+        &mut self,
+        f: &FrameInput,
+        s: &RenderSettings,
+        q: &Queues,
+        m: &Materials,
+        tree: &GpuTree,
+        smooth: Option<(&wgpu::Buffer, &wgpu::Buffer)>,
+        tile: std::ops::Range<u32>,
+        waves: &mut Vec<WaveReport>,
+    ) -> Result<f64, GpuError> {
+        let n = tile.len() as u32;
+        let cu = CameraUniform::of(&f.cam, s.unit.order, tile);
         let cam_buf = buffer_init(&self.ctx, "camera", bytemuck::bytes_of(&cu), wgpu::BufferUsages::UNIFORM);
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         enc.clear_buffer(&q.image, 0, None);
-        enc.clear_buffer(&q.skips, 0, None);
-        self.raygen.encode(&self.ctx, &mut enc, &[(0, &cam_buf), (1, &q.rays[0]), (2, &q.paths[0])], n.div_ceil(64));
+        self.raygen.encode(
+            &self.ctx,
+            &mut enc,
+            &[(0, &cam_buf), (1, &q.rays[0]), (2, &q.paths[0]), (3, &q.pixels)],
+            n.div_ceil(64),
+        );
         self.finish(enc)?;
 
-        let mut waves = Vec::new();
         let mut trace_ms = 0.0;
         let (mut cur, mut count) = (0usize, n);
         let (light, intensity) = f.light.map_or(([0.0; 3], 0.0), |(p, i)| (p.to_array(), i));
@@ -594,27 +656,7 @@ impl GpuBackend {
             cur = 1 - cur;
             count = next;
         }
-        let linear: Vec<[f32; 4]> = read(&self.ctx, &q.image, n as u64 * 16)?;
-        let k: Vec<u32> = read(&self.ctx, &q.skips, 20)?;
-        let skips = Skips {
-            shadow_facing: k[0] as u64,
-            shadow_no_light: k[1] as u64,
-            shadow_zero_weight: k[2] as u64,
-            reflection_not_reflective: k[3] as u64,
-            reflection_depth: k[4] as u64,
-        };
-        let total = t0.elapsed().as_secs_f64() * 1e3;
-        Ok(FrameImage {
-            width: s.width,
-            height: s.height,
-            linear,
-            waves,
-            skips,
-            gtu: GtuStats::default(),
-            trace_ms,
-            shade_ms: total - trace_ms,
-            slot: None,
-        })
+        Ok(trace_ms)
     }
 }
 

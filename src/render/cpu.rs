@@ -182,7 +182,8 @@ fn add_light(image: &mut [[f32; 4]], pixel: u32, c: glam::Vec3) {
 }
 
 /// The frame's waves on the CPU with `tracer`: the golden model, or the f64 oracle for a
-/// reference image (`crate::accuracy`); shaded in tasks of `shade_chunk` rays.
+/// reference image (`crate::accuracy`); tile by tile ([`super::tiles`]), shaded in tasks of
+/// `shade_chunk` rays.
 pub fn wavefront(
     input: &FrameInput,
     s: &RenderSettings,
@@ -192,32 +193,74 @@ pub fn wavefront(
     shade_chunk: usize,
 ) -> FrameImage {
     let t0 = Instant::now();
-    let (mut rays, pixels) = input.cam.rays_in(s.unit.order);
-    let mut paths: Vec<Path> = pixels.into_iter().map(|pixel| Path { weight: [1.0; 3], pixel }).collect();
-    let mut image = vec![[0.0f32; 4]; rays.len()];
+    let mut image = vec![[0.0f32; 4]; s.pixels()];
     let mut waves = Vec::new();
     let mut skips = Skips::default();
     let mut trace_ms = 0.0;
+    let tiles = s.tiles();
+    for tile in &tiles {
+        let (rays, pixels) = input.cam.rays_of(s.unit.order, tile.clone());
+        let trace = |paths: Vec<u32>, image: &mut [[f32; 4]]| {
+            let paths = paths.into_iter().map(|pixel| Path { weight: [1.0; 3], pixel }).collect();
+            tile_waves(rays, paths, s, f, tracer, shade_chunk, image, &mut waves, &mut skips, &mut trace_ms)
+        };
+        if tiles.len() == 1 {
+            trace(pixels, &mut image);
+        } else {
+            let mut t = vec![[0.0f32; 4]; pixels.len()];
+            trace((0..pixels.len() as u32).collect(), &mut t);
+            super::tiles::scatter(&mut image, &t, &pixels);
+        }
+    }
+    let total = t0.elapsed().as_secs_f64() * 1e3;
+    FrameImage {
+        width: s.width,
+        height: s.height,
+        linear: image,
+        waves: super::tiles::merge_waves(waves),
+        skips,
+        gtu,
+        trace_ms,
+        shade_ms: total - trace_ms,
+        slot: None,
+    }
+}
+
+/// One tile's waves from its primary rays and their paths, into `image` (at the paths'
+/// `pixel`); its waves, skips and trace time added to the frame's.
+#[allow(clippy::too_many_arguments)]
+fn tile_waves(
+    mut rays: Vec<Ray>,
+    mut paths: Vec<Path>,
+    s: &RenderSettings,
+    f: &ShadeScene,
+    tracer: &TraceFn,
+    shade_chunk: usize,
+    image: &mut [[f32; 4]],
+    waves: &mut Vec<WaveReport>,
+    skips: &mut Skips,
+    trace_ms: &mut f64,
+) {
     for bounce in 0..=s.depth {
         let last = bounce == s.depth;
         let t = Instant::now();
         let (res, caches) = tracer(&rays, RayKind::Closest, f, s);
         let ms = t.elapsed().as_secs_f64() * 1e3;
-        trace_ms += ms;
+        *trace_ms += ms;
         let kind = if bounce == 0 { WaveKind::Primary } else { WaveKind::Reflection };
         waves.push(report(kind, bounce, &res, caches, s, ms));
         let rules = ShadeRules { last, forced: s.forced, offset: s.offset };
-        let e = shade_wave(&rays, &res, &paths, f, rules, shade_chunk, &mut image);
+        let e = shade_wave(&rays, &res, &paths, f, rules, shade_chunk, image);
         skips.merge(&e.skips);
         let ((srays, spaths), (rrays, rpaths)) = (e.shadow, e.reflection);
         if !srays.is_empty() {
             let t = Instant::now();
             let (sres, caches) = tracer(&srays, RayKind::Shadow, f, s);
             let ms = t.elapsed().as_secs_f64() * 1e3;
-            trace_ms += ms;
+            *trace_ms += ms;
             waves.push(report(WaveKind::Shadow, bounce, &sres, caches, s, ms));
             for ((h, _), p) in sres.iter().zip(&spaths) {
-                add_light(&mut image, p.pixel, shade_shadow(h.is_some(), *p));
+                add_light(image, p.pixel, shade_shadow(h.is_some(), *p));
             }
         }
         if last || rrays.is_empty() {
@@ -225,17 +268,5 @@ pub fn wavefront(
         }
         rays = rrays;
         paths = rpaths;
-    }
-    let total = t0.elapsed().as_secs_f64() * 1e3;
-    FrameImage {
-        width: s.width,
-        height: s.height,
-        linear: image,
-        waves,
-        skips,
-        gtu,
-        trace_ms,
-        shade_ms: total - trace_ms,
-        slot: None,
     }
 }

@@ -10,6 +10,9 @@ pub mod cpu;
 pub mod output;
 pub mod pipeline;
 pub mod stats;
+pub mod tiles;
+
+pub use tiles::MAX_TILE_RAYS;
 
 use crate::frame::Topology;
 use crate::golden::raygen::Pinhole;
@@ -71,6 +74,9 @@ pub struct RenderSettings {
     pub offset: crate::golden::raygen::Offset,
     /// The normals shading uses (they steer reflection rays, so they change the workload).
     pub normals: Normals,
+    /// The most primary rays a wavefront traces at once: larger frames go in tiles
+    /// ([`tiles`]; default [`MAX_TILE_RAYS`]).
+    pub tile_rays: u32,
 }
 
 impl RenderSettings {
@@ -88,6 +94,7 @@ impl RenderSettings {
             counters: false,
             offset: Default::default(),
             normals: Normals::Flat,
+            tile_rays: MAX_TILE_RAYS,
         }
     }
 
@@ -102,6 +109,9 @@ impl RenderSettings {
                 "resolution {}x{} is out of range: each side must be 1..={MAX_SIDE}",
                 self.width, self.height
             ));
+        }
+        if self.tile_rays == 0 {
+            return Err("tiles of 0 rays".into());
         }
         if self.depth > MAX_DEPTH {
             return Err(format!("depth {} is over the maximum of {MAX_DEPTH}", self.depth));

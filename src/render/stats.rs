@@ -60,6 +60,13 @@ pub struct StatsConfig {
     /// `--pipeline`: triple-buffered tree slots, frame f + 1's GTU ahead of frame f's T&I.
     #[serde(default)]
     pub pipeline: bool,
+    /// The most primary rays one wavefront traces (`RenderSettings::tile_rays`).
+    #[serde(default = "default_tile_rays")]
+    pub tile_rays: u32,
+}
+
+fn default_tile_rays() -> u32 {
+    crate::render::MAX_TILE_RAYS
 }
 
 /// One frame.

@@ -178,6 +178,7 @@ pub fn render_settings(w: u32, h: u32, depth: u32) -> hart::render::RenderSettin
         counters: true,
         offset: Default::default(),
         normals: hart::render::Normals::Flat,
+        tile_rays: hart::render::MAX_TILE_RAYS,
     }
 }
 
