@@ -66,6 +66,16 @@ struct Queues {
     partials: wgpu::Buffer,
 }
 
+/// What a frame's waves read and write: the queues, the material tables, the tree, and with
+/// smooth shading the GTU's index buffer and the vertex normals.
+#[derive(Clone, Copy)]
+struct WaveBuffers<'a> {
+    q: &'a Queues,
+    m: &'a Materials,
+    tree: &'a GpuTree,
+    smooth: Option<(&'a wgpu::Buffer, &'a wgpu::Buffer)>,
+}
+
 /// The scene's material tables on the GPU.
 struct Materials {
     host: (Vec<ShadeMaterial>, Vec<u32>),
@@ -402,7 +412,8 @@ impl GpuBackend {
             self.shade_for(tree.paging)?;
             let check = self.check_slots.then(|| self.slot_check(tree, seq));
             let normals = (s.normals == crate::render::Normals::Smooth).then(|| self.upload_normals(f));
-            let img = self.waves(f, s, &q, &m, tree, normals.as_ref().map(|n| (gtu.indices(), n)))?;
+            let b = WaveBuffers { q: &q, m: &m, tree, smooth: normals.as_ref().map(|n| (gtu.indices(), n)) };
+            let img = self.waves(f, s, &b)?;
             if let Some(c) = check {
                 self.slot_check_end(c, slot, seq)?;
             }
@@ -500,19 +511,10 @@ impl GpuBackend {
         b.clone()
     }
 
-    /// The frame's waves, tile by tile ([`crate::render::tiles`]); `smooth` holds the GTU's index
-    /// buffer and the vertex normals when shading interpolates normals.
-    #[allow(clippy::too_many_arguments)]
-    fn waves(
-        &mut self,
-        f: &FrameInput,
-        s: &RenderSettings,
-        q: &Queues,
-        m: &Materials,
-        tree: &GpuTree,
-        smooth: Option<(&wgpu::Buffer, &wgpu::Buffer)>,
-    ) -> Result<FrameImage, GpuError> {
+    /// The frame's waves, tile by tile ([`crate::render::tiles`]).
+    fn waves(&mut self, f: &FrameInput, s: &RenderSettings, b: &WaveBuffers) -> Result<FrameImage, GpuError> {
         let t0 = Instant::now();
+        let q = b.q;
         let mut linear = Vec::new();
         let mut waves = Vec::new();
         let mut trace_ms = 0.0;
@@ -522,7 +524,7 @@ impl GpuBackend {
         let tiles = s.tiles();
         for tile in &tiles {
             let n = tile.len() as u64;
-            trace_ms += self.tile_waves(f, s, q, m, tree, smooth, tile.clone(), &mut waves)?;
+            trace_ms += self.tile_waves(f, s, b, tile.clone(), &mut waves)?;
             let image: Vec<[f32; 4]> = read(&self.ctx, &q.image, n * 16)?;
             if tiles.len() == 1 {
                 // The slots are the pixels.
@@ -558,18 +560,15 @@ impl GpuBackend {
     /// One tile's waves, from its primary rays to the last bounce, into `q.image` (a slot per
     /// primary ray) and `q.pixels`; its waves added to `waves`, its skips to `q.skips`. Returns
     /// its trace time.
-    #[allow(clippy::too_many_arguments)]
     fn tile_waves(
         &mut self,
         f: &FrameInput,
         s: &RenderSettings,
-        q: &Queues,
-        m: &Materials,
-        tree: &GpuTree,
-        smooth: Option<(&wgpu::Buffer, &wgpu::Buffer)>,
+        b: &WaveBuffers,
         tile: std::ops::Range<u32>,
         waves: &mut Vec<WaveReport>,
     ) -> Result<f64, GpuError> {
+        let WaveBuffers { q, m, tree, smooth } = *b;
         let n = tile.len() as u32;
         let cu = CameraUniform::of(&f.cam, s.unit.order, tile);
         let cam_buf = buffer_init(&self.ctx, "camera", bytemuck::bytes_of(&cu), wgpu::BufferUsages::UNIFORM);
