@@ -116,6 +116,11 @@ pub struct Args {
     /// before frame f is traced (on), or each frame's stages run one after the other (off).
     #[arg(long, default_value = "on", value_parser = crate::on_off(), action = clap::ArgAction::Set)]
     pipeline: bool,
+    /// The most primary rays one wavefront traces: a frame of more pixels is traced in tiles of
+    /// its ray order (the image and the per-ray counters do not change; emulate's caches see
+    /// each tile as a sequence of its own). A GPU refuses tiles its bindings cannot hold.
+    #[arg(long, default_value_t = hart::render::MAX_TILE_RAYS)]
+    tile_rays: u32,
 }
 
 /// The frames a render makes: `start..end`, end exclusive.
@@ -248,7 +253,7 @@ impl Job {
             counters: a.kernel == KernelKind::Emulate || a.stats.is_some(),
             offset: a.offset,
             normals: a.normals,
-            tile_rays: hart::render::MAX_TILE_RAYS,
+            tile_rays: a.tile_rays,
         };
         settings.validate().map_err(|e| e.to_string())?;
         if a.rebuild_ratio.is_nan() || a.rebuild_ratio < 1.0 {
@@ -307,11 +312,13 @@ fn open_backends(
         },
     };
     if let Some(b) = &gpu {
-        // Every WebGPU device holds tiles of MAX_TILE_RAYS; one below the WebGPU minimum may not.
+        // Every WebGPU device holds tiles of MAX_TILE_RAYS; a larger --tile-rays may not fit.
         let tile = settings.tiles().iter().map(|t| t.len() as u64).max().unwrap_or(0);
         if tile > b.max_tile_rays() {
             return Ok(Err(format!(
-                "this adapter holds waves of at most {} rays, fewer than the {tile} of a tile",
+                "--tile-rays {}: this adapter holds waves of at most {} rays, fewer than the {tile} \
+                 of this frame's tiles",
+                settings.tile_rays,
                 b.max_tile_rays()
             )));
         }

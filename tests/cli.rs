@@ -307,6 +307,7 @@ fn render_rejects_bad_requests_with_code_2() {
         (vec!["--frames", "0"], "frames"),
         (vec!["--rebuild", "heuristic", "--rebuild-ratio", "0.5"], "rebuild-ratio"),
         (vec!["--out", blocked.to_str().unwrap()], "output folder"),
+        (vec!["--tile-rays", "0"], "tile-rays"),
     ] {
         let mut all = vec!["render", "--backend", "cpu"];
         for (k, v) in [("--frames", "1"), ("--width", "32"), ("--height", "20"), ("--out", o)] {
@@ -322,6 +323,26 @@ fn render_rejects_bad_requests_with_code_2() {
     assert!(!blocked.exists());
     let left: Vec<_> = std::fs::read_dir(&out).map(|r| r.collect()).unwrap_or_default();
     assert!(left.is_empty(), "no files from rejected runs: {left:?}");
+}
+
+/// A tile larger than the adapter's bindings hold (`--tile-rays` over its `max_tile_rays`, on a
+/// frame that large) is refused with code 2 before anything is rendered.
+#[test]
+fn render_refuses_tiles_the_adapter_cannot_hold() {
+    let Some(ctx) = common::gpu() else { return };
+    let max = hart::gpu::wavefront::GpuBackend::new(ctx).unwrap().max_tile_rays();
+    let side = ((max + 1) as f64).sqrt().ceil() as u64;
+    let d = common::scratch("render_tiles");
+    let o = d.join("o");
+    let (side, tile) = (side.to_string(), (side * side).to_string());
+    let args = ["--width", &side, "--height", &side, "--tile-rays", &tile, "--backend", "gpu"];
+    let mut all = vec!["render", "--frames", "1", "--out", o.to_str().unwrap()];
+    all.extend(args);
+    let (code, _, err) = hart(&all);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--tile-rays") && err.contains(&max.to_string()), "{err}");
+    let left: Vec<_> = std::fs::read_dir(&o).map(|r| r.collect()).unwrap_or_default();
+    assert!(left.is_empty(), "no files from a refused run: {left:?}");
 }
 
 /// The loaders' must-show: a skinned glTF and a PLY key-frame pair render, framed and lit.

@@ -111,7 +111,7 @@ impl RenderSettings {
             ));
         }
         if self.tile_rays == 0 {
-            return Err("tiles of 0 rays".into());
+            return Err("--tile-rays 0: a tile needs at least one ray".into());
         }
         if self.depth > MAX_DEPTH {
             return Err(format!("depth {} is over the maximum of {MAX_DEPTH}", self.depth));
