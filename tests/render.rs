@@ -206,6 +206,32 @@ fn frames_in_tiles_render_the_image_of_one_tile() {
     }
 }
 
+/// A 3840×2160 frame at the default tile size: three tiles of 2,764,800 rays, whose hit records
+/// (48 bytes a ray) come within 3% of the 128 MiB binding that lavapipe and every WebGPU device
+/// offer; the GPU's image and waves equal the CPU's.
+#[test]
+fn a_4k_frame_renders_in_tiles_of_the_default_size() {
+    let Some(ctx) = common::gpu() else { return };
+    let exact = common::exact(&ctx);
+    let mut gpu = GpuBackend::new(ctx).unwrap();
+    let scene = hart::scene::spec::load("cloth").unwrap();
+    let s = RenderSettings { counters: false, ..settings(3840, 2160, 1) };
+    assert_eq!(s.tiles().iter().map(|t| t.len()).collect::<Vec<_>>(), [2_764_800; 3]);
+    let (a, b) = (render(&mut CpuBackend, &scene, 5, &s), render(&mut gpu, &scene, 5, &s));
+    let (n, max) = pixel_differences(&a, &b);
+    eprintln!("4K: {n} pixels differ (max {max}), {} rays", a.rays());
+    if exact {
+        assert_eq!(a.linear, b.linear, "linear colours");
+    } else {
+        assert!(n * 1000 <= OTHER_GPU_PIXELS_PER_MILLE * s.pixels(), "{n} pixels differ");
+    }
+    let rays = |f: &FrameImage| f.waves.iter().map(|w| (w.kind, w.bounce, w.rays)).collect::<Vec<_>>();
+    if exact || n == 0 {
+        assert_eq!((rays(&a), a.skips), (rays(&b), b.skips));
+    }
+    assert_eq!(a.rays_of(WaveKind::Primary), s.pixels() as u64);
+}
+
 // ---- Hand-built scenes with known answers -------------------------------------------------
 
 fn quad(name: &str, corners: [Vec3; 4], material: usize) -> Mesh {
