@@ -200,8 +200,9 @@ pub fn wavefront(
     let tiles = s.tiles();
     for tile in &tiles {
         let (rays, pixels) = input.cam.rays_of(s.unit.order, tile.clone());
-        let trace = |paths: Vec<u32>, image: &mut [[f32; 4]]| {
-            let paths = paths.into_iter().map(|pixel| Path { weight: [1.0; 3], pixel }).collect();
+        // Each primary ray's path adds to its slot of `image`.
+        let trace = |slots: Vec<u32>, image: &mut [[f32; 4]]| {
+            let paths = slots.into_iter().map(|pixel| Path { weight: [1.0; 3], pixel }).collect();
             tile_waves(rays, paths, s, f, tracer, shade_chunk, image, &mut waves, &mut skips, &mut trace_ms)
         };
         if tiles.len() == 1 {
