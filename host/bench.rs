@@ -193,6 +193,16 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let kernels: Vec<TraceKernel> =
         KERNELS.into_iter().filter(|k| a.kernels.is_empty() || a.kernels.iter().any(|n| n == k.name())).collect();
     let ctx = GpuContext::new()?;
+    // Each ray type is traced as one wave, its hit records in one binding.
+    let max = hart::gpu::tni::max_wave_rays(&ctx);
+    if width as u64 * height as u64 > max {
+        return Ok(crate::usage_error(format!(
+            "--width {width} --height {height}: {} primary rays exceed the {max} one wave may hold on {} \
+             (bench --trace traces each ray type as one wave)",
+            width as u64 * height as u64,
+            ctx.summary.name
+        )));
+    }
     let mut tni = Tni::new(&ctx)?;
     let plain = Plain::new(&ctx)?;
     let hw = match &a.hw {

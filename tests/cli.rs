@@ -345,6 +345,24 @@ fn render_refuses_tiles_the_adapter_cannot_hold() {
     assert!(left.is_empty(), "no files from a refused run: {left:?}");
 }
 
+/// `bench --trace` traces each ray type as one wave: a size whose rays the adapter's bindings
+/// cannot hold is refused with code 2 (where the largest size it takes still fits, nothing to
+/// refuse).
+#[test]
+fn bench_trace_refuses_a_wave_the_adapter_cannot_hold() {
+    let Some(ctx) = common::gpu() else { return };
+    let max = hart::gpu::tni::max_wave_rays(&ctx);
+    let side = ((max + 1) as f64).sqrt().ceil() as u64;
+    if side > 8192 {
+        return;
+    }
+    let side = side.to_string();
+    let (code, _, err) =
+        hart(&["bench", "--trace", "--scene", "cloth", "--kernels", "fast", "--width", &side, "--height", &side]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains(&format!("exceed the {max}")), "{err}");
+}
+
 /// The loaders' must-show: a skinned glTF and a PLY key-frame pair render, framed and lit.
 #[test]
 fn render_gltf_and_ply_sequences() {

@@ -356,6 +356,18 @@ fn bad_unit_configurations_are_errors() {
         let e = g.trace(&ctx, &gt, &rays, RayKind::Closest, &TniConfig::default(), KernelKind::Emulate, &bad, true);
         assert!(e.is_err());
     }
+    // A wave whose hit records exceed one binding is an error on both kernels and the yardstick,
+    // not a panic in the driver's validation.
+    let max = hart::gpu::tni::max_wave_rays(&ctx) as usize;
+    let many = vec![rays[0]; max + 1];
+    for k in [KernelKind::Fast, KernelKind::Emulate] {
+        let e = g.trace(&ctx, &gt, &many, RayKind::Closest, &TniConfig::default(), k, &Default::default(), false);
+        let msg = e.err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(msg.contains(&format!("{} rays exceeds the {max}", max + 1)), "{k:?}: {msg}");
+    }
+    let plain = hart::gpu::plain::Plain::new(&ctx).unwrap();
+    let msg = plain.trace(&ctx, &gt, &many, RayKind::Closest).err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(msg.contains(&format!("exceeds the {max}")), "plain: {msg}");
 }
 
 /// The loop-cap canary on both kernels: with a budget over llvmpipe's cap, `fast` reports a loop

@@ -64,6 +64,7 @@ impl Plain {
                 message: "the plain yardstick traces trees that fit one storage binding".into(),
             });
         }
+        super::tni::check_wave(ctx, "plain", rays.len() as u64)?;
         let dev = &ctx.device;
         let n = rays.len() as u32;
         let params = PlainParams { ray_count: n, ..Default::default() };

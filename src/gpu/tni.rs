@@ -593,6 +593,7 @@ impl Tni {
         unit: &UnitConfig,
         count: bool,
     ) -> Result<TraceOutput, GpuError> {
+        check_wave(ctx, "trace", rays.len() as u64)?;
         let ray_buf = ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("rays"),
             contents: if rays.is_empty() { &[0u8; 32] } else { bytemuck::cast_slice(rays) },
@@ -1074,6 +1075,27 @@ pub(crate) fn bind_in_order(
         .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
         .collect();
     ctx.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(label), layout, entries: &entries })
+}
+
+/// The most rays one wave may have on this adapter: its hit records (48 bytes a ray, the largest
+/// per-ray record) must fit one storage binding.
+pub fn max_wave_rays(ctx: &GpuContext) -> u64 {
+    ctx.summary.max_storage_buffer_binding_size / std::mem::size_of::<HitRecord>() as u64
+}
+
+/// An error unless a wave of `rays` rays fits this adapter's bindings ([`max_wave_rays`]).
+pub fn check_wave(ctx: &GpuContext, what: &str, rays: u64) -> Result<(), GpuError> {
+    let max = max_wave_rays(ctx);
+    if rays <= max {
+        return Ok(());
+    }
+    Err(GpuError::Validation {
+        what: what.into(),
+        message: format!(
+            "a wave of {rays} rays exceeds the {max} one wave may hold on this adapter (storage binding limit {} MiB)",
+            ctx.summary.max_storage_buffer_binding_size >> 20
+        ),
+    })
 }
 
 /// A buffer for the hit records of `rays` rays (at least one), readable back.

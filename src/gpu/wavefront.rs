@@ -170,8 +170,7 @@ impl GpuBackend {
     /// binding, and a dispatch has at most 65,535 workgroups. At least
     /// [`crate::render::MAX_TILE_RAYS`] on every WebGPU device.
     pub fn max_tile_rays(&self) -> u64 {
-        let per_ray = std::mem::size_of::<crate::gpu::tni::HitRecord>() as u64;
-        (self.ctx.summary.max_storage_buffer_binding_size / per_ray).min(65_535 * WG as u64)
+        crate::gpu::tni::max_wave_rays(&self.ctx).min(65_535 * WG as u64)
     }
 
     fn queues(&mut self, tile_rays: u32) -> &Queues {
