@@ -311,17 +311,8 @@ fn open_backends(
             }
         },
     };
-    if let Some(b) = &gpu {
-        // Every WebGPU device holds tiles of MAX_TILE_RAYS; a larger --tile-rays may not fit.
-        let tile = settings.tiles().iter().map(|t| t.len() as u64).max().unwrap_or(0);
-        if tile > b.max_tile_rays() {
-            return Ok(Err(format!(
-                "--tile-rays {}: this adapter holds waves of at most {} rays, fewer than the {tile} \
-                 of this frame's tiles",
-                settings.tile_rays,
-                b.max_tile_rays()
-            )));
-        }
+    if let Some(Err(e)) = gpu.as_ref().map(|b| b.check_tiles(settings)) {
+        return Ok(Err(e.to_string()));
     }
     let is_gpu = gpu.is_some();
     let backend: Box<dyn Backend> = match gpu {

@@ -173,6 +173,24 @@ impl GpuBackend {
         crate::gpu::tni::max_wave_rays(&self.ctx).min(65_535 * WG as u64)
     }
 
+    /// The length of the frame's largest tile, or an error when this adapter cannot hold it
+    /// ([`Self::max_tile_rays`]; every WebGPU device holds the default tiles).
+    pub fn check_tiles(&self, s: &RenderSettings) -> Result<u32, GpuError> {
+        let tile_rays = s.tiles().iter().map(|t| t.len() as u32).max().unwrap_or(0);
+        if tile_rays as u64 <= self.max_tile_rays() {
+            return Ok(tile_rays);
+        }
+        Err(GpuError::Validation {
+            what: format!("--tile-rays {}", s.tile_rays),
+            message: format!(
+                "tiles of {tile_rays} rays exceed the {} a tile may have on this adapter (storage binding \
+                 limit {} MiB)",
+                self.max_tile_rays(),
+                self.ctx.summary.max_storage_buffer_binding_size >> 20
+            ),
+        })
+    }
+
     fn queues(&mut self, tile_rays: u32) -> &Queues {
         if self.queues.as_ref().is_none_or(|q| q.tile_rays != tile_rays) {
             let ctx = &self.ctx;
@@ -386,18 +404,7 @@ impl GpuBackend {
     /// The T&I stage of frame `seq`: the waves on its slot's tree, with the slot check at the
     /// start and the end when it is on.
     fn stage_tni(&mut self, seq: u64, f: &FrameInput, s: &RenderSettings) -> Result<FrameImage, GpuError> {
-        let tile_rays = s.tiles().iter().map(|t| t.len() as u32).max().unwrap_or(0);
-        if tile_rays as u64 > self.max_tile_rays() {
-            return Err(GpuError::Validation {
-                what: "render".into(),
-                message: format!(
-                    "tiles of {tile_rays} rays exceed the {} a tile may have on this adapter \
-                     (storage binding limit {} MiB): lower RenderSettings::tile_rays",
-                    self.max_tile_rays(),
-                    self.ctx.summary.max_storage_buffer_binding_size >> 20
-                ),
-            });
-        }
+        let tile_rays = self.check_tiles(s)?;
         let slot = self.ring.enter(seq, Stage::Tni).map_err(ownership)?;
         let scope = StageScope::push(&self.ctx.device);
         self.materials(f.materials, f.tri_material);
