@@ -82,6 +82,28 @@ fn even_bits(k: u32) -> u32 {
     (v | (v >> 8)) & 0x0000_ffff
 }
 
+/// The up vector a camera looking along unit `fwd` uses: `up` itself, unless the view is
+/// parallel to it (within 1e-3 rad), where `fwd × up` has no direction. Then, as renderers do,
+/// another up: the world axis least aligned with `up` (ties in the order Z, X, Y), signed by
+/// `fwd · up`. For the default up (+Y) that is −Z looking down and +Z looking up: the limit of a
+/// camera facing −Z that tilts until it looks straight down or up, so the top of a top-down
+/// image points along −Z.
+pub fn view_up(fwd: Vec3, up: Vec3) -> Vec3 {
+    let u = up.normalize();
+    if fwd.cross(u).length_squared() > 1e-6 {
+        return up;
+    }
+    let a = u.abs();
+    let axis = if a.z <= a.x && a.z <= a.y {
+        Vec3::Z
+    } else if a.x <= a.y {
+        Vec3::X
+    } else {
+        Vec3::Y
+    };
+    axis * fwd.dot(u).signum()
+}
+
 /// A pinhole camera ready for ray generation.
 #[derive(Clone, Copy, Debug)]
 pub struct Pinhole {
@@ -96,9 +118,12 @@ pub struct Pinhole {
 }
 
 impl Pinhole {
+    /// A camera at `eye` looking at `target`, `up` towards the image's top. A view parallel to
+    /// `up` takes [`view_up`]'s fallback instead. The scene's validation has already refused a
+    /// zero-length view, a zero `up` and a field of view outside (0°, 180°).
     pub fn new(eye: Vec3, target: Vec3, up: Vec3, fov_y_deg: f32, width: u32, height: u32) -> Self {
         let fwd = (target - eye).normalize();
-        let right = fwd.cross(up).normalize();
+        let right = fwd.cross(view_up(fwd, up)).normalize();
         let up = right.cross(fwd);
         let tan = (fov_y_deg.to_radians() * 0.5).tan();
         let aspect = width as f32 / height as f32;

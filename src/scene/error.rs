@@ -122,15 +122,54 @@ pub(super) fn validate(s: &Scene) -> Result<(), SceneError> {
             });
         }
     }
-    let c = &s.camera;
     let finite = |v: &[f32; 3]| v.iter().all(|x| x.is_finite());
-    if !(finite(&c.eye) && finite(&c.target) && finite(&c.up) && c.fov_y_deg > 0.0 && c.fov_y_deg < 180.0) {
-        return Err(SceneError::Invalid { scene: scene(), what: format!("bad camera {c:?}") });
-    }
+    check_camera(&s.camera).map_err(|what| SceneError::Invalid { scene: scene(), what })?;
     if let Some(l) = &s.light {
         if !finite(&l.position) || !l.intensity.is_finite() {
             return Err(SceneError::Invalid { scene: scene(), what: format!("bad light {l:?}") });
         }
+    }
+    Ok(())
+}
+
+/// The camera's fields, each named as the scene and sequence TOMLs spell it: finite, a view of
+/// non-zero length (`eye` ≠ `target`, in every key), a non-zero `up`, a field of view in
+/// (0°, 180°). A view parallel to `up` is fine: the camera then takes another up
+/// (`golden::raygen::view_up`).
+pub(super) fn check_camera(c: &super::Camera) -> Result<(), String> {
+    let vector = |name: &str, v: &[f32; 3]| -> Result<(), String> {
+        match v.iter().all(|x| x.is_finite()) {
+            true => Ok(()),
+            false => Err(format!("camera.{name} = {v:?} is not finite")),
+        }
+    };
+    let view = |at: &str, eye: &[f32; 3], target: &[f32; 3]| -> Result<(), String> {
+        let d = glam::Vec3::from(*target) - glam::Vec3::from(*eye);
+        match d.length_squared() > 0.0 && d.length_squared().is_finite() {
+            true => Ok(()),
+            false => Err(format!("camera{at}: eye {eye:?} and target {target:?} give no view direction")),
+        }
+    };
+    vector("eye", &c.eye)?;
+    vector("target", &c.target)?;
+    vector("up", &c.up)?;
+    if glam::Vec3::from(c.up).length_squared() == 0.0 {
+        return Err("camera.up is the zero vector".into());
+    }
+    if !(c.fov_y_deg > 0.0 && c.fov_y_deg < 180.0) {
+        return Err(format!("camera.fov_y_deg = {} is outside (0, 180) degrees", c.fov_y_deg));
+    }
+    view("", &c.eye, &c.target)?;
+    for (i, k) in c.keys.iter().enumerate() {
+        vector(&format!("keys[{i}].eye"), &k.eye)?;
+        vector(&format!("keys[{i}].target"), &k.target)?;
+        if !k.time.is_finite() {
+            return Err(format!("camera.keys[{i}].time = {} is not finite", k.time));
+        }
+        if i > 0 && !(c.keys[i - 1].time < k.time) {
+            return Err(format!("camera.keys[{i}].time = {} does not increase on the previous key's", k.time));
+        }
+        view(&format!(".keys[{i}]"), &k.eye, &k.target)?;
     }
     Ok(())
 }

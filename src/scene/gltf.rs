@@ -286,6 +286,13 @@ fn load_unguarded(bytes: &[u8], file: &str, base: Option<&Path>, animation: Opti
     // framing does): the error then names the mesh and element instead of a panic.
     scene.validate()?;
     place_camera_and_light(&mut scene, &poses.poses[0].0, found.camera, found.light);
+    if let Some((ni, _)) = found.camera {
+        // The camera came from a node: say which, in the file's terms.
+        super::error::check_camera(&scene.camera).map_err(|what| SceneError::Invalid {
+            scene: scene.name.clone(),
+            what: format!("node {ni}'s perspective camera (yfov and world transform at time 0): {what}"),
+        })?;
+    }
     scene.validate()?;
     Ok(scene)
 }

@@ -153,5 +153,13 @@ pub fn load_with(arg: &str, animation: Option<&str>) -> Result<Scene, SceneError
             }
         }
     }
-    resolve(arg)?.generate()
+    let spec = resolve(arg)?;
+    if all_names().any(|n| n == arg) {
+        return spec.generate();
+    }
+    // A scene TOML's errors name its scene by the file's `name` field: name the file too.
+    spec.generate().map_err(|e| match e.to_string().starts_with(arg) {
+        true => e,
+        false => SceneError::Invalid { scene: arg.to_string(), what: e.to_string() },
+    })
 }
