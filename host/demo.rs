@@ -3,6 +3,7 @@
 //! statistics and controls. `--frames N --screenshot FILE.png` renders N frames, saves the
 //! window's image and exits (the headless check).
 
+use crate::interrupt::{Interrupt, Signal};
 use glam::Vec3;
 use hart::bvh::BuildParams;
 use hart::frame::{Rebuild, Scheduler, SchedulerConfig};
@@ -179,6 +180,20 @@ struct App {
     args: Args,
     run: Option<Running>,
     code: ExitCode,
+    /// SIGINT or SIGTERM closes the window as its close button does.
+    interrupt: Interrupt,
+    stopped: Option<Signal>,
+}
+
+impl App {
+    /// Whether a signal asked to stop; if so the event loop is told to exit.
+    fn stop_if_asked(&mut self, event_loop: &ActiveEventLoop) -> bool {
+        self.stopped = self.stopped.or(self.interrupt.stopped());
+        if self.stopped.is_some() {
+            event_loop.exit();
+        }
+        self.stopped.is_some()
+    }
 }
 
 fn scheduler(c: &Controls) -> Scheduler {
@@ -509,7 +524,7 @@ impl Running {
 
 impl ApplicationHandler for App {
     fn resumed(&mut self, event_loop: &ActiveEventLoop) {
-        if self.run.is_some() {
+        if self.run.is_some() || self.stop_if_asked(event_loop) {
             return;
         }
         match Running::new(event_loop, &self.args) {
@@ -525,7 +540,14 @@ impl ApplicationHandler for App {
         }
     }
 
+    fn about_to_wait(&mut self, event_loop: &ActiveEventLoop) {
+        self.stop_if_asked(event_loop);
+    }
+
     fn window_event(&mut self, event_loop: &ActiveEventLoop, _: WindowId, event: WindowEvent) {
+        if self.stop_if_asked(event_loop) {
+            return;
+        }
         let Some(r) = self.run.as_mut() else { return };
         let consumed = !self.args.no_overlay && r.egui_state.on_window_event(&r.window, &event).consumed;
         match event {
@@ -650,7 +672,14 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             )))
         }
     };
-    let mut app = App { args, run: None, code: ExitCode::SUCCESS };
+    let interrupt = Interrupt::install()?;
+    let mut app = App { args, run: None, code: ExitCode::SUCCESS, interrupt, stopped: None };
     event_loop.run_app(&mut app)?;
+    if let Some(sig) = app.stopped {
+        let frame = app.run.as_ref().map_or(0, |r| r.frame);
+        let shot = if app.args.screenshot.is_some() { " before its screenshot" } else { "" };
+        eprintln!("hart demo: stopped by {} at frame {frame}{shot}", sig.name());
+        return Ok(sig.exit_code());
+    }
     Ok(app.code)
 }

@@ -7,6 +7,7 @@ mod bench_sweep;
 mod demo;
 mod fig9;
 mod info;
+mod interrupt;
 mod memory;
 mod probe;
 mod render;

@@ -1,6 +1,7 @@
 //! `hart render` (DESIGN §9): renders an animated scene on the emulator, writes PNG frames and
 //! optionally the `--stats` JSON, and ends with a summary table.
 
+use crate::interrupt::{fault_at, Interrupt, Signal};
 use hart::bvh::BuildParams;
 use hart::frame::{frame_time, Rebuild, Scheduler, SchedulerConfig, FPS};
 use hart::golden::raygen::Offset;
@@ -121,6 +122,10 @@ pub struct Args {
     /// each tile as a sequence of its own). A GPU refuses tiles its bindings cannot hold.
     #[arg(long, default_value_t = hart::render::MAX_TILE_RAYS)]
     tile_rays: u32,
+    /// Append a CSV line per frame to this file: the frame, the process's resident memory and
+    /// the backend's device buffers, in bytes (for soak runs: `tools/soak.sh`).
+    #[arg(long)]
+    memory_log: Option<PathBuf>,
 }
 
 /// The frames a render makes: `start..end`, end exclusive.
@@ -179,6 +184,7 @@ fn gpu_backend() -> anyhow::Result<GpuBackend> {
 /// The steps of `hart render`: check the arguments and load the scene, open the backends,
 /// render the frames, report them.
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+    let interrupt = Interrupt::install()?;
     let job = match Job::check(&a) {
         Ok(j) => j,
         Err(e) => return Ok(crate::usage_error(e)),
@@ -213,12 +219,14 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     if a.resume {
         eprintln!("hart render: resuming at frame {}", a.frames.start + done.frames.len() as u32);
     }
-    let (rows, diffs, summary) = match render_frames(&a, &job, &mut backend, &mut other, &config, done)? {
-        Ok(r) => r,
-        Err(e) => return Ok(crate::usage_error(e)),
-    };
+    let Rendered { rows, diffs, summary, stopped } =
+        render_frames(&a, &job, &mut backend, &mut other, &config, done, &interrupt)?;
     print_summary(&rows, &summary, a.kernel == KernelKind::Emulate, &diffs);
     println!("{}", memory_line(backend.as_ref()));
+    if let Some(sig) = stopped {
+        eprintln!("hart render: stopped by {}: {}", sig.name(), kept(&a, rows.len()));
+        return Ok(sig.exit_code());
+    }
     println!("wrote {} frames to {}", a.frames.len(), a.out.display());
     if let Some(p) = &a.stats {
         println!("wrote statistics to {}", p.display());
@@ -228,6 +236,31 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::FAILURE);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// What a stopped render kept: its finished frames (each with its PNG and, with `--stats`, its
+/// record) and how to go on.
+fn kept(a: &Args, frames: usize) -> String {
+    let first = a.frames.start;
+    let frames = frames as u32;
+    let what = match frames {
+        0 => "no frame finished".to_string(),
+        1 => format!("frame {first} is whole in {}", a.out.display()),
+        _ => format!("frames {first} to {} are whole in {}", first + frames - 1, a.out.display()),
+    };
+    match &a.stats {
+        Some(p) => format!("{what}, their statistics in {}; the same command with --resume continues", p.display()),
+        None => format!("{what} (without --stats, --resume cannot continue: the whole range renders again)"),
+    }
+}
+
+/// The frames a render made: their statistics (the resumed ones' first), this run's
+/// cross-check differences, the summary, and the signal that stopped it early, if one did.
+struct Rendered {
+    rows: Vec<FrameStats>,
+    diffs: Vec<(usize, u8)>,
+    summary: StatsSummary,
+    stopped: Option<Signal>,
 }
 
 /// A render's checked settings and its loaded scene.
@@ -356,9 +389,8 @@ impl Done {
 
 /// Renders the frames from the first one not `done` (rebuilds as the policy says, the frame,
 /// the cross-check), writes each frame's PNG and then, with `--stats`, the statistics of every
-/// frame so far; returns all frames' statistics, this run's cross-check differences and the
-/// summary. The inner error is an unwritable file.
-#[allow(clippy::type_complexity)]
+/// frame so far, until the last frame or a stopping signal. A file that cannot be written (a
+/// full disk) is an error: the frames before it are kept, each with its PNG and record.
 fn render_frames(
     a: &Args,
     job: &Job,
@@ -366,7 +398,8 @@ fn render_frames(
     other: &mut Option<Box<dyn Backend>>,
     config: &StatsConfig,
     done: Done,
-) -> anyhow::Result<Result<(Vec<FrameStats>, Vec<(usize, u8)>, StatsSummary), String>> {
+    interrupt: &Interrupt,
+) -> anyhow::Result<Rendered> {
     let s = &job.scene;
     let params = BuildParams { parallel: true, prim_aabb: !a.no_prim_aabb, ..BuildParams::ratio(job.kt) };
     let mut sched = Scheduler::new(SchedulerConfig { policy: a.rebuild, params, heuristic_ratio: a.rebuild_ratio });
@@ -386,9 +419,14 @@ fn render_frames(
     pb.set_position((start - a.frames.start) as u64);
     let mut rows = done.frames;
     let mut diffs = Vec::new();
-    // Fault injection for the tests (tests/device_fault.rs).
-    let at = |var: &str| -> Option<u32> { std::env::var(var).ok().and_then(|v| v.parse().ok()) };
-    let (lose_at, fail_alloc_at) = (at("HART_LOSE_DEVICE_AT_FRAME"), at("HART_FAIL_ALLOCATION_AT_FRAME"));
+    // Fault injection for the tests (tests/device_fault.rs, tests/interrupts.rs).
+    let (lose_at, fail_alloc_at) = (fault_at("HART_LOSE_DEVICE_AT_FRAME"), fault_at("HART_FAIL_ALLOCATION_AT_FRAME"));
+    let (stall_at, fail_write_at) = (fault_at("HART_STALL_AT_FRAME"), fault_at("HART_FAIL_WRITE_AT_FRAME"));
+    let mut memory_log = match &a.memory_log {
+        Some(p) => Some(MemoryLog::open(p, a.resume)?),
+        None => None,
+    };
+    let mut stopped = None;
     let t_run = Instant::now();
     // The wall time of the whole render, the killed runs' included.
     let wall_s = || done.wall_s + t_run.elapsed().as_secs_f64();
@@ -405,6 +443,13 @@ fn render_frames(
     };
     let mut t0 = Instant::now();
     for f in start..a.frames.end {
+        if stall_at == Some(f) {
+            crate::interrupt::stall(interrupt);
+        }
+        if let Some(sig) = interrupt.stopped() {
+            stopped = Some(sig);
+            break;
+        }
         let upcoming: Vec<u32> = (f..a.frames.end.min(f + 3)).collect();
         let mut messages = Vec::new();
         let r = match frames.next(backend.as_mut(), &mut sched, &src, &job.settings, &upcoming, None, &mut hook) {
@@ -439,8 +484,17 @@ fn render_frames(
             None => None,
         };
         diffs.extend(diff);
-        if let Err(e) = output::write_png(&a.out, f, img) {
-            return Ok(Err(e.to_string()));
+        let written = match fail_write_at == Some(f) {
+            true => Err(format!(
+                "cannot write {}: {} (HART_FAIL_WRITE_AT_FRAME)",
+                output::png_path(&a.out, f).display(),
+                no_space()
+            )),
+            false => output::write_png(&a.out, f, img),
+        };
+        if let Err(e) = written {
+            pb.finish_and_clear();
+            anyhow::bail!("{e}; {}", kept(a, rows.len()));
         }
         // A frame's time: from the previous frame's end to its own (pipelined, its GTU ran
         // during the previous frame's turn).
@@ -454,15 +508,70 @@ fn render_frames(
             // After the frame's PNG: a frame with a record always has its picture.
             let summary = StatsSummary::of(&rows, wall_s());
             if let Err(e) = (StatsFile { config, summary: &summary, frames: &rows }).write(p) {
-                return Ok(Err(e));
+                // The file still holds the frames before this one: their PNGs are what is kept.
+                let _ = std::fs::remove_file(output::png_path(&a.out, f));
+                pb.finish_and_clear();
+                anyhow::bail!("{e}; {}", kept(a, rows.len() - 1));
             }
+        }
+        if let Some(log) = &mut memory_log {
+            log.frame(f, backend.as_ref())?;
         }
         pb.set_message(format!("{:.0} ms", frame_ms));
         pb.inc(1);
+        if let Some(sig) = interrupt.stopped() {
+            stopped = Some(sig);
+            break;
+        }
     }
     pb.finish_and_clear();
     let summary = StatsSummary::of(&rows, wall_s());
-    Ok(Ok((rows, diffs, summary)))
+    Ok(Rendered { rows, diffs, summary, stopped })
+}
+
+/// The error a full disk gives (`HART_FAIL_WRITE_AT_FRAME` fakes one).
+fn no_space() -> std::io::Error {
+    #[cfg(unix)]
+    return std::io::Error::from_raw_os_error(libc::ENOSPC);
+    #[cfg(not(unix))]
+    return std::io::Error::from(std::io::ErrorKind::StorageFull);
+}
+
+/// `--memory-log`: a CSV line per frame, `frame,resident_bytes,device_bytes`.
+struct MemoryLog {
+    file: std::io::BufWriter<std::fs::File>,
+    path: PathBuf,
+}
+
+impl MemoryLog {
+    fn open(p: &std::path::Path, append: bool) -> anyhow::Result<MemoryLog> {
+        use anyhow::Context;
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .write(true)
+            .append(append)
+            .truncate(!append)
+            .open(p)
+            .with_context(|| format!("cannot open --memory-log {}", p.display()))?;
+        let mut log = MemoryLog { file: std::io::BufWriter::new(file), path: p.to_path_buf() };
+        if !append {
+            log.line(format_args!("frame,resident_bytes,device_bytes"))?;
+        }
+        Ok(log)
+    }
+
+    fn frame(&mut self, f: u32, backend: &dyn Backend) -> anyhow::Result<()> {
+        let rss = crate::memory::resident_bytes().unwrap_or(0);
+        let device = backend.device_bytes().map_or(0, |(scene, rays)| scene + rays);
+        self.line(format_args!("{f},{rss},{device}"))
+    }
+
+    fn line(&mut self, l: std::fmt::Arguments) -> anyhow::Result<()> {
+        use std::io::Write;
+        writeln!(self.file, "{l}")
+            .and_then(|_| self.file.flush())
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", self.path.display()))
+    }
 }
 
 /// The memory a render took: the backend's device buffers, and the process's peak resident
@@ -478,12 +587,8 @@ fn memory_line(backend: &dyn Backend) -> String {
             text(rays)
         ));
     }
-    let peak = std::fs::read_to_string("/proc/self/status").ok().and_then(|s| {
-        let line = s.lines().find(|l| l.starts_with("VmHWM:"))?.to_string();
-        line.split_whitespace().nth(1)?.parse::<u64>().ok()
-    });
-    if let Some(kib) = peak {
-        parts.push(format!("peak resident memory {}", text(kib * 1024)));
+    if let Some(peak) = crate::memory::status_bytes("VmHWM:") {
+        parts.push(format!("peak resident memory {}", text(peak)));
     }
     if parts.is_empty() {
         "Memory: not known on this system.".into()

@@ -1,7 +1,11 @@
 //! `hart sweep run`: a shard's points that have no result yet, `--jobs` at a time. Each result
 //! (or failure) is written atomically as `results/<id>.json` the moment its point ends, so a
 //! killed or pre-empted job loses only the points it was running, and its rerun skips the rest.
+//! SIGINT or SIGTERM (Slurm's `scancel`) stops it at once: the points in flight are dropped
+//! whole (no result, so they count as missing), a render point's process is told to stop after
+//! its frame in flight (its statistics let the rerun resume), and the finished points are kept.
 
+use crate::interrupt::{fault_at, Interrupt, Signal};
 use crate::sweep::{host_name, read_manifest, read_points, result_path, Manifest, Point, Shard, SweepResult};
 use crate::sweep_point::{self, Measure, PointSettings};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -38,6 +42,7 @@ pub fn read_result(dir: &Path, p: &Point) -> Option<PointResult> {
 }
 
 pub fn run(dir: &Path, shard: Shard, jobs: usize) -> SweepResult<ExitCode> {
+    let interrupt = Interrupt::install().map_err(anyhow::Error::from)?;
     let manifest = read_manifest(dir)?;
     let points = read_points(dir)?;
     if jobs == 0 {
@@ -62,25 +67,36 @@ pub fn run(dir: &Path, shard: Shard, jobs: usize) -> SweepResult<ExitCode> {
     let next = AtomicUsize::new(0);
     let finished: Mutex<Vec<PointResult>> = Mutex::new(Vec::new());
     let write_error: Mutex<Option<String>> = Mutex::new(None);
+    // Held while a result is written, and by a stop from then on: no result after the signal.
+    let writing = Mutex::new(());
+    let children = Children::default();
+    let (workers, ended) = (jobs.min(pending.len().max(1)), AtomicUsize::new(0));
+    let stall_at = fault_at("HART_STALL_AT_POINT").map(|i| i as usize);
     std::thread::scope(|scope| {
-        for _ in 0..jobs.min(pending.len().max(1)) {
-            scope.spawn(|| loop {
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                let Some(p) = pending.get(i) else { break };
-                let r = run_point(dir, &manifest, p);
-                let path = result_path(dir, &p.id);
-                let bytes = serde_json::to_string_pretty(&r).expect("JSON values");
-                if let Err(e) = hart::render::output::write_atomic(&path, bytes.as_bytes()) {
-                    *write_error.lock().unwrap() = Some(e);
-                    break;
+        for _ in 0..workers {
+            scope.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(p) = pending.get(i) else { break };
+                    if stall_at == Some(p.index) {
+                        crate::interrupt::stall(&interrupt);
+                    }
+                    if interrupt.stopped().is_some() {
+                        break;
+                    }
+                    let r = run_point(dir, &manifest, p, &children);
+                    if !record(dir, p, &r, &writing, &write_error, &pb, &finished) {
+                        break;
+                    }
                 }
-                if let Some(e) = &r.error {
-                    pb.suspend(|| eprintln!("hart sweep: point {} ({}) failed: {e}", p.index, p.id));
-                }
-                pb.set_message(format!("{} ({:.1} s)", p.id, r.seconds));
-                pb.inc(1);
-                finished.lock().unwrap().push(r);
+                ended.fetch_add(1, Ordering::SeqCst);
             });
+        }
+        while ended.load(Ordering::SeqCst) < workers {
+            if let Some(sig) = interrupt.stopped() {
+                stop(sig, &writing, &children, &pb, &finished, shard, dir);
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
         }
     });
     pb.finish_and_clear();
@@ -103,12 +119,88 @@ pub fn run(dir: &Path, shard: Shard, jobs: usize) -> SweepResult<ExitCode> {
     Ok(if failed > 0 { ExitCode::FAILURE } else { ExitCode::SUCCESS })
 }
 
+/// Writes point `p`'s result `r` atomically, unless a stop holds `writing`; false when the
+/// worker should take no more points (the write failed).
+fn record(
+    dir: &Path,
+    p: &Point,
+    r: &PointResult,
+    writing: &Mutex<()>,
+    write_error: &Mutex<Option<String>>,
+    pb: &ProgressBar,
+    finished: &Mutex<Vec<PointResult>>,
+) -> bool {
+    let _w = writing.lock().unwrap();
+    let bytes = serde_json::to_string_pretty(r).expect("JSON values");
+    if let Err(e) = hart::render::output::write_atomic(&result_path(dir, &p.id), bytes.as_bytes()) {
+        *write_error.lock().unwrap() = Some(e);
+        return false;
+    }
+    if let Some(e) = &r.error {
+        pb.suspend(|| eprintln!("hart sweep: point {} ({}) failed: {e}", p.index, p.id));
+    }
+    pb.set_message(format!("{} ({:.1} s)", p.id, r.seconds));
+    pb.inc(1);
+    finished.lock().unwrap().push(r.clone());
+    true
+}
+
+/// The render processes of the points in flight, by process id.
+#[derive(Default)]
+struct Children(Mutex<Vec<u32>>);
+
+/// Ends the run on a stopping signal: no result is written from here on (the points in flight
+/// are dropped whole), each render process is told to stop after its frame in flight and is
+/// waited for (up to 60 s), and what was kept is said.
+fn stop(
+    sig: Signal,
+    writing: &Mutex<()>,
+    children: &Children,
+    pb: &ProgressBar,
+    finished: &Mutex<Vec<PointResult>>,
+    shard: Shard,
+    dir: &Path,
+) -> ! {
+    let _w = writing.lock().unwrap();
+    let (t0, mut told) = (Instant::now(), Vec::new());
+    loop {
+        let now: Vec<u32> = children.0.lock().unwrap().clone();
+        if now.is_empty() || t0.elapsed().as_secs() >= 60 {
+            break;
+        }
+        // A worker may start a render just after the signal: each process is told once.
+        for pid in now {
+            if !told.contains(&pid) {
+                #[cfg(unix)]
+                crate::interrupt::terminate(pid);
+                told.push(pid);
+            }
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    pb.finish_and_clear();
+    let done = finished.lock().unwrap().len();
+    eprintln!(
+        "hart sweep run: stopped by {}: {done} points of shard {}/{} finished in this run are kept in {}; \
+         the points in flight were dropped (a render's finished frames stay, and it resumes); \
+         `hart sweep run {} --shard {}/{}` runs the rest",
+        sig.name(),
+        shard.index,
+        shard.count,
+        dir.join("results").display(),
+        dir.display(),
+        shard.index,
+        shard.count
+    );
+    std::process::exit(128 + sig.0)
+}
+
 /// One point, its failure caught (a panic included) and recorded rather than ending the shard.
-fn run_point(dir: &Path, m: &Manifest, p: &Point) -> PointResult {
+fn run_point(dir: &Path, m: &Manifest, p: &Point, children: &Children) -> PointResult {
     let t0 = Instant::now();
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| -> anyhow::Result<Value> {
         if m.measure == Measure::Render {
-            return render_point(dir, p);
+            return render_point(dir, p, children);
         }
         let s = PointSettings::check(m.measure, &p.settings, m.hardware_text.as_deref()).map_err(anyhow::Error::msg)?;
         sweep_point::measure(m.measure, &s)
@@ -137,7 +229,7 @@ fn run_point(dir: &Path, m: &Manifest, p: &Point) -> PointResult {
 /// A frame range of a render: `hart render` as a child process into the sweep's `frames/`, its
 /// statistics in `results/<id>.stats.json` (resumed from there when an earlier job was killed),
 /// its output in `results/<id>.log`.
-fn render_point(dir: &Path, p: &Point) -> anyhow::Result<Value> {
+fn render_point(dir: &Path, p: &Point, children: &Children) -> anyhow::Result<Value> {
     let stats = dir.join("results").join(format!("{}.stats.json", p.id));
     let log_path = dir.join("results").join(format!("{}.log", p.id));
     let mut args = sweep_point::render_args(&p.settings, &dir.join("frames"), &stats);
@@ -145,11 +237,15 @@ fn render_point(dir: &Path, p: &Point) -> anyhow::Result<Value> {
         args.push("--resume".into());
     }
     let log = std::fs::File::create(&log_path)?;
-    let status = std::process::Command::new(std::env::current_exe()?)
+    let mut child = std::process::Command::new(std::env::current_exe()?)
         .args(&args)
         .stdout(log.try_clone()?)
         .stderr(log)
-        .status()?;
+        .spawn()?;
+    children.0.lock().unwrap().push(child.id());
+    let status = child.wait();
+    children.0.lock().unwrap().retain(|&c| c != child.id());
+    let status = status?;
     if !status.success() {
         let text = std::fs::read_to_string(&log_path).unwrap_or_default();
         let tail: Vec<&str> = text.lines().rev().take(3).collect();

@@ -37,9 +37,14 @@ pub fn png_rgb(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>, String> {
     Ok(out)
 }
 
+/// Frame `index`'s PNG in `dir`: `dir/frame_NNNN.png`.
+pub fn png_path(dir: &Path, index: u32) -> PathBuf {
+    dir.join(format!("frame_{index:04}.png"))
+}
+
 /// Writes frame `index` as `dir/frame_NNNN.png` and returns the path.
 pub fn write_png(dir: &Path, index: u32, img: &FrameImage) -> Result<PathBuf, String> {
-    let path = dir.join(format!("frame_{index:04}.png"));
+    let path = png_path(dir, index);
     write_atomic(&path, &png_bytes(img)?)?;
     Ok(path)
 }
