@@ -3,7 +3,8 @@
 //! (`--dependency=afterany`, so that it also reports the tasks that failed). The job scripts are
 //! `tools/slurm/*.sbatch`, written into the sweep folder; `sbatch` copies them when it submits.
 
-use crate::sweep::{read_manifest, usage, SweepResult};
+use crate::sweep::{read_manifest, read_points, usage, SweepResult};
+use crate::sweep_run::read_result;
 use std::path::PathBuf;
 use std::process::{Command, ExitCode};
 
@@ -32,16 +33,25 @@ pub struct SubmitArgs {
     /// Write the scripts and print the `sbatch` commands without running them.
     #[arg(long)]
     dry_run: bool,
+    /// Submit again only the array tasks of the last submission (`slurm/jobs.json`) whose
+    /// points are missing or failed (a task cancelled, killed or failed), and the merge after
+    /// them; each task skips its points that are done.
+    #[arg(long, conflicts_with = "array_size")]
+    retry_failed: bool,
     /// More `sbatch` options for both jobs, after `--` (as `-- --time=1:00:00 --mem=4G`).
     #[arg(last = true)]
     sbatch: Vec<String>,
 }
 
 /// What `submit` ran, in `slurm/jobs.json`.
-#[derive(serde::Serialize)]
+#[derive(serde::Serialize, serde::Deserialize)]
 struct Jobs {
     array_job: String,
+    /// The shards the points are split into (a task's index is its shard's).
     array_tasks: usize,
+    /// The tasks submitted: all of them, or with `--retry-failed` those retried.
+    #[serde(default)]
+    submitted_tasks: Vec<usize>,
     merge_job: String,
     array_command: Vec<String>,
     merge_command: Vec<String>,
@@ -52,12 +62,24 @@ pub fn submit(a: &SubmitArgs) -> SweepResult<ExitCode> {
     if m.points == 0 {
         return usage(format!("{}: the sweep has no points", a.dir.display()));
     }
-    let tasks = a.array_size.unwrap_or(m.points).clamp(1, m.points);
     if a.jobs == 0 {
         return usage("--jobs must be at least 1");
     }
     let dir = a.dir.canonicalize().or_else(|e| usage(format!("{}: {e}", a.dir.display())))?;
     let slurm_dir = dir.join("slurm");
+    let (tasks, indices) = match a.retry_failed {
+        false => {
+            let tasks = a.array_size.unwrap_or(m.points).clamp(1, m.points);
+            (tasks, (0..tasks).collect::<Vec<_>>())
+        }
+        true => match unfinished_tasks(&dir)? {
+            Some(t) => t,
+            None => {
+                println!("nothing to retry: every point of {} has a result", dir.display());
+                return Ok(ExitCode::SUCCESS);
+            }
+        },
+    };
     std::fs::create_dir_all(&slurm_dir).or_else(|e| usage(format!("{}: cannot create: {e}", slurm_dir.display())))?;
     let write = |name: &str, text: &str| -> SweepResult<PathBuf> {
         let p = slurm_dir.join(name);
@@ -74,7 +96,7 @@ pub fn submit(a: &SubmitArgs) -> SweepResult<ExitCode> {
     }
     common.extend(a.sbatch.iter().cloned());
     let limit = a.max_running.map_or(String::new(), |n| format!("%{n}"));
-    let mut array_cmd = vec!["--parsable".to_string(), format!("--array=0-{}{limit}", tasks - 1)];
+    let mut array_cmd = vec!["--parsable".to_string(), format!("--array={}{limit}", array_spec(&indices))];
     array_cmd.extend([
         format!("--job-name={job_name}"),
         format!("--cpus-per-task={}", a.jobs),
@@ -111,18 +133,60 @@ pub fn submit(a: &SubmitArgs) -> SweepResult<ExitCode> {
     let jobs = Jobs {
         array_job: array_job.clone(),
         array_tasks: tasks,
+        submitted_tasks: indices.clone(),
         merge_job: merge_job.clone(),
         array_command: array_cmd,
         merge_command: merge_cmd,
     };
     let _ = write("jobs.json", &serde_json::to_string_pretty(&jobs).expect("JSON values"))?;
+    let which = match a.retry_failed {
+        true => format!("tasks {} of {tasks} again", array_spec(&indices)),
+        false => format!("{tasks} tasks"),
+    };
     println!(
-        "submitted array job {array_job} ({tasks} tasks over {} points) and merge job {merge_job} after it; \
+        "submitted array job {array_job} ({which} over {} points) and merge job {merge_job} after it; \
          logs in {}; `sacct -j {array_job},{merge_job}` shows their states",
         m.points,
         slurm_dir.display()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// `--retry-failed`: the last submission's shard count and the tasks holding a point without a
+/// finished result (missing, or failed), or None when every point has one.
+fn unfinished_tasks(dir: &std::path::Path) -> SweepResult<Option<(usize, Vec<usize>)>> {
+    let path = dir.join("slurm").join("jobs.json");
+    let text = std::fs::read_to_string(&path).or_else(|e| {
+        usage(format!(
+            "--retry-failed: {}: {e} (submit the sweep first: `hart sweep submit DIR --slurm`)",
+            path.display()
+        ))
+    })?;
+    let last: Jobs = serde_json::from_str(&text).or_else(|e| usage(format!("{}: {e}", path.display())))?;
+    let tasks = last.array_tasks.max(1);
+    let mut indices: Vec<usize> = read_points(dir)?
+        .iter()
+        .filter(|p| read_result(dir, p).is_none_or(|r| !r.ok))
+        .map(|p| p.index % tasks)
+        .collect();
+    indices.sort_unstable();
+    indices.dedup();
+    Ok((!indices.is_empty()).then_some((tasks, indices)))
+}
+
+/// Slurm's `--array` list of task indices: `0-7`, or `1,3,5-6`.
+fn array_spec(indices: &[usize]) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    let mut i = 0;
+    while i < indices.len() {
+        let mut j = i;
+        while j + 1 < indices.len() && indices[j + 1] == indices[j] + 1 {
+            j += 1;
+        }
+        parts.push(if i == j { indices[i].to_string() } else { format!("{}-{}", indices[i], indices[j]) });
+        i = j + 1;
+    }
+    parts.join(",")
 }
 
 /// Runs `sbatch --parsable ...` and returns the job id; the error is the exit code to end with

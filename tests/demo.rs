@@ -122,3 +122,39 @@ fn the_demo_shows_a_failed_frame_in_its_window() {
         s.pixels().zip(last_good.pixels()).filter(|(p, q)| p != q && p[0] as i32 > p[1].max(p[2]) as i32 + 60).count();
     assert!(red > 300, "the error is drawn in red: {red} red pixels in the panel");
 }
+
+/// SIGTERM and SIGINT close the demo window as its close button does: exit code 143 / 130, a
+/// line saying at which frame. The signal goes to `hart` itself (xvfb-run's child), as a
+/// desktop session or a terminal sends it.
+#[test]
+fn a_signal_closes_the_demo_with_its_exit_code() {
+    if !xvfb() {
+        return;
+    }
+    for (sig, code, name) in [("-TERM", 143, "SIGTERM"), ("-INT", 130, "SIGINT")] {
+        let child = Command::new("xvfb-run")
+            .args(["-a", env!("CARGO_BIN_EXE_hart"), "demo", "--scene", "cloth", "--width", "160", "--height", "100"])
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let t0 = std::time::Instant::now();
+        let hart = loop {
+            let kids = std::fs::read_to_string(format!("/proc/{0}/task/{0}/children", child.id())).unwrap_or_default();
+            let hart = kids
+                .split_whitespace()
+                .find(|pid| std::fs::read_to_string(format!("/proc/{pid}/comm")).is_ok_and(|c| c.trim() == "hart"));
+            if let Some(pid) = hart {
+                break pid.to_string();
+            }
+            assert!(t0.elapsed().as_secs() < 60, "no hart process under xvfb-run");
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        };
+        // A few frames in (or still opening the window: either way the demo stops).
+        std::thread::sleep(std::time::Duration::from_secs(3));
+        assert!(Command::new("kill").args([sig, &hart]).status().unwrap().success());
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(code), "{err}");
+        assert!(err.contains(&format!("hart demo: stopped by {name} at frame ")), "{err}");
+    }
+}

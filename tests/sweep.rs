@@ -469,3 +469,144 @@ fn every_example_sweep_plans() {
     }
     assert!(planned >= 3, "{planned} example sweeps");
 }
+
+/// Waits until `n` result files of `dir` exist, the child still running.
+fn wait_for_results(child: &mut std::process::Child, dir: &Path, n: usize) {
+    let t0 = std::time::Instant::now();
+    loop {
+        let k = std::fs::read_dir(dir.join("results"))
+            .map_or(0, |d| d.flatten().filter(|e| e.file_name().to_string_lossy().ends_with(".json")).count());
+        if k >= n {
+            return;
+        }
+        assert!(child.try_wait().unwrap().is_none(), "the run ended before {n} results");
+        assert!(t0.elapsed().as_secs() < 120, "no {n} results after 120 s");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+/// SIGTERM (as Slurm's `scancel` sends it) and SIGINT while a shard runs its third point
+/// (`HART_STALL_AT_POINT` holds it there): the run exits with 143 / 130 at once, keeps the two
+/// finished points' results, writes none for the point in flight (the merge names it missing),
+/// and a second run completes the sweep to exactly what one uninterrupted process gives.
+#[test]
+fn an_interrupted_shard_keeps_its_finished_points_and_resumes() {
+    let (_, whole) = plan("sweep_signal_whole", SWEEP);
+    ok(&["sweep", "run", s(&whole), "--jobs", "2"]);
+    ok(&["sweep", "merge", s(&whole)]);
+    for (sig, code) in [("-TERM", 143), ("-INT", 130)] {
+        let (_, dir) = plan(&format!("sweep_signal{sig}"), SWEEP);
+        let mut child = Command::new(env!("CARGO_BIN_EXE_hart"))
+            .args(["sweep", "run", s(&dir)])
+            .env("HART_STALL_AT_POINT", "2")
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        wait_for_results(&mut child, &dir, 2);
+        assert!(Command::new("kill").args([sig, &child.id().to_string()]).status().unwrap().success());
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(code), "{err}");
+        assert!(err.contains("2 points of shard 0/1 finished in this run are kept"), "{err}");
+        let (code, out, _) = hart(&["sweep", "merge", s(&dir)]);
+        assert_eq!(code, 1, "{out}");
+        assert!(out.contains("2 of 8 points done, 6 missing, 0 failed"), "{out}");
+        let (code, out, err) = hart(&["sweep", "run", s(&dir), "--jobs", "2"]);
+        assert_eq!(code, 0, "{out}{err}");
+        assert!(err.contains("8 points, 2 done before, 6 to run"), "{err}");
+        ok(&["sweep", "merge", s(&dir)]);
+        assert_eq!(deterministic_csv(&dir), deterministic_csv(&whole));
+    }
+}
+
+/// A render sweep's shard stopped by SIGTERM sent to `hart sweep run` alone (not to its
+/// process group): it passes the signal on to the render process of its point, which keeps the
+/// frames it finished with their statistics; no result is written for the point, and the next
+/// run resumes the render from there to frames equal to the unsplit render's.
+#[test]
+fn an_interrupted_render_shard_passes_the_signal_on_and_resumes() {
+    let text = r#"
+name = "frames-signal"
+measure = "render"
+chunk = 4
+[settings]
+scene = "cloth"
+frames = "0..4"
+width = 64
+height = 40
+rebuild = "sync"
+backend = "cpu"
+"#;
+    let (_, dir) = plan("sweep_render_signal", text);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hart"))
+        .args(["sweep", "run", s(&dir)])
+        .env("HART_STALL_AT_FRAME", "2")
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let second = dir.join("frames/frame_0001.png");
+    let t0 = std::time::Instant::now();
+    while !second.exists() {
+        assert!(t0.elapsed().as_secs() < 120 && child.try_wait().unwrap().is_none(), "no frame 1");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    assert!(Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap().success());
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(143), "{err}");
+    assert!(err.contains("0 points of shard 0/1 finished in this run are kept"), "{err}");
+    let log = std::fs::read_to_string(
+        std::fs::read_dir(dir.join("results"))
+            .unwrap()
+            .flatten()
+            .find(|e| e.file_name().to_string_lossy().ends_with(".log"))
+            .unwrap()
+            .path(),
+    )
+    .unwrap();
+    assert!(log.contains("stopped by SIGTERM: frames 0 to 1 are whole"), "{log}");
+    let (code, out, _) = hart(&["sweep", "merge", s(&dir)]);
+    assert_eq!(code, 1, "{out}");
+    assert!(out.contains("0 of 1 points done, 1 missing"), "{out}");
+    let (code, out, err) = hart(&["sweep", "run", s(&dir)]);
+    assert_eq!(code, 0, "{out}{err}");
+    ok(&["sweep", "merge", s(&dir)]);
+    let whole = common::scratch("sweep_render_signal_whole");
+    ok(&["render", "--scene", "cloth", "--frames", "4", "--width", "64", "--height", "40", "--rebuild", "sync"]
+        .into_iter()
+        .chain(["--backend", "cpu", "--out", s(&whole), "--stats", s(&whole.join("s.json"))])
+        .collect::<Vec<_>>());
+    for f in 0..4 {
+        let name = format!("frame_{f:04}.png");
+        assert!(
+            std::fs::read(whole.join(&name)).unwrap() == std::fs::read(dir.join("frames").join(&name)).unwrap(),
+            "{name}"
+        );
+    }
+    assert_eq!(frame_counters(&whole.join("s.json")), frame_counters(&dir.join("stats.json")));
+}
+
+/// `submit --retry-failed` submits only the tasks of the last submission whose points have no
+/// finished result, with the same shard count; with none, nothing.
+#[test]
+fn retry_failed_submits_only_the_unfinished_tasks() {
+    let (_, dir) = plan("sweep_retry", SWEEP);
+    let (code, _, err) = hart(&["sweep", "submit", s(&dir), "--slurm", "--retry-failed", "--dry-run"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("jobs.json") && err.contains("submit the sweep first"), "{err}");
+    // As `submit --array-size 4` leaves it; tasks 0 and 2 (points 0, 4 and 2, 6) finished.
+    std::fs::create_dir_all(dir.join("slurm")).unwrap();
+    let jobs = r#"{"array_job": "7", "array_tasks": 4, "merge_job": "8", "array_command": [], "merge_command": []}"#;
+    std::fs::write(dir.join("slurm/jobs.json"), jobs).unwrap();
+    ok(&["sweep", "run", s(&dir), "--shard", "0/4"]);
+    ok(&["sweep", "run", s(&dir), "--shard", "2/4"]);
+    let out = ok(&["sweep", "submit", s(&dir), "--slurm", "--retry-failed", "--dry-run"]);
+    assert!(out.contains("--array=1,3 ") && out.contains(&format!("{} 4 1", s(&dir.canonicalize().unwrap()))), "{out}");
+    ok(&["sweep", "run", s(&dir), "--shard", "1/4"]);
+    let out = ok(&["sweep", "submit", s(&dir), "--slurm", "--retry-failed", "--dry-run"]);
+    assert!(out.contains("--array=3 "), "{out}");
+    ok(&["sweep", "run", s(&dir), "--shard", "3/4"]);
+    let out = ok(&["sweep", "submit", s(&dir), "--slurm", "--retry-failed"]);
+    assert!(out.contains("nothing to retry"), "{out}");
+}
