@@ -22,7 +22,8 @@ struct CompactParams {
     pad1: u32,
 }
 
-@group(0) @binding(0) var<uniform> cp: CompactParams;
+// Read-only storage, not a uniform: see raygen.wgsl.
+@group(0) @binding(0) var<storage, read> cp: CompactParams;
 // `Emit` slots, three words each: the ray's (origin, tmin), (dir, tmax), the path's (weight, pixel).
 @group(0) @binding(1) var<storage, read> emits: array<vec4<u32>>;
 // Exclusive offset of each slot within its block.

@@ -24,7 +24,11 @@ struct Camera {
     pad1: u32,
 }
 
-@group(0) @binding(0) var<uniform> cam: Camera;
+// Read-only storage, not a uniform, as every per-dispatch parameter block of the wavefront's
+// kernels (raygen, shade, compact, wave_stats, slot_check): Mesa 22.3's lavapipe compiles a shader again at
+// each dispatch that binds new uniforms its branches depend on, and keeps every copy until the
+// device is destroyed (0.14 MiB a dispatch for this one; docs/testing.md, "Long runs").
+@group(0) @binding(0) var<storage, read> cam: Camera;
 @group(0) @binding(1) var<storage, read_write> rays: array<Ray>;
 @group(0) @binding(2) var<storage, read_write> paths: array<Path>;
 // Each ray's pixel (y * width + x), where the host puts the tile's image slot.

@@ -33,7 +33,8 @@ struct ShadeMaterial {
     reflectivity: f32,
 }
 
-@group(0) @binding(0) var<uniform> sp: ShadeParams;
+// Read-only storage, not a uniform: see raygen.wgsl.
+@group(0) @binding(0) var<storage, read> sp: ShadeParams;
 @group(0) @binding(1) var<storage, read> rays: array<Ray>;
 @group(0) @binding(2) var<storage, read> hits: array<HitRecord>;
 @group(0) @binding(3) var<storage, read> paths: array<Path>;

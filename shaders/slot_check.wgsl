@@ -7,7 +7,8 @@ struct CheckParams {
     expected: vec4<u32>,
 }
 
-@group(0) @binding(0) var<uniform> params: CheckParams;
+// Read-only storage, not a uniform: see raygen.wgsl.
+@group(0) @binding(0) var<storage, read> params: CheckParams;
 @group(0) @binding(1) var<storage, read> generation: array<u32>;
 // checks, mismatches, the last mismatching word's seq low, seq high and stage.
 @group(0) @binding(2) var<storage, read_write> result: array<u32>;

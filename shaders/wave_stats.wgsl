@@ -13,7 +13,8 @@ struct StatsParams {
     pad2: u32,
 }
 
-@group(0) @binding(0) var<uniform> wp: StatsParams;
+// Read-only storage, not a uniform: see raygen.wgsl.
+@group(0) @binding(0) var<storage, read> wp: StatsParams;
 @group(0) @binding(1) var<storage, read> hits: array<HitRecord>;
 @group(0) @binding(2) var<storage, read_write> partials: array<u32>;
 

@@ -217,7 +217,7 @@ fn the_slot_check_kernel_equals_its_twin() {
         (slots::stamp(1 << 33, Stage::Gtu), slots::stamp(1, Stage::Gtu)),
     ];
     for (expected, found) in cases {
-        let params = buffer_init(&ctx, "p", bytemuck::cast_slice(&expected), wgpu::BufferUsages::UNIFORM);
+        let params = buffer_init(&ctx, "p", bytemuck::cast_slice(&expected), wgpu::BufferUsages::STORAGE);
         let generation = buffer_init(&ctx, "g", bytemuck::cast_slice(&found), wgpu::BufferUsages::STORAGE);
         let result = storage_buffer(&ctx, "r", 32);
         let mut enc = ctx.device.create_command_encoder(&Default::default());

@@ -461,18 +461,18 @@ fn check_compaction(
     let r1 = scan_blocks
         .run(
             ctx,
-            &[Uniform(u), Read(e), ReadWrite(&vec![0u8; n * 4]), ReadWrite(&vec![0u8; blocks as usize * 4])],
+            &[Read(u), Read(e), ReadWrite(&vec![0u8; n * 4]), ReadWrite(&vec![0u8; blocks as usize * 4])],
             [blocks, 1, 1],
         )
         .unwrap();
     let r2 = scan_tops
-        .run(ctx, &[Uniform(u), Unused, Unused, ReadWrite(&r1[1]), Unused, Unused, ReadWrite(&[0u8; 4])], [1, 1, 1])
+        .run(ctx, &[Read(u), Unused, Unused, ReadWrite(&r1[1]), Unused, Unused, ReadWrite(&[0u8; 4])], [1, 1, 1])
         .unwrap();
     let r3 = scatter
         .run(
             ctx,
             &[
-                Uniform(u),
+                Read(u),
                 Read(e),
                 Read(&r1[0]),
                 Read(&r2[0]),

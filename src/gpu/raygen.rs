@@ -71,7 +71,7 @@ pub fn primary_rays(
     let res = k.run(
         ctx,
         &[
-            Binding::Uniform(bytemuck::bytes_of(&u)),
+            Binding::Read(bytemuck::bytes_of(&u)),
             Binding::ReadWrite(&rays),
             Binding::ReadWrite(&paths),
             Binding::ReadWrite(&pixels),

@@ -255,7 +255,7 @@ impl GpuBackend {
             &self.ctx,
             "compact params",
             bytemuck::cast_slice(&[count, blocks, 0, 0]),
-            wgpu::BufferUsages::UNIFORM,
+            wgpu::BufferUsages::STORAGE,
         );
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         let p = &params;
@@ -283,7 +283,7 @@ impl GpuBackend {
             &self.ctx,
             "stats params",
             bytemuck::cast_slice(&[count, 0, 0, 0]),
-            wgpu::BufferUsages::UNIFORM,
+            wgpu::BufferUsages::STORAGE,
         );
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         self.wave_stats.encode(&self.ctx, &mut enc, &[(0, &params), (1, &q.hits), (2, &q.partials)], blocks);
@@ -445,7 +445,7 @@ impl GpuBackend {
         let generation = tree.generation.clone().expect("a GTU tree has a generation word");
         let expected = crate::gpu::slots::stamp(seq, Stage::Gtu);
         let params =
-            buffer_init(&self.ctx, "slot check params", bytemuck::cast_slice(&expected), wgpu::BufferUsages::UNIFORM);
+            buffer_init(&self.ctx, "slot check params", bytemuck::cast_slice(&expected), wgpu::BufferUsages::STORAGE);
         let result = storage_buffer(&self.ctx, "slot check result", 32);
         let c = SlotCheck { params, generation, result };
         self.dispatch_check(&c);
@@ -577,7 +577,7 @@ impl GpuBackend {
         let WaveBuffers { q, m, tree, smooth } = *b;
         let n = tile.len() as u32;
         let cu = CameraUniform::of(&f.cam, s.unit.order, tile);
-        let cam_buf = buffer_init(&self.ctx, "camera", bytemuck::bytes_of(&cu), wgpu::BufferUsages::UNIFORM);
+        let cam_buf = buffer_init(&self.ctx, "camera", bytemuck::bytes_of(&cu), wgpu::BufferUsages::STORAGE);
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         enc.clear_buffer(&q.image, 0, None);
         self.raygen.encode(
@@ -612,7 +612,7 @@ impl GpuBackend {
             };
             let none = self.no_normals.clone();
             let (tri_indices, vertex_normals) = smooth.unwrap_or((&none, &none));
-            let sp_buf = buffer_init(&self.ctx, "shade params", bytemuck::bytes_of(&sp), wgpu::BufferUsages::UNIFORM);
+            let sp_buf = buffer_init(&self.ctx, "shade params", bytemuck::bytes_of(&sp), wgpu::BufferUsages::STORAGE);
             let mut enc = self.ctx.device.create_command_encoder(&Default::default());
             self.shade_hits.encode(
                 &self.ctx,
@@ -645,7 +645,7 @@ impl GpuBackend {
                 waves.push(w);
                 let sp = ShadeParams { ray_count: shadows, ..sp };
                 let sp_buf =
-                    buffer_init(&self.ctx, "shade params", bytemuck::bytes_of(&sp), wgpu::BufferUsages::UNIFORM);
+                    buffer_init(&self.ctx, "shade params", bytemuck::bytes_of(&sp), wgpu::BufferUsages::STORAGE);
                 let mut enc = self.ctx.device.create_command_encoder(&Default::default());
                 self.shade_shadow.encode(
                     &self.ctx,
