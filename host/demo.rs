@@ -4,6 +4,7 @@
 //! window's image and exits (the headless check).
 
 use crate::interrupt::{Interrupt, Signal};
+use crate::memory::MemoryLog;
 use glam::Vec3;
 use hart::bvh::BuildParams;
 use hart::frame::{Rebuild, Scheduler, SchedulerConfig};
@@ -67,6 +68,10 @@ pub struct Args {
     /// `hart render --pipeline`).
     #[arg(long, default_value = "on", value_parser = crate::on_off(), action = clap::ArgAction::Set)]
     pipeline: bool,
+    /// Append a CSV line per traced frame: the frame, the process's resident memory and the
+    /// device buffers, in bytes (as `hart render --memory-log`).
+    #[arg(long)]
+    memory_log: Option<PathBuf>,
 }
 
 /// The scene as `args` asks for it: loaded, on the ground with `--ground`.
@@ -183,6 +188,7 @@ struct App {
     /// SIGINT or SIGTERM closes the window as its close button does.
     interrupt: Interrupt,
     stopped: Option<Signal>,
+    memory_log: Option<MemoryLog>,
 }
 
 impl App {
@@ -591,7 +597,15 @@ impl ApplicationHandler for App {
                 // user plays or steps.
                 let retry = r.frame_error.is_none() || r.playing || r.step;
                 match if retry { r.render() } else { Ok(()) } {
-                    Ok(()) if retry => r.frame_error = None,
+                    Ok(()) if retry => {
+                        r.frame_error = None;
+                        if let Some(Err(e)) = self.memory_log.as_mut().map(|l| l.frame(r.frame, &r.backend)) {
+                            eprintln!("hart: demo: {e:#}");
+                            self.code = ExitCode::FAILURE;
+                            event_loop.exit();
+                            return;
+                        }
+                    }
                     Ok(()) => r.error_draws += 1,
                     Err(e) => {
                         eprintln!("hart: demo: frame {}: {e:#}", r.frame);
@@ -673,7 +687,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
     };
     let interrupt = Interrupt::install()?;
-    let mut app = App { args, run: None, code: ExitCode::SUCCESS, interrupt, stopped: None };
+    let memory_log = match &args.memory_log {
+        Some(p) => Some(MemoryLog::open(p, false)?),
+        None => None,
+    };
+    let mut app = App { args, run: None, code: ExitCode::SUCCESS, interrupt, stopped: None, memory_log };
     event_loop.run_app(&mut app)?;
     if let Some(sig) = app.stopped {
         let frame = app.run.as_ref().map_or(0, |r| r.frame);

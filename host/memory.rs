@@ -10,6 +10,9 @@
 /// Makes glibc serve large blocks from the heap and keep freed memory (no-op elsewhere). Call
 /// before any other thread starts.
 pub fn keep_freed_memory() {
+    if std::env::var_os("HART_DEBUG_NO_MALLOPT").is_some() {
+        return;
+    }
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     // SAFETY: mallopt only sets two of the allocator's thresholds, before other threads exist.
     unsafe {
@@ -28,4 +31,41 @@ pub fn status_bytes(key: &str) -> Option<u64> {
 /// The process's resident memory now, in bytes.
 pub fn resident_bytes() -> Option<u64> {
     status_bytes("VmRSS:")
+}
+
+/// `--memory-log`: a CSV line per frame, `frame,resident_bytes,device_bytes`.
+pub struct MemoryLog {
+    file: std::io::BufWriter<std::fs::File>,
+    path: std::path::PathBuf,
+}
+
+impl MemoryLog {
+    pub fn open(p: &std::path::Path, append: bool) -> anyhow::Result<MemoryLog> {
+        use anyhow::Context;
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .write(true)
+            .append(append)
+            .truncate(!append)
+            .open(p)
+            .with_context(|| format!("cannot open --memory-log {}", p.display()))?;
+        let mut log = MemoryLog { file: std::io::BufWriter::new(file), path: p.to_path_buf() };
+        if !append {
+            log.line(format_args!("frame,resident_bytes,device_bytes"))?;
+        }
+        Ok(log)
+    }
+
+    pub fn frame(&mut self, f: u32, backend: &dyn hart::render::Backend) -> anyhow::Result<()> {
+        let rss = resident_bytes().unwrap_or(0);
+        let device = backend.device_bytes().map_or(0, |(scene, rays)| scene + rays);
+        self.line(format_args!("{f},{rss},{device}"))
+    }
+
+    fn line(&mut self, l: std::fmt::Arguments) -> anyhow::Result<()> {
+        use std::io::Write;
+        writeln!(self.file, "{l}")
+            .and_then(|_| self.file.flush())
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", self.path.display()))
+    }
 }

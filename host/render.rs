@@ -423,7 +423,7 @@ fn render_frames(
     let (lose_at, fail_alloc_at) = (fault_at("HART_LOSE_DEVICE_AT_FRAME"), fault_at("HART_FAIL_ALLOCATION_AT_FRAME"));
     let (stall_at, fail_write_at) = (fault_at("HART_STALL_AT_FRAME"), fault_at("HART_FAIL_WRITE_AT_FRAME"));
     let mut memory_log = match &a.memory_log {
-        Some(p) => Some(MemoryLog::open(p, a.resume)?),
+        Some(p) => Some(crate::memory::MemoryLog::open(p, a.resume)?),
         None => None,
     };
     let mut stopped = None;
@@ -535,43 +535,6 @@ fn no_space() -> std::io::Error {
     return std::io::Error::from_raw_os_error(libc::ENOSPC);
     #[cfg(not(unix))]
     return std::io::Error::from(std::io::ErrorKind::StorageFull);
-}
-
-/// `--memory-log`: a CSV line per frame, `frame,resident_bytes,device_bytes`.
-struct MemoryLog {
-    file: std::io::BufWriter<std::fs::File>,
-    path: PathBuf,
-}
-
-impl MemoryLog {
-    fn open(p: &std::path::Path, append: bool) -> anyhow::Result<MemoryLog> {
-        use anyhow::Context;
-        let file = std::fs::OpenOptions::new()
-            .create(true)
-            .write(true)
-            .append(append)
-            .truncate(!append)
-            .open(p)
-            .with_context(|| format!("cannot open --memory-log {}", p.display()))?;
-        let mut log = MemoryLog { file: std::io::BufWriter::new(file), path: p.to_path_buf() };
-        if !append {
-            log.line(format_args!("frame,resident_bytes,device_bytes"))?;
-        }
-        Ok(log)
-    }
-
-    fn frame(&mut self, f: u32, backend: &dyn Backend) -> anyhow::Result<()> {
-        let rss = crate::memory::resident_bytes().unwrap_or(0);
-        let device = backend.device_bytes().map_or(0, |(scene, rays)| scene + rays);
-        self.line(format_args!("{f},{rss},{device}"))
-    }
-
-    fn line(&mut self, l: std::fmt::Arguments) -> anyhow::Result<()> {
-        use std::io::Write;
-        writeln!(self.file, "{l}")
-            .and_then(|_| self.file.flush())
-            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", self.path.display()))
-    }
 }
 
 /// The memory a render took: the backend's device buffers, and the process's peak resident

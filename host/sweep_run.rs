@@ -181,12 +181,14 @@ fn stop(
     pb.finish_and_clear();
     let done = finished.lock().unwrap().len();
     eprintln!(
-        "hart sweep run: stopped by {}: {done} points of shard {}/{} finished in this run are kept in {}; \
+        "hart sweep run: stopped by {}: {done} point{} of shard {}/{} finished in this run {} kept in {}; \
          the points in flight were dropped (a render's finished frames stay, and it resumes); \
          `hart sweep run {} --shard {}/{}` runs the rest",
         sig.name(),
+        if done == 1 { "" } else { "s" },
         shard.index,
         shard.count,
+        if done == 1 { "is" } else { "are" },
         dir.join("results").display(),
         dir.display(),
         shard.index,

@@ -1,16 +1,20 @@
 #!/usr/bin/env bash
 # hart on a real one-node Slurm cluster (DESIGN §10): a 4-task job array of a small sweep and a
-# 2-task frame-range render, each with its merge as a dependent job; then a task cancelled with
-# scancel, the merge naming the gap, and the task resubmitted. Checks that the merged
-# deterministic columns equal a single-process run of the same sweep and that the merged render
-# equals an unsplit one pixel for pixel. tools/test.sh runs it; by hand: tools/slurm_test.sh.
+# 2-task frame-range render, each with its merge as a dependent job; then tasks cancelled with
+# scancel — one still pending, one in the middle of its sweep points, one in the middle of its
+# frames — the merge naming the gap each time, and `hart sweep submit --retry-failed` running
+# only the cancelled task again. Checks that the merged deterministic columns equal a
+# single-process run of the same sweep and that the merged render equals an unsplit one pixel
+# for pixel, each time. tools/test.sh runs it; by hand: tools/slurm_test.sh (HART=path/to/hart
+# to test another build; by default the release build wherever cargo puts it).
 #
 # Installs Debian's slurm-wlm, slurmdbd, munge and mariadb-server when missing (root on Debian),
 # starts the daemons in a private folder (tools/slurm/cluster.sh) and stops them by process id at
 # the end, also on failure. Under CI=true a machine where that cannot be done fails the test.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-HART=$(realpath "${HART:-target/release/hart}")
+. tools/target_dir.sh
+HART=$(realpath "${HART:-$(hart_binary)}")
 
 need=()
 for c in sbatch slurmctld slurmd slurmdbd munged mariadbd; do command -v "$c" >/dev/null 2>&1 || need+=("$c"); done
@@ -46,6 +50,19 @@ work="$state/work"
 mkdir -p "$work"
 
 fail() { echo "slurm_test.sh: FAILED: $*" >&2; exit 1; }
+
+# Waits until COMMAND (a test) holds, for at most 300 s.
+wait_until() {
+    for _ in $(seq 600); do
+        eval "$1" && return 0
+        sleep 0.5
+    done
+    squeue
+    fail "still not true after 300 s: $1"
+}
+
+# Result files of a sweep folder.
+results() { find "$1/results" -name '*.json' ! -name '*.stats.json' 2>/dev/null | wc -l; }
 
 # Job ids of a submission, from its slurm/jobs.json.
 job_ids() { python3 -c 'import json,sys; j=json.load(open(sys.argv[1])); print(j["array_job"], j["merge_job"])' "$1/slurm/jobs.json"; }
@@ -137,18 +154,22 @@ wait_jobs "$array,$merge"
 expect_states "$array,$merge" COMPLETED
 "$HART" render --scene cloth --frames 6 --width 64 --height 40 --rebuild sync --backend cpu \
     --out "$work/whole" --stats "$work/whole/stats.json" >/dev/null 2>&1
-for f in "$work"/whole/frame_*.png; do
-    cmp -s "$f" "$work/render/frames/$(basename "$f")" || fail "$(basename "$f") differs from the unsplit render"
-done
-python3 - "$work/whole/stats.json" "$work/render/stats.json" <<'PY' || fail "the merged statistics differ from the unsplit render's"
+# equal_to_whole DIR: a merged frame-range render's PNGs and counters equal the unsplit render's.
+equal_to_whole() {
+    for f in "$work"/whole/frame_*.png; do
+        cmp -s "$f" "$1/frames/$(basename "$f")" || fail "$1: $(basename "$f") differs from the unsplit render"
+    done
+    python3 - "$work/whole/stats.json" "$1/stats.json" <<'PY' || fail "$1: the merged statistics differ from the unsplit render's"
 import json, sys
 keys = ["frame", "rays", "trv_steps_per_ray", "ist_steps_per_ray", "bvh_age_frames", "rebuilt", "bvh_nodes"]
 a, b = (json.load(open(p))["frames"] for p in sys.argv[1:])
 assert [[f[k] for k in keys] for f in a] == [[f[k] for k in keys] for f in b]
 PY
-echo "  equal: the 6 frames' PNGs, byte for byte, and their counters"
+    echo "  equal: the 6 frames' PNGs, byte for byte, and their counters"
+}
+equal_to_whole "$work/render"
 
-echo "== a task cancelled with scancel, the merge naming the gap, the task resubmitted"
+echo "== a pending task cancelled with scancel, the merge naming the gap, the task retried"
 "$HART" sweep plan "$work/sweep.toml" --out "$work/cancel" >/dev/null
 # One task at a time, so that the last is still pending when it is cancelled.
 "$HART" sweep submit "$work/cancel" --slurm --array-size 4 --max-running 1
@@ -169,13 +190,71 @@ set -e
 grep -E '^missing: points' "$work/gap.txt" | sed 's/^/  merge: /'
 grep -q '6 of 8 points done, 2 missing' "$work/gap.txt" || fail "merge did not name the gap: $(cat "$work/gap.txt")"
 grep -q 'missing' "$work"/cancel/slurm/hart-slurm-test-merge-*.out || fail "the merge job's log does not name the gap"
-again=$(sbatch --parsable --array=3 --export=ALL,HART="$HART" --output="$work/cancel/slurm/again-%A_%a.out" \
-    "$work/cancel/slurm/sweep_array.sbatch" "$work/cancel" 4 1)
-echo "  resubmitted task 3 as job $again"
-wait_jobs "$again"
-expect_states "$again" COMPLETED
-"$HART" sweep merge "$work/cancel" >"$work/gap.txt" || fail "merge after the resubmission: $(cat "$work/gap.txt")"
+# retry DIR TASK: `submit --retry-failed` runs task TASK alone again, and the merge after it.
+retry() {
+    "$HART" sweep submit "$1" --slurm --retry-failed | sed 's/^/  /'
+    read -r array merge < <(job_ids "$1")
+    wait_jobs "$array,$merge"
+    expect_states "$array,$merge" COMPLETED
+    # Each task that ran wrote its log, named after the array job and the task.
+    local ran
+    ran=$(cd "$1/slurm" && ls -- *-"${array}"_*.out | sed 's/.*_\([0-9]*\)\.out$/\1/' | tr '\n' ' ')
+    [ "$ran" = "$2 " ] || fail "--retry-failed ran tasks ${ran:-none}, not $2 alone"
+}
+retry "$work/cancel" 3
+grep -q '2 points, 0 done before, 2 to run' "$work"/cancel/slurm/hart-slurm-test-*_3.out ||
+    fail "the retried task did not run its two points"
 deterministic "$work/cancel/merged.csv" >"$work/c.csv"
-cmp -s "$work/c.csv" "$work/b.csv" || fail "the resubmitted sweep's merge differs from one process"
-echo "  equal: after the resubmission, merged.csv equals a single process's"
+cmp -s "$work/c.csv" "$work/b.csv" || fail "the retried sweep's merge differs from one process"
+echo "  equal: after the retry, merged.csv equals a single process's"
+
+echo "== a task cancelled in the middle of its points, the merge naming the gap, the task retried"
+"$HART" sweep plan "$work/sweep.toml" --out "$work/midrun" >/dev/null
+# Task 3 (points 3 and 7) finishes point 3, then point 7 runs until it is cancelled.
+HART_STALL_AT_POINT=7 "$HART" sweep submit "$work/midrun" --slurm --array-size 4 >/dev/null
+read -r array merge < <(job_ids "$work/midrun")
+wait_until '[ "$(results "$work/midrun")" = 7 ] && squeue -h -j "${array}_3" -o %T | grep -q RUNNING'
+scancel "${array}_3"
+echo "  scancel ${array}_3 (running its second point)"
+wait_jobs "$array,$merge"
+states "$array,$merge" | sed 's/^/  sacct: /'
+states "$array" | grep -q "^${array}_3 .*CANCELLED" || fail "task ${array}_3 was not cancelled"
+grep -q 'stopped by SIGTERM: 1 point of shard 3/4 finished in this run is kept' \
+    "$work"/midrun/slurm/hart-slurm-test-*_3.out || fail "the cancelled task did not say what it kept"
+set +e
+"$HART" sweep merge "$work/midrun" >"$work/gap.txt"
+rc=$?
+set -e
+[ $rc -eq 1 ] || fail "merge of a sweep with a task cancelled mid-run exited $rc, not 1"
+grep -q '7 of 8 points done, 1 missing' "$work/gap.txt" || fail "merge did not name the gap: $(cat "$work/gap.txt")"
+grep -E '^missing: points' "$work/gap.txt" | sed 's/^/  merge: /'
+retry "$work/midrun" 3
+grep -q '2 points, 1 done before, 1 to run' "$work"/midrun/slurm/hart-slurm-test-*_3.out ||
+    fail "the retried task did not run only its missing point"
+deterministic "$work/midrun/merged.csv" >"$work/d.csv"
+cmp -s "$work/d.csv" "$work/b.csv" || fail "the retried sweep's merge differs from one process"
+echo "  equal: after the retry, merged.csv equals a single process's"
+
+echo "== a frame-range task cancelled in the middle of its frames, the merge naming the gap, the task retried"
+"$HART" sweep plan "$work/render.toml" --out "$work/render_mid" >/dev/null
+# Task 1 (frames 3-5) renders frame 3, then frame 4 runs until it is cancelled.
+HART_STALL_AT_FRAME=4 "$HART" sweep submit "$work/render_mid" --slurm --array-size 2 >/dev/null
+read -r array merge < <(job_ids "$work/render_mid")
+wait_until '[ "$(results "$work/render_mid")" = 1 ] && [ -e "$work/render_mid/frames/frame_0003.png" ]'
+scancel "${array}_1"
+echo "  scancel ${array}_1 (frame 3 done, frame 4 in flight)"
+wait_jobs "$array,$merge"
+states "$array,$merge" | sed 's/^/  sacct: /'
+states "$array" | grep -q "^${array}_1 .*CANCELLED" || fail "task ${array}_1 was not cancelled"
+grep -q 'stopped by SIGTERM: frame 3 is whole' "$work"/render_mid/results/*.log ||
+    fail "the cancelled render did not say what it kept: $(cat "$work"/render_mid/results/*.log)"
+set +e
+"$HART" sweep merge "$work/render_mid" >"$work/gap.txt" 2>&1
+rc=$?
+set -e
+[ $rc -ne 0 ] || fail "merge of a render with a task cancelled mid-run succeeded"
+grep -q '1 of 2 points done, 1 missing' "$work/gap.txt" || fail "merge did not name the gap: $(cat "$work/gap.txt")"
+retry "$work/render_mid" 1
+grep -q 'resuming at frame 4' "$work"/render_mid/results/*.log || fail "the retried render did not resume at frame 4"
+equal_to_whole "$work/render_mid"
 echo "slurm_test.sh: all Slurm checks passed"
