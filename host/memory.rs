@@ -10,9 +10,6 @@
 /// Makes glibc serve large blocks from the heap and keep freed memory (no-op elsewhere). Call
 /// before any other thread starts.
 pub fn keep_freed_memory() {
-    if std::env::var_os("HART_DEBUG_NO_MALLOPT").is_some() {
-        return;
-    }
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     // SAFETY: mallopt only sets two of the allocator's thresholds, before other threads exist.
     unsafe {
