@@ -6,14 +6,16 @@
 #   tools/gpu_check.sh [OUT_DIR] [HART_BINARY]
 #
 # OUT_DIR defaults to gpu_check/ (or $OUT when set, as on a lent device machine); HART_BINARY to
-# target/release/hart (build it first: cargo build --release --locked). Each step has its own
+# the release build wherever cargo puts it (tools/target_dir.sh; build it first: cargo build
+# --release --locked). Each step has its own
 # time limit, so a slow step is cut and reported, and the others still run. Exit status: the
 # number of steps that failed.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 
+. tools/target_dir.sh
 out="${1:-${OUT:-gpu_check}}"
-hart="${2:-target/release/hart}"
+hart="${2:-$(hart_binary)}"
 mkdir -p "$out"
 if [ ! -x "$hart" ]; then
     echo "gpu_check: no hart binary at $hart (cargo build --release --locked)" >&2

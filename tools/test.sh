@@ -55,16 +55,20 @@ if [ -e /usr/share/vulkan/icd.d/lvp_icd.x86_64.json ] || [ -n "${CI:-}" ]; then
 fi
 # The fuzz targets' inputs are replayed by tests/fuzz_regressions.rs above. With a nightly
 # toolchain each target is also fuzzed for HART_FUZZ_SECONDS (default 20) when its sanitizer build
-# is already there (fuzz/target): building it from nothing takes about 11 minutes on 2 cores,
-# which a fresh clone's run cannot afford within its 30; HART_FUZZ_SECONDS set builds it anyway.
+# is already there (in the fuzz crate's target directory): building it from nothing takes about
+# 11 minutes on 2 cores, which a fresh clone's run cannot afford; HART_FUZZ_SECONDS set builds it.
+. tools/target_dir.sh
 if rustup run nightly rustc --version >/dev/null 2>&1; then
-    if [ -d fuzz/target ] || [ -n "${HART_FUZZ_SECONDS:-}" ]; then
+    if compgen -G "$(target_dir fuzz/Cargo.toml)/*/release/ply" >/dev/null || [ -n "${HART_FUZZ_SECONDS:-}" ]; then
         bash tools/fuzz.sh "${HART_FUZZ_SECONDS:-20}"
     else
-        echo "test.sh: fuzzing skipped (no fuzz/target build yet; HART_FUZZ_SECONDS=20 tools/test.sh builds and runs it)"
+        echo "test.sh: fuzzing skipped (no sanitizer build of fuzz/ yet; HART_FUZZ_SECONDS=20 tools/test.sh builds and runs it)"
     fi
 fi
-# Sweeps and frame-range renders as Slurm job arrays on a one-node cluster (installs Slurm).
+# Sweeps and frame-range renders as Slurm job arrays on a one-node cluster (installs Slurm),
+# with the binary found where cargo put it (tools/target_dir.sh), CARGO_TARGET_DIR included.
+[ "$(CARGO_TARGET_DIR=/nowhere/else bash -c '. tools/target_dir.sh; hart_binary')" = /nowhere/else/release/hart ] ||
+    { echo "test.sh: tools/target_dir.sh does not follow CARGO_TARGET_DIR" >&2; exit 1; }
 bash tools/slurm_test.sh
 cargo fmt --check
 cargo clippy --release --locked --all-targets -- -D warnings
