@@ -182,8 +182,9 @@ fn max_axis(a: vec3<f32>) -> u32 {
     return k;
 }
 
-// `x` as it is, hidden from the compiler by an xor with a uniform zero: a product passed through
-// it cannot be fused into an FMA with the add it feeds, so it is rounded on its own as in Rust.
+// `x` as it is, hidden from the compiler by an xor with a zero it cannot see (a parameter word
+// read at run time, from a uniform or a storage buffer): a product passed through it cannot be
+// fused into an FMA with the add it feeds, so it is rounded on its own as in Rust.
 fn opaque_with(x: f32, zero: u32) -> f32 {
     return bitcast<f32>(bitcast<u32>(x) ^ zero);
 }

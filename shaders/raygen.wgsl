@@ -2,7 +2,7 @@
 // in the hardware file's ray order, a tile of that order at a time, each with its path and its
 // pixel. Twin: `Pinhole::ray` and `RayOrder::pixel` in src/golden/raygen.rs, the same
 // operations in the same order, every product that feeds an add kept from FMA contraction
-// (`opaque_with` and the uniform `zero`), so the two agree bit for bit. Prepended on the host:
+// (`opaque_with` and the parameter `zero`), so the two agree bit for bit. Prepended on the host:
 // common_ray.wgsl (`Ray`, `inf`, `opaque_with`) and common_path.wgsl (`Path`).
 
 struct Camera {

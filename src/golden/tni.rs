@@ -10,9 +10,9 @@
 //! * `IST` (5): one Wald ray-triangle test. **One IST step**.
 //!
 //! Counting a TRV step per ray-box test follows Fig. 6, where LCHD and RCHD are separate states
-//! of the pipeline. (DESIGN §5 counts an inner-node visit as one step; under that reading the
-//! paper's Table 1 trend — TRV steps nearly flat from 1:1 to 5:1 — does not reproduce, under
-//! this one it does. `RayStats` keeps node visits and primAABB tests apart for either reading.)
+//! of the pipeline (DESIGN §5). (Were an inner-node visit one step, the paper's Table 1 trend —
+//! TRV steps nearly flat from 1:1 to 5:1 — would not reproduce; under this reading it does.
+//! `RayStats` keeps node visits and primAABB tests apart for either reading.)
 //! * `SHD` (6): the ray is finished and goes to the shaders.
 //!
 //! Without primAABB tests (the 1:1 baseline) a leaf's triangles go straight to the IST.

@@ -16,7 +16,7 @@ crate::wgsl_struct! {
         fwd: [f32; 3],
         height: u32,
         right: [f32; 3],
-        /// Always 0: the uniform zero that keeps the products out of FMA contraction.
+        /// Always 0: the zero, unknown to the compiler, that keeps the products out of FMA contraction.
         zero: u32,
         up: [f32; 3],
         /// `RayOrder::word`.
