@@ -92,11 +92,12 @@ pub fn run(dir: &Path, shard: Shard, jobs: usize) -> SweepResult<ExitCode> {
                 ended.fetch_add(1, Ordering::SeqCst);
             });
         }
-        while ended.load(Ordering::SeqCst) < workers {
-            if let Some(sig) = interrupt.stopped() {
-                stop(sig, &writing, &children, &pb, &finished, shard, dir);
-            }
+        while ended.load(Ordering::SeqCst) < workers && interrupt.stopped().is_none() {
             std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        // A signal that came while the workers were ending counts too: they took no more points.
+        if let Some(sig) = interrupt.stopped() {
+            stop(sig, &writing, &children, &pb, &finished, shard, dir);
         }
     });
     pb.finish_and_clear();

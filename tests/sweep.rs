@@ -470,6 +470,23 @@ fn every_example_sweep_plans() {
     assert!(planned >= 3, "{planned} example sweeps");
 }
 
+/// `hart sweep run DIR` held by the fault switch `var` = `value` until a signal comes.
+fn run_stalled(dir: &Path, var: &str, value: &str) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_hart"))
+        .args(["sweep", "run", s(dir)])
+        .env(var, value)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Sends `sig` (as `-TERM`) to the child alone and returns its exit code and stderr.
+fn stop(child: std::process::Child, sig: &str) -> (Option<i32>, String) {
+    assert!(Command::new("kill").args([sig, &child.id().to_string()]).status().unwrap().success());
+    let o = child.wait_with_output().unwrap();
+    (o.status.code(), String::from_utf8_lossy(&o.stderr).into())
+}
+
 /// Waits until `n` result files of `dir` exist, the child still running.
 fn wait_for_results(child: &mut std::process::Child, dir: &Path, n: usize) {
     let t0 = std::time::Instant::now();
@@ -496,17 +513,10 @@ fn an_interrupted_shard_keeps_its_finished_points_and_resumes() {
     ok(&["sweep", "merge", s(&whole)]);
     for (sig, code) in [("-TERM", 143), ("-INT", 130)] {
         let (_, dir) = plan(&format!("sweep_signal{sig}"), SWEEP);
-        let mut child = Command::new(env!("CARGO_BIN_EXE_hart"))
-            .args(["sweep", "run", s(&dir)])
-            .env("HART_STALL_AT_POINT", "2")
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .unwrap();
+        let mut child = run_stalled(&dir, "HART_STALL_AT_POINT", "2");
         wait_for_results(&mut child, &dir, 2);
-        assert!(Command::new("kill").args([sig, &child.id().to_string()]).status().unwrap().success());
-        let o = child.wait_with_output().unwrap();
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(code), "{err}");
+        let (status, err) = stop(child, sig);
+        assert_eq!(status, Some(code), "{err}");
         assert!(err.contains("2 points of shard 0/1 finished in this run are kept"), "{err}");
         let (code, out, _) = hart(&["sweep", "merge", s(&dir)]);
         assert_eq!(code, 1, "{out}");
@@ -538,12 +548,7 @@ rebuild = "sync"
 backend = "cpu"
 "#;
     let (_, dir) = plan("sweep_render_signal", text);
-    let mut child = Command::new(env!("CARGO_BIN_EXE_hart"))
-        .args(["sweep", "run", s(&dir)])
-        .env("HART_STALL_AT_FRAME", "2")
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = run_stalled(&dir, "HART_STALL_AT_FRAME", "2");
     let second = dir.join("frames/frame_0001.png");
     let t0 = std::time::Instant::now();
     while !second.exists() {
@@ -551,10 +556,8 @@ backend = "cpu"
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
     std::thread::sleep(std::time::Duration::from_millis(200));
-    assert!(Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap().success());
-    let o = child.wait_with_output().unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(143), "{err}");
+    let (status, err) = stop(child, "-TERM");
+    assert_eq!(status, Some(143), "{err}");
     assert!(err.contains("0 points of shard 0/1 finished in this run are kept"), "{err}");
     let log = std::fs::read_to_string(
         std::fs::read_dir(dir.join("results"))

@@ -106,6 +106,28 @@ for r in rows:
 PY
 }
 
+# gap DIR WANT: `hart sweep merge DIR` exits with 1, its report saying WANT.
+gap() {
+    local rc
+    set +e
+    "$HART" sweep merge "$1" >"$work/gap.txt" 2>&1
+    rc=$?
+    set -e
+    [ $rc -eq 1 ] || fail "merge of $1 with a gap exited $rc, not 1"
+    grep -q "$2" "$work/gap.txt" || fail "merge did not name the gap: $(cat "$work/gap.txt")"
+    grep -E '^missing: points' "$work/gap.txt" | sed 's/^/  merge: /'
+}
+
+# cancel_running ARRAY MERGE TASK: scancel running task TASK, wait for both jobs, require it
+# CANCELLED.
+cancel_running() {
+    scancel "$1_$3"
+    echo "  scancel $1_$3 (running)"
+    wait_jobs "$1,$2"
+    states "$1,$2" | sed 's/^/  sacct: /'
+    states "$1" | grep -q "^$1_$3 .*CANCELLED" || fail "task $1_$3 was not cancelled"
+}
+
 cat >"$work/sweep.toml" <<'TOML'
 name = "slurm-test"
 measure = "hardware"
@@ -182,13 +204,7 @@ states "$array,$merge" | sed 's/^/  sacct: /'
 if states "$array" | grep -q "^${array}_3 .*COMPLETED"; then fail "task ${array}_3 ran although cancelled"; fi
 [ "$(states "$array" | grep -c ' COMPLETED ')" = 3 ] || fail "tasks 0-2 of $array did not all complete"
 states "$merge" | grep -q ' FAILED 1:0' || fail "the merge job $merge did not fail on the gap"
-set +e
-"$HART" sweep merge "$work/cancel" >"$work/gap.txt"
-rc=$?
-set -e
-[ $rc -eq 1 ] || fail "merge of a sweep with a cancelled task exited $rc, not 1"
-grep -E '^missing: points' "$work/gap.txt" | sed 's/^/  merge: /'
-grep -q '6 of 8 points done, 2 missing' "$work/gap.txt" || fail "merge did not name the gap: $(cat "$work/gap.txt")"
+gap "$work/cancel" '6 of 8 points done, 2 missing'
 grep -q 'missing' "$work"/cancel/slurm/hart-slurm-test-merge-*.out || fail "the merge job's log does not name the gap"
 # retry DIR TASK: `submit --retry-failed` runs task TASK alone again, and the merge after it.
 retry() {
@@ -201,12 +217,16 @@ retry() {
     ran=$(cd "$1/slurm" && ls -- *-"${array}"_*.out | sed 's/.*_\([0-9]*\)\.out$/\1/' | tr '\n' ' ')
     [ "$ran" = "$2 " ] || fail "--retry-failed ran tasks ${ran:-none}, not $2 alone"
 }
+# equal_to_single DIR: DIR's merged.csv equals the single process's, host and seconds aside.
+equal_to_single() {
+    deterministic "$1/merged.csv" >"$work/c.csv"
+    cmp -s "$work/c.csv" "$work/b.csv" || fail "$1: the retried sweep's merge differs from one process"
+    echo "  equal: after the retry, merged.csv equals a single process's"
+}
 retry "$work/cancel" 3
 grep -q '2 points, 0 done before, 2 to run' "$work"/cancel/slurm/hart-slurm-test-*_3.out ||
     fail "the retried task did not run its two points"
-deterministic "$work/cancel/merged.csv" >"$work/c.csv"
-cmp -s "$work/c.csv" "$work/b.csv" || fail "the retried sweep's merge differs from one process"
-echo "  equal: after the retry, merged.csv equals a single process's"
+equal_to_single "$work/cancel"
 
 echo "== a task cancelled in the middle of its points, the merge naming the gap, the task retried"
 "$HART" sweep plan "$work/sweep.toml" --out "$work/midrun" >/dev/null
@@ -214,26 +234,14 @@ echo "== a task cancelled in the middle of its points, the merge naming the gap,
 HART_STALL_AT_POINT=7 "$HART" sweep submit "$work/midrun" --slurm --array-size 4 >/dev/null
 read -r array merge < <(job_ids "$work/midrun")
 wait_until '[ "$(results "$work/midrun")" = 7 ] && squeue -h -j "${array}_3" -o %T | grep -q RUNNING'
-scancel "${array}_3"
-echo "  scancel ${array}_3 (running its second point)"
-wait_jobs "$array,$merge"
-states "$array,$merge" | sed 's/^/  sacct: /'
-states "$array" | grep -q "^${array}_3 .*CANCELLED" || fail "task ${array}_3 was not cancelled"
+cancel_running "$array" "$merge" 3
 grep -q 'stopped by SIGTERM: 1 point of shard 3/4 finished in this run is kept' \
     "$work"/midrun/slurm/hart-slurm-test-*_3.out || fail "the cancelled task did not say what it kept"
-set +e
-"$HART" sweep merge "$work/midrun" >"$work/gap.txt"
-rc=$?
-set -e
-[ $rc -eq 1 ] || fail "merge of a sweep with a task cancelled mid-run exited $rc, not 1"
-grep -q '7 of 8 points done, 1 missing' "$work/gap.txt" || fail "merge did not name the gap: $(cat "$work/gap.txt")"
-grep -E '^missing: points' "$work/gap.txt" | sed 's/^/  merge: /'
+gap "$work/midrun" '7 of 8 points done, 1 missing'
 retry "$work/midrun" 3
 grep -q '2 points, 1 done before, 1 to run' "$work"/midrun/slurm/hart-slurm-test-*_3.out ||
     fail "the retried task did not run only its missing point"
-deterministic "$work/midrun/merged.csv" >"$work/d.csv"
-cmp -s "$work/d.csv" "$work/b.csv" || fail "the retried sweep's merge differs from one process"
-echo "  equal: after the retry, merged.csv equals a single process's"
+equal_to_single "$work/midrun"
 
 echo "== a frame-range task cancelled in the middle of its frames, the merge naming the gap, the task retried"
 "$HART" sweep plan "$work/render.toml" --out "$work/render_mid" >/dev/null
@@ -241,19 +249,10 @@ echo "== a frame-range task cancelled in the middle of its frames, the merge nam
 HART_STALL_AT_FRAME=4 "$HART" sweep submit "$work/render_mid" --slurm --array-size 2 >/dev/null
 read -r array merge < <(job_ids "$work/render_mid")
 wait_until '[ "$(results "$work/render_mid")" = 1 ] && [ -e "$work/render_mid/frames/frame_0003.png" ]'
-scancel "${array}_1"
-echo "  scancel ${array}_1 (frame 3 done, frame 4 in flight)"
-wait_jobs "$array,$merge"
-states "$array,$merge" | sed 's/^/  sacct: /'
-states "$array" | grep -q "^${array}_1 .*CANCELLED" || fail "task ${array}_1 was not cancelled"
+cancel_running "$array" "$merge" 1
 grep -q 'stopped by SIGTERM: frame 3 is whole' "$work"/render_mid/results/*.log ||
     fail "the cancelled render did not say what it kept: $(cat "$work"/render_mid/results/*.log)"
-set +e
-"$HART" sweep merge "$work/render_mid" >"$work/gap.txt" 2>&1
-rc=$?
-set -e
-[ $rc -ne 0 ] || fail "merge of a render with a task cancelled mid-run succeeded"
-grep -q '1 of 2 points done, 1 missing' "$work/gap.txt" || fail "merge did not name the gap: $(cat "$work/gap.txt")"
+gap "$work/render_mid" '1 of 2 points done, 1 missing'
 retry "$work/render_mid" 1
 grep -q 'resuming at frame 4' "$work"/render_mid/results/*.log || fail "the retried render did not resume at frame 4"
 equal_to_whole "$work/render_mid"
