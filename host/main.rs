@@ -18,6 +18,7 @@ mod sweep_merge;
 mod sweep_point;
 mod sweep_run;
 mod tables;
+mod tables_area;
 mod tables_model;
 
 use clap::{Parser, Subcommand};

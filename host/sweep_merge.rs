@@ -166,7 +166,7 @@ fn mark_pareto(m: Measure, rows: &mut [Row]) {
 fn objectives(m: Measure, r: &PointResult) -> (f64, f64) {
     let get = |k: &str| r.result.as_ref().and_then(|v| v.get(k)).and_then(Value::as_f64).unwrap_or(f64::NAN);
     match m {
-        Measure::Hardware => (get("cache_kib"), -get("est_fps")),
+        Measure::Hardware => (get("area_mm2"), -get("est_fps")),
         _ => (get("frame_ms"), get("rmse")),
     }
 }
@@ -399,9 +399,11 @@ const H: u32 = 720;
 fn plot(m: &Manifest, rows: &[Row]) -> Result<Vec<u8>, String> {
     let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, epaint_default_fonts::UBUNTU_LIGHT);
     let (x_desc, y_desc, flip) = match m.measure {
-        Measure::Hardware => {
-            ("on-chip cache of all T&I units (KiB)", "estimated frames per second (timing model)", -1.0)
-        }
+        Measure::Hardware => (
+            "area of the GTU and T&I units (mm², Table 3's method at 65 nm)",
+            "estimated frames per second (timing model)",
+            -1.0,
+        ),
         _ => ("frame ms (the host that ran the point)", "RMSE against the oracle image (8-bit)", 1.0),
     };
     let pts: Vec<(f64, f64)> = rows

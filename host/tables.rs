@@ -14,9 +14,10 @@ use std::time::Instant;
   hart tables --table 1 --scene cloth                    Table 1 (the ray-primAABB scheme) on cloth
   hart tables --table 4 --width 480 --height 300         Table 4 (estimated FPS) at a quarter of the paper's size
   hart tables --table 7 --scene fairy --json             Table 7 (cache-data reuse) as JSON
-  hart tables --table 9 --chart fig9.png                 Fig. 9 (cycles per frame) and its bar chart")]
+  hart tables --table 9 --chart fig9.png                 Fig. 9 (cycles per frame) and its bar chart
+  hart tables --table 3 --hw my.toml                     Table 3 (area) of another hardware file")]
 pub struct Args {
-    /// Which table: 1, 4, 6 or 7 (the paper's Tables), 8 or 9 (its Figs. 8 and 9).
+    /// Which table: 1, 2, 3, 4, 6 or 7 (the paper's Tables), 8 or 9 (its Figs. 8 and 9).
     #[arg(long, default_value_t = 1)]
     table: u32,
     /// `--table 9`: also write the bar chart of Fig. 9 to this PNG file.
@@ -95,9 +96,11 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     if a.stack > hart::golden::trail::MAX_STACK || a.builds == 0 {
         return Ok(crate::usage_error("--stack must be 0..=16 and --builds at least 1"));
     }
-    let names: Vec<String> = match &a.scene {
-        Some(s) => vec![s.clone()],
-        None => scene::spec::builtin_names().map(String::from).collect(),
+    // Tables 2 and 3 describe the hardware file alone: no scene.
+    let names: Vec<String> = match (&a.scene, a.table) {
+        (_, 2 | 3) => Vec::new(),
+        (Some(s), _) => vec![s.clone()],
+        (None, _) => scene::spec::builtin_names().map(String::from).collect(),
     };
     let mut scenes = Vec::new();
     for n in &names {
@@ -108,12 +111,14 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     }
     let rows = match a.table {
         1 => TableRows::Table1(table1(&a, &scenes)),
+        2 => TableRows::Table2(hart::model::area::table2(&hw)),
+        3 => TableRows::Table3(Box::new(hart::model::area::area(&hw))),
         8 => TableRows::Table8(table8(&scenes)),
         4 => TableRows::Table4(crate::tables_model::table4(&a, &scenes, &hw)?),
         6 => TableRows::Waves(crate::tables_model::table6(&a, &scenes, &hw)?),
         7 => TableRows::Waves(crate::tables_model::table7(&a, &scenes, &hw)?),
         9 => TableRows::Fig9(crate::tables_model::table4(&a, &scenes, &hw)?.iter().map(Into::into).collect()),
-        t => return Ok(crate::usage_error(format!("no table {t}: choose 1, 4, 6, 7, 8 or 9"))),
+        t => return Ok(crate::usage_error(format!("no table {t}: choose 1, 2, 3, 4, 6, 7, 8 or 9"))),
     };
     if let (TableRows::Fig9(rows), Some(path)) = (&rows, &a.chart) {
         let png = crate::fig9::chart(rows).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
@@ -131,6 +136,8 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             TableRows::Table4(r) => crate::tables_model::print_table4(r),
             TableRows::Waves(r) => crate::tables_model::print_waves(r),
             TableRows::Fig9(r) => crate::fig9::print(r),
+            TableRows::Table2(r) => crate::tables_area::print_table2(r),
+            TableRows::Table3(r) => crate::tables_area::print_table3(r),
         }
     }
     Ok(ExitCode::SUCCESS)
@@ -148,6 +155,8 @@ struct TablesJson<'a> {
 #[serde(untagged)]
 enum TableRows {
     Table1(Vec<Table1Row>),
+    Table2(Vec<hart::model::area::Component>),
+    Table3(Box<hart::model::area::AreaReport>),
     Table4(Vec<crate::tables_model::Table4Row>),
     Waves(Vec<crate::tables_model::WaveRow>),
     Table8(Vec<Table8Row>),

@@ -141,6 +141,8 @@ pub(crate) fn emulated_row(s: &Scene, fr: &Frame, settings: &RenderSettings, hw:
     let c = img.caches().unwrap_or_default();
     let t = img.totals().unwrap_or_default();
     let paper = PAPER_TABLE4.iter().find(|r| r.0 == s.name && r.1 == depth);
+    let area = hart::model::area::area(hw);
+    let area_mm2 = area.total_mm2;
     Ok(Table4Row {
         scene: s.name.clone(),
         depth,
@@ -162,6 +164,10 @@ pub(crate) fn emulated_row(s: &Scene, fr: &Frame, settings: &RenderSettings, hw:
         ist_utilisation: est.ist_utilisation,
         ist_stalls_per_ray: c.ist_stalls as f64 / img.rays().max(1) as f64,
         memory_waits_per_ray: c.memory_waits as f64 / img.rays().max(1) as f64,
+        area_mm2,
+        fps_per_mm2: est.fps / area_mm2,
+        mrays_per_s_per_mm2: img.rays() as f64 * est.fps / 1e6 / area_mm2,
+        area_out_of_range: area.out_of_range,
         paper_rays_per_frame: paper.map(|p| p.2 * 1e6),
         paper_bv_refit_hit_rate: paper.map(|p| p.3[0] / 100.0),
         paper_l1_hit_rate: paper.map(|p| p.3[1] / 100.0),
@@ -232,6 +238,7 @@ fn wave_row(hw: &Hw, w: &WaveCounters, scene: &str, ray_type: &'static str, spp:
         traffic_gb_per_s: if secs > 0.0 { e.memory_bytes / secs / 1e9 } else { 0.0 },
         est_mrays_per_s: timing::mrays_per_s(hw, std::slice::from_ref(w)),
         bound: e.bound,
+        area: WaveArea::of(hw, timing::mrays_per_s(hw, std::slice::from_ref(w))),
         paper: PaperWave::default(),
     }
 }
@@ -317,6 +324,13 @@ pub struct Table4Row {
     ist_stalls_per_ray: f64,
     /// Rounds a ray waited for a block from memory, per ray.
     memory_waits_per_ray: f64,
+    /// The configured GTU and T&I units' area (`model::area`, Table 3's method), and the
+    /// estimated frame rate and ray throughput per mm² of it.
+    area_mm2: f64,
+    fps_per_mm2: f64,
+    mrays_per_s_per_mm2: f64,
+    /// Caches whose area lies outside the span of the paper's cache points (not defended).
+    area_out_of_range: Vec<String>,
     /// The paper's values (`None` for a scene the paper does not have).
     paper_rays_per_frame: Option<f64>,
     paper_bv_refit_hit_rate: Option<f64>,
@@ -355,7 +369,30 @@ pub struct WaveRow {
     est_mrays_per_s: f64,
     bound: &'static str,
     #[serde(flatten)]
+    area: WaveArea,
+    #[serde(flatten)]
     paper: PaperWave,
+}
+
+/// A static wave's rays per second against the silicon that traces them: the T&I units'
+/// area (`model::area`; the GTU does no work for static rays).
+#[derive(serde::Serialize)]
+struct WaveArea {
+    tni_area_mm2: f64,
+    mrays_per_s_per_mm2: f64,
+    /// Caches whose area lies outside the span of the paper's cache points (not defended).
+    area_out_of_range: Vec<String>,
+}
+
+impl WaveArea {
+    fn of(hw: &Hw, mrays_per_s: f64) -> WaveArea {
+        let a = hart::model::area::area(hw);
+        WaveArea {
+            tni_area_mm2: a.tnis_mm2,
+            mrays_per_s_per_mm2: mrays_per_s / a.tnis_mm2,
+            area_out_of_range: a.out_of_range,
+        }
+    }
 }
 
 /// The paper's figures for a wave row (fairy only; Table 7 has no IST or traffic columns).

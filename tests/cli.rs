@@ -50,8 +50,9 @@ fn bad_arguments_exit_with_code_2_and_a_message() {
     let (code, _, err) = hart(&["scenes", "--file", "nope"]);
     assert_eq!(code, 2);
     assert!(err.contains("nope") && err.contains("cloth"), "{err}");
-    let (code, _, err) = hart(&["tables", "--table", "3"]);
+    let (code, _, err) = hart(&["tables", "--table", "5"]);
     assert_eq!(code, 2, "{err}");
+    assert!(err.contains("no table 5: choose 1, 2, 3, 4, 6, 7, 8 or 9"), "{err}");
     let (code, _, err) = hart(&["tables", "--width", "0", "--scene", "cloth"]);
     assert_eq!(code, 2, "{err}");
 }

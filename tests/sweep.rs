@@ -99,7 +99,9 @@ fn a_sweep_split_into_shards_merges_to_exactly_the_unsplit_run() {
     assert_eq!(a.len(), 9, "a header and 8 rows");
     assert_eq!(a, b, "the deterministic columns do not depend on how the sweep was split");
     let head = &a[0];
-    for col in ["hw.caches.trv_l1.size_bytes", "kt_ki", "stack", "l1_hit_rate", "est_fps", "cache_kib", "pareto"] {
+    for col in
+        ["hw.caches.trv_l1.size_bytes", "kt_ki", "stack", "l1_hit_rate", "est_fps", "cache_kib", "area_mm2", "pareto"]
+    {
         assert!(head.iter().any(|h| h == col), "merged.csv lacks {col}: {head:?}");
     }
     // The L1 size axis really reached the emulated caches: the rates differ between its values.
@@ -354,7 +356,7 @@ fn the_readme_sweep_example_runs_as_written() {
         "trv_steps_per_ray",
         "est_fps",
         "bottleneck",
-        "cache_kib",
+        "area_mm2",
         "pareto",
     ];
     assert!(readme.contains(&format!("{},host,seconds", cols.join(","))), "the README's header");

@@ -3,6 +3,7 @@
 //! emulator's counters into cycles per frame by unit, utilisation, the bottleneck, memory
 //! traffic and frames per second. [`workloads`] makes the static-scene rays of Table 6.
 
+pub mod area;
 pub mod datapath;
 pub mod refit_cache;
 pub mod timing;
