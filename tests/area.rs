@@ -62,7 +62,8 @@ fn table3_totals_follow_the_papers_method() {
 #[test]
 fn area_grows_with_every_size_and_count() {
     let base = area::area(&Hw::default()).total_mm2;
-    let changes: Vec<(&str, Box<dyn Fn(&mut Hw)>)> = vec![
+    type Change = Box<dyn Fn(&mut Hw)>;
+    let changes: Vec<(&str, Change)> = vec![
         ("trv_l1 32 KB", Box::new(|h| h.caches.trv_l1.size_bytes = 32768)),
         ("trv_l1 4-way", Box::new(|h| h.caches.trv_l1.ways = 4)),
         ("trv_l2 1 MB", Box::new(|h| h.caches.trv_l2.size_bytes = 1 << 20)),
