@@ -519,7 +519,8 @@ fn render_frames(
         }
         pb.set_message(format!("{:.0} ms", frame_ms));
         pb.inc(1);
-        if let Some(sig) = interrupt.stopped() {
+        // A signal during the last frame stops nothing: every frame is done.
+        if let Some(sig) = interrupt.stopped().filter(|_| f + 1 < a.frames.end) {
             stopped = Some(sig);
             break;
         }
@@ -637,6 +638,13 @@ fn print_summary(rows: &[FrameStats], m: &StatsSummary, emulate: bool, diffs: &[
     }
     let age = rows.iter().map(|r| r.bvh_age_frames as f64).sum::<f64>() / rows.len().max(1) as f64;
     line("mean".into(), m.rays_per_frame, m.trv_steps_per_ray, m.ist_steps_per_ray, m.hit_rates(), m.stage_ms(), age);
+    if emulate {
+        println!("By ray type, all frames (the emulated units' caches):");
+        crate::tables_model::print_by_ray(
+            &hart::render::ray_types::by_ray_type(rows.iter().flat_map(|r| &r.waves)),
+            "  ",
+        );
+    }
     println!(
         "{} frames in {:.1} s. Skipped: {} shadow rays facing away from the light, {} without a light, \
          {} of zero weight; {} reflection rays from non-reflective surfaces, {} at the depth limit.",

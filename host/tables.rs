@@ -46,6 +46,10 @@ pub struct Args {
     /// Short-stack entries.
     #[arg(long, default_value_t = 8)]
     pub stack: usize,
+    /// Tables 4: each row's counters per ray type too (primary, shadow and reflection rays by
+    /// bounce), under the row. The JSON always has them (`by_ray`).
+    #[arg(long)]
+    by_ray: bool,
     /// Builds timed per configuration (the median is reported).
     #[arg(long, default_value_t = 5)]
     builds: usize,
@@ -133,7 +137,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         match &rows {
             TableRows::Table1(r) => print_table1(r),
             TableRows::Table8(r) => print_table8(r),
-            TableRows::Table4(r) => crate::tables_model::print_table4(r),
+            TableRows::Table4(r) => crate::tables_model::print_table4(r, a.by_ray),
             TableRows::Waves(r) => crate::tables_model::print_waves(r),
             TableRows::Fig9(r) => crate::fig9::print(r),
             TableRows::Table2(r) => crate::tables_area::print_table2(r),

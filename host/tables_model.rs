@@ -15,6 +15,7 @@ use hart::gpu::tni::KernelKind;
 use hart::model::timing::{self, GtuCounters, WaveCounters};
 use hart::model::{workloads, Hw};
 use hart::render::cpu::CpuBackend;
+use hart::render::ray_types::{by_ray_type, RayTypeStats};
 use hart::render::{shade_materials, Backend, FrameInput, RenderSettings};
 use hart::scene::Scene;
 
@@ -168,6 +169,7 @@ pub(crate) fn emulated_row(s: &Scene, fr: &Frame, settings: &RenderSettings, hw:
         fps_per_mm2: est.fps / area_mm2,
         mrays_per_s_per_mm2: img.rays() as f64 * est.fps / 1e6 / area_mm2,
         area_out_of_range: area.out_of_range,
+        by_ray: by_ray_type(&img.waves),
         paper_rays_per_frame: paper.map(|p| p.2 * 1e6),
         paper_bv_refit_hit_rate: paper.map(|p| p.3[0] / 100.0),
         paper_l1_hit_rate: paper.map(|p| p.3[1] / 100.0),
@@ -331,6 +333,8 @@ pub struct Table4Row {
     mrays_per_s_per_mm2: f64,
     /// Caches whose area lies outside the span of the paper's cache points (not defended).
     area_out_of_range: Vec<String>,
+    /// The same counters per ray type: primary, shadow and reflection rays by bounce.
+    by_ray: Vec<RayTypeStats>,
     /// The paper's values (`None` for a scene the paper does not have).
     paper_rays_per_frame: Option<f64>,
     paper_bv_refit_hit_rate: Option<f64>,
@@ -435,12 +439,37 @@ impl PaperWave {
     }
 }
 
+/// Per-ray-type lines (`--by-ray`, and `hart render --kernel emulate`'s summary), indented.
+pub fn print_by_ray(rows: &[RayTypeStats], indent: &str) {
+    let f = |x: Option<f64>, p: usize| x.map_or("-".to_string(), |x| format!("{x:.p$}"));
+    let pc = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{:.1}%", x * 100.0));
+    println!(
+        "{indent}{:<22} {:>10} {:>8} {:>8} {:>8} {:>7} {:>7} {:>7} {:>8} {:>8}",
+        "ray type", "rays", "TRV/ray", "IST/ray", "L1/ray", "L1", "L2", "IST", "waits", "stalls"
+    );
+    for t in rows {
+        println!(
+            "{indent}{:<22} {:>10} {:>8} {:>8} {:>8} {:>7} {:>7} {:>7} {:>8} {:>8}",
+            t.label(),
+            t.rays,
+            f(t.trv_steps_per_ray, 2),
+            f(t.ist_steps_per_ray, 2),
+            f(t.l1_accesses_per_ray, 1),
+            pc(t.l1_hit_rate),
+            pc(t.l2_hit_rate),
+            pc(t.ist_hit_rate),
+            f(t.memory_waits_per_ray, 2),
+            f(t.ist_stalls_per_ray, 2),
+        );
+    }
+}
+
 /// A rate as a whole percentage, or "-".
 fn pct(x: Option<f64>) -> String {
     x.map_or("-".to_string(), |x| format!("{:.0}", x * 100.0))
 }
 
-pub fn print_table4(rows: &[Table4Row]) {
+pub fn print_table4(rows: &[Table4Row], by_ray: bool) {
     println!(
         "{:<7} {:>2} | {:>6} {:>15} {:>11} {:>8} {:>6} {:>8} | paper: {:>6} {:>15} {:>11} {:>8} {:>6}",
         "scene",
@@ -477,6 +506,9 @@ pub fn print_table4(rows: &[Table4Row]) {
             opt(r.paper_traffic_mb_per_frame, 1),
             opt(r.paper_est_fps, 0),
         );
+        if by_ray {
+            print_by_ray(&r.by_ray, "           ");
+        }
     }
     println!(
         "Estimated on the timing model (hw/hart.toml): 6 T&I units, 4 GTUs, 500 MHz; frames overlap GTU and T&I work."

@@ -146,6 +146,10 @@ fn the_tables_carry_the_area() {
     let row = &t4["rows"][0];
     let (area, fps) = (row["area_mm2"].as_f64().unwrap(), row["est_fps"].as_f64().unwrap());
     assert_eq!(area, a.total_mm2);
+    let by_ray = row["by_ray"].as_array().unwrap();
+    assert_eq!(by_ray[0]["ray_type"], "primary");
+    let rays: u64 = by_ray.iter().map(|t| t["rays"].as_u64().unwrap()).sum();
+    assert_eq!(Some(rays), row["rays_per_frame"].as_u64());
     assert!((row["fps_per_mm2"].as_f64().unwrap() - fps / area).abs() < 1e-9 * fps);
     let t6 = hart_json(&[
         "tables", "--table", "6", "--scene", "fairy", "--width", "32", "--height", "20", "--spp", "1", "--json",

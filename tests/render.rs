@@ -489,3 +489,52 @@ fn check_compaction(
     assert_eq!(&bytemuck::cast_slice::<u8, Path>(&r3[1])[..count], &paths[..], "n {n}, run {run}");
     assert!(paths.iter().all(|p| p.pixel != NO_PIXEL));
 }
+
+/// Statistics per ray type (`render::ray_types`) add up to the frame's: rays, TRV and IST steps,
+/// L1 accesses and hits, reuse hits and waits, on two frames of cloth with forced reflections at
+/// depth 2 under `emulate`; the types come in trace order, and two frames' waves group into the
+/// same types with the counts added.
+#[test]
+fn statistics_per_ray_type_add_up_to_the_frame() {
+    use hart::render::ray_types::by_ray_type;
+    let scene = hart::scene::spec::load("cloth").unwrap();
+    let s = RenderSettings { kernel: KernelKind::Emulate, forced: true, ..settings(96, 60, 2) };
+    let imgs = [render(&mut CpuBackend, &scene, 3, &s), render(&mut CpuBackend, &scene, 9, &s)];
+    for img in &imgs {
+        let types = by_ray_type(&img.waves);
+        // Trace order: primary, then per bounce its reflection rays before their shadow rays.
+        let order: Vec<(u32, u32)> =
+            types.iter().map(|t| (t.bounce, matches!(t.ray_type, hart::render::WaveKind::Shadow) as u32)).collect();
+        assert!(order.windows(2).all(|w| w[0] < w[1]), "{:?}", types.iter().map(|t| t.label()).collect::<Vec<_>>());
+        assert_eq!(types[0].label(), "primary");
+        assert!(types.iter().any(|t| t.label() == "reflection (bounce 2)"), "depth 2 reflects twice");
+        let (t, c) = (img.totals().unwrap(), img.caches().unwrap());
+        let sum = |f: &dyn Fn(&hart::render::ray_types::RayTypeStats) -> f64| types.iter().map(f).sum::<f64>();
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.max(1.0);
+        assert_eq!(types.iter().map(|x| x.rays).sum::<u64>(), img.rays());
+        assert!(close(sum(&|x| x.trv_steps_per_ray.unwrap() * x.rays as f64), t.trv_steps as f64));
+        assert!(close(sum(&|x| x.ist_steps_per_ray.unwrap() * x.rays as f64), t.ist_steps as f64));
+        let l1 = sum(&|x| x.l1_accesses_per_ray.unwrap() * x.rays as f64);
+        assert!(close(l1, c.trv_l1.accesses() as f64));
+        let hits = sum(&|x| x.l1_hit_rate.unwrap() * x.l1_accesses_per_ray.unwrap() * x.rays as f64);
+        assert!(close(hits, c.trv_l1.hits as f64), "{hits} {}", c.trv_l1.hits);
+        assert_eq!(types.iter().map(|x| x.reuse_hits.unwrap()).sum::<u64>(), c.reuse_hits);
+        assert!(close(sum(&|x| x.memory_waits_per_ray.unwrap() * x.rays as f64), c.memory_waits as f64));
+        // Secondary rays make more L1 accesses per ray than primary rays.
+        assert!(types[1..].iter().all(|x| x.l1_accesses_per_ray > types[0].l1_accesses_per_ray));
+    }
+    let both = by_ray_type(imgs.iter().flat_map(|i| &i.waves));
+    let one = [by_ray_type(&imgs[0].waves), by_ray_type(&imgs[1].waves)];
+    for t in &both {
+        let rays = |v: &[hart::render::ray_types::RayTypeStats]| {
+            v.iter().filter(|x| x.label() == t.label()).map(|x| x.rays).sum::<u64>()
+        };
+        assert_eq!(t.rays, rays(&one[0]) + rays(&one[1]), "{}", t.label());
+    }
+    assert_eq!(both.iter().map(|t| t.rays).sum::<u64>(), imgs[0].rays() + imgs[1].rays());
+    // `fast` without counters: the types are there, their counters are not.
+    let fast = RenderSettings { counters: false, ..settings(96, 60, 2) };
+    let img = render(&mut CpuBackend, &scene, 3, &fast);
+    let types = by_ray_type(&img.waves);
+    assert!(types.iter().all(|t| t.trv_steps_per_ray.is_none() && t.l1_hit_rate.is_none()));
+}

@@ -9,6 +9,7 @@
 pub mod cpu;
 pub mod output;
 pub mod pipeline;
+pub mod ray_types;
 pub mod stats;
 pub mod tiles;
 
