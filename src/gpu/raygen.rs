@@ -8,9 +8,9 @@ use std::ops::Range;
 
 crate::wgsl_struct! {
     @wgsl Camera;
-    /// `Camera` in raygen.wgsl.
+    /// `Camera` in raygen.wgsl (a read-only storage buffer: see the comment there).
     #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-    pub(crate) struct CameraUniform {
+    pub(crate) struct CameraParams {
         eye: [f32; 3],
         width: u32,
         fwd: [f32; 3],
@@ -29,9 +29,9 @@ crate::wgsl_struct! {
     }
 }
 
-impl CameraUniform {
+impl CameraParams {
     pub(crate) fn of(cam: &Pinhole, order: RayOrder, tile: Range<u32>) -> Self {
-        CameraUniform {
+        CameraParams {
             eye: cam.eye.to_array(),
             width: cam.width,
             fwd: cam.fwd.to_array(),
@@ -65,7 +65,7 @@ pub fn primary_rays(
     tile: Range<u32>,
 ) -> Result<PrimaryRays, GpuError> {
     let n = tile.len();
-    let u = CameraUniform::of(cam, order, tile);
+    let u = CameraParams::of(cam, order, tile);
     let k = Kernel::new(ctx, "raygen", &shaders::raygen(), "raygen", &[])?;
     let (rays, paths, pixels) = (vec![0u8; n * 32], vec![0u8; n * 16], vec![0u8; n * 4]);
     let res = k.run(

@@ -6,7 +6,7 @@
 
 use super::gtu::GpuGtu;
 use super::pages::Paging;
-use super::raygen::CameraUniform;
+use super::raygen::CameraParams;
 use super::slots::{SlotRing, Stage};
 use super::tni::{hit_buffer, read, GpuTree, Tni};
 use super::{buffer_init, shaders, storage_buffer, GpuContext, GpuError, Kernel, StageScope};
@@ -576,7 +576,7 @@ impl GpuBackend {
     ) -> Result<f64, GpuError> {
         let WaveBuffers { q, m, tree, smooth } = *b;
         let n = tile.len() as u32;
-        let cu = CameraUniform::of(&f.cam, s.unit.order, tile);
+        let cu = CameraParams::of(&f.cam, s.unit.order, tile);
         let cam_buf = buffer_init(&self.ctx, "camera", bytemuck::bytes_of(&cu), wgpu::BufferUsages::STORAGE);
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         enc.clear_buffer(&q.image, 0, None);
