@@ -63,8 +63,12 @@ impl Signal {
     }
 
     /// 128 + the signal, as a shell reports a process the signal killed.
+    pub fn status(self) -> i32 {
+        128 + self.0
+    }
+
     pub fn exit_code(self) -> std::process::ExitCode {
-        std::process::ExitCode::from((128 + self.0) as u8)
+        std::process::ExitCode::from(self.status() as u8)
     }
 }
 

@@ -195,7 +195,7 @@ fn stop(
         shard.index,
         shard.count
     );
-    std::process::exit(128 + sig.0)
+    std::process::exit(sig.status())
 }
 
 /// One point, its failure caught (a panic included) and recorded rather than ending the shard.

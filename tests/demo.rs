@@ -151,7 +151,7 @@ fn a_signal_closes_the_demo_with_its_exit_code() {
         };
         // A few frames in (or still opening the window: either way the demo stops).
         std::thread::sleep(std::time::Duration::from_secs(3));
-        assert!(Command::new("kill").args([sig, &hart]).status().unwrap().success());
+        common::kill(hart.parse().unwrap(), sig);
         let out = child.wait_with_output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(code), "{err}");

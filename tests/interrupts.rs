@@ -104,11 +104,6 @@ fn wait_for_frames(child: &mut Child, out: &Path, n: usize) {
     }
 }
 
-fn signal(child: &Child, sig: &str) {
-    let ok = Command::new("kill").args([sig, &child.id().to_string()]).status().unwrap().success();
-    assert!(ok, "kill {sig}");
-}
-
 /// SIGINT and SIGTERM while the render stands at frame 3: the frame in flight is dropped, frames
 /// 0-2 are kept with their records, the message says so, the exit code is 128 + the signal.
 #[test]
@@ -117,7 +112,7 @@ fn a_signal_keeps_the_finished_frames_and_resume_continues() {
         let out = common::scratch(&format!("interrupt{sig}"));
         let mut child = render_cmd(&out, &[]).env("HART_STALL_AT_FRAME", "3").spawn().unwrap();
         wait_for_frames(&mut child, &out, 3);
-        signal(&child, sig);
+        common::kill(child.id(), sig);
         let o = child.wait_with_output().unwrap();
         let t = text(&o);
         assert_eq!(o.status.code(), Some(code), "{t}");
@@ -139,7 +134,7 @@ fn a_signal_mid_frame_leaves_whole_frames_and_their_records() {
     let mut c = render_cmd(&out, &["--backend", backend, "--width", "320", "--height", "200", "--frames", "40"]);
     let mut child = c.spawn().unwrap();
     wait_for_frames(&mut child, &out, 2);
-    signal(&child, "-TERM");
+    common::kill(child.id(), "-TERM");
     let o = child.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(143), "{}", text(&o));
     let (pngs, records) = (whole_pngs(&out), recorded(&out));
@@ -157,9 +152,9 @@ fn a_second_sigint_ends_at_once_without_a_torn_file() {
     let mut c = render_cmd(&out, &["--width", "1280", "--height", "800", "--frames", "20"]);
     let mut child = c.spawn().unwrap();
     wait_for_frames(&mut child, &out, 1);
-    signal(&child, "-INT");
+    common::kill(child.id(), "-INT");
     std::thread::sleep(Duration::from_millis(20));
-    signal(&child, "-INT");
+    common::kill(child.id(), "-INT");
     let o = child.wait_with_output().unwrap();
     let t = text(&o);
     assert_eq!(o.status.code(), Some(130), "{t}");

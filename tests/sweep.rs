@@ -484,7 +484,7 @@ fn run_stalled(dir: &Path, var: &str, value: &str) -> std::process::Child {
 
 /// Sends `sig` (as `-TERM`) to the child alone and returns its exit code and stderr.
 fn stop(child: std::process::Child, sig: &str) -> (Option<i32>, String) {
-    assert!(Command::new("kill").args([sig, &child.id().to_string()]).status().unwrap().success());
+    common::kill(child.id(), sig);
     let o = child.wait_with_output().unwrap();
     (o.status.code(), String::from_utf8_lossy(&o.stderr).into())
 }

@@ -199,3 +199,9 @@ pub fn render_frame(
     let input = hart::render::FrameInput::new(scene, time, &tris, &plan.topology, &tables, s.width, s.height);
     backend.render(&input, s).unwrap()
 }
+
+/// Sends signal `sig` (as `-TERM`) to process `pid` alone, with kill(1).
+pub fn kill(pid: u32, sig: &str) {
+    let ok = std::process::Command::new("kill").args([sig, &pid.to_string()]).status().unwrap().success();
+    assert!(ok, "kill {sig} {pid}");
+}
