@@ -40,6 +40,13 @@ impl Interrupt {
         Ok(i)
     }
 
+    /// Asks to stop as signal `sig` would: a render process that a signal stopped (Slurm's
+    /// `scancel` may reach it before, or without, its sweep) stops its sweep too.
+    pub fn ask(&self, sig: Signal) {
+        let _ = self.signal.compare_exchange(0, sig.0 as usize, Ordering::SeqCst, Ordering::SeqCst);
+        self.asked.store(true, Ordering::SeqCst);
+    }
+
     /// The signal that asked to stop, if one has.
     pub fn stopped(&self) -> Option<Signal> {
         if !self.asked.load(Ordering::SeqCst) {

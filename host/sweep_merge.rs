@@ -260,7 +260,9 @@ fn merge_render(dir: &Path, m: &Manifest, rows: &[Row], report: &mut Report) -> 
             dir.join("stats.json").display()
         );
     }
-    if !missing_png.is_empty() && report.missing.is_empty() {
+    // Only a render whose every range finished must have every PNG: a missing or failed range
+    // leaves its frames out, and the merge already ends as incomplete.
+    if !missing_png.is_empty() && report.missing.is_empty() && report.failed.is_empty() {
         return Err(format!("frames {missing_png:?} have a finished range but no PNG"));
     }
     Ok(())

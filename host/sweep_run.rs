@@ -84,8 +84,8 @@ pub fn run(dir: &Path, shard: Shard, jobs: usize) -> SweepResult<ExitCode> {
                     if interrupt.stopped().is_some() {
                         break;
                     }
-                    let r = run_point(dir, &manifest, p, &children);
-                    if !record(dir, p, &r, &writing, &write_error, &pb, &finished) {
+                    let r = run_point(dir, &manifest, p, &children, &interrupt);
+                    if !record(dir, p, &r, &interrupt, &writing, &write_error, &pb, &finished) {
                         break;
                     }
                 }
@@ -121,17 +121,25 @@ pub fn run(dir: &Path, shard: Shard, jobs: usize) -> SweepResult<ExitCode> {
 }
 
 /// Writes point `p`'s result `r` atomically, unless a stop holds `writing`; false when the
-/// worker should take no more points (the write failed).
+/// worker should take no more points (the write failed, or a signal came).
+#[allow(clippy::too_many_arguments)]
 fn record(
     dir: &Path,
     p: &Point,
     r: &PointResult,
+    interrupt: &Interrupt,
     writing: &Mutex<()>,
     write_error: &Mutex<Option<String>>,
     pb: &ProgressBar,
     finished: &Mutex<Vec<PointResult>>,
 ) -> bool {
     let _w = writing.lock().unwrap();
+    // A point that failed after a stopping signal may have failed by it (Slurm's scancel signals
+    // the render child too, and it can end before the stop takes the lock): it stays missing, to
+    // be run again, rather than recorded as failed.
+    if !r.ok && interrupt.stopped().is_some() {
+        return false;
+    }
     let bytes = serde_json::to_string_pretty(r).expect("JSON values");
     if let Err(e) = hart::render::output::write_atomic(&result_path(dir, &p.id), bytes.as_bytes()) {
         *write_error.lock().unwrap() = Some(e);
@@ -199,11 +207,11 @@ fn stop(
 }
 
 /// One point, its failure caught (a panic included) and recorded rather than ending the shard.
-fn run_point(dir: &Path, m: &Manifest, p: &Point, children: &Children) -> PointResult {
+fn run_point(dir: &Path, m: &Manifest, p: &Point, children: &Children, interrupt: &Interrupt) -> PointResult {
     let t0 = Instant::now();
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| -> anyhow::Result<Value> {
         if m.measure == Measure::Render {
-            return render_point(dir, p, children);
+            return render_point(dir, p, children, interrupt);
         }
         let s = PointSettings::check(m.measure, &p.settings, m.hardware_text.as_deref()).map_err(anyhow::Error::msg)?;
         sweep_point::measure(m.measure, &s)
@@ -232,7 +240,7 @@ fn run_point(dir: &Path, m: &Manifest, p: &Point, children: &Children) -> PointR
 /// A frame range of a render: `hart render` as a child process into the sweep's `frames/`, its
 /// statistics in `results/<id>.stats.json` (resumed from there when an earlier job was killed),
 /// its output in `results/<id>.log`.
-fn render_point(dir: &Path, p: &Point, children: &Children) -> anyhow::Result<Value> {
+fn render_point(dir: &Path, p: &Point, children: &Children, interrupt: &Interrupt) -> anyhow::Result<Value> {
     let stats = dir.join("results").join(format!("{}.stats.json", p.id));
     let log_path = dir.join("results").join(format!("{}.log", p.id));
     let mut args = sweep_point::render_args(&p.settings, &dir.join("frames"), &stats);
@@ -249,6 +257,11 @@ fn render_point(dir: &Path, p: &Point, children: &Children) -> anyhow::Result<Va
     let status = child.wait();
     children.0.lock().unwrap().retain(|&c| c != child.id());
     let status = status?;
+    // 130 and 143 are a render that a signal stopped after its frame in flight: the sweep stops
+    // as if the signal were its own, and the point stays missing, to be resumed.
+    if let Some(code @ (130 | 143)) = status.code() {
+        interrupt.ask(Signal(code - 128));
+    }
     if !status.success() {
         let text = std::fs::read_to_string(&log_path).unwrap_or_default();
         let tail: Vec<&str> = text.lines().rev().take(3).collect();

@@ -297,6 +297,17 @@ backend = "cpu"
     assert!(err.contains("overlaps") && err.contains("stats.json"), "{err}");
     let (code, _, err) = hart(&["sweep", "merge-stats", "--out", s(&merged), s(&hand.join("4..7.json"))]);
     assert_eq!(code, 0, "a lone range merges to itself: {err}");
+
+    // A range that failed has no PNGs: the merge is incomplete (1), not a usage error (2).
+    let last = dir.join("results").join(format!("{}.json", ids(&dir)[2]));
+    let mut r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&last).unwrap()).unwrap();
+    r["ok"] = false.into();
+    r["error"] = "hart render ended with exit status: 143".into();
+    std::fs::write(&last, r.to_string()).unwrap();
+    std::fs::remove_file(dir.join("frames/frame_0006.png")).unwrap();
+    let (code, out, err) = hart(&["sweep", "merge", s(&dir)]);
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(out.contains("2 of 3 points done") && out.contains("1 failed"), "{out}{err}");
 }
 
 #[test]
@@ -590,6 +601,63 @@ backend = "cpu"
         );
     }
     assert_eq!(frame_counters(&whole.join("s.json")), frame_counters(&dir.join("stats.json")));
+}
+
+/// The process ids whose parent is `pid` (from /proc: a render started by a sweep).
+fn children_of(pid: u32) -> Vec<u32> {
+    std::fs::read_dir("/proc")
+        .unwrap()
+        .flatten()
+        .filter_map(|e| {
+            let stat = std::fs::read_to_string(e.path().join("stat")).ok()?;
+            // Field 4, after the parenthesised command name.
+            let ppid: u32 = stat.rsplit_once(')')?.1.split_whitespace().nth(1)?.parse().ok()?;
+            (ppid == pid).then(|| e.file_name().to_str()?.parse().ok()).flatten()
+        })
+        .collect()
+}
+
+/// A render process stopped by a signal the sweep did not get (Slurm's `scancel` signals every
+/// process of the job, in no set order): the sweep stops as if the signal were its own (143),
+/// and its point is missing, to be resumed, not failed.
+#[test]
+fn a_render_stopped_by_its_own_signal_stops_the_shard_without_a_failure() {
+    let text = r#"
+name = "frames-child-signal"
+measure = "render"
+chunk = 2
+[settings]
+scene = "cloth"
+frames = "0..4"
+width = 64
+height = 40
+rebuild = "sync"
+backend = "cpu"
+"#;
+    let (_, dir) = plan("sweep_render_child_signal", text);
+    let mut child = run_stalled(&dir, "HART_STALL_AT_FRAME", "1");
+    let first = dir.join("frames/frame_0000.png");
+    let t0 = std::time::Instant::now();
+    let render = loop {
+        assert!(t0.elapsed().as_secs() < 120 && child.try_wait().unwrap().is_none(), "no frame 0");
+        if first.exists() {
+            if let [pid] = children_of(child.id())[..] {
+                break pid;
+            }
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    common::kill(render, "-TERM");
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(143), "{err}");
+    assert!(err.contains("stopped by SIGTERM") && !err.contains("failed"), "{err}");
+    let (code, out, _) = hart(&["sweep", "merge", s(&dir)]);
+    assert_eq!(code, 1, "{out}");
+    assert!(out.contains("0 of 2 points done, 2 missing, 0 failed"), "{out}");
+    let (code, out, err) = hart(&["sweep", "run", s(&dir)]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(ok(&["sweep", "merge", s(&dir)]).contains("2 of 2 points done"));
 }
 
 /// `submit --retry-failed` submits only the tasks of the last submission whose points have no
