@@ -46,8 +46,9 @@ pub struct Args {
     /// Short-stack entries.
     #[arg(long, default_value_t = 8)]
     pub stack: usize,
-    /// Tables 4: each row's counters per ray type too (primary, shadow and reflection rays by
-    /// bounce), under the row. The JSON always has them (`by_ray`).
+    /// Tables 4, 6 and 7: under each row, its misses by class (compulsory, capacity, conflict;
+    /// hits in flight) and, in Table 4, its counters per ray type (primary, shadow and reflection
+    /// rays by bounce). The JSON always has them (`by_ray`, `misses`).
     #[arg(long)]
     by_ray: bool,
     /// Builds timed per configuration (the median is reported).
@@ -138,7 +139,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             TableRows::Table1(r) => print_table1(r),
             TableRows::Table8(r) => print_table8(r),
             TableRows::Table4(r) => crate::tables_model::print_table4(r, a.by_ray),
-            TableRows::Waves(r) => crate::tables_model::print_waves(r),
+            TableRows::Waves(r) => crate::tables_model::print_waves(r, a.by_ray),
             TableRows::Fig9(r) => crate::fig9::print(r),
             TableRows::Table2(r) => crate::tables_area::print_table2(r),
             TableRows::Table3(r) => crate::tables_area::print_table3(r),

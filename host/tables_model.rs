@@ -8,6 +8,7 @@ use crate::tables::Args;
 use glam::Vec3;
 use hart::bvh::BuildParams;
 use hart::frame::{Rebuild, Scheduler, SchedulerConfig};
+use hart::golden::anatomy::{MissAnatomy, MissClasses};
 use hart::golden::gtu::refit_lists;
 use hart::golden::unit::{emulate, UnitConfig, UnitReport};
 use hart::golden::{gtu, raygen::Pinhole, wavefront::trace_wave, Hit, Ray, RayKind, TniConfig, Tree};
@@ -115,7 +116,7 @@ pub fn table4(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Table4R
                 depth,
                 tni: TniConfig { stack_size: a.stack, prim_aabb: true, ..Default::default() },
                 kernel: KernelKind::Emulate,
-                unit: hw.unit_config(),
+                unit: UnitConfig { classify_misses: true, ..hw.unit_config() },
                 forced: true,
                 counters: true,
                 offset: Default::default(),
@@ -202,7 +203,7 @@ fn static_waves(a: &Args, s: &Scene, fr: &Frame) -> (Vec<Ray>, Vec<Ray>, Vec<Ray
 fn emulate_wave(rays: &[Ray], kind: RayKind, fr: &Frame, a: &Args, hw: &Hw, reuse: bool) -> WaveCounters {
     let tree = Tree { nodes: &fr.bvh.nodes, prims: &fr.prims, tris: &fr.accs, verts: &[] };
     let cfg = TniConfig { stack_size: a.stack, prim_aabb: true, ..Default::default() };
-    let u = UnitConfig { reuse, ..hw.unit_config() };
+    let u = UnitConfig { reuse, classify_misses: true, ..hw.unit_config() };
     let (res, rep) = emulate(rays, kind, &tree, &cfg, &u);
     let (trv, ist) = res.iter().fold((0u64, 0u64), |(t, i), (_, s)| (t + s.trv_steps as u64, i + s.ist_steps as u64));
     counters(hw, rays.len() as u64, trv, ist, rep)
@@ -235,6 +236,8 @@ fn wave_row(hw: &Hw, w: &WaveCounters, scene: &str, ray_type: &'static str, spp:
         ist_stalls_per_ray: w.caches.ist_stalls as f64 / w.rays.max(1) as f64,
         memory_waits_per_ray: w.caches.memory_waits as f64 / w.rays.max(1) as f64,
         reuse_hits: w.caches.reuse_hits,
+        misses: w.caches.anatomy,
+        caches: w.caches,
         trv_steps_per_ray: w.trv_steps as f64 / w.rays.max(1) as f64,
         ist_steps_per_ray: w.ist_steps as f64 / w.rays.max(1) as f64,
         traffic_gb_per_s: if secs > 0.0 { e.memory_bytes / secs / 1e9 } else { 0.0 },
@@ -367,6 +370,11 @@ pub struct WaveRow {
     /// Rounds a ray waited for a block from memory, per ray.
     memory_waits_per_ray: f64,
     reuse_hits: u64,
+    /// The misses' classes (`golden::anatomy`) of the TRV L1s, the L2 and the IST L1.
+    misses: MissAnatomy,
+    /// The counters the rates come from (for the text's percentages of accesses).
+    #[serde(skip)]
+    caches: UnitReport,
     trv_steps_per_ray: f64,
     ist_steps_per_ray: f64,
     traffic_gb_per_s: f64,
@@ -443,13 +451,26 @@ impl PaperWave {
 pub fn print_by_ray(rows: &[RayTypeStats], indent: &str) {
     let f = |x: Option<f64>, p: usize| x.map_or("-".to_string(), |x| format!("{x:.p$}"));
     let pc = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{:.1}%", x * 100.0));
+    let classes = rows.iter().any(|t| t.misses.is_some());
     println!(
-        "{indent}{:<22} {:>10} {:>8} {:>8} {:>8} {:>7} {:>7} {:>7} {:>8} {:>8}",
-        "ray type", "rays", "TRV/ray", "IST/ray", "L1/ray", "L1", "L2", "IST", "waits", "stalls"
+        "{indent}{:<22} {:>10} {:>8} {:>8} {:>8} {:>7} {:>7} {:>7} {:>8} {:>8}{}",
+        "ray type",
+        "rays",
+        "TRV/ray",
+        "IST/ray",
+        "L1/ray",
+        "L1",
+        "L2",
+        "IST",
+        "waits",
+        "stalls",
+        if classes { "  L1 misses: compulsory/capacity/conflict, in flight (% of accesses)" } else { "" }
     );
     for t in rows {
+        let accesses = t.l1_accesses_per_ray.unwrap_or(0.0) * t.rays as f64;
+        let anatomy = t.misses.map_or(String::new(), |m| format!("  {}", classes_line(&m.trv_l1, accesses)));
         println!(
-            "{indent}{:<22} {:>10} {:>8} {:>8} {:>8} {:>7} {:>7} {:>7} {:>8} {:>8}",
+            "{indent}{:<22} {:>10} {:>8} {:>8} {:>8} {:>7} {:>7} {:>7} {:>8} {:>8}{anatomy}",
             t.label(),
             t.rays,
             f(t.trv_steps_per_ray, 2),
@@ -462,6 +483,12 @@ pub fn print_by_ray(rows: &[RayTypeStats], indent: &str) {
             f(t.ist_stalls_per_ray, 2),
         );
     }
+}
+
+/// One cache's miss classes and hits in flight as percentages of its `accesses`.
+fn classes_line(m: &MissClasses, accesses: f64) -> String {
+    let p = |x: u64| if accesses > 0.0 { 100.0 * x as f64 / accesses } else { 0.0 };
+    format!("{:.2}/{:.2}/{:.2}, {:.2}", p(m.compulsory), p(m.capacity), p(m.conflict), p(m.in_flight))
 }
 
 /// A rate as a whole percentage, or "-".
@@ -515,7 +542,7 @@ pub fn print_table4(rows: &[Table4Row], by_ray: bool) {
     );
 }
 
-pub fn print_waves(rows: &[WaveRow]) {
+pub fn print_waves(rows: &[WaveRow], by_ray: bool) {
     println!(
         "{:<7} {:<8} {:>6} | {:>7} {:>10} {:>11} {:>6} {:>8} {:>12} | paper: {:>7} {:>10} {:>11} {:>8}",
         "scene",
@@ -550,6 +577,17 @@ pub fn print_waves(rows: &[WaveRow]) {
             format!("{}/{}", opt(p.trv_steps_per_ray, 1), opt(p.ist_steps_per_ray, 1)),
             opt(p.est_mrays_per_s, 0),
         );
+        if by_ray {
+            // Each cache's accesses: its hits and misses.
+            let line = |m: &MissClasses, c: &hart::golden::cache::CacheStats| classes_line(m, c.accesses() as f64);
+            println!(
+                "{:>17} misses, compulsory/capacity/conflict, in flight (% of accesses): L1 {}; L2 {}; IST {}",
+                "",
+                line(&r.misses.trv_l1, &r.caches.trv_l1),
+                line(&r.misses.trv_l2, &r.caches.trv_l2),
+                line(&r.misses.ist_l1, &r.caches.ist_l1)
+            );
+        }
     }
     println!("Estimated on the timing model with 8 memory channels (paper §4.4). Paper values exist for fairy only (its other scenes are not built in).");
 }

@@ -2,6 +2,7 @@
 //! tested against (DESIGN §1). Each computes with the same f32 operations in the same order as
 //! its kernel.
 
+pub mod anatomy;
 pub mod cache;
 pub mod gtu;
 pub mod ist;

@@ -10,6 +10,7 @@
 //! bank its requests in slot order — and empty slots are refilled in slot order. Hit rates are
 //! therefore a function of the input alone, equal on every adapter and every run.
 
+use super::anatomy::{MissAnatomy, Shadow};
 use super::cache::{Cache, CacheConfig, CacheStats};
 use super::ray::{Hit, Ray, RayKind};
 use super::tni::{Fetch, FetchSink, FetchUnit, RayState, RayStats, TniConfig, Tree};
@@ -50,6 +51,12 @@ pub struct UnitConfig {
     /// when it arrives. Without them a TRV pipeline stalls on a miss: every slot of the TRV unit
     /// waits for the slowest block of its slots in that round.
     pub accumulate: bool,
+    /// Classify every miss as compulsory, capacity or conflict, and count the hits on blocks in
+    /// flight ([`super::anatomy`]): an analysis of the golden model, which the kernels leave
+    /// out (their counters are the same either way). Off by default: it costs a fully
+    /// associative shadow of every cache.
+    #[serde(default)]
+    pub classify_misses: bool,
 }
 
 impl Default for UnitConfig {
@@ -69,6 +76,7 @@ impl Default for UnitConfig {
             ist_per_round: 32,
             memory_rounds: 1,
             accumulate: true,
+            classify_misses: false,
         }
     }
 }
@@ -151,6 +159,9 @@ pub struct UnitReport {
     /// Slot-rounds in which a ray waited for a block and made no pass (in its TRV's ray
     /// accumulation buffer, or in a stalled TRV pipeline without one).
     pub memory_waits: u64,
+    /// The misses' classes, with `UnitConfig::classify_misses` (else zero).
+    #[serde(default, skip_serializing_if = "MissAnatomy::is_empty")]
+    pub anatomy: MissAnatomy,
 }
 
 impl UnitReport {
@@ -167,6 +178,7 @@ impl UnitReport {
         self.rounds += o.rounds;
         self.ist_stalls += o.ist_stalls;
         self.memory_waits += o.memory_waits;
+        self.anatomy.add(&o.anatomy);
     }
 
     /// Bytes fetched from memory: L2 and IST L1 misses, one block each.
@@ -238,6 +250,8 @@ pub struct UnitCaches {
     pub report: UnitReport,
     /// The round's L2 requests, kept to save an allocation a round.
     l2_req: Vec<u32>,
+    /// With `classify_misses`: the shadows of the TRV L1s, the IST L1 and the L2.
+    shadows: Option<Box<(Vec<Shadow>, Shadow, Shadow)>>,
 }
 
 impl UnitCaches {
@@ -257,6 +271,10 @@ impl UnitCaches {
             ready: vec![0; n],
             report: UnitReport::default(),
             l2_req: Vec::with_capacity(2 * n),
+            shadows: ucfg.classify_misses.then(|| {
+                let l1 = (0..ucfg.trv_units).map(|_| Shadow::new(&ucfg.trv_l1)).collect();
+                Box::new((l1, Shadow::new(&ucfg.ist_l1), Shadow::new(&ucfg.trv_l2)))
+            }),
         }
     }
 
@@ -297,9 +315,16 @@ impl UnitCaches {
                             rep.trv_l1.record(true);
                         } else if cache.access(b) {
                             rep.trv_l1.record(true);
-                            wait = wait.max(*cache.ready_mut(b));
+                            let ready = *cache.ready_mut(b);
+                            wait = wait.max(ready);
+                            if let Some(sh) = &mut self.shadows {
+                                sh.0[t].see(b, true, ready > now, &mut rep.anatomy.trv_l1);
+                            }
                         } else {
                             rep.trv_l1.record(false);
+                            if let Some(sh) = &mut self.shadows {
+                                sh.0[t].see(b, false, false, &mut rep.anatomy.trv_l1);
+                            }
                             l2_req.push(b);
                             if timed {
                                 let r = self.l2.peek(b).map_or(arrive, |r| r.max(now + 1));
@@ -327,6 +352,9 @@ impl UnitCaches {
                 for b in blocks(*a, shift) {
                     let hit = self.ist.access(b);
                     rep.ist_l1.record(hit);
+                    if let Some(sh) = &mut self.shadows {
+                        sh.1.see(b, hit, hit && *self.ist.ready_mut(b) > now, &mut rep.anatomy.ist_l1);
+                    }
                     if timed && !hit {
                         *self.ist.ready_mut(b) = arrive;
                     }
@@ -340,6 +368,9 @@ impl UnitCaches {
             seen[(self.l2.set_of(b) % self.banks) as usize] += 1;
             let hit = self.l2.access(b);
             rep.trv_l2.record(hit);
+            if let Some(sh) = &mut self.shadows {
+                sh.2.see(b, hit, hit && *self.l2.ready_mut(b) > now, &mut rep.anatomy.trv_l2);
+            }
             if timed && !hit {
                 *self.l2.ready_mut(b) = arrive;
             }

@@ -279,6 +279,7 @@ impl Hw {
             ist_per_round: if self.tni.ist_queue { self.tni.ist_per_unit * self.tni.slots_per_trv } else { 0 },
             memory_rounds: self.memory_rounds(),
             accumulate: self.tni.accumulation,
+            classify_misses: false,
             ..UnitConfig::default()
         }
     }

@@ -4,6 +4,7 @@
 //! a hit rate can break it down by ray type.
 
 use super::{WaveKind, WaveReport};
+use crate::golden::anatomy::MissAnatomy;
 use crate::golden::unit::UnitReport;
 
 /// A ray type's totals and rates; the counters' fields are `None` where the waves had none
@@ -25,6 +26,9 @@ pub struct RayTypeStats {
     /// Slot-rounds a ray waited for a block from memory, and in its unit's IST queue, per ray.
     pub memory_waits_per_ray: Option<f64>,
     pub ist_stalls_per_ray: Option<f64>,
+    /// The misses' classes (`golden::anatomy`), where the waves' caches classified them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub misses: Option<MissAnatomy>,
 }
 
 impl RayTypeStats {
@@ -87,6 +91,7 @@ pub fn by_ray_type<'a>(waves: impl IntoIterator<Item = &'a WaveReport>) -> Vec<R
                 reuse_hits: caches.map(|c| c.reuse_hits),
                 memory_waits_per_ray: caches.map(|c| per_ray(c.memory_waits)),
                 ist_stalls_per_ray: caches.map(|c| per_ray(c.ist_stalls)),
+                misses: caches.map(|c| c.anatomy).filter(|a| !a.is_empty()),
             }
         })
         .collect()
