@@ -14,6 +14,7 @@ mod render;
 mod scenes;
 mod slurm;
 mod sweep;
+mod sweep_curves;
 mod sweep_merge;
 mod sweep_point;
 mod sweep_run;

@@ -95,6 +95,11 @@ pub fn merge(dir: &Path) -> SweepResult<ExitCode> {
             let png = plot(&m, &rows).map_err(anyhow::Error::msg)?;
             hart::render::output::write_atomic(&dir.join("pareto.png"), &png).map_err(anyhow::Error::msg)?;
         }
+        if m.measure == Measure::Hardware && crate::sweep_curves::applies(&m.axes) && !rows.is_empty() {
+            let points = rows.iter().filter_map(|r| Some((&r.result.settings, r.result.result.as_ref()?)));
+            let path = crate::sweep_curves::write(dir, &m.name, points).map_err(anyhow::Error::msg)?;
+            println!("wrote {}", path.display());
+        }
     }
     report.complete = report.missing.is_empty() && report.failed.is_empty();
     let json = serde_json::to_string_pretty(&Merged { report: &report, results: &rows }).expect("JSON values");

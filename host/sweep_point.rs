@@ -294,10 +294,13 @@ pub fn measure(measure: Measure, p: &PointSettings) -> anyhow::Result<Value> {
         Measure::Hardware => {
             let time = p.frame.map_or(0.5 * scene.duration_s, frame_time);
             let fr = crate::tables_model::frame_at(&scene, time, p.params().map_err(anyhow::Error::msg)?);
-            let settings = RenderSettings {
+            let mut settings = RenderSettings {
                 forced: p.force_reflection.unwrap_or(true),
                 ..p.render_settings(KernelKind::Emulate, true)
             };
+            // The rows carry the misses' classes, as Table 4's do (the fully associative curve of
+            // `l1_curves.png` comes from them).
+            settings.unit.classify_misses = true;
             let row = crate::tables_model::emulated_row(&scene, &fr, &settings, &p.hw)?;
             let mut v = serde_json::to_value(&row)?;
             let o = v.as_object_mut().expect("a row is an object");

@@ -746,11 +746,123 @@ fn unit_ray(u: u32, j: u32) -> u32 {
     return c * params.chunk + j % params.chunk;
 }
 
-// The dealer (invocation 0 of a T&I unit): the unit's next rays go to the slots whose bits are
-// set in `empty_mask`, in slot order, from `cursor` on. Writes `assign`, `wg_cursor` and
-// `wg_flag` (the slots busy afterwards). The slots set their bits with an order-free OR; the
-// walk over the set bits costs a step per empty slot, not per slot.
+// The ray dispatcher's policy (twin: `Dispatch` in src/golden/dispatch.rs): 0 slot order,
+// 1 a sequence of SLOTS-ray groups per TRV unit, 2 one ray at a time to the TRV units in turn.
+override DISPATCH: u32 = 0u;
+const MAX_TRV: u32 = 64u;
+// DISPATCH 1: each TRV unit's next position in its own sequence.
+var<workgroup> trv_cursor: array<u32, MAX_TRV>;
+// DISPATCH 2: the round's free slots of each TRV unit (TRV t's from t * SLOTS), their counts,
+// and the TRV unit the next deal starts at.
+var<workgroup> free_list: array<u32, MAX_WG>;
+var<workgroup> free_count: array<u32, MAX_TRV>;
+var<workgroup> next_trv: u32;
+
+// The dealer (invocation 0 of a T&I unit): the free slots — those whose bits are set in
+// `empty_mask` — get their rays by the DISPATCH policy. Writes `assign`, `wg_cursor` and
+// `wg_flag` (the slots busy afterwards). The slots set their bits with an order-free OR.
 fn deal(unit: u32, n: u32, cursor: u32) {
+    if (DISPATCH == 1u) {
+        deal_trv_groups(unit, n, cursor);
+    } else if (DISPATCH == 2u) {
+        deal_first_free(unit, n, cursor);
+    } else {
+        deal_slot_order(unit, n, cursor);
+    }
+}
+
+// The j-th ray of TRV unit t of unit u, DISPATCH 1: groups of SLOTS rays dealt round-robin over
+// every TRV unit of every T&I unit.
+fn trv_ray(u: u32, t: u32, j: u32) -> u32 {
+    let c = u * TRV_UNITS + t + (j / SLOTS) * params.units * TRV_UNITS;
+    return c * SLOTS + j % SLOTS;
+}
+
+// DISPATCH 1: each free slot takes its TRV unit's next ray.
+fn deal_trv_groups(unit: u32, n: u32, cursor: u32) {
+    var busy = n;
+    for (var w = 0u; w < (n + 31u) / 32u; w = w + 1u) {
+        iters = iters + 1u;
+        var m = atomicExchange(&empty_mask[w], 0u);
+        while (m != 0u) {
+            iters = iters + 1u;
+            let k = w * 32u + countTrailingZeros(m);
+            m = m & (m - 1u);
+            let t = k / SLOTS;
+            let r = trv_ray(unit, t, trv_cursor[t]);
+            trv_cursor[t] = trv_cursor[t] + 1u;
+            var a = 0u;
+            if (r < params.ray_count) {
+                a = r + 1u;
+            } else {
+                busy = busy - 1u;
+            }
+            assign[k] = a;
+        }
+    }
+    wg_cursor = cursor;
+    wg_flag = busy;
+}
+
+// DISPATCH 2: the unit's next rays, from `cursor` on, one to each TRV unit with a free slot in
+// turn from `next_trv` (each its lowest free slot first), pass after pass; the next deal starts
+// after the TRV unit served last.
+fn deal_first_free(unit: u32, n: u32, cursor: u32) {
+    for (var t = 0u; t < TRV_UNITS; t = t + 1u) {
+        iters = iters + 1u;
+        free_count[t] = 0u;
+    }
+    var most = 0u;
+    for (var w = 0u; w < (n + 31u) / 32u; w = w + 1u) {
+        iters = iters + 1u;
+        var m = atomicExchange(&empty_mask[w], 0u);
+        while (m != 0u) {
+            iters = iters + 1u;
+            let k = w * 32u + countTrailingZeros(m);
+            m = m & (m - 1u);
+            let t = k / SLOTS;
+            free_list[t * SLOTS + free_count[t]] = k;
+            free_count[t] = free_count[t] + 1u;
+            most = max(most, free_count[t]);
+        }
+    }
+    var busy = n;
+    var rank = 0u;
+    var last = MAX_TRV;
+    let start = next_trv;
+    for (var i = 0u; i < most; i = i + 1u) {
+        iters = iters + 1u;
+        for (var s = 0u; s < TRV_UNITS; s = s + 1u) {
+            iters = iters + 1u;
+            var t = start + s;
+            if (t >= TRV_UNITS) {
+                t = t - TRV_UNITS;
+            }
+            if (i < free_count[t]) {
+                let k = free_list[t * SLOTS + i];
+                let r = unit_ray(unit, cursor + rank);
+                rank = rank + 1u;
+                last = t;
+                var a = 0u;
+                if (r < params.ray_count) {
+                    a = r + 1u;
+                } else {
+                    busy = busy - 1u;
+                }
+                assign[k] = a;
+            }
+        }
+    }
+    if (last != MAX_TRV) {
+        next_trv = select(last + 1u, 0u, last + 1u == TRV_UNITS);
+    }
+    wg_cursor = cursor + rank;
+    wg_flag = busy;
+}
+
+// DISPATCH 0: the unit's next rays go to the free slots in slot order, from `cursor` on. The
+// walk over the set bits costs a step per empty slot, not per slot.
+fn deal_slot_order(unit: u32, n: u32, cursor: u32) {
     var rank = 0u;
     var busy = n;
     // unit_ray(unit, cursor + rank), stepped along without divisions.
@@ -948,6 +1060,12 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     if (lid < 16u) {
         atomicStore(&empty_mask[lid], 0u);
     }
+    if (DISPATCH == 1u && lid < TRV_UNITS) {
+        trv_cursor[lid] = atomicLoad(&control[ctl_trv_cursor(units, unit, lid)]);
+    }
+    if (DISPATCH == 2u && lid == 0u) {
+        next_trv = atomicLoad(&control[ctl_next_trv(units, unit)]);
+    }
     if (TIMED) {
         replay = Replay(unit, params.reuse != 0u, params.unit_words, params.ready_at);
         replay_begin(lid);
@@ -1043,6 +1161,15 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
     }
     if (lid == 0u) {
         atomicStore(&control[ctl_cursor(units, unit)], cursor);
+        if (DISPATCH == 1u) {
+            for (var t = 0u; t < TRV_UNITS; t = t + 1u) {
+                iters = iters + 1u;
+                atomicStore(&control[ctl_trv_cursor(units, unit, t)], trv_cursor[t]);
+            }
+        }
+        if (DISPATCH == 2u) {
+            atomicStore(&control[ctl_next_trv(units, unit)], next_trv);
+        }
         atomicStore(&control[ctl_log_done(units, unit)], 0u);
         // With TIMED the log is replayed already.
         atomicStore(&control[ctl_log_rounds(units, unit)], select(rounds, 0u, TIMED));

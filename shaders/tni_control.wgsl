@@ -26,7 +26,11 @@ const CTL_IST_SERVED: u32 = 10u;
 const CTL_IST_STALLS: u32 = 11u;
 const CTL_REPLAYED: u32 = 12u;
 const CTL_MEMORY_WAITS: u32 = 13u;
-const CTL_SECTIONS: u32 = 14u;
+const CTL_NEXT_TRV: u32 = 14u;
+const CTL_TRV_CURSOR: u32 = 15u;
+// Words per unit of the TRV cursors' section: one per TRV unit, at most 64.
+const CTL_MAX_TRV: u32 = 64u;
+const CTL_SECTIONS: u32 = 79u;
 // Words per guard: rounds run, first invocation's rounds × invocations, invocations ended.
 const CTL_GUARD_WORDS: u32 = 3u;
 
@@ -73,6 +77,16 @@ fn ctl_replayed(units: u32, u: u32) -> u32 {
 // Slot-rounds in which a ray of the unit waited for a block, summed over dispatches.
 fn ctl_memory_waits(units: u32, u: u32) -> u32 {
     return CTL_HEADER + CTL_MEMORY_WAITS * units + u;
+}
+
+// The ray dispatcher's TRV unit to start its next deal at (`first_free`).
+fn ctl_next_trv(units: u32, u: u32) -> u32 {
+    return CTL_HEADER + CTL_NEXT_TRV * units + u;
+}
+
+// TRV unit t's next position in its own ray sequence (`trv_groups`).
+fn ctl_trv_cursor(units: u32, u: u32, t: u32) -> u32 {
+    return CTL_HEADER + CTL_TRV_CURSOR * units + CTL_MAX_TRV * u + t;
 }
 
 // replay_caches' guard words.

@@ -203,6 +203,49 @@ fn the_ist_queue_on_and_off_equals_the_twin() {
     });
 }
 
+/// The ray dispatcher's three policies (`golden::dispatch`) on every built-in scene's waves,
+/// with and without the accumulation buffers' waits, and on a unit of other shapes (the TRV
+/// units' sequences and the rotating start must survive the dispatches a wave is split into):
+/// the GPU equals the twin in each; the rays' hits and steps are the same under all three (the
+/// dispatcher changes where and when a ray is traced, not what it finds).
+#[test]
+fn every_dispatcher_equals_the_twin() {
+    use hart::golden::dispatch::Dispatch;
+    let Some(ctx) = common::gpu() else { return };
+    let mut g = Tni::new(&ctx).unwrap();
+    for_each_wave(&ctx, &mut g, scene::spec::builtin_names(), |g, name, tree, gtree, wave, kind, rays| {
+        let cfg = TniConfig::default();
+        let mut seen = Vec::new();
+        for dispatch in Dispatch::ALL {
+            for memory_rounds in [0, 1] {
+                let ucfg = unit::UnitConfig { units: 3, dispatch, memory_rounds, ..Default::default() };
+                let what = format!("{name} {wave}, {}, memory_rounds {memory_rounds}", dispatch.name());
+                seen.push(emulate_equals_twin(&ctx, g, gtree, tree, rays, kind, &cfg, &ucfg, &what));
+            }
+        }
+        for (r, _) in &seen[1..] {
+            assert!(*r == seen[0].0, "{name} {wave}: hits and steps differ between dispatchers");
+        }
+        // The policies differ: which rays share an L1 changes its hits.
+        let l1 = |i: usize| seen[i].1.trv_l1;
+        assert!(l1(0) != l1(2) && l1(0) != l1(4) && l1(2) != l1(4), "{name} {wave}: the L1 does not see the policy");
+    });
+    let s = scene::spec::load("fairy").unwrap();
+    let f = Frame::of(&s, 1.0, &BuildParams::default());
+    let tree = f.tree();
+    let rays = camera_rays(&s, 1.0, 96, 60);
+    let gt = g.upload(&ctx, &tree).unwrap();
+    for dispatch in Dispatch::ALL {
+        for ucfg in [
+            unit::UnitConfig { units: 2, trv_units: 12, slots: 8, dispatch, ..Default::default() },
+            unit::UnitConfig { units: 1, trv_units: 3, slots: 8, chunk: 5, dispatch, ..Default::default() },
+        ] {
+            let what = format!("{} units of {} x {}, {}", ucfg.units, ucfg.trv_units, ucfg.slots, dispatch.name());
+            emulate_equals_twin(&ctx, &mut g, &gt, &tree, &rays, RayKind::Closest, &TniConfig::default(), &ucfg, &what);
+        }
+    }
+}
+
 /// The ray accumulation buffers (§3.4, §4.2) on every built-in scene: a block from memory
 /// arriving 1 (the paper's hardware) and 3 rounds after the next, with the buffers and without
 /// them (a miss stalls its TRV pipeline). The GPU equals the twin in each (hits, steps, cache

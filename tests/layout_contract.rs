@@ -74,6 +74,9 @@ fn the_control_words_are_laid_out_alike() {
             ("CTL_IST_STALLS", control::IST_STALLS),
             ("CTL_REPLAYED", control::REPLAYED),
             ("CTL_MEMORY_WAITS", control::MEMORY_WAITS),
+            ("CTL_NEXT_TRV", control::NEXT_TRV),
+            ("CTL_TRV_CURSOR", control::TRV_CURSOR),
+            ("CTL_MAX_TRV", control::MAX_TRV),
             ("CTL_SECTIONS", control::SECTIONS),
             ("CTL_GUARD_WORDS", control::GUARD_WORDS),
         ] {
@@ -100,6 +103,10 @@ fn the_control_words_are_laid_out_alike() {
             claim(control::word(control::IST_STALLS, units, u), "IST stalls");
             claim(control::word(control::REPLAYED, units, u), "rounds replayed");
             claim(control::word(control::MEMORY_WAITS, units, u), "memory waits");
+            claim(control::word(control::NEXT_TRV, units, u), "next TRV");
+            for t in 0..control::MAX_TRV {
+                claim(control::trv_cursor(units, u, t), "TRV cursor");
+            }
             for g in 0..control::GUARD_WORDS as usize {
                 claim(control::guard(control::TRACE_GUARD, units, u) + g, "trace guard");
                 claim(control::guard(control::REPLAY_GUARD, units, u) + g, "replay guard");

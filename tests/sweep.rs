@@ -458,6 +458,44 @@ stack = [0, 8]
     }
 }
 
+/// A sweep over the TRV L1's size and ways draws `l1_curves.png`, from rows that carry per ray
+/// type the L1 hit rate and the misses' classes, which add up to the misses the rate implies.
+#[test]
+fn an_l1_size_and_ways_sweep_draws_its_curves() {
+    let text = r#"
+name = "l1"
+measure = "hardware"
+[settings]
+scene = "cloth"
+width = 96
+height = 60
+depth = 1
+[axes]
+"hw.caches.trv_l1.size_bytes" = [4096, 16384]
+"hw.caches.trv_l1.ways" = [1, 4]
+"#;
+    let (_, dir) = plan("sweep_l1_curves", text);
+    ok(&["sweep", "run", s(&dir), "--jobs", "2"]);
+    let out = ok(&["sweep", "merge", s(&dir)]);
+    assert!(out.contains("l1_curves.png"), "{out}");
+    let png = std::fs::read(dir.join("l1_curves.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    let merged: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("merged.json")).unwrap()).unwrap();
+    for r in merged["results"].as_array().unwrap() {
+        let types = r["result"]["by_ray"].as_array().unwrap();
+        assert_eq!(types.len(), 3, "primary, shadow (bounce 0), reflection (bounce 1): {types:?}");
+        let primary = &types[0];
+        let m = &primary["misses"]["trv_l1"];
+        let accesses = primary["rays"].as_f64().unwrap() * primary["l1_accesses_per_ray"].as_f64().unwrap();
+        let misses = (1.0 - primary["l1_hit_rate"].as_f64().unwrap()) * accesses;
+        let n = |k: &str| m[k].as_f64().unwrap();
+        assert!((n("compulsory") + n("capacity") + n("conflict") - misses).abs() < 0.5, "{m}: {misses} misses");
+        assert!(n("compulsory") > 0.0, "{m}");
+    }
+    assert_eq!(merged["results"].as_array().unwrap().len(), 4);
+}
+
 /// Every sweep file in `examples/` plans (its settings are checked then), and the ray-order
 /// sweep's points carry the three orders.
 #[test]

@@ -4,6 +4,7 @@
 
 pub mod anatomy;
 pub mod cache;
+pub mod dispatch;
 pub mod gtu;
 pub mod ist;
 pub mod oracle;

@@ -12,6 +12,8 @@
 
 use super::anatomy::{MissAnatomy, Shadow};
 use super::cache::{Cache, CacheConfig, CacheStats};
+pub use super::dispatch::Dispatch;
+use super::dispatch::RayDispatcher;
 use super::ray::{Hit, Ray, RayKind};
 use super::tni::{Fetch, FetchSink, FetchUnit, RayState, RayStats, TniConfig, Tree};
 use rayon::prelude::*;
@@ -26,6 +28,9 @@ pub struct UnitConfig {
     pub slots: u32,
     /// Rays per chunk dealt round-robin to the units.
     pub chunk: u32,
+    /// How each unit's ray dispatcher fills its free slots (the hardware file's `dispatch`).
+    #[serde(default)]
+    pub dispatch: Dispatch,
     pub trv_l1: CacheConfig,
     pub trv_l2: CacheConfig,
     pub ist_l1: CacheConfig,
@@ -66,6 +71,7 @@ impl Default for UnitConfig {
             trv_units: 16,
             slots: 32,
             chunk: 64,
+            dispatch: Dispatch::SlotOrder,
             trv_l1: CacheConfig::TRV_L1,
             trv_l2: CacheConfig::TRV_L2,
             ist_l1: CacheConfig::IST_L1,
@@ -467,19 +473,15 @@ fn run_unit(
     let mut caches = UnitCaches::new(ucfg);
     let mut queue = IstQueue::new(ucfg.ist_per_round, n);
     let mut out = Vec::new();
-    let mut cursor = 0u32;
+    let mut rd = RayDispatcher::new(ucfg.dispatch, u, ucfg);
     let count = rays.len() as u32;
     loop {
-        let mut rank = 0;
-        for slot in slots.iter_mut().filter(|s| s.is_none()) {
-            if let Some(r) = ucfg.unit_ray(u, cursor + rank, count) {
-                let mut st = RayState::new(rays[r as usize], kind, tree, cfg);
-                st.two_pass = ucfg.two_pass;
-                *slot = Some((r, st));
-            }
-            rank += 1;
+        let free: Vec<bool> = slots.iter().map(Option::is_none).collect();
+        for (k, r) in rd.deal(ucfg, &free, count) {
+            let mut st = RayState::new(rays[r as usize], kind, tree, cfg);
+            st.two_pass = ucfg.two_pass;
+            slots[k] = Some((r, st));
         }
-        cursor += rank;
         if slots.iter().all(Option::is_none) {
             break;
         }

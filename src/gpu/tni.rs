@@ -9,7 +9,7 @@ use super::record_texture::{RecordCache, RecordVersion};
 use super::{canary, check_binding, compile, shaders, validate_wgsl, GpuContext, GpuError};
 use crate::golden::ray::{Hit, Ray, RayKind};
 use crate::golden::tni::{Ist, RayStats, TniConfig, Tree};
-use crate::golden::unit::{AddressLayout, UnitConfig, UnitReport};
+use crate::golden::unit::{AddressLayout, Dispatch, UnitConfig, UnitReport};
 use std::collections::HashMap;
 use wgpu::util::DeviceExt;
 
@@ -120,7 +120,13 @@ pub mod control {
     pub const REPLAYED: u32 = 12;
     /// Slot-rounds in which a ray waited for a block.
     pub const MEMORY_WAITS: u32 = 13;
-    pub const SECTIONS: u32 = 14;
+    /// The ray dispatcher's TRV unit to start its next deal at (`first_free`).
+    pub const NEXT_TRV: u32 = 14;
+    /// Each TRV unit's next position in its own ray sequence (`trv_groups`), `MAX_TRV` words
+    /// per unit.
+    pub const TRV_CURSOR: u32 = 15;
+    pub const MAX_TRV: u32 = 64;
+    pub const SECTIONS: u32 = 79;
     /// Words per guard: rounds run, first invocation's rounds × invocations, invocations ended.
     pub const GUARD_WORDS: u32 = 3;
 
@@ -132,6 +138,11 @@ pub mod control {
     /// Unit `u`'s first guard word of a guard section (`TRACE_GUARD` or `REPLAY_GUARD`).
     pub fn guard(section: u32, units: u32, u: u32) -> usize {
         (HEADER + section * units + GUARD_WORDS * u) as usize
+    }
+
+    /// Unit `u`'s TRV unit `t`'s cursor.
+    pub fn trv_cursor(units: u32, u: u32, t: u32) -> usize {
+        (HEADER + TRV_CURSOR * units + MAX_TRV * u + t) as usize
     }
 
     /// Unit `u`'s word of a one-word section (`CURSOR`, `LOG_ROUNDS`, `LOG_DONE`, `IST_NEXT`,
@@ -296,6 +307,8 @@ struct PipelineKey {
     timed: Option<CacheKey>,
     /// Emulate: [`slots_per_invocation`].
     slots_per_invocation: u32,
+    /// Emulate: the ray dispatcher's policy (`Dispatch::code`).
+    dispatch: u32,
 }
 
 /// The settings a `replay_caches` pipeline is specialised for.
@@ -538,6 +551,7 @@ impl Tni {
                 ("ROW_SHIFT", u(super::record_texture::row_shift(ctx))),
                 ("TIMED", key.timed.is_some().to_string()),
                 ("SLOTS_PER_INVOCATION", u(key.slots_per_invocation)),
+                ("DISPATCH", u(key.dispatch)),
             ];
             if let Some(c) = key.timed {
                 values.extend(c.values());
@@ -729,6 +743,7 @@ impl Tni {
             ist_cap: if emulate { unit.ist_per_round } else { 0 },
             timed: timed.then_some(cache_key),
             slots_per_invocation: if emulate { slots_per_invocation(unit) } else { 1 },
+            dispatch: if emulate { unit.dispatch.code() } else { 0 },
         };
         // Fast: enough slots to keep every core busy, not more than the rays.
         let fast_groups = ray_count.max(1).div_ceil(FAST_WG).min(self.limits.fast_groups.max(1));
@@ -861,7 +876,14 @@ struct RoundBounds {
 impl RoundBounds {
     fn of(unit: &UnitConfig, budget: u32) -> Self {
         // The IST queue adds a pass per word of its slot mask.
-        let trace_worst = 1 + unit.trv_units + 2 * unit.slots + unit.slots_per_unit().div_ceil(32);
+        let mut trace_worst = 1 + unit.trv_units + 2 * unit.slots + unit.slots_per_unit().div_ceil(32);
+        // The dispatcher's extra loops: `first_free`'s counts and passes over the TRV units, and
+        // `trv_groups`' store of its cursors at the end.
+        trace_worst += match unit.dispatch {
+            Dispatch::SlotOrder => 0,
+            Dispatch::TrvGroups => unit.trv_units,
+            Dispatch::FirstFree => unit.trv_units + unit.slots * (1 + unit.trv_units),
+        };
         let shift = unit.trv_l1.block_bytes.trailing_zeros();
         let max_blocks = |bytes: u32| ((bytes - 1) >> shift) + 2;
         let ticks = |ways: u32| 2 * ways + 1;

@@ -11,7 +11,7 @@ pub mod workloads;
 
 use crate::golden::cache::CacheConfig;
 use crate::golden::raygen::RayOrder;
-use crate::golden::unit::UnitConfig;
+use crate::golden::unit::{Dispatch, UnitConfig};
 use serde::{Deserialize, Serialize};
 
 /// The paper's configuration, compiled in; `hw/hart.toml` is the same text.
@@ -79,6 +79,9 @@ pub struct TniHw {
     pub ray_order: String,
     /// The tile side for `tiles` and `morton`.
     pub ray_tile: u32,
+    /// How each unit's ray dispatcher fills its free slots: `slot_order`, `trv_groups` or
+    /// `first_free` (`golden::dispatch::Dispatch`).
+    pub dispatch: String,
     /// TRV pipeline passes per inner node: 2 (Fig. 6's LCHD and RCHD) or 1 (both children).
     pub node_passes: u32,
     /// The IST requests of a unit's TRV units queue to its `ist_per_unit` IST units, which take
@@ -138,6 +141,7 @@ impl Default for TniHw {
             memory_channels: 6,
             ray_order: "scanline".into(),
             ray_tile: 16,
+            dispatch: "slot_order".into(),
             node_passes: 2,
             ist_queue: true,
         }
@@ -209,6 +213,7 @@ impl Hw {
             }
         }
         RayOrder::named(&self.tni.ray_order, self.tni.ray_tile).map_err(|e| format!("tni.{e}"))?;
+        Dispatch::parse(&self.tni.dispatch).map_err(|e| format!("tni.{e}"))?;
         self.refit_cache().validate("gtu refit cache")?;
         if !(1..=2).contains(&self.tni.node_passes) {
             return Err(format!("tni.node_passes = {}: 1 or 2", self.tni.node_passes));
@@ -280,6 +285,7 @@ impl Hw {
             memory_rounds: self.memory_rounds(),
             accumulate: self.tni.accumulation,
             classify_misses: false,
+            dispatch: Dispatch::parse(&self.tni.dispatch).unwrap_or_default(),
             ..UnitConfig::default()
         }
     }

@@ -1,0 +1,175 @@
+//! The ray dispatcher (RD, paper §3.4: "The RD gets rays from the programmable shaders and
+//! dispatches the rays to the TRV units"), the twin of `deal` in `shaders/tni.wgsl`. Each T&I
+//! unit takes chunks of `chunk` rays, dealt round-robin over the units; once a round, its RD
+//! hands the slots that are free after the round their next rays. How it picks among the free
+//! slots of its TRV units is the policy ([`Dispatch`]), and it decides which rays share a TRV
+//! unit's L1 — the coherence its hit rate lives on.
+//!
+//! Every free slot takes a position in the sequence it draws from, also past the last ray, so a
+//! slot's ray is a function of the free slots alone, equal on every adapter.
+
+use super::unit::UnitConfig;
+
+/// How the RD fills the free slots of a round.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Dispatch {
+    /// The unit's first-in, first-out sequence into the free slots in slot order (TRV unit 0's
+    /// first): a fixed-priority arbiter, the cheapest hardware. The first fill gives each TRV
+    /// unit 32 neighbouring rays; refills go to whichever TRV units freed slots.
+    #[default]
+    SlotOrder,
+    /// Each TRV unit draws from its own sequence of groups of `slots` neighbouring rays (the
+    /// groups dealt round-robin over all TRV units of all T&I units): a TRV unit's slots always
+    /// hold neighbouring rays, at the cost of an RD that partitions its rays by TRV unit.
+    TrvGroups,
+    /// The unit's first-in, first-out sequence, one ray at a time to the next TRV unit with a
+    /// free slot, round-robin (an arbiter whose priority rotates past the TRV unit served
+    /// last): consecutive rays go to different TRV units.
+    FirstFree,
+}
+
+impl Dispatch {
+    pub const ALL: [Dispatch; 3] = [Dispatch::SlotOrder, Dispatch::TrvGroups, Dispatch::FirstFree];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Dispatch::SlotOrder => "slot_order",
+            Dispatch::TrvGroups => "trv_groups",
+            Dispatch::FirstFree => "first_free",
+        }
+    }
+
+    /// `slot_order`, `trv_groups` or `first_free`.
+    pub fn parse(s: &str) -> Result<Dispatch, String> {
+        Dispatch::ALL
+            .into_iter()
+            .find(|d| d.name() == s)
+            .ok_or_else(|| format!("dispatch {s:?}: one of {}", Dispatch::ALL.map(|d| d.name()).join(", ")))
+    }
+
+    /// The kernel's `DISPATCH` override.
+    pub fn code(self) -> u32 {
+        self as u32
+    }
+}
+
+/// One T&I unit's RD: where it is in its sequences.
+pub struct RayDispatcher {
+    policy: Dispatch,
+    unit: u32,
+    /// The next position in the unit's sequence (`SlotOrder`, `FirstFree`).
+    cursor: u32,
+    /// Per TRV unit, the next position in its own sequence (`TrvGroups`).
+    trv_cursor: Vec<u32>,
+    /// The TRV unit the next deal starts at (`FirstFree`).
+    next_trv: u32,
+}
+
+impl RayDispatcher {
+    pub fn new(policy: Dispatch, unit: u32, ucfg: &UnitConfig) -> Self {
+        RayDispatcher { policy, unit, cursor: 0, trv_cursor: vec![0; ucfg.trv_units as usize], next_trv: 0 }
+    }
+
+    /// The j-th ray of TRV unit t of this unit under `TrvGroups`, or `None` past the end.
+    fn trv_ray(&self, ucfg: &UnitConfig, t: u32, j: u32, count: u32) -> Option<u32> {
+        let (per_unit, slots) = (ucfg.trv_units, ucfg.slots);
+        let c = self.unit * per_unit + t + (j / slots) * ucfg.units * per_unit;
+        let r = c * slots + j % slots;
+        (r < count).then_some(r)
+    }
+
+    /// Rays for the free slots (`free[k]`: slot k has no ray), as (slot, ray) pairs.
+    pub fn deal(&mut self, ucfg: &UnitConfig, free: &[bool], count: u32) -> Vec<(usize, u32)> {
+        let free_slots = free.iter().enumerate().filter(|(_, &f)| f).map(|(k, _)| k);
+        let mut out = Vec::new();
+        match self.policy {
+            Dispatch::SlotOrder => {
+                for (rank, k) in free_slots.enumerate() {
+                    if let Some(r) = ucfg.unit_ray(self.unit, self.cursor + rank as u32, count) {
+                        out.push((k, r));
+                    }
+                }
+                self.cursor += free.iter().filter(|&&f| f).count() as u32;
+            }
+            Dispatch::TrvGroups => {
+                for k in free_slots {
+                    let t = k as u32 / ucfg.slots;
+                    let j = &mut self.trv_cursor[t as usize];
+                    let at = *j;
+                    *j += 1;
+                    if let Some(r) = self.trv_ray(ucfg, t, at, count) {
+                        out.push((k, r));
+                    }
+                }
+            }
+            Dispatch::FirstFree => {
+                let (trvs, slots) = (ucfg.trv_units as usize, ucfg.slots as usize);
+                let lists: Vec<Vec<usize>> =
+                    (0..trvs).map(|t| (t * slots..(t + 1) * slots).filter(|&k| free[k]).collect()).collect();
+                let most = lists.iter().map(Vec::len).max().unwrap_or(0);
+                let (start, mut rank, mut last) = (self.next_trv as usize, 0u32, None);
+                // Pass i gives the i-th free slot of each TRV unit that has one its ray, the TRV
+                // units taken from `start` round.
+                for i in 0..most {
+                    for s in 0..trvs {
+                        let t = (start + s) % trvs;
+                        if let Some(&k) = lists[t].get(i) {
+                            if let Some(r) = ucfg.unit_ray(self.unit, self.cursor + rank, count) {
+                                out.push((k, r));
+                            }
+                            rank += 1;
+                            last = Some(t);
+                        }
+                    }
+                }
+                self.cursor += rank;
+                if let Some(t) = last {
+                    self.next_trv = ((t + 1) % trvs) as u32;
+                }
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cfg() -> UnitConfig {
+        UnitConfig { units: 2, trv_units: 3, slots: 2, chunk: 4, ..Default::default() }
+    }
+
+    /// Hand-worked deals of 2 units of 3 TRV units × 2 slots, chunks of 4 (unit 0's sequence:
+    /// rays 0-3, 8-11, 16-19, …).
+    #[test]
+    fn each_policy_deals_as_worked_by_hand() {
+        let all = [true; 6];
+        let mut rd = RayDispatcher::new(Dispatch::SlotOrder, 0, &cfg());
+        assert_eq!(rd.deal(&cfg(), &all, 100), [(0, 0), (1, 1), (2, 2), (3, 3), (4, 8), (5, 9)]);
+        assert_eq!(rd.deal(&cfg(), &[false, true, false, false, false, true], 100), [(1, 10), (5, 11)]);
+        // TRV unit t of unit 0 is group 0·3 + t, then + 6 per group: TRV 0 rays 0, 1, 12, 13.
+        let mut rd = RayDispatcher::new(Dispatch::TrvGroups, 0, &cfg());
+        assert_eq!(rd.deal(&cfg(), &all, 100), [(0, 0), (1, 1), (2, 2), (3, 3), (4, 4), (5, 5)]);
+        assert_eq!(rd.deal(&cfg(), &[true, false, false, false, false, true], 100), [(0, 12), (5, 16)]);
+        // One ray per TRV unit in turn, from TRV 0; the next deal starts after the last served.
+        let mut rd = RayDispatcher::new(Dispatch::FirstFree, 0, &cfg());
+        assert_eq!(rd.deal(&cfg(), &all, 100), [(0, 0), (2, 1), (4, 2), (1, 3), (3, 8), (5, 9)]);
+        assert_eq!(rd.next_trv, 0);
+        assert_eq!(rd.deal(&cfg(), &[false, true, false, false, true, true], 100), [(1, 10), (4, 11), (5, 16)]);
+        assert_eq!(rd.next_trv, 0);
+        assert_eq!(rd.deal(&cfg(), &[false, false, true, false, false, false], 100), [(2, 17)]);
+        assert_eq!(rd.next_trv, 2);
+        // Past the last ray a slot stays empty.
+        assert_eq!(rd.deal(&cfg(), &[true, false, false, false, false, false], 18), []);
+    }
+
+    #[test]
+    fn names_parse_back() {
+        for d in Dispatch::ALL {
+            assert_eq!(Dispatch::parse(d.name()), Ok(d));
+        }
+        assert!(Dispatch::parse("fifo").unwrap_err().contains("slot_order"));
+    }
+}
