@@ -778,36 +778,9 @@ fn trv_ray(u: u32, t: u32, j: u32) -> u32 {
     return c * SLOTS + j % SLOTS;
 }
 
-// DISPATCH 1: each free slot takes its TRV unit's next ray.
-fn deal_trv_groups(unit: u32, n: u32, cursor: u32) {
-    var busy = n;
-    for (var w = 0u; w < (n + 31u) / 32u; w = w + 1u) {
-        iters = iters + 1u;
-        var m = atomicExchange(&empty_mask[w], 0u);
-        while (m != 0u) {
-            iters = iters + 1u;
-            let k = w * 32u + countTrailingZeros(m);
-            m = m & (m - 1u);
-            let t = k / SLOTS;
-            let r = trv_ray(unit, t, trv_cursor[t]);
-            trv_cursor[t] = trv_cursor[t] + 1u;
-            var a = 0u;
-            if (r < params.ray_count) {
-                a = r + 1u;
-            } else {
-                busy = busy - 1u;
-            }
-            assign[k] = a;
-        }
-    }
-    wg_cursor = cursor;
-    wg_flag = busy;
-}
-
-// DISPATCH 2: the unit's next rays, from `cursor` on, one to each TRV unit with a free slot in
-// turn from `next_trv` (each its lowest free slot first), pass after pass; the next deal starts
-// after the TRV unit served last.
-fn deal_first_free(unit: u32, n: u32, cursor: u32) {
+// DISPATCH 1 and 2: the round's free slots of each TRV unit into `free_list`, in slot order,
+// and their counts; returns the most any TRV unit has.
+fn collect_free(n: u32) -> u32 {
     for (var t = 0u; t < TRV_UNITS; t = t + 1u) {
         iters = iters + 1u;
         free_count[t] = 0u;
@@ -826,6 +799,37 @@ fn deal_first_free(unit: u32, n: u32, cursor: u32) {
             most = max(most, free_count[t]);
         }
     }
+    return most;
+}
+
+// DISPATCH 1: each free slot takes its TRV unit's next ray.
+fn deal_trv_groups(unit: u32, n: u32, cursor: u32) {
+    collect_free(n);
+    var busy = n;
+    for (var t = 0u; t < TRV_UNITS; t = t + 1u) {
+        iters = iters + 1u;
+        for (var i = 0u; i < free_count[t]; i = i + 1u) {
+            iters = iters + 1u;
+            let r = trv_ray(unit, t, trv_cursor[t]);
+            trv_cursor[t] = trv_cursor[t] + 1u;
+            var a = 0u;
+            if (r < params.ray_count) {
+                a = r + 1u;
+            } else {
+                busy = busy - 1u;
+            }
+            assign[free_list[t * SLOTS + i]] = a;
+        }
+    }
+    wg_cursor = cursor;
+    wg_flag = busy;
+}
+
+// DISPATCH 2: the unit's next rays, from `cursor` on, one to each TRV unit with a free slot in
+// turn from `next_trv` (each its lowest free slot first), pass after pass; the next deal starts
+// after the TRV unit served last.
+fn deal_first_free(unit: u32, n: u32, cursor: u32) {
+    let most = collect_free(n);
     var busy = n;
     var rank = 0u;
     var last = MAX_TRV;

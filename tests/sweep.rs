@@ -521,6 +521,25 @@ fn every_example_sweep_plans() {
     assert!(planned >= 3, "{planned} example sweeps");
 }
 
+/// A planned render sweep of the cloth's frames 0..4 at 64×40 on the CPU, `chunk` frames a point.
+fn plan_render(name: &str, chunk: u32) -> PathBuf {
+    let text = format!(
+        "name = \"{name}\"\nmeasure = \"render\"\nchunk = {chunk}\n[settings]\nscene = \"cloth\"\nframes = \"0..4\"\n\
+         width = 64\nheight = 40\nrebuild = \"sync\"\nbackend = \"cpu\"\n"
+    );
+    plan(name, &text).1
+}
+
+/// Waits until frame `f`'s PNG exists and `also` holds, the child still running.
+fn wait_for_frame(child: &mut std::process::Child, dir: &Path, f: u32, also: impl Fn() -> bool) {
+    let png = dir.join(format!("frames/frame_{f:04}.png"));
+    let t0 = std::time::Instant::now();
+    while !(png.exists() && also()) {
+        assert!(t0.elapsed().as_secs() < 120 && child.try_wait().unwrap().is_none(), "no frame {f}");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
 /// `hart sweep run DIR` held by the fault switch `var` = `value` until a signal comes.
 fn run_stalled(dir: &Path, var: &str, value: &str) -> std::process::Child {
     Command::new(env!("CARGO_BIN_EXE_hart"))
@@ -586,26 +605,9 @@ fn an_interrupted_shard_keeps_its_finished_points_and_resumes() {
 /// run resumes the render from there to frames equal to the unsplit render's.
 #[test]
 fn an_interrupted_render_shard_passes_the_signal_on_and_resumes() {
-    let text = r#"
-name = "frames-signal"
-measure = "render"
-chunk = 4
-[settings]
-scene = "cloth"
-frames = "0..4"
-width = 64
-height = 40
-rebuild = "sync"
-backend = "cpu"
-"#;
-    let (_, dir) = plan("sweep_render_signal", text);
+    let dir = plan_render("sweep_render_signal", 4);
     let mut child = run_stalled(&dir, "HART_STALL_AT_FRAME", "2");
-    let second = dir.join("frames/frame_0001.png");
-    let t0 = std::time::Instant::now();
-    while !second.exists() {
-        assert!(t0.elapsed().as_secs() < 120 && child.try_wait().unwrap().is_none(), "no frame 1");
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
+    wait_for_frame(&mut child, &dir, 1, || true);
     std::thread::sleep(std::time::Duration::from_millis(200));
     let (status, err) = stop(child, "-TERM");
     assert_eq!(status, Some(143), "{err}");
@@ -660,31 +662,11 @@ fn children_of(pid: u32) -> Vec<u32> {
 /// and its point is missing, to be resumed, not failed.
 #[test]
 fn a_render_stopped_by_its_own_signal_stops_the_shard_without_a_failure() {
-    let text = r#"
-name = "frames-child-signal"
-measure = "render"
-chunk = 2
-[settings]
-scene = "cloth"
-frames = "0..4"
-width = 64
-height = 40
-rebuild = "sync"
-backend = "cpu"
-"#;
-    let (_, dir) = plan("sweep_render_child_signal", text);
+    let dir = plan_render("sweep_render_child_signal", 2);
     let mut child = run_stalled(&dir, "HART_STALL_AT_FRAME", "1");
-    let first = dir.join("frames/frame_0000.png");
-    let t0 = std::time::Instant::now();
-    let render = loop {
-        assert!(t0.elapsed().as_secs() < 120 && child.try_wait().unwrap().is_none(), "no frame 0");
-        if first.exists() {
-            if let [pid] = children_of(child.id())[..] {
-                break pid;
-            }
-        }
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    };
+    let pid = child.id();
+    wait_for_frame(&mut child, &dir, 0, || children_of(pid).len() == 1);
+    let render = children_of(pid)[0];
     common::kill(render, "-TERM");
     let o = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);

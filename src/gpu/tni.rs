@@ -877,11 +877,12 @@ impl RoundBounds {
     fn of(unit: &UnitConfig, budget: u32) -> Self {
         // The IST queue adds a pass per word of its slot mask.
         let mut trace_worst = 1 + unit.trv_units + 2 * unit.slots + unit.slots_per_unit().div_ceil(32);
-        // The dispatcher's extra loops: `first_free`'s counts and passes over the TRV units, and
-        // `trv_groups`' store of its cursors at the end.
+        // The dispatcher's extra loops: both collect the free slots per TRV unit (the counts'
+        // reset); `first_free` passes over the TRV units, `trv_groups` walks each TRV unit's
+        // list and stores its cursors at the end.
         trace_worst += match unit.dispatch {
             Dispatch::SlotOrder => 0,
-            Dispatch::TrvGroups => unit.trv_units,
+            Dispatch::TrvGroups => 3 * unit.trv_units + unit.slots_per_unit(),
             Dispatch::FirstFree => unit.trv_units + unit.slots * (1 + unit.trv_units),
         };
         let shift = unit.trv_l1.block_bytes.trailing_zeros();
