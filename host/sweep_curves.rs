@@ -80,15 +80,15 @@ pub fn write<'a>(
     }
     let scenes: Vec<String> =
         panels.keys().map(|k| k.0.clone()).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
-    // Ray types in a frame's order: primary, then by bounce, shadow before reflection.
+    // Ray types in a frame's order: primary, then by bounce, a bounce's reflection before its shadows.
     let mut types: Vec<String> =
         panels.keys().map(|k| k.1.clone()).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
     let rank = |l: &str| {
         let b: u32 = l.rsplit(' ').next().and_then(|x| x.trim_end_matches(')').parse().ok()).unwrap_or(0);
-        (l != "primary", b, !l.starts_with("shadow"))
+        (l != "primary", b, l.starts_with("shadow"))
     };
     types.sort_by_key(|l| rank(l));
-    let (pw, ph) = (560u32, 360u32);
+    let (pw, ph) = (480u32, 320u32);
     let (w, h) = (pw * types.len() as u32, ph * scenes.len() as u32 + 50);
     let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, epaint_default_fonts::UBUNTU_LIGHT);
     let mut rgb = vec![255u8; (w * h * 3) as usize];
@@ -130,14 +130,16 @@ fn draw_panel<DB: DrawingBackend>(
         .margin(12)
         .x_label_area_size(36)
         .y_label_area_size(48)
-        .build_cartesian_2d(x(lo) - 0.2..x(hi) + 0.2, y0..100.0)
+        .build_cartesian_2d(x(lo) - 0.25..x(hi) + 0.25, y0..100.0)
         .map_err(e)?;
     chart
         .configure_mesh()
+        .max_light_lines(1)
         .x_desc("TRV L1 size (KiB)")
         .y_desc("hit rate (%)")
-        .x_labels(sizes.len().max(2))
-        .x_label_formatter(&|v| format!("{:.0}", 2f64.powf(*v)))
+        // Ticks every quarter octave; only the whole octaves (the sizes) are labelled.
+        .x_labels(4 * (x(hi) - x(lo)) as usize + 3)
+        .x_label_formatter(&|v| if (v - v.round()).abs() < 1e-6 { format!("{:.0}", 2f64.powf(*v)) } else { String::new() })
         .label_style(("sans-serif", 12))
         .draw()
         .map_err(e)?;
