@@ -139,7 +139,13 @@ fn draw_panel<DB: DrawingBackend>(
         .y_desc("hit rate (%)")
         // Ticks every quarter octave; only the whole octaves (the sizes) are labelled.
         .x_labels(4 * (x(hi) - x(lo)) as usize + 3)
-        .x_label_formatter(&|v| if (v - v.round()).abs() < 1e-6 { format!("{:.0}", 2f64.powf(*v)) } else { String::new() })
+        .x_label_formatter(&|v| {
+            if (v - v.round()).abs() < 1e-6 {
+                format!("{:.0}", 2f64.powf(*v))
+            } else {
+                String::new()
+            }
+        })
         .label_style(("sans-serif", 12))
         .draw()
         .map_err(e)?;

@@ -246,6 +246,49 @@ fn every_dispatcher_equals_the_twin() {
     }
 }
 
+/// Warm caches (`[caches] warm`): a frame's waves traced one after another on one `Tni` equal the
+/// twin's `emulate_in` on one `FrameCaches`, wave by wave, with and without the waits; the first
+/// wave equals a cold one, and a later wave differs from its cold self (it starts with the
+/// blocks the waves before it left). `new_frame` empties the caches again.
+#[test]
+fn warm_caches_carry_over_a_frames_waves_as_in_the_twin() {
+    let Some(ctx) = common::gpu() else { return };
+    let exact = common::exact(&ctx);
+    let mut g = Tni::new(&ctx).unwrap();
+    let cfg = TniConfig::default();
+    for name in scene::spec::builtin_names() {
+        let s = scene::spec::load(name).unwrap();
+        let t = 0.5 * s.duration_s;
+        let f = Frame::of(&s, t, &BuildParams { parallel: true, ..BuildParams::default() });
+        let tree = f.tree();
+        let gtree = g.upload(&ctx, &tree).unwrap();
+        let waves = waves(&s, &f, t);
+        for memory_rounds in [0, 1] {
+            let ucfg = unit::UnitConfig { units: 3, memory_rounds, warm_caches: true, ..Default::default() };
+            let cold = unit::UnitConfig { warm_caches: false, ..ucfg };
+            let mut frame = unit::FrameCaches::default();
+            g.new_frame();
+            let mut warmed = 0;
+            for (i, (wave, kind, rays)) in waves.iter().enumerate() {
+                let what = format!("{name} {wave}, memory_rounds {memory_rounds}, warm");
+                let em = g.trace(&ctx, &gtree, rays, *kind, &cfg, KernelKind::Emulate, &ucfg, true).unwrap();
+                let (twin_rays, twin) = unit::emulate_in(&mut frame, rays, *kind, &tree, &cfg, &ucfg);
+                let all = assert_rays_equal(&what, exact, &twin_rays, &em.results(), true);
+                if exact || all {
+                    assert_eq!(em.caches.unwrap(), twin, "{what}: cache counters");
+                }
+                let (_, c) = unit::emulate(rays, *kind, &tree, &cfg, &cold);
+                if i == 0 {
+                    assert_eq!(twin, c, "{what}: the first wave starts cold");
+                } else {
+                    warmed += (twin != c) as u32;
+                }
+            }
+            assert!(warmed > 0, "{name}: no later wave met a warm cache");
+        }
+    }
+}
+
 /// The ray accumulation buffers (§3.4, §4.2) on every built-in scene: a block from memory
 /// arriving 1 (the paper's hardware) and 3 rounds after the next, with the buffers and without
 /// them (a miss stalls its TRV pipeline). The GPU equals the twin in each (hits, steps, cache

@@ -92,6 +92,27 @@ fn emulate_renders_the_same_image_with_caches() {
     assert!(fast.caches().is_none());
 }
 
+/// Warm caches on both backends: the frames' waves carry their caches over on the GPU as on the
+/// CPU (each wave's counters equal), and a frame starts cold again: the first wave of each of
+/// three frames equals its cold render's.
+#[test]
+fn warm_caches_render_alike_on_both_backends() {
+    let Some(ctx) = common::gpu() else { return };
+    let exact = common::exact(&ctx);
+    let mut gpu = GpuBackend::new(ctx).unwrap();
+    let scene = hart::scene::spec::load("cloth").unwrap();
+    let mut s = RenderSettings { kernel: KernelKind::Emulate, ..settings(96, 60, 2) };
+    let cold = render(&mut CpuBackend, &scene, 3, &s);
+    s.unit.warm_caches = true;
+    let (emu, cpu) = (render(&mut gpu, &scene, 3, &s), render(&mut CpuBackend, &scene, 3, &s));
+    if exact || pixel_differences(&emu, &cpu).0 == 0 {
+        let per_wave = |f: &hart::render::FrameImage| f.waves.iter().map(|w| w.caches).collect::<Vec<_>>();
+        assert_eq!(per_wave(&emu), per_wave(&cpu), "the GPU's warm caches against the CPU's");
+    }
+    assert_eq!(cpu.waves[0].caches, cold.waves[0].caches, "a frame's first wave starts cold");
+    assert!(cpu.waves.iter().zip(&cold.waves).skip(1).any(|(w, c)| w.caches != c.caches), "no wave warmed");
+}
+
 /// The CPU backend shades each wave in tasks on all threads and gathers their emitted rays in
 /// ray order: tasks of one ray, of a few, of the default size and one task for the whole wave
 /// give the same image, skip counts, rays and counters per wave, and emulated caches, which

@@ -62,6 +62,12 @@ pub struct UnitConfig {
     /// associative shadow of every cache.
     #[serde(default)]
     pub classify_misses: bool,
+    /// The caches keep their contents from one wave of a frame to the next (the hardware file's
+    /// `[caches] warm`): the tags (and the misses' classes' history) carry over, every block
+    /// counts as arrived, and each wave's counters start from zero. Off, every wave starts with
+    /// empty caches. The frame's state is a [`FrameCaches`].
+    #[serde(default)]
+    pub warm_caches: bool,
 }
 
 impl Default for UnitConfig {
@@ -83,6 +89,7 @@ impl Default for UnitConfig {
             memory_rounds: 1,
             accumulate: true,
             classify_misses: false,
+            warm_caches: false,
         }
     }
 }
@@ -284,6 +291,17 @@ impl UnitCaches {
         }
     }
 
+    /// The start of a frame's next wave on warm caches: the tags stay, every block has arrived
+    /// (the clock starts again), the slots hold no block for reuse, the counters start at zero.
+    fn next_wave(&mut self) {
+        for c in self.l1.iter_mut().chain([&mut self.ist, &mut self.l2]) {
+            c.ready.fill(0);
+        }
+        self.last_block.fill(u32::MAX);
+        self.ready.fill(0);
+        self.report = UnitReport::default();
+    }
+
     /// One round: `records` has one record per slot of the unit, in slot order.
     pub fn round(&mut self, records: &[RoundRecord]) {
         let (shift, rep) = (self.shift, &mut self.report);
@@ -390,7 +408,8 @@ impl UnitCaches {
 /// A finished ray: its index, hit and counters.
 type RayResult = (u32, Option<Hit>, RayStats);
 
-/// Traces `rays` on the emulated units. Returns each ray's hit and counters and the caches'.
+/// Traces `rays` on the emulated units, their caches empty. Returns each ray's hit and counters
+/// and the caches'.
 pub fn emulate(
     rays: &[Ray],
     kind: RayKind,
@@ -398,17 +417,53 @@ pub fn emulate(
     cfg: &TniConfig,
     ucfg: &UnitConfig,
 ) -> (Vec<(Option<Hit>, RayStats)>, UnitReport) {
+    emulate_in(&mut FrameCaches::default(), rays, kind, tree, cfg, ucfg)
+}
+
+/// The emulated units' caches between the waves of a frame (`UnitConfig::warm_caches`); a new
+/// one is a frame's start, with empty caches.
+#[derive(Default)]
+pub struct FrameCaches {
+    /// The configuration the caches were made for, and each unit's.
+    of: Option<UnitConfig>,
+    units: Vec<UnitCaches>,
+}
+
+/// [`emulate`] as one wave of a frame: with `ucfg.warm_caches` its caches start as the frame's
+/// last wave left them, and `frame` keeps them for the next.
+pub fn emulate_in(
+    frame: &mut FrameCaches,
+    rays: &[Ray],
+    kind: RayKind,
+    tree: &Tree,
+    cfg: &TniConfig,
+    ucfg: &UnitConfig,
+) -> (Vec<(Option<Hit>, RayStats)>, UnitReport) {
     let layout = AddressLayout::of(tree);
-    let per_unit: Vec<(Vec<RayResult>, UnitReport)> =
-        (0..ucfg.units).into_par_iter().map(|u| run_unit(u, rays, kind, tree, cfg, ucfg, layout)).collect();
+    let mut prior: Vec<Option<UnitCaches>> = (0..ucfg.units).map(|_| None).collect();
+    if ucfg.warm_caches && frame.of == Some(*ucfg) {
+        for (p, c) in prior.iter_mut().zip(std::mem::take(&mut frame.units)) {
+            *p = Some(c);
+        }
+    }
+    let per_unit: Vec<(Vec<RayResult>, UnitCaches)> = prior
+        .into_par_iter()
+        .enumerate()
+        .map(|(u, c)| run_unit(u as u32, c, rays, kind, tree, cfg, ucfg, layout))
+        .collect();
     let mut out = vec![(None, RayStats::default()); rays.len()];
     let mut rep = UnitReport::default();
-    for (results, r) in per_unit {
+    frame.units.clear();
+    for (results, c) in per_unit {
         for (i, h, s) in results {
             out[i as usize] = (h, s);
         }
-        rep.add(&r);
+        rep.add(&c.report);
+        if ucfg.warm_caches {
+            frame.units.push(c);
+        }
     }
+    frame.of = ucfg.warm_caches.then_some(*ucfg);
     (out, rep)
 }
 
@@ -458,19 +513,27 @@ impl IstQueue {
 /// pass the queue granted it in the round before, then its TRV pipeline pass; finished rays
 /// leave; the rays in IST ask the queue, which grants the next round's IST passes; the round's
 /// records go to the caches; the empty slots are refilled in slot order.
+#[allow(clippy::too_many_arguments)]
 fn run_unit(
     u: u32,
+    prior: Option<UnitCaches>,
     rays: &[Ray],
     kind: RayKind,
     tree: &Tree,
     cfg: &TniConfig,
     ucfg: &UnitConfig,
     layout: AddressLayout,
-) -> (Vec<RayResult>, UnitReport) {
+) -> (Vec<RayResult>, UnitCaches) {
     let n = ucfg.slots_per_unit() as usize;
     let mut slots: Vec<Option<(u32, RayState)>> = vec![None; n];
     let mut granted = vec![false; n];
-    let mut caches = UnitCaches::new(ucfg);
+    let mut caches = match prior {
+        Some(mut c) => {
+            c.next_wave();
+            c
+        }
+        None => UnitCaches::new(ucfg),
+    };
     let mut queue = IstQueue::new(ucfg.ist_per_round, n);
     let mut out = Vec::new();
     let mut rd = RayDispatcher::new(ucfg.dispatch, u, ucfg);
@@ -526,7 +589,7 @@ fn run_unit(
         }
         caches.round(&records);
     }
-    (out, caches.report)
+    (out, caches)
 }
 
 #[cfg(test)]

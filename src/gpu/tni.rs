@@ -392,6 +392,9 @@ pub struct Tni {
     cache_layout: wgpu::BindGroupLayout,
     cache_pipeline_layout: wgpu::PipelineLayout,
     cache_pipelines: HashMap<CacheKey, wgpu::ComputePipeline>,
+    /// With `UnitConfig::warm_caches`: the cache tags the frame's last emulate wave left, and
+    /// the configuration they belong to (`golden::unit::FrameCaches`' twin).
+    frame_tags: Option<(UnitConfig, wgpu::Buffer)>,
 }
 
 /// Rewrites every `override NAME: T = default;` of `src` into `const NAME: T = value;` with the
@@ -504,6 +507,7 @@ impl Tni {
             cache_layout,
             cache_pipeline_layout,
             cache_pipelines: HashMap::new(),
+            frame_tags: None,
         })
     }
 
@@ -592,6 +596,11 @@ impl Tni {
             generation: None,
             records: Default::default(),
         })
+    }
+
+    /// A new frame: its first emulate wave starts with empty caches, warm or not.
+    pub fn new_frame(&mut self) {
+        self.frame_tags = None;
     }
 
     /// Traces one wave of host rays of one kind to the end and reads the hits back.
@@ -689,6 +698,9 @@ impl Tni {
             }
             None => None,
         };
+        if w.kernel == KernelKind::Emulate && w.unit.warm_caches {
+            self.frame_tags = Some((*w.unit, bound.tags.clone()));
+        }
         Ok(WaveOutput { caches, dispatches, max_iterations: loops, gpu_ms })
     }
 
@@ -774,11 +786,30 @@ impl Tni {
         let ready =
             zeroed("slot ready rounds", if timed { slot_count as u64 * 4 } else { 16 }, wgpu::BufferUsages::empty());
         // The caches (emulate): with the waits `trace_emulate` replays them, else `replay_caches`.
+        let warm = emulate && unit.warm_caches;
         let tags = zeroed(
             "cache tags",
             if emulate { unit.units as u64 * unit_words as u64 * 4 } else { 16 },
-            wgpu::BufferUsages::empty(),
+            if warm {
+                wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST
+            } else {
+                wgpu::BufferUsages::empty()
+            },
         );
+        // Warm caches start as the frame's last wave left them (copied, so that a retried wave
+        // starts from them again), every block arrived: the arrival rounds after each unit's tags
+        // are cleared.
+        if let Some((_, prev)) = self.frame_tags.as_ref().filter(|(of, _)| warm && of == unit) {
+            let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("warm caches") });
+            enc.copy_buffer_to_buffer(prev, 0, &tags, 0, tags.size());
+            if timed {
+                for u in 0..unit.units as u64 {
+                    let at = (u * unit_words as u64 + tag_words as u64) * 4;
+                    enc.clear_buffer(&tags, at, Some(tag_words as u64 * 4));
+                }
+            }
+            ctx.queue.submit([enc.finish()]);
+        }
         let counters = zeroed(
             "cache counters",
             if emulate { (unit.units as usize * counter::STRIDE * 4) as u64 } else { 16 },
@@ -853,7 +884,7 @@ impl Tni {
         let groups = if emulate { unit.units } else { fast_groups };
         let counters = emulate.then_some(counters);
         let workgroup = slots_per_unit / key.slots_per_invocation;
-        Ok(BoundWave { pipeline, group, groups, workgroup, control, control_words, replay, counters })
+        Ok(BoundWave { pipeline, group, groups, workgroup, control, control_words, replay, counters, tags })
     }
 }
 
@@ -926,6 +957,8 @@ struct BoundWave {
     replay: Option<BoundReplay>,
     /// The caches' counters (emulate).
     counters: Option<wgpu::Buffer>,
+    /// The cache tags (emulate).
+    tags: wgpu::Buffer,
 }
 
 struct BoundReplay {

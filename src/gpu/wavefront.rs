@@ -725,6 +725,8 @@ impl Backend for GpuBackend {
     }
 
     fn tni(&mut self, seq: u64, f: &FrameInput, s: &RenderSettings) -> anyhow::Result<FrameImage> {
+        // A frame's first wave starts with empty caches (warm ones then carry over its waves).
+        self.tni.new_frame();
         self.guarded(|b| b.stage_tni(seq, f, s))
     }
 

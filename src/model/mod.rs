@@ -37,12 +37,21 @@ pub struct CachesHw {
     pub l2_banks: u32,
     /// The cache-data reuse scheme of §3.5.
     pub reuse: bool,
+    /// The caches keep their contents from one wave of a frame to the next.
+    pub warm: bool,
 }
 
 impl Default for CachesHw {
     fn default() -> Self {
         let u = UnitConfig::default();
-        CachesHw { trv_l1: u.trv_l1, trv_l2: u.trv_l2, ist_l1: u.ist_l1, l2_banks: u.l2_banks, reuse: u.reuse }
+        CachesHw {
+            trv_l1: u.trv_l1,
+            trv_l2: u.trv_l2,
+            ist_l1: u.ist_l1,
+            l2_banks: u.l2_banks,
+            reuse: u.reuse,
+            warm: u.warm_caches,
+        }
     }
 }
 
@@ -285,6 +294,7 @@ impl Hw {
             memory_rounds: self.memory_rounds(),
             accumulate: self.tni.accumulation,
             classify_misses: false,
+            warm_caches: self.caches.warm,
             dispatch: Dispatch::parse(&self.tni.dispatch).unwrap_or_default(),
             ..UnitConfig::default()
         }

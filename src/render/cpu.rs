@@ -7,10 +7,11 @@ use crate::golden::gtu;
 use crate::golden::shade::{
     count_skips, shade_hit, shade_shadow, Emit, FrameNormals, Path, ShadeRules, ShadeScene, Skips,
 };
-use crate::golden::unit::{emulate, UnitReport};
+use crate::golden::unit::{emulate_in, FrameCaches, UnitReport};
 use crate::golden::wavefront::{trace_wave, WaveStats};
 use crate::golden::{Hit, Ray, RayKind, RayStats};
 use rayon::prelude::*;
+use std::cell::RefCell;
 use std::time::Instant;
 
 pub struct CpuBackend;
@@ -19,15 +20,17 @@ pub struct CpuBackend;
 pub type TraceFn<'t> =
     dyn Fn(&[Ray], RayKind, &ShadeScene, &RenderSettings) -> (Vec<(Option<Hit>, RayStats)>, Option<UnitReport>) + 't;
 
-/// Traces one wave on the golden model: with `emulate`, on the emulated units (cache counters).
+/// Traces one wave of a frame on the golden model: with `emulate`, on the emulated units (cache
+/// counters), whose caches `frame` keeps between the waves when they stay warm.
 fn trace(
+    frame: &RefCell<FrameCaches>,
     rays: &[Ray],
     kind: RayKind,
     f: &ShadeScene,
     s: &RenderSettings,
 ) -> (Vec<(Option<Hit>, RayStats)>, Option<UnitReport>) {
     if s.kernel == KernelKind::Emulate {
-        let (r, rep) = emulate(rays, kind, &f.tree, &s.tni, &s.unit);
+        let (r, rep) = emulate_in(&mut frame.borrow_mut(), rays, kind, &f.tree, &s.tni, &s.unit);
         (r, Some(rep))
     } else {
         (trace_wave(rays, kind, &f.tree, &s.tni), None)
@@ -90,7 +93,9 @@ impl CpuBackend {
             light: input.light,
             normals: smooth.as_ref().map(FrameNormals::view),
         };
-        wavefront(input, s, f, gtu, &trace, shade_chunk)
+        // A frame starts with empty caches.
+        let frame = RefCell::new(FrameCaches::default());
+        wavefront(input, s, f, gtu, &|rays, kind, f, s| trace(&frame, rays, kind, f, s), shade_chunk)
     }
 }
 
