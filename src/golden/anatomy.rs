@@ -1,6 +1,7 @@
 //! The anatomy of a cache miss (Hill's three Cs), a golden-model analysis beside the emulated
 //! caches (`golden::unit`): every miss of a TRV L1, the TRV L2 and the IST L1 is
-//! - *compulsory*: the block's first access by that cache in the wave;
+//! - *compulsory*: the block's first access by that cache since it was empty (in the wave, or
+//!   with warm caches in the frame);
 //! - *capacity*: not compulsory, and a fully associative LRU cache of the same size, seeing the
 //!   same accesses, misses too (the workload touches more than the cache holds);
 //! - *conflict*: the rest (the set mapping and the associativity lose it).
