@@ -12,7 +12,7 @@ use hart::gpu::tni::KernelKind;
 use hart::gpu::wavefront::GpuBackend;
 use hart::gpu::GpuContext;
 use hart::render::cpu::CpuBackend;
-use hart::render::pipeline::{FrameLoop, FrameSource};
+use hart::render::pipeline::{FrameLoop, FrameSource, StageHook};
 use hart::render::stats::{FrameStats, StatsConfig, StatsFile, StatsRecord, StatsSummary};
 use hart::render::{output, pixel_differences, shade_materials, Backend, Normals, RenderSettings};
 use hart::scene::{self, Scene};
@@ -391,6 +391,49 @@ impl Done {
 /// the cross-check), writes each frame's PNG and then, with `--stats`, the statistics of every
 /// frame so far, until the last frame or a stopping signal. A file that cannot be written (a
 /// full disk) is an error: the frames before it are kept, each with its PNG and record.
+/// What one turn of the frame loop needs besides the loop, the backend and the scheduler.
+struct Turn<'a> {
+    a: &'a Args,
+    job: &'a Job,
+    src: &'a FrameSource<'a>,
+    upcoming: &'a [u32],
+    pb: &'a ProgressBar,
+}
+
+impl Turn<'_> {
+    /// The turn's frame (`upcoming[0]`) and the messages it adds. Under `--backend auto` a
+    /// device fault moves the render onto the CPU backend (the loop dropped the frames it had
+    /// staged on the lost device), which a message says; `gpu` stops, keeping the finished frames.
+    fn next(
+        &self,
+        frames: &mut FrameLoop,
+        backend: &mut Box<dyn Backend>,
+        sched: &mut Scheduler,
+        hook: &mut StageHook,
+    ) -> anyhow::Result<(hart::render::pipeline::Rendered, Vec<String>)> {
+        let (a, s) = (self.a, &self.job.settings);
+        match frames.next(backend.as_mut(), sched, self.src, s, self.upcoming, None, hook) {
+            Ok(r) => Ok((r, Vec::new())),
+            Err(e) if a.backend == BackendKind::Auto && is_device_fault(&e.error) => {
+                let m = format!("frame {}: {:#}; continuing on the CPU backend", e.frame, e.error);
+                self.pb.suspend(|| eprintln!("hart: {m}"));
+                *backend = Box::new(CpuBackend);
+                let r = frames
+                    .next(backend.as_mut(), sched, self.src, s, self.upcoming, None, hook)
+                    .map_err(|e| e.error)?;
+                Ok((r, vec![m]))
+            }
+            Err(e) => Err(e.error.context(format!(
+                "frame {}: the frame's GTU, tracing and shading on {} ({} frames finished{})",
+                e.frame,
+                backend.label(),
+                e.frame - a.frames.start,
+                if a.stats.is_some() { ", their statistics written" } else { "" }
+            ))),
+        }
+    }
+}
+
 fn render_frames(
     a: &Args,
     job: &Job,
@@ -451,30 +494,8 @@ fn render_frames(
             break;
         }
         let upcoming: Vec<u32> = (f..a.frames.end.min(f + 3)).collect();
-        let mut messages = Vec::new();
-        let r = match frames.next(backend.as_mut(), &mut sched, &src, &job.settings, &upcoming, None, &mut hook) {
-            Ok(r) => r,
-            // `auto` goes on without the device; `gpu` stops, keeping the finished frames.
-            Err(e) if a.backend == BackendKind::Auto && is_device_fault(&e.error) => {
-                let m = format!("frame {}: {:#}; continuing on the CPU backend", e.frame, e.error);
-                pb.suspend(|| eprintln!("hart: {m}"));
-                messages.push(m);
-                // The loop dropped the frames it had staged on the lost device.
-                *backend = Box::new(CpuBackend);
-                frames
-                    .next(backend.as_mut(), &mut sched, &src, &job.settings, &upcoming, None, &mut hook)
-                    .map_err(|e| e.error)?
-            }
-            Err(e) => {
-                return Err(e.error.context(format!(
-                    "frame {}: the frame's GTU, tracing and shading on {} ({} frames finished{})",
-                    e.frame,
-                    backend.label(),
-                    e.frame - a.frames.start,
-                    if a.stats.is_some() { ", their statistics written" } else { "" }
-                )))
-            }
-        };
+        let turn = Turn { a, job, src: &src, upcoming: &upcoming, pb: &pb };
+        let (r, messages) = turn.next(&mut frames, backend, &mut sched, &mut hook)?;
         let (plan, img) = (&r.planned.plan, &r.image);
         for m in &plan.messages {
             pb.suspend(|| eprintln!("hart: {m}"));
