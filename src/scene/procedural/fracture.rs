@@ -51,8 +51,8 @@ impl Default for Params {
     }
 }
 
-pub fn generate(ctx: &Ctx) -> Result<Vec<Mesh>, SceneError> {
-    let p: Params = ctx.params()?;
+/// The parameters' bounds: a mesh to fracture and at most one fragment per triangle.
+fn check(ctx: &Ctx, p: &Params) -> Result<(), SceneError> {
     if p.body_segments < 3
         || p.body_rings < 2
         || p.fragments == 0
@@ -71,6 +71,34 @@ pub fn generate(ctx: &Ctx) -> Result<Vec<Mesh>, SceneError> {
             p.fragments, p.bump_octaves
         )));
     }
+    Ok(())
+}
+
+/// Each fragment's centre: the mean of its vertices (`vert_cell[i]` is vertex i's fragment).
+fn centres(verts: &[Vec3], vert_cell: &[u32], fragments: usize) -> Vec<Vec3> {
+    let mut sums = vec![(Vec3::ZERO, 0u32); fragments];
+    for (v, &f) in verts.iter().zip(vert_cell) {
+        sums[f as usize].0 += *v;
+        sums[f as usize].1 += 1;
+    }
+    sums.into_iter().map(|(sum, n)| sum / n.max(1) as f32).collect()
+}
+
+/// The index of the site nearest `c` (the first of equals): its Voronoi cell.
+fn nearest(c: Vec3, sites: &[Vec3]) -> u32 {
+    let mut best = (f32::INFINITY, 0u32);
+    for (s, site) in sites.iter().enumerate() {
+        let d = c.distance_squared(*site);
+        if d < best.0 {
+            best = (d, s as u32);
+        }
+    }
+    best.1
+}
+
+pub fn generate(ctx: &Ctx) -> Result<Vec<Mesh>, SceneError> {
+    let p: Params = ctx.params()?;
+    check(ctx, &p)?;
     let mut rng = Rng::new(ctx.spec.seed);
     let scale = Vec3::from(p.body_scale);
     let centre = Vec3::new(0.0, scale.y * 1.05, 0.0);
@@ -82,20 +110,7 @@ pub fn generate(ctx: &Ctx) -> Result<Vec<Mesh>, SceneError> {
     let centroid = |t: &[u32; 3]| (rest[t[0] as usize] + rest[t[1] as usize] + rest[t[2] as usize]) / 3.0;
     let sites: Vec<Vec3> =
         (0..p.fragments).map(|_| centroid(&idx[(rng.next_u64() % idx.len() as u64) as usize])).collect();
-    let cell: Vec<u32> = idx
-        .par_iter()
-        .map(|t| {
-            let c = centroid(t);
-            let mut best = (f32::INFINITY, 0u32);
-            for (s, site) in sites.iter().enumerate() {
-                let d = c.distance_squared(*site);
-                if d < best.0 {
-                    best = (d, s as u32);
-                }
-            }
-            best.1
-        })
-        .collect();
+    let cell: Vec<u32> = idx.par_iter().map(|t| nearest(centroid(t), &sites)).collect();
 
     // Rebuild the mesh fragment by fragment, duplicating border vertices.
     let mut order: Vec<u32> = (0..idx.len() as u32).collect();
@@ -124,15 +139,9 @@ pub fn generate(ctx: &Ctx) -> Result<Vec<Mesh>, SceneError> {
     let impact = centre - Vec3::X * scale.x;
     let duration = ctx.spec.duration_s;
     let t_hit = p.impact_fraction * duration;
-    let mut centres = vec![(Vec3::ZERO, 0u32); sites.len()];
-    for (v, &f) in verts.iter().zip(&vert_cell) {
-        centres[f as usize].0 += *v;
-        centres[f as usize].1 += 1;
-    }
-    let motion: Vec<(Vec3, Vec3, Vec3, f32)> = centres
-        .iter()
-        .map(|&(sum, n)| {
-            let c = sum / n.max(1) as f32;
+    let motion: Vec<(Vec3, Vec3, Vec3, f32)> = centres(&verts, &vert_cell, sites.len())
+        .into_iter()
+        .map(|c| {
             let away = (c - impact).normalize_or_zero();
             let v = (away * rng.range(0.6, 1.4) + rng.in_unit_ball() * 0.35 + Vec3::Y * 0.4) * p.speed;
             (c, v, rng.unit_vector(), p.spin * rng.range(0.3, 1.0))
