@@ -182,14 +182,17 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             pipeline: a.pipeline,
         });
     }
+    trace(a)
+}
+
+/// `hart bench --trace`: every kernel on each scene's primary, shadow and reflection rays.
+fn trace(a: Args) -> anyhow::Result<ExitCode> {
     let (width, height) = (a.width.unwrap_or(1920), a.height.unwrap_or(1200));
     if width == 0 || height == 0 || width > 8192 || height > 8192 || a.stack > 16 || !(1..=100).contains(&a.repeat) {
         return Ok(crate::usage_error("resolution must be 1..=8192, --stack 0..=16 and --repeat 1..=100"));
     }
-    let names: Vec<String> = match &a.scene {
-        Some(s) => vec![s.clone()],
-        None => scene::spec::builtin_names().map(String::from).collect(),
-    };
+    let all = || scene::spec::builtin_names().map(String::from).collect();
+    let names: Vec<String> = a.scene.clone().map_or_else(all, |s| vec![s]);
     let kernels: Vec<TraceKernel> =
         KERNELS.into_iter().filter(|k| a.kernels.is_empty() || a.kernels.iter().any(|n| n == k.name())).collect();
     let ctx = GpuContext::new()?;
@@ -205,12 +208,9 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     }
     let mut tni = Tni::new(&ctx)?;
     let plain = Plain::new(&ctx)?;
-    let hw = match &a.hw {
-        Some(path) => match hart::model::Hw::load(path) {
-            Ok(hw) => hw,
-            Err(e) => return Ok(crate::usage_error(e)),
-        },
-        None => hart::model::Hw::default(),
+    let hw = match a.hw.as_ref().map(|p| hart::model::Hw::load(p)).transpose() {
+        Ok(hw) => hw.unwrap_or_default(),
+        Err(e) => return Ok(crate::usage_error(e)),
     };
     let ucfg = UnitConfig { units: a.units, ..hw.unit_config() };
     let cfg = TniConfig { stack_size: a.stack, prim_aabb: true, ..Default::default() };
@@ -224,13 +224,11 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         };
         let t = 0.5 * s.duration_s;
         let tris = s.triangles_at(t);
-        let mut bvh = build(&tris, &BuildParams { parallel: true, ..BuildParams::default() });
-        let (prims, accs) = gtu::update(&mut bvh, &tris);
+        let (bvh, prims, accs) = records(&tris, BuildParams::default());
         let tree = Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs, verts: &[] };
         let gtree = tni.upload(&ctx, &tree)?;
         // The yardstick's own tree: 1:1, no primAABB tests, as a textbook builder makes it.
-        let mut bvh1 = build(&tris, &BuildParams { parallel: true, ..BuildParams::ratio(1.0) });
-        let (prims1, accs1) = gtu::update(&mut bvh1, &tris);
+        let (bvh1, prims1, accs1) = records(&tris, BuildParams::ratio(1.0));
         let plain_view = Tree { nodes: &bvh1.nodes, prims: &prims1, tris: &accs1, verts: &[] };
         let plain_tree = tni.upload(&ctx, &plain_view)?;
         let (eye, target, up, fov) = s.camera_at(t);
@@ -248,11 +246,6 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
                 continue;
             }
             // Steps per ray on each tree: why a wave costs what it costs.
-            let per_ray = |results: Vec<(Option<hart::golden::Hit>, hart::golden::RayStats)>| {
-                let mut w = wavefront::WaveStats::default();
-                results.iter().for_each(|(h, st)| w.add(st, h.is_some()));
-                (w.trv_per_ray(), w.ist_per_ray())
-            };
             let hart_steps = per_ray(wavefront::trace_wave(rays, kind, &tree, &cfg));
             let plain_steps =
                 per_ray(rays.par_iter().map(|r| hart::golden::plain::trace(r, kind, &plain_view)).collect());
@@ -307,29 +300,51 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         let v = TraceJson { adapter: ctx.summary.to_string(), width, height, stack: a.stack, repeat: a.repeat, rows };
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        println!("adapter: {}", ctx.summary);
-        println!(
-            "{:<7} {:<10} {:<14} {:>9} {:>12} {:>10} {:>12} {:>16}",
-            "scene", "rays", "kernel", "rays", "TRV/IST/ray", "ms", "Mrays/s", "end-to-end Mr/s"
-        );
-        for r in &rows {
-            println!(
-                "{:<7} {:<10} {:<14} {:>9} {:>12} {:>10.1} {:>12.2} {:>16.2}",
-                r.scene,
-                r.ray_type,
-                r.kernel,
-                r.rays,
-                format!("{:.1}/{:.2}", r.trv_steps_per_ray, r.ist_steps_per_ray),
-                r.ms,
-                r.mrays_per_s,
-                r.mrays_per_s_end_to_end,
-            );
-        }
-        println!(
-            "Mrays/s: the kernel's dispatches until every ray is done; end-to-end adds ray upload and hit readback. \
-             Fastest of {} runs.",
-            a.repeat
-        );
+        print_trace(&ctx, &rows, a.repeat);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A tree built with `params` (in parallel) over `tris`, refitted, with its records.
+fn records(
+    tris: &[[glam::Vec3; 3]],
+    params: BuildParams,
+) -> (hart::bvh::Bvh, Vec<hart::records::PrimAabb>, Vec<hart::records::TriAccel>) {
+    let mut bvh = build(tris, &BuildParams { parallel: true, ..params });
+    let (prims, accs) = gtu::update(&mut bvh, tris);
+    (bvh, prims, accs)
+}
+
+/// TRV and IST steps per ray of a wave's results.
+fn per_ray(results: Vec<(Option<hart::golden::Hit>, hart::golden::RayStats)>) -> (f64, f64) {
+    let mut w = wavefront::WaveStats::default();
+    results.iter().for_each(|(h, st)| w.add(st, h.is_some()));
+    (w.trv_per_ray(), w.ist_per_ray())
+}
+
+/// The trace benchmark's table.
+fn print_trace(ctx: &GpuContext, rows: &[TraceRow], repeat: u32) {
+    println!("adapter: {}", ctx.summary);
+    println!(
+        "{:<7} {:<10} {:<14} {:>9} {:>12} {:>10} {:>12} {:>16}",
+        "scene", "rays", "kernel", "rays", "TRV/IST/ray", "ms", "Mrays/s", "end-to-end Mr/s"
+    );
+    for r in rows {
+        println!(
+            "{:<7} {:<10} {:<14} {:>9} {:>12} {:>10.1} {:>12.2} {:>16.2}",
+            r.scene,
+            r.ray_type,
+            r.kernel,
+            r.rays,
+            format!("{:.1}/{:.2}", r.trv_steps_per_ray, r.ist_steps_per_ray),
+            r.ms,
+            r.mrays_per_s,
+            r.mrays_per_s_end_to_end,
+        );
+    }
+    println!(
+        "Mrays/s: the kernel's dispatches until every ray is done; end-to-end adds ray upload and hit readback. \
+             Fastest of {} runs.",
+        repeat
+    );
 }
