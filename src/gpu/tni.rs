@@ -81,6 +81,28 @@ crate::wgsl_struct! {
     }
 }
 
+impl Params {
+    /// A wave's params: its words of cache state per unit, its round log's rounds, and where a
+    /// tag's arrival round is (0 without the waits).
+    fn of(w: &Wave, bounds: &RoundBounds, unit_words: u32, round_cap: u32, ready_at: u32) -> Params {
+        Params {
+            ray_count: w.count,
+            units: w.unit.units,
+            chunk: w.unit.chunk,
+            reuse: w.unit.reuse as u32,
+            prim_base: w.tree.layout.prim_base,
+            tri_base: w.tree.layout.tri_base,
+            unit_words,
+            // Typical rounds take a small part of the worst case: a quarter as the floor.
+            round_worst: bounds.trace_worst / 4,
+            budget: bounds.budget,
+            zero: 0,
+            round_cap,
+            ready_at,
+        }
+    }
+}
+
 crate::wgsl_struct! {
     /// `CacheParams` in tni_caches.wgsl.
     #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
@@ -707,7 +729,7 @@ impl Tni {
     /// Makes a wave's buffers (params, slots, stacks, control words, round log, and for
     /// emulate the cache tags, counters and reuse blocks) and binds them to its pipelines.
     fn bind_wave(&mut self, ctx: &GpuContext, w: &Wave, bounds: &RoundBounds) -> Result<BoundWave, GpuError> {
-        let Wave { tree, rays, hits, count: ray_count, kind, cfg, kernel, unit, counters: count } = *w;
+        let Wave { tree, rays, hits, count: ray_count, cfg, kernel, unit, .. } = *w;
         let dev = &ctx.device;
         let emulate = kernel == KernelKind::Emulate;
         let timed = emulate && unit.memory_rounds > 0;
@@ -726,37 +748,9 @@ impl Tni {
             check_binding(ctx, "tni", "round log", round_cap.max(1) as u64, round_bytes, "rounds")?;
         }
         let cache_key = CacheKey::of(unit);
-        let params = Params {
-            ray_count,
-            units: unit.units,
-            chunk: unit.chunk,
-            reuse: unit.reuse as u32,
-            prim_base: tree.layout.prim_base,
-            tri_base: tree.layout.tri_base,
-            unit_words,
-            // Typical rounds take a small part of the worst case: a quarter as the floor.
-            round_worst: bounds.trace_worst / 4,
-            budget: bounds.budget,
-            zero: 0,
-            round_cap,
-            ready_at: if timed { tag_words } else { 0 },
-        };
-        let key = PipelineKey {
-            kernel,
-            shadow: kind == RayKind::Shadow,
-            stack: cfg.stack_size as u32,
-            prim_aabb: cfg.prim_aabb,
-            watertight: cfg.ist == Ist::Watertight,
-            count: count || emulate,
-            trv_units: unit.trv_units,
-            slots: unit.slots,
-            fast_budget: self.limits.fast_budget,
-            two_pass: emulate && unit.two_pass,
-            ist_cap: if emulate { unit.ist_per_round } else { 0 },
-            timed: timed.then_some(cache_key),
-            slots_per_invocation: if emulate { slots_per_invocation(unit) } else { 1 },
-            dispatch: if emulate { unit.dispatch.code() } else { 0 },
-        };
+        let ready_at = if timed { tag_words } else { 0 };
+        let params = Params::of(w, bounds, unit_words, round_cap, ready_at);
+        let key = self.pipeline_key(w, timed.then_some(cache_key));
         // Fast: enough slots to keep every core busy, not more than the rays.
         let fast_groups = ray_count.max(1).div_ceil(FAST_WG).min(self.limits.fast_groups.max(1));
         let slot_count = if emulate { unit.units * slots_per_unit } else { fast_groups * FAST_WG };
@@ -796,19 +790,8 @@ impl Tni {
                 wgpu::BufferUsages::empty()
             },
         );
-        // Warm caches start as the frame's last wave left them (copied, so that a retried wave
-        // starts from them again), every block arrived: the arrival rounds after each unit's tags
-        // are cleared.
-        if let Some((_, prev)) = self.frame_tags.as_ref().filter(|(of, _)| warm && of == unit) {
-            let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("warm caches") });
-            enc.copy_buffer_to_buffer(prev, 0, &tags, 0, tags.size());
-            if timed {
-                for u in 0..unit.units as u64 {
-                    let at = (u * unit_words as u64 + tag_words as u64) * 4;
-                    enc.clear_buffer(&tags, at, Some(tag_words as u64 * 4));
-                }
-            }
-            ctx.queue.submit([enc.finish()]);
+        if warm {
+            self.warm_start(ctx, unit, &tags, timed.then_some(tag_words));
         }
         let counters = zeroed(
             "cache counters",
@@ -826,9 +809,6 @@ impl Tni {
                 message: "the watertight IST needs the tree's vertex records (TriVerts), which were not made".into(),
             })?,
         };
-        let bind = |label: &str, layout: &wgpu::BindGroupLayout, bufs: &[&wgpu::Buffer]| {
-            bind_in_order(ctx, label, layout, bufs)
-        };
         let pipeline = self.pipeline(ctx, key)?.clone();
         // The records as textures, copied (in queue order after the GTU pass that wrote the
         // buffers) once per write.
@@ -838,27 +818,10 @@ impl Tni {
             [("nodes", &tree.nodes), ("primAABBs", &tree.prims), ("triangle records", tri_records)],
             cfg.ist == Ist::Watertight,
         )?;
-        let mut entries = vec![wgpu::BindGroupEntry { binding: 0, resource: uniform.as_entire_binding() }];
-        for (binding, t) in (1..).zip(&textures) {
-            entries.push(wgpu::BindGroupEntry { binding, resource: wgpu::BindingResource::TextureView(&t.view) });
-        }
-        for (binding, b) in [
-            (4, rays),
-            (5, hits),
-            (6, &slots),
-            (7, &control),
-            (8, &round_log),
-            (9, &stacks),
-            (10, &ready),
-            (11, &tags),
-            (12, &counters),
-            (13, &reuse),
-        ] {
-            entries.push(wgpu::BindGroupEntry { binding, resource: b.as_entire_binding() });
-        }
-        let layout = &self.layout;
-        let group =
-            ctx.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("tni"), layout, entries: &entries });
+        let views: Vec<&wgpu::TextureView> = textures.iter().map(|t| &t.view).collect();
+        // Bindings 4 to 13, in order.
+        let bufs = [rays, hits, &slots, &control, &round_log, &stacks, &ready, &tags, &counters, &reuse];
+        let group = self.bind_tni(ctx, &uniform, &views, &bufs);
         let replay = if emulate && !timed {
             let cache_params = CacheParams {
                 units: unit.units,
@@ -870,14 +833,8 @@ impl Tni {
                 pad0: 0,
                 pad1: 0,
             };
-            let cache_uniform = uniform_of("tni cache params", bytemuck::bytes_of(&cache_params));
-            let group = bind(
-                "tni caches",
-                &self.cache_layout,
-                &[&cache_uniform, &round_log, &control, &tags, &counters, &reuse, &ready],
-            );
-            let pipeline = self.cache_pipeline(ctx, cache_key)?.clone();
-            Some(BoundReplay { pipeline, group, workgroup: cache_key.workgroup() })
+            let bufs = [&round_log, &control, &tags, &counters, &reuse, &ready];
+            Some(self.bind_replay(ctx, cache_key, &cache_params, bufs)?)
         } else {
             None
         };
@@ -885,6 +842,87 @@ impl Tni {
         let counters = emulate.then_some(counters);
         let workgroup = slots_per_unit / key.slots_per_invocation;
         Ok(BoundWave { pipeline, group, groups, workgroup, control, control_words, replay, counters, tags })
+    }
+}
+
+impl Tni {
+    /// The `tni.wgsl` pipeline a wave runs on; `timed` the caches `trace_emulate` replays itself.
+    fn pipeline_key(&self, w: &Wave, timed: Option<CacheKey>) -> PipelineKey {
+        let (unit, cfg) = (w.unit, w.cfg);
+        let emulate = w.kernel == KernelKind::Emulate;
+        PipelineKey {
+            kernel: w.kernel,
+            shadow: w.kind == RayKind::Shadow,
+            stack: cfg.stack_size as u32,
+            prim_aabb: cfg.prim_aabb,
+            watertight: cfg.ist == Ist::Watertight,
+            count: w.counters || emulate,
+            trv_units: unit.trv_units,
+            slots: unit.slots,
+            fast_budget: self.limits.fast_budget,
+            two_pass: emulate && unit.two_pass,
+            ist_cap: if emulate { unit.ist_per_round } else { 0 },
+            timed,
+            slots_per_invocation: if emulate { slots_per_invocation(unit) } else { 1 },
+            dispatch: if emulate { unit.dispatch.code() } else { 0 },
+        }
+    }
+
+    /// Warm caches start as the frame's last wave left them (copied, so that a retried wave
+    /// starts from them again), every block arrived: with the waits (`timed`: the tag words per
+    /// unit) the arrival rounds after each unit's tags are cleared. A frame's first wave, or one
+    /// of another configuration, starts empty.
+    fn warm_start(&self, ctx: &GpuContext, unit: &UnitConfig, tags: &wgpu::Buffer, timed: Option<u32>) {
+        let Some((_, prev)) = self.frame_tags.as_ref().filter(|(of, _)| of == unit) else { return };
+        let mut enc = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("warm caches") });
+        enc.copy_buffer_to_buffer(prev, 0, tags, 0, tags.size());
+        if let Some(tag_words) = timed {
+            let tag_bytes = tag_words as u64 * 4;
+            for u in 0..unit.units as u64 {
+                enc.clear_buffer(tags, (2 * u + 1) * tag_bytes, Some(tag_bytes));
+            }
+        }
+        ctx.queue.submit([enc.finish()]);
+    }
+
+    /// `tni.wgsl`'s bind group: the params at 0, the record textures from 1, the buffers from 4.
+    fn bind_tni(
+        &self,
+        ctx: &GpuContext,
+        params: &wgpu::Buffer,
+        views: &[&wgpu::TextureView],
+        bufs: &[&wgpu::Buffer],
+    ) -> wgpu::BindGroup {
+        let mut entries = vec![wgpu::BindGroupEntry { binding: 0, resource: params.as_entire_binding() }];
+        for (binding, &v) in (1..).zip(views) {
+            entries.push(wgpu::BindGroupEntry { binding, resource: wgpu::BindingResource::TextureView(v) });
+        }
+        for (binding, b) in (4..).zip(bufs) {
+            entries.push(wgpu::BindGroupEntry { binding, resource: b.as_entire_binding() });
+        }
+        let layout = &self.layout;
+        ctx.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("tni"), layout, entries: &entries })
+    }
+
+    /// `replay_caches`' pipeline and bind group over a wave's buffers (round log, control, tags,
+    /// counters, reuse blocks, slot ready rounds).
+    fn bind_replay(
+        &mut self,
+        ctx: &GpuContext,
+        key: CacheKey,
+        params: &CacheParams,
+        bufs: [&wgpu::Buffer; 6],
+    ) -> Result<BoundReplay, GpuError> {
+        let uniform = ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("tni cache params"),
+            contents: bytemuck::bytes_of(params),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let mut all = vec![&uniform];
+        all.extend(bufs);
+        let group = bind_in_order(ctx, "tni caches", &self.cache_layout, &all);
+        let pipeline = self.cache_pipeline(ctx, key)?.clone();
+        Ok(BoundReplay { pipeline, group, workgroup: key.workgroup() })
     }
 }
 
