@@ -95,6 +95,106 @@ struct TreeSlot {
     generation: wgpu::Buffer,
 }
 
+/// The GTU's key frames and position passes, borrowed apart from its meshes.
+struct KeyFrames<'a> {
+    interpolate: &'a Kernel,
+    skin: &'a Kernel,
+    key0: &'a wgpu::Buffer,
+    key1: &'a wgpu::Buffer,
+    positions: &'a wgpu::Buffer,
+}
+
+impl KeyFrames<'_> {
+    /// Encodes mesh `m`'s positions at sample `s` (time `t`): skinned, held at a key frame (a
+    /// copy) or interpolated between two, uploading the key frames the device lacks.
+    #[allow(clippy::too_many_arguments)]
+    fn encode(
+        &self,
+        ctx: &GpuContext,
+        enc: &mut wgpu::CommandEncoder,
+        m: &mut MeshSlot,
+        mesh: &crate::scene::Mesh,
+        s: KeySample,
+        t: f32,
+        keep: &mut Vec<wgpu::Buffer>,
+        rep: &mut GtuReport,
+    ) {
+        let vo = m.first_vertex as u64 * 12;
+        let write = |buf: &wgpu::Buffer, k: usize| {
+            ctx.queue.write_buffer(buf, vo, bytemuck::cast_slice(&mesh.key_frames[k]));
+        };
+        if let (Some(sb), Some(skin)) = (&m.skin, &mesh.skin) {
+            // Skinning: the rest pose (once) and this time's joint matrices in, the
+            // skinned positions out.
+            if m.k0 != Some(0) {
+                write(self.key0, 0);
+                m.k0 = Some(0);
+                rep.upload_bytes += m.vertices as u64 * 12;
+            }
+            let mats = skin.matrices_at(t);
+            ctx.queue.write_buffer(&sb.matrices, 0, bytemuck::cast_slice(&mats));
+            rep.upload_bytes += mats.len() as u64 * 64;
+            for (within, count, groups) in dispatches(m.vertices, 256) {
+                let p = uniform(ctx, &[m.first_vertex + within, count, 0u32, within]);
+                self.skin.encode(
+                    ctx,
+                    enc,
+                    &[
+                        (0, &p),
+                        (1, self.key0),
+                        (2, self.positions),
+                        (3, &sb.joints),
+                        (4, &sb.weights),
+                        (5, &sb.matrices),
+                    ],
+                    groups,
+                );
+                keep.push(p);
+            }
+            rep.interpolated_meshes += 1;
+        } else {
+            if m.k0 != Some(s.k0) {
+                write(self.key0, s.k0);
+                m.k0 = Some(s.k0);
+                rep.upload_bytes += m.vertices as u64 * 12;
+            }
+            if s.k0 != s.k1 && m.k1 != Some(s.k1) {
+                write(self.key1, s.k1);
+                m.k1 = Some(s.k1);
+                rep.upload_bytes += m.vertices as u64 * 12;
+            }
+            if s.k0 == s.k1 {
+                // Holding a key frame: the positions are the key, copied, not interpolated.
+                enc.copy_buffer_to_buffer(self.key0, vo, self.positions, vo, m.vertices as u64 * 12);
+            } else {
+                for (within, count, groups) in dispatches(m.vertices, 256) {
+                    let p = uniform(
+                        ctx,
+                        &GtuParams {
+                            first: m.first_vertex + within,
+                            count,
+                            w: s.w,
+                            zero: 0,
+                            all: 0,
+                            verts: 0,
+                            pad1: 0,
+                            pad2: 0,
+                        },
+                    );
+                    self.interpolate.encode(
+                        ctx,
+                        enc,
+                        &[(0, &p), (1, self.key0), (2, self.key1), (3, self.positions)],
+                        groups,
+                    );
+                    keep.push(p);
+                }
+                rep.interpolated_meshes += 1;
+            }
+        }
+    }
+}
+
 pub struct GpuGtu {
     interpolate: Kernel,
     skin: Kernel,
@@ -441,6 +541,13 @@ impl GpuGtu {
         let mut enc = dev.create_command_encoder(&Default::default());
         let mut moved_changed = false;
         let mut keep = Vec::new(); // uniform buffers live until the submit
+        let kf = KeyFrames {
+            interpolate: &self.interpolate,
+            skin: &self.skin,
+            key0: &self.key0,
+            key1: &self.key1,
+            positions: &self.positions,
+        };
         for (mi, m) in self.meshes.iter_mut().enumerate() {
             let mesh = &scene.meshes[mi];
             let s = mesh.sample(t);
@@ -450,79 +557,7 @@ impl GpuGtu {
             let moved = had.is_none() || (!m.is_static && had != Some(s));
             self.slots[slot].samples[mi] = Some(s);
             if interpolate {
-                let vo = m.first_vertex as u64 * 12;
-                let write = |buf: &wgpu::Buffer, k: usize| {
-                    ctx.queue.write_buffer(buf, vo, bytemuck::cast_slice(&mesh.key_frames[k]));
-                };
-                if let (Some(sb), Some(skin)) = (&m.skin, &mesh.skin) {
-                    // Skinning: the rest pose (once) and this time's joint matrices in, the
-                    // skinned positions out.
-                    if m.k0 != Some(0) {
-                        write(&self.key0, 0);
-                        m.k0 = Some(0);
-                        rep.upload_bytes += m.vertices as u64 * 12;
-                    }
-                    let mats = skin.matrices_at(t);
-                    ctx.queue.write_buffer(&sb.matrices, 0, bytemuck::cast_slice(&mats));
-                    rep.upload_bytes += mats.len() as u64 * 64;
-                    for (within, count, groups) in dispatches(m.vertices, 256) {
-                        let p = uniform(ctx, &[m.first_vertex + within, count, 0u32, within]);
-                        self.skin.encode(
-                            ctx,
-                            &mut enc,
-                            &[
-                                (0, &p),
-                                (1, &self.key0),
-                                (2, &self.positions),
-                                (3, &sb.joints),
-                                (4, &sb.weights),
-                                (5, &sb.matrices),
-                            ],
-                            groups,
-                        );
-                        keep.push(p);
-                    }
-                    rep.interpolated_meshes += 1;
-                } else {
-                    if m.k0 != Some(s.k0) {
-                        write(&self.key0, s.k0);
-                        m.k0 = Some(s.k0);
-                        rep.upload_bytes += m.vertices as u64 * 12;
-                    }
-                    if s.k0 != s.k1 && m.k1 != Some(s.k1) {
-                        write(&self.key1, s.k1);
-                        m.k1 = Some(s.k1);
-                        rep.upload_bytes += m.vertices as u64 * 12;
-                    }
-                    if s.k0 == s.k1 {
-                        // Holding a key frame: the positions are the key, copied, not interpolated.
-                        enc.copy_buffer_to_buffer(&self.key0, vo, &self.positions, vo, m.vertices as u64 * 12);
-                    } else {
-                        for (within, count, groups) in dispatches(m.vertices, 256) {
-                            let p = uniform(
-                                ctx,
-                                &GtuParams {
-                                    first: m.first_vertex + within,
-                                    count,
-                                    w: s.w,
-                                    zero: 0,
-                                    all: 0,
-                                    verts: 0,
-                                    pad1: 0,
-                                    pad2: 0,
-                                },
-                            );
-                            self.interpolate.encode(
-                                ctx,
-                                &mut enc,
-                                &[(0, &p), (1, &self.key0), (2, &self.key1), (3, &self.positions)],
-                                groups,
-                            );
-                            keep.push(p);
-                        }
-                        rep.interpolated_meshes += 1;
-                    }
-                }
+                kf.encode(ctx, &mut enc, m, mesh, s, t, &mut keep, &mut rep);
                 m.sample = Some(s);
             }
             let flag = moved as u32;
@@ -539,25 +574,7 @@ impl GpuGtu {
             }
         }
         if moved_changed || self.lists_for != Some((id, fresh)) {
-            let all: Vec<bool> =
-                if fresh { vec![true; tri_count] } else { self.moved_host.iter().map(|&m| m != 0).collect() };
-            let lists = refit_lists(&bvh, &all);
-            let flat: Vec<u32> = lists.iter().flatten().copied().collect();
-            // A new buffer, not a write into the old one: a GTU pass still in flight reads it.
-            let buf = storage_buffer(ctx, "refit lists", flat.len() as u64 * 4);
-            ctx.queue.write_buffer(&buf, 0, bytemuck::cast_slice(&flat));
-            rep.upload_bytes += flat.len() as u64 * 4;
-            let mut at = 0u32;
-            self.level_ranges = lists
-                .iter()
-                .map(|l| {
-                    let r = (at, l.len() as u32);
-                    at += l.len() as u32;
-                    r
-                })
-                .collect();
-            self.level_nodes = Some(buf);
-            self.lists_for = Some((id, fresh));
+            rep.upload_bytes += self.update_refit_lists(ctx, &bvh, id, fresh);
         }
         let ts = &self.slots[slot];
         let tree = ts.tree.as_ref().expect("uploaded with the topology");
@@ -565,37 +582,7 @@ impl GpuGtu {
         let moved_tris = self.moved_host.iter().filter(|&&m| m != 0).count() as u32;
         if fresh || moved_tris > 0 {
             tree.records.touch();
-            for (first, count, groups) in dispatches(tri_count as u32, 256) {
-                let p = uniform(
-                    ctx,
-                    &GtuParams {
-                        first,
-                        count,
-                        w: 0.0,
-                        zero: 0,
-                        all: fresh as u32,
-                        verts: tree.verts.is_some() as u32,
-                        pad1: 0,
-                        pad2: 0,
-                    },
-                );
-                self.records.encode(
-                    ctx,
-                    &mut enc,
-                    &[
-                        (0, &p),
-                        (3, &self.positions),
-                        (4, &self.indices),
-                        (5, ts.perm.as_ref().expect("uploaded")),
-                        (6, &self.moved),
-                        (7, &tree.prims),
-                        (8, &tree.tris),
-                        (9, tree.verts.as_ref().unwrap_or(&self.no_verts)),
-                    ],
-                    groups,
-                );
-                keep.push(p);
-            }
+            self.encode_records(ctx, &mut enc, ts, fresh, &mut keep);
             rep.records = if fresh { tri_count as u32 } else { moved_tris };
             if wait {
                 // The geometry stages end here, so the refit can be timed on its own.
@@ -605,20 +592,7 @@ impl GpuGtu {
                     .map_err(|e| GpuError::Readback { what: "gtu".into(), message: e.to_string() })?;
                 refit_start = Some(Instant::now());
             }
-            // Bottom-up: the deepest level first.
-            let ln = self.level_nodes.as_ref().expect("made above");
-            for &(first, count) in self.level_ranges.iter().rev() {
-                if count == 0 {
-                    continue;
-                }
-                for (within, n, groups) in dispatches(count, 64) {
-                    let p = uniform(ctx, &[first + within, n, 0u32, 0u32]);
-                    self.refit.encode(ctx, &mut enc, &[(0, &p), (1, &tree.nodes), (2, &tree.prims), (3, ln)], groups);
-                    keep.push(p);
-                }
-                rep.nodes_refit += count;
-                rep.levels += 1;
-            }
+            self.encode_refit(ctx, &mut enc, tree, &mut keep, &mut rep);
         }
         ctx.queue.submit([enc.finish()]);
         if wait {
@@ -630,6 +604,101 @@ impl GpuGtu {
         rep.ms = t0.elapsed().as_secs_f64() * 1e3;
         rep.refit_ms = refit_start.map_or(0.0, |s| s.elapsed().as_secs_f64() * 1e3);
         Ok(rep)
+    }
+
+    /// The refit's node lists, level by level, for topology `id` (all its nodes when `fresh`,
+    /// else those above moved triangles), in a new buffer; returns the bytes uploaded.
+    fn update_refit_lists(&mut self, ctx: &GpuContext, bvh: &Bvh, id: u64, fresh: bool) -> u64 {
+        let tri_count = self.moved_host.len();
+        let all: Vec<bool> =
+            if fresh { vec![true; tri_count] } else { self.moved_host.iter().map(|&m| m != 0).collect() };
+        let lists = refit_lists(bvh, &all);
+        let flat: Vec<u32> = lists.iter().flatten().copied().collect();
+        // A new buffer, not a write into the old one: a GTU pass still in flight reads it.
+        let buf = storage_buffer(ctx, "refit lists", flat.len() as u64 * 4);
+        ctx.queue.write_buffer(&buf, 0, bytemuck::cast_slice(&flat));
+        let mut at = 0u32;
+        self.level_ranges = lists
+            .iter()
+            .map(|l| {
+                let r = (at, l.len() as u32);
+                at += l.len() as u32;
+                r
+            })
+            .collect();
+        self.level_nodes = Some(buf);
+        self.lists_for = Some((id, fresh));
+        flat.len() as u64 * 4
+    }
+
+    /// The records stage over every triangle (all of them when `fresh`, else the moved ones):
+    /// primAABBs and triAccels (and TriVerts when the slot's tree has them) in leaf order.
+    fn encode_records(
+        &self,
+        ctx: &GpuContext,
+        enc: &mut wgpu::CommandEncoder,
+        ts: &TreeSlot,
+        fresh: bool,
+        keep: &mut Vec<wgpu::Buffer>,
+    ) {
+        let tree = ts.tree.as_ref().expect("uploaded with the topology");
+        let tri_count = self.moved_host.len();
+        for (first, count, groups) in dispatches(tri_count as u32, 256) {
+            let p = uniform(
+                ctx,
+                &GtuParams {
+                    first,
+                    count,
+                    w: 0.0,
+                    zero: 0,
+                    all: fresh as u32,
+                    verts: tree.verts.is_some() as u32,
+                    pad1: 0,
+                    pad2: 0,
+                },
+            );
+            self.records.encode(
+                ctx,
+                enc,
+                &[
+                    (0, &p),
+                    (3, &self.positions),
+                    (4, &self.indices),
+                    (5, ts.perm.as_ref().expect("uploaded")),
+                    (6, &self.moved),
+                    (7, &tree.prims),
+                    (8, &tree.tris),
+                    (9, tree.verts.as_ref().unwrap_or(&self.no_verts)),
+                ],
+                groups,
+            );
+            keep.push(p);
+        }
+    }
+
+    /// The refit's passes, bottom-up from the deepest level, over `tree`.
+    fn encode_refit(
+        &self,
+        ctx: &GpuContext,
+        enc: &mut wgpu::CommandEncoder,
+        tree: &GpuTree,
+        keep: &mut Vec<wgpu::Buffer>,
+        rep: &mut GtuReport,
+    ) {
+        // Bottom-up: the deepest level first.
+        let ln = self.level_nodes.as_ref().expect("made by update_refit_lists");
+        for &(first, count) in self.level_ranges.iter().rev() {
+            if count == 0 {
+                continue;
+            }
+            for (within, n, groups) in dispatches(count, 64) {
+                let p = uniform(ctx, &[first + within, n, 0u32, 0u32]);
+                self.refit.encode(ctx, enc, &[(0, &p), (1, &tree.nodes), (2, &tree.prims), (3, ln)], groups);
+                keep.push(p);
+            }
+            rep.nodes_refit += count;
+            rep.levels += 1;
+        }
     }
 
     /// Every triangle's three global vertex numbers, scene order (smooth shading reads them).
