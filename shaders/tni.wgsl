@@ -1053,29 +1053,7 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
         atomicAdd(&control[guard + 2u], 1u);
         return;
     }
-    let root = load_node(0u);
-    root_link = root.link;
-    root_info = root.info;
-    iters = 0u;
-    each_slot(PART_LOAD, lid, slot, 0u, 0u);
-    finished = 0u;
-    stalls = 0u;
-    waits = 0u;
-    if (lid < 16u) {
-        atomicStore(&empty_mask[lid], 0u);
-    }
-    if (DISPATCH == 1u && lid < TRV_UNITS) {
-        trv_cursor[lid] = atomicLoad(&control[ctl_trv_cursor(units, unit, lid)]);
-    }
-    if (DISPATCH == 2u && lid == 0u) {
-        next_trv = atomicLoad(&control[ctl_next_trv(units, unit)]);
-    }
-    if (TIMED) {
-        replay = Replay(unit, params.reuse != 0u, params.unit_words, params.ready_at);
-        replay_begin(lid);
-        // Its loops and replay_end's.
-        iters = iters + 2u * SLOTS + C_COUNT + 2u;
-    }
+    emulate_load(lid, slot, unit, units);
     workgroupBarrier();
     var cursor = atomicLoad(&control[ctl_cursor(units, unit)]);
     var rounds = 0u;
@@ -1164,25 +1142,65 @@ fn trace_emulate(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
         replay_end(lid);
     }
     if (lid == 0u) {
-        atomicStore(&control[ctl_cursor(units, unit)], cursor);
-        if (DISPATCH == 1u) {
-            for (var t = 0u; t < TRV_UNITS; t = t + 1u) {
-                iters = iters + 1u;
-                atomicStore(&control[ctl_trv_cursor(units, unit, t)], trv_cursor[t]);
-            }
-        }
-        if (DISPATCH == 2u) {
-            atomicStore(&control[ctl_next_trv(units, unit)], next_trv);
-        }
-        atomicStore(&control[ctl_log_done(units, unit)], 0u);
-        // With TIMED the log is replayed already.
-        atomicStore(&control[ctl_log_rounds(units, unit)], select(rounds, 0u, TIMED));
-        if (TIMED) {
-            atomicStore(&control[ctl_replayed(units, unit)], now + rounds);
-        }
-        atomicStore(&control[ctl_ist_next(units, unit)], queue.x);
-        atomicStore(&control[ctl_ist_served(units, unit)], queue.y);
+        emulate_store(unit, units, cursor, rounds, now);
     }
+    emulate_report(lid, unit, units, rounds, wg);
+}
+
+// The start of an emulate dispatch, before its first barrier: the root, this invocation's
+// slots and counters, the dealer's state and (TIMED) the caches' replay.
+fn emulate_load(lid: u32, slot: u32, unit: u32, units: u32) {
+    let root = load_node(0u);
+    root_link = root.link;
+    root_info = root.info;
+    iters = 0u;
+    each_slot(PART_LOAD, lid, slot, 0u, 0u);
+    finished = 0u;
+    stalls = 0u;
+    waits = 0u;
+    if (lid < 16u) {
+        atomicStore(&empty_mask[lid], 0u);
+    }
+    if (DISPATCH == 1u && lid < TRV_UNITS) {
+        trv_cursor[lid] = atomicLoad(&control[ctl_trv_cursor(units, unit, lid)]);
+    }
+    if (DISPATCH == 2u && lid == 0u) {
+        next_trv = atomicLoad(&control[ctl_next_trv(units, unit)]);
+    }
+    if (TIMED) {
+        replay = Replay(unit, params.reuse != 0u, params.unit_words, params.ready_at);
+        replay_begin(lid);
+        // Its loops and replay_end's.
+        iters = iters + 2u * SLOTS + C_COUNT + 2u;
+    }
+}
+
+// Invocation 0 at the end of an emulate dispatch: the unit's state for the next one (the
+// dealer's, the round log's, the caches' clock, the IST queue's).
+fn emulate_store(unit: u32, units: u32, cursor: u32, rounds: u32, now: u32) {
+    atomicStore(&control[ctl_cursor(units, unit)], cursor);
+    if (DISPATCH == 1u) {
+        for (var t = 0u; t < TRV_UNITS; t = t + 1u) {
+            iters = iters + 1u;
+            atomicStore(&control[ctl_trv_cursor(units, unit, t)], trv_cursor[t]);
+        }
+    }
+    if (DISPATCH == 2u) {
+        atomicStore(&control[ctl_next_trv(units, unit)], next_trv);
+    }
+    atomicStore(&control[ctl_log_done(units, unit)], 0u);
+    // With TIMED the log is replayed already.
+    atomicStore(&control[ctl_log_rounds(units, unit)], select(rounds, 0u, TIMED));
+    if (TIMED) {
+        atomicStore(&control[ctl_replayed(units, unit)], now + rounds);
+    }
+    atomicStore(&control[ctl_ist_next(units, unit)], queue.x);
+    atomicStore(&control[ctl_ist_served(units, unit)], queue.y);
+}
+
+// Every invocation at the end of an emulate dispatch: its counts, and the guard words.
+fn emulate_report(lid: u32, unit: u32, units: u32, rounds: u32, wg: u32) {
+    let guard = ctl_trace_guard(units, unit);
     atomicAdd(&control[CTL_FINISHED], finished);
     if (stalls != 0u) {
         atomicAdd(&control[ctl_ist_stalls(units, unit)], stalls);
