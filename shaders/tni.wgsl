@@ -8,8 +8,9 @@
 //   no caches, no counters (unless COUNT).
 // - `trace_emulate`: a workgroup is one T&I unit of TRV_UNITS x SLOTS ray slots; every round
 //   each busy slot makes one pipeline pass and writes the round's accesses to the unit's round
-//   log; empty slots are refilled in slot order from the unit's own ray sequence (chunks of
-//   `chunk` rays dealt round-robin to the units). `replay_caches` (tni_replay.wgsl) then feeds
+//   log; the ray dispatcher (`deal`, DISPATCH) refills the empty slots from the unit's own ray
+//   sequence (chunks of `chunk` rays dealt round-robin to the units), or each TRV unit's.
+//   `replay_caches` (tni_replay.wgsl) then feeds
 //   the logged rounds to the unit's caches in the defined order. Counters are a function of the
 //   input only.
 //

@@ -7,8 +7,9 @@
 //! passes a round), then one pass through the TRV pipeline, and records its accesses
 //! ([`RoundRecord`]); then the caches see the round's accesses in a defined order — each TRV
 //! unit's L1 its slots in order (with cache-data reuse), the IST L1 all slots in order, each L2
-//! bank its requests in slot order — and empty slots are refilled in slot order. Hit rates are
-//! therefore a function of the input alone, equal on every adapter and every run.
+//! bank its requests in slot order — and the unit's ray dispatcher refills the empty slots
+//! ([`super::dispatch`]). Hit rates are therefore a function of the input alone, equal on every
+//! adapter and every run.
 
 use super::anatomy::{MissAnatomy, Shadow};
 use super::cache::{Cache, CacheConfig, CacheStats};
