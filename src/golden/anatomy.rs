@@ -12,7 +12,8 @@
 //! `in_flight`. The kernels do not classify: the classes are the golden model's
 //! (`UnitConfig::classify_misses`), and the counters the kernels share with it are unchanged.
 
-use std::collections::{BTreeMap, HashMap, HashSet};
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 
 /// The classes of one cache's misses, and its hits on blocks in flight.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -67,55 +68,129 @@ impl MissAnatomy {
     }
 }
 
-/// A fully associative LRU cache of `capacity` blocks: block → last use, and last use → block
-/// (the oldest first), so that an access and an eviction are O(log n).
+/// Hashes a block number by one multiplication (the maps hold at most a cache's blocks, and
+/// SipHash would cost more than the cache it shadows).
+#[derive(Default)]
+struct BlockHasher(u64);
+
+impl Hasher for BlockHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0 ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+
+    fn write_u32(&mut self, x: u32) {
+        self.0 = (x as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    }
+}
+
+const NIL: u32 = u32::MAX;
+
+/// A fully associative LRU cache of `capacity` blocks: a doubly linked list of its ways, most
+/// recent first, and the way of each block it holds, so that an access is O(1).
 struct FullyAssociative {
     capacity: usize,
-    clock: u64,
-    last_use: HashMap<u32, u64>,
-    by_age: BTreeMap<u64, u32>,
+    way_of: HashMap<u32, u32, BuildHasherDefault<BlockHasher>>,
+    block: Vec<u32>,
+    prev: Vec<u32>,
+    next: Vec<u32>,
+    head: u32,
+    tail: u32,
 }
 
 impl FullyAssociative {
     fn new(capacity: usize) -> Self {
-        FullyAssociative { capacity, clock: 0, last_use: HashMap::new(), by_age: BTreeMap::new() }
+        FullyAssociative {
+            capacity: capacity.max(1),
+            way_of: HashMap::default(),
+            block: Vec::new(),
+            prev: Vec::new(),
+            next: Vec::new(),
+            head: NIL,
+            tail: NIL,
+        }
+    }
+
+    fn unlink(&mut self, w: u32) {
+        let (p, n) = (self.prev[w as usize], self.next[w as usize]);
+        match p {
+            NIL => self.head = n,
+            p => self.next[p as usize] = n,
+        }
+        match n {
+            NIL => self.tail = p,
+            n => self.prev[n as usize] = p,
+        }
+    }
+
+    fn push_front(&mut self, w: u32) {
+        self.prev[w as usize] = NIL;
+        self.next[w as usize] = self.head;
+        match self.head {
+            NIL => self.tail = w,
+            h => self.prev[h as usize] = w,
+        }
+        self.head = w;
     }
 
     /// True on a hit; the block becomes the most recent.
     fn access(&mut self, block: u32) -> bool {
-        self.clock += 1;
-        let hit = match self.last_use.insert(block, self.clock) {
-            Some(old) => {
-                self.by_age.remove(&old);
-                true
-            }
-            None => false,
-        };
-        self.by_age.insert(self.clock, block);
-        if self.last_use.len() > self.capacity {
-            let (_, oldest) = self.by_age.pop_first().expect("a full cache has an oldest block");
-            self.last_use.remove(&oldest);
+        if let Some(&w) = self.way_of.get(&block) {
+            self.unlink(w);
+            self.push_front(w);
+            return true;
         }
-        hit
+        let w = if self.block.len() < self.capacity {
+            self.block.push(block);
+            self.prev.push(NIL);
+            self.next.push(NIL);
+            (self.block.len() - 1) as u32
+        } else {
+            // The least recent way makes room.
+            let w = self.tail;
+            self.unlink(w);
+            self.way_of.remove(&self.block[w as usize]);
+            self.block[w as usize] = block;
+            w
+        };
+        self.way_of.insert(block, w);
+        self.push_front(w);
+        false
     }
 }
 
-/// The shadow of one emulated cache: the blocks it has seen, and a fully associative LRU cache
-/// of its size fed the same accesses.
+/// The shadow of one emulated cache: the blocks it has seen (a bit per block number), and a
+/// fully associative LRU cache of its size fed the same accesses.
 pub struct Shadow {
-    seen: HashSet<u32>,
+    seen: Vec<u64>,
     full: FullyAssociative,
 }
 
 impl Shadow {
     pub fn new(c: &super::cache::CacheConfig) -> Self {
-        Shadow { seen: HashSet::new(), full: FullyAssociative::new((c.size_bytes / c.block_bytes) as usize) }
+        Shadow { seen: Vec::new(), full: FullyAssociative::new((c.size_bytes / c.block_bytes) as usize) }
+    }
+
+    /// True the first time `block` is seen.
+    fn first_sight(&mut self, block: u32) -> bool {
+        let (w, bit) = ((block >> 6) as usize, 1u64 << (block & 63));
+        if w >= self.seen.len() {
+            self.seen.resize(w + 1, 0);
+        }
+        let first = self.seen[w] & bit == 0;
+        self.seen[w] |= bit;
+        first
     }
 
     /// Sees the emulated cache's access of `block`: `hit` is the cache's answer, `in_flight`
     /// whether a hit's line had not arrived yet.
     pub fn see(&mut self, block: u32, hit: bool, in_flight: bool, into: &mut MissClasses) {
-        let first = self.seen.insert(block);
+        let first = self.first_sight(block);
         let full_hit = self.full.access(block);
         if hit {
             into.in_flight += in_flight as u64;
