@@ -1,6 +1,7 @@
 //! `hart bench`: without `--trace`, the time-against-error sweep (`bench_sweep`); with it,
 //! traversal throughput (Mrays/s) of the `fast` and `emulate` kernels, of their twins on all
-//! threads (the golden model's wave, and its emulated units: `golden-emulate`) and of the
+//! threads (the golden model's wave, and its emulated units: `golden-emulate`), of the
+//! cycle-level simulation of the same units (`golden-cycle`, `hart::cycle`) and of the
 //! `plain` yardstick (a textbook traversal on a 1:1 tree, `shaders/plain.wgsl`), per scene and
 //! ray type, on the same rays in one run on one adapter.
 
@@ -48,8 +49,8 @@ pub struct Args {
     #[arg(long)]
     hw: Option<String>,
     /// --trace: the kernels to run, in the table's order (plain, fast, emulate, golden,
-    /// golden-emulate); all by default.
-    #[arg(long, value_delimiter = ',', value_parser = ["plain", "fast", "emulate", "golden", "golden-emulate"])]
+    /// golden-emulate, golden-cycle); all by default.
+    #[arg(long, value_delimiter = ',', value_parser = ["plain", "fast", "emulate", "golden", "golden-emulate", "golden-cycle"])]
     kernels: Vec<String>,
     /// --trace: runs per measurement; the fastest counts (a shared or software adapter's times
     /// have outliers well above the typical run).
@@ -95,14 +96,17 @@ enum TraceKernel {
     /// `emulate`'s twin: the golden model's emulated units (`golden::unit::emulate`), the same
     /// rounds, caches and counters, what the CPU backend runs for `--kernel emulate`.
     GoldenEmulate,
+    /// The cycle-level simulation of the emulated units (`hart::cycle::simulate`).
+    GoldenCycle,
 }
 
-const KERNELS: [TraceKernel; 5] = [
+const KERNELS: [TraceKernel; 6] = [
     TraceKernel::Plain,
     TraceKernel::Tni(KernelKind::Fast),
     TraceKernel::Tni(KernelKind::Emulate),
     TraceKernel::Golden,
     TraceKernel::GoldenEmulate,
+    TraceKernel::GoldenCycle,
 ];
 
 impl TraceKernel {
@@ -112,12 +116,13 @@ impl TraceKernel {
             TraceKernel::Tni(k) => k.name(),
             TraceKernel::Golden => "golden",
             TraceKernel::GoldenEmulate => "golden-emulate",
+            TraceKernel::GoldenCycle => "golden-cycle",
         }
     }
 
     /// Runs on the CPU: no pipeline to compile before the timed runs.
     fn on_cpu(self) -> bool {
-        matches!(self, TraceKernel::Golden | TraceKernel::GoldenEmulate)
+        matches!(self, TraceKernel::Golden | TraceKernel::GoldenEmulate | TraceKernel::GoldenCycle)
     }
 }
 
@@ -213,6 +218,7 @@ fn trace(a: Args) -> anyhow::Result<ExitCode> {
         Err(e) => return Ok(crate::usage_error(e)),
     };
     let ucfg = UnitConfig { units: a.units, ..hw.unit_config() };
+    let ccfg = hart::cycle::CycleConfig { unit: ucfg, ..hart::cycle::CycleConfig::of(&hw) };
     let cfg = TniConfig { stack_size: a.stack, prim_aabb: true, ..Default::default() };
     let mut rows = Vec::new();
     let pb = ProgressBar::new((names.len() * 3 * kernels.len()) as u64);
@@ -265,6 +271,11 @@ fn trace(a: Args) -> anyhow::Result<ExitCode> {
                         }
                         TraceKernel::GoldenEmulate => {
                             let _ = unit::emulate(rays, kind, &tree, &cfg, &ucfg);
+                            t0.elapsed().as_secs_f64() * 1e3
+                        }
+                        TraceKernel::GoldenCycle => {
+                            let work = hart::cycle::Workload::wave(rays, kind);
+                            let _ = hart::cycle::simulate(&work, &tree, &cfg, &ccfg, Vec::new());
                             t0.elapsed().as_secs_f64() * 1e3
                         }
                     })

@@ -301,7 +301,7 @@ pub fn measure(measure: Measure, p: &PointSettings) -> anyhow::Result<Value> {
             // The rows carry the misses' classes, as Table 4's do (the fully associative curve of
             // `l1_curves.png` comes from them).
             settings.unit.classify_misses = true;
-            let row = crate::tables_model::emulated_row(&scene, &fr, &settings, &p.hw)?;
+            let row = crate::tables_model::emulated_row(&scene, &fr, &settings, &p.hw, None)?;
             let mut v = serde_json::to_value(&row)?;
             let o = v.as_object_mut().expect("a row is an object");
             o.retain(|k, _| !k.starts_with("paper_") && !matches!(k.as_str(), "scene" | "depth" | "width" | "height"));

@@ -15,6 +15,7 @@ use std::time::Instant;
   hart tables --table 4 --width 480 --height 300         Table 4 (estimated FPS) at a quarter of the paper's size
   hart tables --table 7 --scene fairy --json             Table 7 (cache-data reuse) as JSON
   hart tables --table 9 --chart fig9.png                 Fig. 9 (cycles per frame) and its bar chart
+  hart tables --table 4 --timing cycle --json            Table 4 from the cycle-level simulation
   hart tables --table 3 --hw my.toml                     Table 3 (area) of another hardware file")]
 pub struct Args {
     /// Which table: 1, 2, 3, 4, 6 or 7 (the paper's Tables), 8 or 9 (its Figs. 8 and 9).
@@ -54,6 +55,20 @@ pub struct Args {
     /// Builds timed per configuration (the median is reported).
     #[arg(long, default_value_t = 5)]
     builds: usize,
+    /// Tables 4, 6, 7 and 9: frame rates and utilisation from the cycle-level simulation of the
+    /// T&I units (`cycle`, `hart::cycle`) or from the timing model's bounds (`bounds`). With
+    /// `cycle` the rows keep the bounds' figures beside (`bounds_*` in the JSON).
+    #[arg(long, value_enum, default_value_t = Timing::Bounds)]
+    pub timing: Timing,
+}
+
+/// Where the tables' frame rates come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Timing {
+    /// The analytical model's per-resource bounds (`hart::model::timing`).
+    Bounds,
+    /// The cycle-level simulation (`hart::cycle`).
+    Cycle,
 }
 
 /// Table 1 of the paper: (scene, KT, avg tris per leaf, build ms, TRV steps, IST steps).

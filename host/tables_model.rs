@@ -4,9 +4,10 @@
 //! exactly and which is the faster of the two on a software adapter.
 
 use crate::tables::opt;
-use crate::tables::Args;
+use crate::tables::{Args, Timing};
 use glam::Vec3;
 use hart::bvh::BuildParams;
+use hart::cycle::{self, CycleConfig};
 use hart::frame::{Rebuild, Scheduler, SchedulerConfig};
 use hart::golden::anatomy::{MissAnatomy, MissClasses};
 use hart::golden::gtu::refit_lists;
@@ -16,8 +17,9 @@ use hart::gpu::tni::KernelKind;
 use hart::model::timing::{self, GtuCounters, WaveCounters};
 use hart::model::{workloads, Hw};
 use hart::render::cpu::CpuBackend;
+use hart::render::cpu::SHADE_CHUNK;
 use hart::render::ray_types::{by_ray_type, RayTypeStats};
-use hart::render::{shade_materials, Backend, FrameInput, RenderSettings};
+use hart::render::{shade_materials, FrameInput, RenderSettings};
 use hart::scene::Scene;
 
 /// Table 4 of the paper: (scene, depth, rays M, BV refit / L1 / L2 / IST hit %, TRV, IST steps,
@@ -103,6 +105,7 @@ pub(crate) fn estimate(hw: &Hw, img: &hart::render::FrameImage, g: &GtuCounters)
 }
 
 pub fn table4(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Table4Row>> {
+    let cycles = (a.timing == Timing::Cycle).then(|| CycleConfig::of(hw));
     let (w, h) = a.size((1920, 1200));
     let pb = crate::tables::progress_bar(scenes.len() * 2);
     let mut rows = Vec::new();
@@ -123,7 +126,7 @@ pub fn table4(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Table4R
                 normals: hart::render::Normals::Flat,
                 tile_rays: hart::render::MAX_TILE_RAYS,
             };
-            rows.push(emulated_row(s, &fr, &settings, hw)?);
+            rows.push(emulated_row(s, &fr, &settings, hw, cycles.as_ref())?);
             pb.inc(1);
         }
     }
@@ -132,14 +135,31 @@ pub fn table4(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Table4R
 }
 
 /// One frame on the emulated units (the golden model's, which the `emulate` kernel equals) and
-/// its estimate by the timing model: a Table 4 row, with the paper's values where it has them.
-pub(crate) fn emulated_row(s: &Scene, fr: &Frame, settings: &RenderSettings, hw: &Hw) -> anyhow::Result<Table4Row> {
+/// its estimate by the timing model, and with `cycles` by the cycle-level simulation of the
+/// frame's waves: a Table 4 row, with the paper's values where it has them.
+pub(crate) fn emulated_row(
+    s: &Scene,
+    fr: &Frame,
+    settings: &RenderSettings,
+    hw: &Hw,
+    cycles: Option<&CycleConfig>,
+) -> anyhow::Result<Table4Row> {
     let (w, h, depth) = (settings.width, settings.height, settings.depth);
     let tables = shade_materials(s);
     let g = gtu_counters(s, &fr.bvh, hw);
     let input = FrameInput::new(s, fr.time, &fr.tris, &fr.topology, &tables, w, h);
-    let img = CpuBackend.render(&input, settings)?;
+    let (img, sim) = CpuBackend.render_then(&input, settings, SHADE_CHUNK, cycles.is_some(), |tree, traced| {
+        let c = cycles?;
+        Some(cycle::frame_waves(&traced).map(|waves| cycle::frame(&waves, tree, &settings.tni, c).1))
+    });
+    let sim = sim.transpose().map_err(|e| anyhow::anyhow!("{}: the cycle-level simulation: {e}", s.name))?;
+    let cyc = sim.as_ref().map(|f| CycleRow::of(cycle::estimate(hw, f, &g), f));
     let est = estimate(hw, &img, &g);
+    let bounds = BoundsRow { fps: est.fps, trv_utilisation: est.trv_utilisation, ist_utilisation: est.ist_utilisation };
+    let (fps, bottleneck, tni_cycles, trv_u, ist_u) = match &cyc {
+        Some(c) => (c.est.fps, c.est.bottleneck, c.est.tni_cycles as f64, c.est.trv_utilisation, c.est.ist_utilisation),
+        None => (est.fps, est.bottleneck, est.tni_cycles, est.trv_utilisation, est.ist_utilisation),
+    };
     let c = img.caches().unwrap_or_default();
     let t = img.totals().unwrap_or_default();
     let paper = PAPER_TABLE4.iter().find(|r| r.0 == s.name && r.1 == depth);
@@ -158,17 +178,20 @@ pub(crate) fn emulated_row(s: &Scene, fr: &Frame, settings: &RenderSettings, hw:
         trv_steps_per_ray: t.trv_per_ray(),
         ist_steps_per_ray: t.ist_per_ray(),
         traffic_mb_per_frame: est.memory_mb,
-        est_fps: est.fps,
-        bottleneck: est.bottleneck,
-        tni_cycles: est.tni_cycles,
+        est_fps: fps,
+        bottleneck,
+        tni_cycles,
         gtu_cycles: est.gtu_cycles,
-        trv_utilisation: est.trv_utilisation,
-        ist_utilisation: est.ist_utilisation,
+        trv_utilisation: trv_u,
+        ist_utilisation: ist_u,
+        timing: if cyc.is_some() { "cycle" } else { "bounds" },
+        bounds: cyc.is_some().then_some(bounds),
+        cycle: cyc,
         ist_stalls_per_ray: c.ist_stalls as f64 / img.rays().max(1) as f64,
         memory_waits_per_ray: c.memory_waits as f64 / img.rays().max(1) as f64,
         area_mm2,
-        fps_per_mm2: est.fps / area_mm2,
-        mrays_per_s_per_mm2: img.rays() as f64 * est.fps / 1e6 / area_mm2,
+        fps_per_mm2: fps / area_mm2,
+        mrays_per_s_per_mm2: img.rays() as f64 * fps / 1e6 / area_mm2,
         area_out_of_range: area.out_of_range,
         by_ray: by_ray_type(&img.waves),
         paper_rays_per_frame: paper.map(|p| p.2 * 1e6),
@@ -325,6 +348,14 @@ pub struct Table4Row {
     pub(crate) gtu_cycles: f64,
     trv_utilisation: f64,
     ist_utilisation: f64,
+    /// Where the frame rate, the T&I cycles and the utilisation come from: `bounds` or `cycle`.
+    timing: &'static str,
+    /// With `cycle`: the timing model's figures, for comparison.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    bounds: Option<BoundsRow>,
+    /// With `cycle`: the simulation's stalls, hit rates and waves.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    cycle: Option<CycleRow>,
     /// Rounds a ray waited in its unit's IST queue, per ray.
     ist_stalls_per_ray: f64,
     /// Rounds a ray waited for a block from memory, per ray.
@@ -348,6 +379,45 @@ pub struct Table4Row {
     paper_ist_steps_per_ray: Option<f64>,
     paper_traffic_mb_per_frame: Option<f64>,
     pub(crate) paper_est_fps: Option<f64>,
+}
+
+/// The timing model's figures of a row the cycle-level simulation timed.
+#[derive(Clone, Copy, serde::Serialize)]
+pub struct BoundsRow {
+    fps: f64,
+    trv_utilisation: f64,
+    ist_utilisation: f64,
+}
+
+/// The cycle-level simulation of a frame: its estimate (FPS, utilisation, the TRV pipelines'
+/// cycles by cause, its own hit rates) and each wave's report.
+#[derive(Clone, serde::Serialize)]
+pub struct CycleRow {
+    #[serde(flatten)]
+    pub(crate) est: cycle::CycleEstimate,
+    secondary_order: cycle::SecondaryOrder,
+    /// Each cause's share of the TRV pipelines' cycles.
+    trv_stall_shares: Vec<(&'static str, f64)>,
+    waves: Vec<cycle::CycleReport>,
+}
+
+impl CycleRow {
+    fn of(est: cycle::CycleEstimate, f: &cycle::FrameCycles) -> CycleRow {
+        let all = (f.total.cycles * f.total.trv_pipes).max(1) as f64;
+        let shares = est.trv_stalls.named().iter().map(|&(n, c)| (n, c as f64 / all)).collect();
+        CycleRow { est, secondary_order: f.order, trv_stall_shares: shares, waves: f.waves.clone() }
+    }
+
+    /// The causes' shares as text, the largest first.
+    fn stalls_line(&self) -> String {
+        let mut v = self.trv_stall_shares.clone();
+        v.sort_by(|a, b| b.1.total_cmp(&a.1));
+        v.iter()
+            .filter(|(_, x)| *x >= 0.005)
+            .map(|(n, x)| format!("{n} {:.0}%", x * 100.0))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
 }
 
 /// One row of Table 6 (a ray type) or Table 7 (diffuse rays, reuse off or on).
@@ -533,13 +603,28 @@ pub fn print_table4(rows: &[Table4Row], by_ray: bool) {
             opt(r.paper_traffic_mb_per_frame, 1),
             opt(r.paper_est_fps, 0),
         );
+        if let (Some(c), Some(b)) = (&r.cycle, &r.bounds) {
+            println!(
+                "{:>11}cycles ({}): TRV/IST busy {:.0}/{:.0}% (bounds {:.0}/{:.0}%, {:.0} FPS); TRV idle: {}",
+                "",
+                c.secondary_order,
+                c.est.trv_utilisation * 100.0,
+                c.est.ist_utilisation * 100.0,
+                b.trv_utilisation * 100.0,
+                b.ist_utilisation * 100.0,
+                b.fps,
+                c.stalls_line()
+            );
+        }
         if by_ray {
             print_by_ray(&r.by_ray, "           ");
         }
     }
-    println!(
-        "Estimated on the timing model (hw/hart.toml): 6 T&I units, 4 GTUs, 500 MHz; frames overlap GTU and T&I work."
-    );
+    let how = match rows.first().map(|r| r.timing) {
+        Some("cycle") => "the cycle-level simulation",
+        _ => "the timing model's bounds",
+    };
+    println!("Estimated by {how} (hw/hart.toml): 6 T&I units, 4 GTUs, 500 MHz; frames overlap GTU and T&I work.");
 }
 
 pub fn print_waves(rows: &[WaveRow], by_ray: bool) {

@@ -5,11 +5,11 @@
 //! rendered by [`OracleBackend`]: the CPU wavefront with every wave traced by the oracle.
 
 use crate::golden::oracle::{edge_distance, traverse};
-use crate::golden::shade::{FrameNormals, ShadeScene};
+use crate::golden::shade::{FrameNormals, Path, ShadeScene};
 use crate::golden::unit::UnitReport;
 use crate::golden::{Hit, Ray, RayKind, RayStats};
 use crate::render::cpu::{wavefront, SHADE_CHUNK};
-use crate::render::{Backend, FrameImage, FrameInput, GtuStats, RenderSettings};
+use crate::render::{Backend, FrameImage, FrameInput, GtuStats, RenderSettings, WaveKind};
 use glam::Vec3;
 use rayon::prelude::*;
 
@@ -144,7 +144,8 @@ impl Backend for OracleBackend {
             normals: smooth.as_ref().map(FrameNormals::view),
         };
         let (nodes, perm, tris) = (&bvh.nodes, &bvh.perm, input.tris);
-        let tracer = |rays: &[Ray], kind: RayKind, _: &ShadeScene, _: &RenderSettings| {
+        let tracer = |rays: &[Ray], _: &[Path], wave: WaveKind, _: &ShadeScene, _: &RenderSettings| {
+            let kind = wave.ray_kind();
             let res: Vec<(Option<Hit>, RayStats)> = rays
                 .par_iter()
                 .map(|r| {

@@ -37,6 +37,7 @@
 
 pub mod accuracy;
 pub mod bvh;
+pub mod cycle;
 pub mod frame;
 pub mod fuzzing;
 pub mod golden;

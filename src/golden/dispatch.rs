@@ -79,6 +79,62 @@ impl RayDispatcher {
         (r < count).then_some(r)
     }
 
+    /// Whether the RD has no ray left for TRV unit `t` (for every TRV unit but under
+    /// `TrvGroups`, whether the unit's sequence is used up).
+    pub fn exhausted(&self, ucfg: &UnitConfig, t: u32, count: u32) -> bool {
+        match self.policy {
+            Dispatch::TrvGroups => self.trv_ray(ucfg, t, self.trv_cursor[t as usize], count).is_none(),
+            _ => ucfg.unit_ray(self.unit, self.cursor, count).is_none(),
+        }
+    }
+
+    /// The free slot the policy serves next (`None`: no free slot with a ray to come), without
+    /// taking a ray: the lowest free slot (`SlotOrder`, and `TrvGroups` among the TRV units with
+    /// rays left), or the first free slot of the next TRV unit in turn (`FirstFree`).
+    pub fn pick(&self, ucfg: &UnitConfig, free: &[bool], count: u32) -> Option<usize> {
+        let slots = ucfg.slots as usize;
+        match self.policy {
+            Dispatch::SlotOrder => free.iter().position(|&f| f),
+            Dispatch::TrvGroups => {
+                (0..free.len()).find(|&k| free[k] && !self.exhausted(ucfg, (k / slots) as u32, count))
+            }
+            Dispatch::FirstFree => {
+                let trvs = ucfg.trv_units as usize;
+                (0..trvs)
+                    .map(|s| (self.next_trv as usize + s) % trvs)
+                    .find_map(|t| (t * slots..(t + 1) * slots).find(|&k| free[k]))
+            }
+        }
+    }
+
+    /// Slot `k` was given a ray from elsewhere (the cycle-level simulation's rays whose parent
+    /// has returned): under `FirstFree` the next turn goes to the TRV unit after its.
+    pub fn served(&mut self, ucfg: &UnitConfig, k: usize) {
+        if self.policy == Dispatch::FirstFree {
+            self.next_trv = (k as u32 / ucfg.slots + 1) % ucfg.trv_units;
+        }
+    }
+
+    /// One ray for slot `k` (a slot [`RayDispatcher::pick`] chose): the next of its sequence,
+    /// `None` past the end. The cycle-level simulation deals a ray a cycle this way; repeated
+    /// over the free slots of a round it gives what one [`RayDispatcher::deal`] gives.
+    pub fn take(&mut self, ucfg: &UnitConfig, k: usize, count: u32) -> Option<u32> {
+        let t = k as u32 / ucfg.slots;
+        match self.policy {
+            Dispatch::TrvGroups => {
+                let j = &mut self.trv_cursor[t as usize];
+                let at = *j;
+                *j += 1;
+                self.trv_ray(ucfg, t, at, count)
+            }
+            _ => {
+                self.served(ucfg, k);
+                self.cursor += 1;
+                ucfg.unit_ray(self.unit, self.cursor - 1, count)
+            }
+        }
+    }
+
     /// Rays for the free slots (`free[k]`: slot k has no ray), as (slot, ray) pairs.
     pub fn deal(&mut self, ucfg: &UnitConfig, free: &[bool], count: u32) -> Vec<(usize, u32)> {
         let free_slots = free.iter().enumerate().filter(|(_, &f)| f).map(|(k, _)| k);
@@ -163,6 +219,30 @@ mod tests {
         assert_eq!(rd.next_trv, 2);
         // Past the last ray a slot stays empty.
         assert_eq!(rd.deal(&cfg(), &[true, false, false, false, false, false], 18), []);
+    }
+
+    /// A ray at a time (`pick`, then `take`) over the free slots of a round gives the slots and
+    /// rays one `deal` gives, in its order, for every policy and a run of rounds.
+    #[test]
+    fn a_ray_at_a_time_deals_as_a_round_does() {
+        let c = cfg();
+        let mut rng = crate::scene::rng::Rng::new(7);
+        for policy in Dispatch::ALL {
+            let (mut a, mut b) = (RayDispatcher::new(policy, 1, &c), RayDispatcher::new(policy, 1, &c));
+            for _ in 0..12 {
+                let free: Vec<bool> = (0..6).map(|_| rng.f32() < 0.5).collect();
+                let whole = a.deal(&c, &free, 40);
+                let mut f = free.clone();
+                let mut one = Vec::new();
+                while let Some(k) = b.pick(&c, &f, 40) {
+                    f[k] = false;
+                    if let Some(r) = b.take(&c, k, 40) {
+                        one.push((k, r));
+                    }
+                }
+                assert_eq!(one, whole, "{policy:?}, free {free:?}");
+            }
+        }
     }
 
     #[test]

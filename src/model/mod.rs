@@ -96,6 +96,11 @@ pub struct TniHw {
     /// The IST requests of a unit's TRV units queue to its `ist_per_unit` IST units, which take
     /// `ist_per_unit × slots_per_trv` a round; off, every request is granted.
     pub ist_queue: bool,
+    /// Rays the ray dispatcher hands out per cycle (the cycle-level simulation, `crate::cycle`).
+    pub rd_rays_per_cycle: u32,
+    /// When a frame's secondary rays enter the units in the cycle-level simulation: `waves` or
+    /// `mixed` (`crate::cycle::SecondaryOrder`).
+    pub secondary_order: String,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -103,6 +108,9 @@ pub struct TniHw {
 pub struct MemoryHw {
     pub channel_gb_per_s: f64,
     pub latency_ns: f64,
+    /// How the cycle-level simulation models the T&I channels: `split` or `shared`
+    /// (`crate::cycle::MemorySharing`).
+    pub sharing: String,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -153,13 +161,15 @@ impl Default for TniHw {
             dispatch: "slot_order".into(),
             node_passes: 2,
             ist_queue: true,
+            rd_rays_per_cycle: 1,
+            secondary_order: "waves".into(),
         }
     }
 }
 
 impl Default for MemoryHw {
     fn default() -> Self {
-        MemoryHw { channel_gb_per_s: 8.0, latency_ns: 100.0 }
+        MemoryHw { channel_gb_per_s: 8.0, latency_ns: 100.0, sharing: "split".into() }
     }
 }
 
@@ -211,6 +221,7 @@ impl Hw {
             ("tni.ist_per_unit", self.tni.ist_per_unit),
             ("tni.accumulation_buffer", self.tni.accumulation_buffer),
             ("tni.memory_channels", self.tni.memory_channels),
+            ("tni.rd_rays_per_cycle", self.tni.rd_rays_per_cycle),
             ("gtu.units", self.gtu.units),
             ("gtu.memory_channels", self.gtu.memory_channels),
             ("gtu.refit_block_bytes", self.gtu.refit_block_bytes),
@@ -223,6 +234,11 @@ impl Hw {
         }
         RayOrder::named(&self.tni.ray_order, self.tni.ray_tile).map_err(|e| format!("tni.{e}"))?;
         Dispatch::parse(&self.tni.dispatch).map_err(|e| format!("tni.{e}"))?;
+        self.tni
+            .secondary_order
+            .parse::<crate::cycle::SecondaryOrder>()
+            .map_err(|e| format!("tni.secondary_order: {e}"))?;
+        self.memory.sharing.parse::<crate::cycle::MemorySharing>().map_err(|e| format!("memory.sharing: {e}"))?;
         self.refit_cache().validate("gtu refit cache")?;
         if !(1..=2).contains(&self.tni.node_passes) {
             return Err(format!("tni.node_passes = {}: 1 or 2", self.tni.node_passes));

@@ -16,9 +16,19 @@ use std::time::Instant;
 
 pub struct CpuBackend;
 
-/// Traces one wave: hits and counters, and the caches' counters when emulated.
-pub type TraceFn<'t> =
-    dyn Fn(&[Ray], RayKind, &ShadeScene, &RenderSettings) -> (Vec<(Option<Hit>, RayStats)>, Option<UnitReport>) + 't;
+/// Traces one wave (its rays, their paths, which wave it is): hits and counters, and the
+/// caches' counters when emulated.
+pub type TraceFn<'t> = dyn Fn(&[Ray], &[Path], WaveKind, &ShadeScene, &RenderSettings) -> (Vec<(Option<Hit>, RayStats)>, Option<UnitReport>)
+    + 't;
+
+/// A wave as the frame traced it: its rays and each ray's pixel, in order (what the cycle-level
+/// simulation needs to let a ray's children follow it, `crate::cycle::frame_waves`).
+#[derive(Clone, Debug)]
+pub struct TracedWave {
+    pub wave: WaveKind,
+    pub rays: Vec<Ray>,
+    pub pixels: Vec<u32>,
+}
 
 /// Traces one wave of a frame on the golden model: with `emulate`, on the emulated units (cache
 /// counters), whose caches `frame` keeps between the waves when they stay warm.
@@ -69,6 +79,19 @@ impl CpuBackend {
     /// A frame with its waves shaded in tasks of `shade_chunk` rays ([`shade_wave`]): the image,
     /// queues and counters do not depend on it (the tests render with several).
     pub fn render_in_chunks(&self, input: &FrameInput, s: &RenderSettings, shade_chunk: usize) -> FrameImage {
+        self.render_then(input, s, shade_chunk, false, |_, _| ()).0
+    }
+
+    /// A frame as [`CpuBackend::render_in_chunks`] makes it, then `then` on the frame's tree and,
+    /// with `record`, every wave the frame traced ([`TracedWave`], in the order traced).
+    pub fn render_then<T>(
+        &self,
+        input: &FrameInput,
+        s: &RenderSettings,
+        shade_chunk: usize,
+        record: bool,
+        then: impl FnOnce(&crate::golden::Tree, Vec<TracedWave>) -> T,
+    ) -> (FrameImage, T) {
         // The GTU's twin: records in leaf order and the refit of the frame's topology.
         let tg = Instant::now();
         let mut bvh = (*input.topology.bvh).clone();
@@ -95,7 +118,17 @@ impl CpuBackend {
         };
         // A frame starts with empty caches.
         let frame = RefCell::new(FrameCaches::default());
-        wavefront(input, s, f, gtu, &|rays, kind, f, s| trace(&frame, rays, kind, f, s), shade_chunk)
+        let traced = RefCell::new(Vec::new());
+        let tracer = |rays: &[Ray], paths: &[Path], wave: WaveKind, f: &ShadeScene, s: &RenderSettings| {
+            if record {
+                let pixels = paths.iter().map(|p| p.pixel).collect();
+                traced.borrow_mut().push(TracedWave { wave, rays: rays.to_vec(), pixels });
+            }
+            trace(&frame, rays, wave.ray_kind(), f, s)
+        };
+        let img = wavefront(input, s, f, gtu, &tracer, shade_chunk);
+        let out = then(&f.tree, traced.into_inner());
+        (img, out)
     }
 }
 
@@ -250,10 +283,10 @@ fn tile_waves(
     for bounce in 0..=s.depth {
         let last = bounce == s.depth;
         let t = Instant::now();
-        let (res, caches) = tracer(&rays, RayKind::Closest, f, s);
+        let kind = if bounce == 0 { WaveKind::Primary } else { WaveKind::Reflection };
+        let (res, caches) = tracer(&rays, &paths, kind, f, s);
         let ms = t.elapsed().as_secs_f64() * 1e3;
         *trace_ms += ms;
-        let kind = if bounce == 0 { WaveKind::Primary } else { WaveKind::Reflection };
         waves.push(report(kind, bounce, &res, caches, s, ms));
         let rules = ShadeRules { last, forced: s.forced, offset: s.offset };
         let e = shade_wave(&rays, &res, &paths, f, rules, shade_chunk, image);
@@ -261,7 +294,7 @@ fn tile_waves(
         let ((srays, spaths), (rrays, rpaths)) = (e.shadow, e.reflection);
         if !srays.is_empty() {
             let t = Instant::now();
-            let (sres, caches) = tracer(&srays, RayKind::Shadow, f, s);
+            let (sres, caches) = tracer(&srays, &spaths, WaveKind::Shadow, f, s);
             let ms = t.elapsed().as_secs_f64() * 1e3;
             *trace_ms += ms;
             waves.push(report(WaveKind::Shadow, bounce, &sres, caches, s, ms));

@@ -133,6 +133,16 @@ pub enum WaveKind {
     Reflection,
 }
 
+impl WaveKind {
+    /// How the T&I unit traces the wave's rays.
+    pub fn ray_kind(self) -> crate::golden::RayKind {
+        match self {
+            WaveKind::Shadow => crate::golden::RayKind::Shadow,
+            _ => crate::golden::RayKind::Closest,
+        }
+    }
+}
+
 /// One traced wave.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WaveReport {
