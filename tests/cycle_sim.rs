@@ -19,17 +19,7 @@ use hart::scene::rng::Rng;
 /// Each built-in scene's frame with camera rays and random rays (as incoherent as secondary
 /// rays).
 fn workloads() -> Vec<(String, Frame, Vec<Ray>, Vec<Ray>)> {
-    hart::scene::spec::builtin_names()
-        .map(|name| {
-            let s = hart::scene::spec::load(name).unwrap();
-            let t = 0.5 * s.duration_s;
-            let f = Frame::of(&s, t, &BuildParams::default());
-            let (lo, hi) = f.bounds();
-            let camera = common::camera_rays(&s, t, 96, 60);
-            let random = common::random_rays(lo, hi, 3000, 7);
-            (name.to_string(), f, camera, random)
-        })
-        .collect()
+    common::scene_workloads(96, 60, 3000)
 }
 
 /// Every cycle of every pipeline is busy or charged to one cause; utilisation at most 1.

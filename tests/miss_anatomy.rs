@@ -6,24 +6,13 @@
 mod common;
 
 use common::Frame;
-use hart::bvh::BuildParams;
 use hart::golden::unit::{emulate, AddressLayout, UnitConfig, UnitReport};
 use hart::golden::{tni, Fetch, FetchUnit, Ray, RayKind, TniConfig};
 use std::collections::HashSet;
 
 /// Each built-in scene's frame, camera rays and random rays (as incoherent as secondary rays).
 fn workloads() -> Vec<(String, Frame, Vec<Ray>, Vec<Ray>)> {
-    hart::scene::spec::builtin_names()
-        .map(|name| {
-            let s = hart::scene::spec::load(name).unwrap();
-            let t = 0.5 * s.duration_s;
-            let f = Frame::of(&s, t, &BuildParams::default());
-            let (lo, hi) = f.bounds();
-            let camera = common::camera_rays(&s, t, 64, 40);
-            let random = common::random_rays(lo, hi, 1500, 7);
-            (name.to_string(), f, camera, random)
-        })
-        .collect()
+    common::scene_workloads(64, 40, 1500)
 }
 
 fn check_sums(what: &str, r: &UnitReport) {

@@ -105,13 +105,9 @@ pub struct CycleCaches {
 
 impl CycleCaches {
     pub fn add(&mut self, o: &CycleCaches) {
-        let add = |a: &mut CacheStats, b: &CacheStats| {
-            a.hits += b.hits;
-            a.misses += b.misses;
-        };
-        add(&mut self.trv_l1, &o.trv_l1);
-        add(&mut self.trv_l2, &o.trv_l2);
-        add(&mut self.ist_l1, &o.ist_l1);
+        self.trv_l1.add(&o.trv_l1);
+        self.trv_l2.add(&o.trv_l2);
+        self.ist_l1.add(&o.ist_l1);
         self.reuse_hits += o.reuse_hits;
         self.l1_in_flight += o.l1_in_flight;
         self.l2_in_flight += o.l2_in_flight;

@@ -107,6 +107,11 @@ pub struct CacheStats {
 }
 
 impl CacheStats {
+    pub fn add(&mut self, o: &CacheStats) {
+        self.hits += o.hits;
+        self.misses += o.misses;
+    }
+
     pub fn record(&mut self, hit: bool) {
         if hit {
             self.hits += 1;

@@ -104,6 +104,20 @@ pub fn random_rays(lo: Vec3, hi: Vec3, n: usize, seed: u64) -> Vec<Ray> {
         .collect()
 }
 
+/// Each built-in scene's middle frame with `w`×`h` camera rays and `n` random rays (as
+/// incoherent as secondary rays, seed 7).
+pub fn scene_workloads(w: u32, h: u32, n: usize) -> Vec<(String, Frame, Vec<Ray>, Vec<Ray>)> {
+    hart::scene::spec::builtin_names()
+        .map(|name| {
+            let s = hart::scene::spec::load(name).unwrap();
+            let t = 0.5 * s.duration_s;
+            let f = Frame::of(&s, t, &BuildParams::default());
+            let (lo, hi) = f.bounds();
+            (name.to_string(), f, camera_rays(&s, t, w, h), random_rays(lo, hi, n, 7))
+        })
+        .collect()
+}
+
 // ---- Comparing the GPU with its twin ----------------------------------------------------------
 
 use hart::golden::{Hit, RayStats};
