@@ -5,9 +5,11 @@ const MIN_DIR: f32 = 1e-30;
 // 1 + 4 ulp: `1 + 2γ₃` rounded up (Ize 2013), a conservative far distance.
 const ROBUST_FAR: f32 = 1.0000005;
 
-// +inf (a constant expression may not be infinite, so it is made at run time).
+// +inf. A constant expression may not be infinite, and Tint (the browser's WGSL compiler)
+// folds a bitcast of a literal: the bits are loaded from a variable, so it is made at run time.
 fn inf() -> f32 {
-    return bitcast<f32>(0x7f800000u);
+    var bits = 0x7f800000u;
+    return bitcast<f32>(bits);
 }
 
 struct Ray {

@@ -19,18 +19,26 @@ struct ShadeParams {
     last: u32,
     // The paper's workload: emit rays even when their weight is zero.
     forced: u32,
-    pad0: u32,
+    // The queues' length (the tile's rays): `image` holds the tile's pixels, then two words a
+    // workgroup of the skip counters.
+    tile_rays: u32,
     // Secondary-ray origins: 0 Wächter-Binder's offset, 1 a fixed step of OFFSET_EPSILON.
     offset: u32,
     // Always 0 (`opaque_with`).
     zero: u32,
-    // Shading normals interpolated from `vertex_normals` (1) or the triangles' own (0).
+    // Shading normals interpolated from the corners' normals of `tri_shade` (1) or the triangles' own (0).
     smooth_normals: u32,
 }
 
-struct ShadeMaterial {
+// What shading reads of a triangle, 64 bytes (`golden::shade::TriShade`): its material and,
+// for smooth shading, the unit normals at its corners a, b, c (x y z each; zero when flat).
+// One record, not a material index, a material table, the vertex indices and the normals: a
+// binding each would pass the 10 storage buffers a WebGPU adapter may offer a stage.
+struct TriShade {
     base: vec3<f32>,
     reflectivity: f32,
+    normals: array<f32, 9>,
+    pad: array<f32, 3>,
 }
 
 // Read-only storage, not a uniform: see raygen.wgsl.
@@ -40,17 +48,12 @@ struct ShadeMaterial {
 @group(0) @binding(3) var<storage, read> paths: array<Path>;
 @group(0) @binding(4) var<storage, read> prims: array<PrimAabb>; // paged: records
 @group(0) @binding(5) var<storage, read> tris: array<TriAccel>; // paged: records
-@group(0) @binding(6) var<storage, read> tri_material: array<u32>; // paged: triangles
-@group(0) @binding(7) var<storage, read> materials: array<ShadeMaterial>;
-@group(0) @binding(8) var<storage, read_write> image: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read> tri_shade: array<TriShade>; // paged: shading
+// The tile's pixels (linear RGB as f32 bits), then each workgroup's counts of the five
+// `Skips`, in field order, in two words of its own (a binding of their own would pass the 10).
+@group(0) @binding(8) var<storage, read_write> image: array<vec4<u32>>;
 @group(0) @binding(9) var<storage, read_write> emit_shadow: array<Emit>;
 @group(0) @binding(10) var<storage, read_write> emit_reflection: array<Emit>;
-// The five counters of `Skips`, in field order.
-@group(0) @binding(11) var<storage, read_write> skips: array<atomic<u32>, 5>;
-// Smooth shading: each triangle's three global vertex numbers (scene order, the GTU's index
-// buffer) and each vertex's unit normal, x y z; a placeholder when `smooth_normals` is 0.
-@group(0) @binding(12) var<storage, read> tri_indices: array<u32>; // paged: triangles
-@group(0) @binding(13) var<storage, read> vertex_normals: array<f32>; // paged: vertices
 
 var<workgroup> wg_skips: array<atomic<u32>, 5>;
 
@@ -101,21 +104,21 @@ fn offset_origin(p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
     return vec3<f32>(offset_axis(p.x, n.x), offset_axis(p.y, n.y), offset_axis(p.z, n.z));
 }
 
-fn vertex_normal(v: u32) -> vec3<f32> {
-    return vec3<f32>(vertex_normals_ld(3u * v), vertex_normals_ld(3u * v + 1u), vertex_normals_ld(3u * v + 2u));
+fn corner_normal(s: TriShade, c: u32) -> vec3<f32> {
+    return vec3<f32>(s.normals[3u * c], s.normals[3u * c + 1u], s.normals[3u * c + 2u]);
 }
 
 // golden `shade::smooth_normal`: the vertex normals blended by the hit's barycentrics, unit
 // length, on the side of `ng`; `ng` where the blend vanishes.
-fn smooth_normal(h: HitRecord, ng: vec3<f32>) -> vec3<f32> {
-    let na = vertex_normal(tri_indices_ld(3u * h.id));
-    let nb = vertex_normal(tri_indices_ld(3u * h.id + 1u));
-    let nc = vertex_normal(tri_indices_ld(3u * h.id + 2u));
+fn smooth_normal(h: HitRecord, s: TriShade, ng: vec3<f32>) -> vec3<f32> {
+    let na = corner_normal(s, 0u);
+    let nb = corner_normal(s, 1u);
+    let nc = corner_normal(s, 2u);
     let alpha = 1.0 - h.beta - h.gamma;
     let n = na * alpha + nb * h.beta + nc * h.gamma;
     let l2 = dot3(n, n);
     // `l2 > 0` is false for NaN; `l2 <= max` rejects inf.
-    if (!(l2 > 0.0 && l2 <= 3.4028235e38)) {
+    if (!(l2 > 0.0 && l2 <= 0x1.fffffep+127f)) {
         return ng;
     }
     let u = n * (1.0 / sqrt(l2));
@@ -130,8 +133,16 @@ fn skip(code: u32) {
     atomicAdd(&wg_skips[code], 1u);
 }
 
+fn add_light(pixel: u32, light: vec3<f32>) {
+    image[pixel] = bitcast<vec4<u32>>(bitcast<vec4<f32>>(image[pixel]) + vec4<f32>(light, 0.0));
+}
+
 @compute @workgroup_size(256)
-fn shade_hits(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
+fn shade_hits(
+    @builtin(global_invocation_id) gid: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+) {
     if (lid < 5u) {
         atomicStore(&wg_skips[lid], 0u);
     }
@@ -141,11 +152,12 @@ fn shade_hits(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invo
         shade_one(i);
     }
     workgroupBarrier();
-    if (lid < 5u) {
-        let c = atomicLoad(&wg_skips[lid]);
-        if (c != 0u) {
-            atomicAdd(&skips[lid], c);
-        }
+    if (lid == 0u) {
+        // Dispatches run in order and each workgroup owns its words: no atomics needed.
+        let t = sp.tile_rays + 2u * wg.x;
+        let c = vec4<u32>(atomicLoad(&wg_skips[0]), atomicLoad(&wg_skips[1]), atomicLoad(&wg_skips[2]), atomicLoad(&wg_skips[3]));
+        image[t] = image[t] + c;
+        image[t + 1u] = image[t + 1u] + vec4<u32>(atomicLoad(&wg_skips[4]), 0u, 0u, 0u);
     }
 }
 
@@ -161,7 +173,7 @@ fn shade_one(i: u32) {
     if (h.prim == NO_HIT) {
         add = w * sky(ray.dir);
     } else {
-        let m = materials[tri_material_ld(h.id)];
+        let m = tri_shade_ld(h.id);
         // golden `raygen::surface`: the hit point and the normal facing the ray.
         // golden `raygen::surface`: o + t d, then onto the triangle's plane along axis k.
         var p = ray.origin + ray.dir * h.t;
@@ -179,7 +191,7 @@ fn shade_one(i: u32) {
         }
         var n = ng;
         if (sp.smooth_normals != 0u) {
-            n = smooth_normal(h, ng);
+            n = smooth_normal(h, m, ng);
         }
         let r = select(m.reflectivity, 0.0, sp.last != 0u);
         let lw = w * (m.base * (1.0 - r));
@@ -216,7 +228,7 @@ fn shade_one(i: u32) {
             refl = Emit(Ray(offset_origin(p, ng), 0.0, normalize3(rd), inf()), Path(w * r, path.pixel));
         }
     }
-    image[path.pixel] = image[path.pixel] + vec4<f32>(add, 0.0);
+    add_light(path.pixel, add);
     emit_shadow[i] = shadow;
     emit_reflection[i] = refl;
 }
@@ -230,6 +242,6 @@ fn shade_shadow(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     if (hits[i].prim == NO_HIT) {
         let path = paths[i];
-        image[path.pixel] = image[path.pixel] + vec4<f32>(path.weight, 0.0);
+        add_light(path.pixel, path.weight);
     }
 }

@@ -35,7 +35,7 @@ fn a_paged_declaration_expands_to_its_pages_and_accessors() {
     assert!(one.contains("return prims_p0[e];") && one.contains("prims_p0[e] = v;"), "{one}");
     assert!(!one.contains("prims_p1"), "{one}");
     // 1 MiB pages of 32-byte records: 2^15 records each.
-    let three = Paging { binding_bytes: PAGE_BYTES, pages: [1, 1, 3, 1, 1] };
+    let three = Paging { binding_bytes: PAGE_BYTES, pages: [1, 1, 3, 1, 1, 1] };
     let (s, _) = expand(src, &three);
     for p in 0..3 {
         assert!(s.contains(&format!("@binding({}) var<storage, read_write> prims_p{p}", 4 + PAGE_STRIDE * p)), "{s}");

@@ -384,7 +384,7 @@ fn other_unit_shapes_equal_the_twin() {
         unit::UnitConfig { units: 2, trv_units: 2, slots: 4, memory_rounds: 0, ..Default::default() },
     ] {
         let what = format!("{} units of {} x {}", ucfg.units, ucfg.trv_units, ucfg.slots);
-        spis.push(hart::gpu::tni::slots_per_invocation(&ucfg));
+        spis.push(hart::gpu::tni::slots_per_invocation(&ucfg, g.limits.max_invocations));
         let em = g.trace(&ctx, &gt, &rays, RayKind::Closest, &cfg, KernelKind::Emulate, &ucfg, true).unwrap();
         let (twin, report) = unit::emulate(&rays, RayKind::Closest, &tree, &cfg, &ucfg);
         for (i, (_, stats)) in twin.iter().enumerate() {
@@ -395,6 +395,30 @@ fn other_unit_shapes_equal_the_twin() {
     }
     // Every way trace_emulate lays slots on invocations is among the shapes.
     assert_eq!(spis, [4, 4, 4, 2, 1, 1]);
+}
+
+/// On an adapter whose workgroups hold 256 invocations (WebGPU's limit, the browser build), the
+/// paper's unit of 16 × 32 slots runs without the waits at two slots an invocation, and a unit
+/// that cannot fit is refused with a message: counters equal the twin's as with one slot each.
+#[test]
+fn webgpu_workgroups_play_two_slots_an_invocation() {
+    let Some(ctx) = common::gpu() else { return };
+    let s = scene::spec::load("fairy").unwrap();
+    let f = Frame::of(&s, 1.0, &BuildParams::default());
+    let tree = f.tree();
+    let rays = camera_rays(&s, 1.0, 64, 40);
+    let mut g = Tni::new(&ctx).unwrap();
+    g.limits.max_invocations = 256;
+    let gt = g.upload(&ctx, &tree).unwrap();
+    let ucfg = unit::UnitConfig { units: 2, memory_rounds: 0, ..Default::default() };
+    assert_eq!(hart::gpu::tni::slots_per_invocation(&ucfg, 256), 2);
+    let cfg = TniConfig::default();
+    let (_, c) = emulate_equals_twin(&ctx, &mut g, &gt, &tree, &rays, RayKind::Closest, &cfg, &ucfg, "fairy, 256");
+    assert!(c.trv_l1.accesses() > 0);
+    let wide = unit::UnitConfig { slots: 96, ..ucfg };
+    let e = g.trace(&ctx, &gt, &rays, RayKind::Closest, &cfg, KernelKind::Emulate, &wide, true).err();
+    let e = e.expect("16 x 96 slots in 256 invocations").to_string();
+    assert!(e.contains("at most 256 invocations"), "{e}");
 }
 
 #[test]
@@ -473,8 +497,13 @@ fn a_budget_over_the_loop_cap_is_caught_on_every_kernel() {
     // Without the accumulation buffers' waits: with them a dispatch is one round, far below the cap.
     let ucfg = unit::UnitConfig { units: 1, memory_rounds: 0, ..Default::default() };
     let cfg = TniConfig::default();
-    g.limits =
-        hart::gpu::tni::Limits { fast_budget: 1_000_000, emulate_budget: 1_000_000, retry: false, fast_groups: 1 };
+    g.limits = hart::gpu::tni::Limits {
+        fast_budget: 1_000_000,
+        emulate_budget: 1_000_000,
+        retry: false,
+        fast_groups: 1,
+        ..g.limits
+    };
     let fast = g.trace(&ctx, &gt, &rays, RayKind::Closest, &cfg, KernelKind::Fast, &ucfg, false);
     let em = g.trace(&ctx, &gt, &few, RayKind::Closest, &cfg, KernelKind::Emulate, &ucfg, true);
     if ctx.summary.is_llvmpipe() {
@@ -487,7 +516,7 @@ fn a_budget_over_the_loop_cap_is_caught_on_every_kernel() {
     }
     // With the default limits both succeed, and the retry path is exercised by a budget that is
     // too large but retried.
-    g.limits = hart::gpu::tni::Limits { emulate_budget: 200_000, ..Default::default() };
+    g.limits = hart::gpu::tni::Limits { emulate_budget: 200_000, ..hart::gpu::tni::Limits::of(&ctx) };
     if let Err(e) = g.trace(&ctx, &gt, &few, RayKind::Closest, &cfg, KernelKind::Emulate, &ucfg, true) {
         panic!("emulate with a retried budget: {e}");
     }

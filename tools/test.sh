@@ -70,6 +70,9 @@ fi
 [ "$(CARGO_TARGET_DIR=/nowhere/else bash -c '. tools/target_dir.sh; hart_binary')" = /nowhere/else/release/hart ] ||
     { echo "test.sh: tools/target_dir.sh does not follow CARGO_TARGET_DIR" >&2; exit 1; }
 bash tools/slurm_test.sh
+# The web build and its test in headless Chromium (installs rustc-web, rust-web-src, lld,
+# chromium and wasm-bindgen-cli where missing; docs/web.md).
+bash tools/web_test.sh
 cargo fmt --check
 cargo clippy --release --locked --all-targets -- -D warnings
 echo "test.sh: all tests passed"

@@ -9,7 +9,7 @@ use glam::Vec3;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{channel, Sender};
 use std::sync::Arc;
-use std::time::Instant;
+use web_time::Instant;
 
 /// Builds a topology from a frame's triangles (scene order). Tests swap in slow or failing ones.
 pub type Builder = Arc<dyn Fn(&[[Vec3; 3]]) -> Result<Bvh, String> + Send + Sync>;

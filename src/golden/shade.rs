@@ -92,6 +92,41 @@ pub struct SmoothNormals<'a> {
     pub normals: &'a [[f32; 3]],
 }
 
+crate::wgsl_struct! {
+    /// What the shading kernel reads of a triangle, 64 bytes (`TriShade` in shade.wgsl): its
+    /// material and, with smooth shading, the unit normals at its three corners, x y z each
+    /// (zero when flat). The CPU twin reads the same values from the material table and the
+    /// vertex normals ([`SmoothNormals`]); the kernel gets them in one record so that it binds
+    /// no more storage buffers than a WebGPU adapter offers (10).
+    #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+    pub struct TriShade {
+        pub base: [f32; 3],
+        pub reflectivity: f32,
+        pub normals: [f32; 9],
+        pub pad: [f32; 3],
+    }
+}
+
+/// The shading records of a frame's triangles, scene order: each one's material
+/// (`materials[tri_material[i]]`) and, with `normals`, its corners' vertex normals.
+pub fn tri_shade(materials: &[ShadeMaterial], tri_material: &[u32], normals: Option<&FrameNormals>) -> Vec<TriShade> {
+    let mut out: Vec<TriShade> = tri_material
+        .iter()
+        .map(|&m| {
+            let m = materials[m as usize];
+            TriShade { base: m.base, reflectivity: m.reflectivity, ..Default::default() }
+        })
+        .collect();
+    if let Some(n) = normals {
+        for (r, ix) in out.iter_mut().zip(&n.indices) {
+            for (c, &v) in ix.iter().enumerate() {
+                r.normals[3 * c..3 * c + 3].copy_from_slice(&n.normals[v as usize]);
+            }
+        }
+    }
+    out
+}
+
 /// The owner of what [`SmoothNormals`] borrows, for one frame.
 pub struct FrameNormals {
     pub indices: Vec<[u32; 3]>,

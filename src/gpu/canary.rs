@@ -6,7 +6,9 @@
 //! iteration budget below [`LOOP_CAP`] and report their largest iteration count, which
 //! [`check_budget`] checks.
 
-use super::{shaders, Binding, GpuContext, GpuError, Kernel};
+use super::GpuError;
+#[cfg(not(target_arch = "wasm32"))]
+use super::{shaders, Binding, GpuContext, Kernel};
 
 /// The number of iterations after which llvmpipe ends a loop.
 pub const LOOP_CAP: u32 = 65_535;
@@ -47,6 +49,7 @@ impl CanaryReport {
 }
 
 /// Runs `invocations` (a multiple of 64) copies of a loop of `iterations` steps.
+#[cfg(not(target_arch = "wasm32"))]
 pub fn run(ctx: &GpuContext, iterations: u32, invocations: u32) -> Result<CanaryReport, GpuError> {
     let kernel = Kernel::new(ctx, "canary", shaders::CANARY, "main", &[])?;
     let params = [iterations, 0x1234_5678];
@@ -76,6 +79,7 @@ pub fn run(ctx: &GpuContext, iterations: u32, invocations: u32) -> Result<Canary
 }
 
 /// The loop cap of this adapter, if it has one: runs a 70,000-iteration canary.
+#[cfg(not(target_arch = "wasm32"))]
 pub fn probe(ctx: &GpuContext) -> Result<Option<u32>, GpuError> {
     let rep = run(ctx, 70_000, 64)?;
     Ok(rep.truncated().then_some(rep.min_count))

@@ -49,9 +49,15 @@ impl StageScope {
     }
 
     /// Ends the scope (innermost first); the first error it caught, named after `what`.
+    #[cfg(not(target_arch = "wasm32"))]
     pub fn pop(self, what: &str) -> Result<(), GpuError> {
-        let validation = pollster::block_on(self.validation.pop());
-        let oom = pollster::block_on(self.oom.pop());
+        pollster::block_on(self.pop_async(what))
+    }
+
+    /// [`StageScope::pop`], awaited: on the web the scope's errors arrive through a promise.
+    pub async fn pop_async(self, what: &str) -> Result<(), GpuError> {
+        let validation = self.validation.pop().await;
+        let oom = self.oom.pop().await;
         match (oom, validation) {
             (Some(e), _) => Err(GpuError::OutOfMemory { what: what.into(), message: e.to_string() }),
             (None, Some(e)) => Err(GpuError::Validation { what: what.into(), message: e.to_string() }),
@@ -79,7 +85,8 @@ impl AdapterSummary {
         let info = adapter.get_info();
         let l = adapter.limits();
         AdapterSummary {
-            name: info.name,
+            // A browser does not name its adapter to the page.
+            name: if info.name.is_empty() { "WebGPU adapter".into() } else { info.name },
             backend: format!("{:?}", info.backend),
             driver: info.driver,
             driver_info: info.driver_info,
@@ -108,6 +115,7 @@ impl fmt::Display for AdapterSummary {
     }
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 /// Hardware before software: the order in which hart prefers adapters.
 fn rank(info: &wgpu::AdapterInfo) -> (u8, u8) {
     use wgpu::{Backend, DeviceType};
@@ -128,6 +136,7 @@ fn rank(info: &wgpu::AdapterInfo) -> (u8, u8) {
     (ty, backend)
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 fn instance() -> wgpu::Instance {
     // WGPU_BACKEND (e.g. `vulkan`) narrows the backends; the default is all of them.
     let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
@@ -137,6 +146,7 @@ fn instance() -> wgpu::Instance {
     wgpu::Instance::new(desc)
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 /// All adapters, in hart's order of preference.
 pub fn enumerate() -> Vec<wgpu::Adapter> {
     let mut all = pollster::block_on(instance().enumerate_adapters(wgpu::Backends::all()));
@@ -144,6 +154,7 @@ pub fn enumerate() -> Vec<wgpu::Adapter> {
     all
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 /// The adapter hart uses: the one named by `WGPU_ADAPTER_NAME` (a case-insensitive substring),
 /// else the best-ranked; never a software GL adapter (llvmpipe through OpenGL, which wgpu
 /// offers when Mesa's Vulkan driver is missing) unless `WGPU_BACKEND` asks for GL.
@@ -156,11 +167,13 @@ pub fn choose(adapters: &[wgpu::Adapter]) -> Result<usize, GpuError> {
     Ok(i)
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 /// A software GL adapter, unless the backends were chosen by hand (`WGPU_BACKEND`).
 fn refused(info: &wgpu::AdapterInfo, backends_by_hand: bool) -> bool {
     info.backend == wgpu::Backend::Gl && info.device_type == wgpu::DeviceType::Cpu && !backends_by_hand
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 fn choose_any(adapters: &[wgpu::Adapter]) -> Result<usize, GpuError> {
     match std::env::var("WGPU_ADAPTER_NAME") {
         Ok(name) if !name.is_empty() => {
@@ -187,9 +200,17 @@ pub struct GpuContext {
     pub page_bytes: u64,
     /// Set by the device-lost callback: why the device was lost.
     lost: std::sync::Arc<std::sync::Mutex<Option<String>>>,
+    /// The errors no scope caught (on the web, the pipelines' compilation errors).
+    #[cfg(target_arch = "wasm32")]
+    uncaptured: std::sync::Arc<std::sync::Mutex<Vec<String>>>,
+    /// The browser's instance, held as long as the device: once it is dropped, the browser runs
+    /// no more `map_async` callbacks.
+    #[cfg(target_arch = "wasm32")]
+    _instance: Option<wgpu::Instance>,
 }
 
 impl GpuContext {
+    #[cfg(not(target_arch = "wasm32"))]
     /// Opens the adapter hart prefers (see [`choose`]).
     pub fn new() -> Result<GpuContext, GpuError> {
         let mut adapters = enumerate();
@@ -197,6 +218,7 @@ impl GpuContext {
         Self::open(adapters.swap_remove(i))
     }
 
+    #[cfg(not(target_arch = "wasm32"))]
     /// A context whose adapter can present to `target` (a window), and the window's surface:
     /// the adapters that support the surface, in hart's order of preference.
     pub fn for_surface(
@@ -215,7 +237,28 @@ impl GpuContext {
         Ok((Self::open(all.swap_remove(i))?, surface))
     }
 
+    #[cfg(not(target_arch = "wasm32"))]
     pub fn open(adapter: wgpu::Adapter) -> Result<GpuContext, GpuError> {
+        pollster::block_on(Self::open_async(adapter))
+    }
+
+    /// The page's WebGPU adapter (the browser's `navigator.gpu`) and a device on it.
+    #[cfg(target_arch = "wasm32")]
+    pub async fn web() -> Result<GpuContext, GpuError> {
+        let inst = wgpu::Instance::new(wgpu::InstanceDescriptor {
+            backends: wgpu::Backends::BROWSER_WEBGPU,
+            ..wgpu::InstanceDescriptor::new_without_display_handle()
+        });
+        let adapter = inst
+            .request_adapter(&wgpu::RequestAdapterOptions::default())
+            .await
+            .map_err(|_| GpuError::NoAdapter { name: None })?;
+        Ok(GpuContext { _instance: Some(inst), ..Self::open_async(adapter).await? })
+    }
+
+    /// A device on `adapter` with every limit the adapter offers (WebGPU's defaults are far
+    /// below them: 128 MiB a storage binding, 16 KiB of workgroup storage).
+    pub async fn open_async(adapter: wgpu::Adapter) -> Result<GpuContext, GpuError> {
         let summary = AdapterSummary::of(&adapter);
         let mut features = wgpu::Features::empty();
         if summary.timestamps {
@@ -228,7 +271,9 @@ impl GpuContext {
             required_limits: adapter.limits(),
             ..Default::default()
         };
-        let (device, queue) = pollster::block_on(adapter.request_device(&desc))
+        let (device, queue) = adapter
+            .request_device(&desc)
+            .await
             .map_err(|source| GpuError::RequestDevice { adapter: summary.to_string(), source })?;
         let lost = std::sync::Arc::new(std::sync::Mutex::new(None));
         let flag = lost.clone();
@@ -237,11 +282,34 @@ impl GpuContext {
                 *l = Some(format!("{reason:?}: {message}"));
             }
         });
+        // No environment on the web: the variable reads as unset there.
         let page_bytes = super::pages::page_bytes_for(
             summary.max_storage_buffer_binding_size,
             std::env::var("HART_MAX_BINDING_BYTES").ok().and_then(|v| v.parse().ok()),
         );
-        Ok(GpuContext { adapter, device, queue, summary, page_bytes, lost })
+        #[cfg(target_arch = "wasm32")]
+        let uncaptured = {
+            let errors = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+            let sink = errors.clone();
+            device.on_uncaptured_error(std::sync::Arc::new(move |e: wgpu::Error| {
+                if let Ok(mut v) = sink.lock() {
+                    v.push(e.to_string());
+                }
+            }));
+            errors
+        };
+        Ok(GpuContext {
+            adapter,
+            device,
+            queue,
+            summary,
+            page_bytes,
+            lost,
+            #[cfg(target_arch = "wasm32")]
+            uncaptured,
+            #[cfg(target_arch = "wasm32")]
+            _instance: None,
+        })
     }
 
     /// An error if the device has been lost (the callback runs when the device is polled).
@@ -250,6 +318,37 @@ impl GpuContext {
         match self.lost.lock().ok().and_then(|l| l.clone()) {
             Some(reason) => Err(GpuError::DeviceLost { reason }),
             None => Ok(()),
+        }
+    }
+
+    /// The errors that reached the device's uncaptured-error handler since the last call, as one
+    /// error naming `what` (on the web, where pipeline creation cannot wait for its scope).
+    #[cfg(target_arch = "wasm32")]
+    pub fn uncaptured(&self, what: &str) -> Result<(), GpuError> {
+        let errors: Vec<String> = self.uncaptured.lock().map(|mut v| std::mem::take(&mut *v)).unwrap_or_default();
+        match errors.is_empty() {
+            true => Ok(()),
+            false => Err(GpuError::Validation { what: what.into(), message: errors.join("; ") }),
+        }
+    }
+
+    /// Waits until the work submitted to the queue is done. Natively a blocking poll, which also
+    /// runs the callbacks of `map_async`; on the web a blocking poll returns at once, so this
+    /// awaits the queue's work-done callback instead.
+    pub async fn idle(&self, what: &str) -> Result<(), GpuError> {
+        let err = |m: String| GpuError::Readback { what: what.into(), message: m };
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            self.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| err(e.to_string()))?;
+            Ok(())
+        }
+        #[cfg(target_arch = "wasm32")]
+        {
+            let (tx, rx) = futures_channel::oneshot::channel();
+            self.queue.on_submitted_work_done(move || {
+                let _ = tx.send(());
+            });
+            rx.await.map_err(|e| err(e.to_string()))
         }
     }
 }

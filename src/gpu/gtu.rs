@@ -14,7 +14,7 @@ use crate::golden::gtu::refit_lists;
 use crate::golden::unit::AddressLayout;
 use crate::scene::{KeySample, Scene};
 use std::sync::Arc;
-use std::time::Instant;
+use web_time::Instant;
 
 crate::wgsl_struct! {
     /// `GtuParams` in gtu_geometry.wgsl.
@@ -247,6 +247,8 @@ fn scene_arrays(vertices: u64, tris: u64) -> Vec<(Role, &'static str, u64)> {
         // tni.wgsl reads the triAccels through triVerts' binding.
         (Role::Verts, "triAccels", 32 * tris),
         (Role::Nodes, "nodes", 64 * tris),
+        // The shading kernels' per-triangle records (`gpu::wavefront`).
+        (Role::Shading, "shading records", 64 * tris),
     ]
 }
 
@@ -373,6 +375,7 @@ impl GpuGtu {
 
     /// Brings the tree to time `t` with topology `bvh` (identified by `id`; a new id is
     /// uploaded and everything recomputed), in slot 0, and waits for it.
+    #[cfg(not(target_arch = "wasm32"))]
     pub fn update(
         &mut self,
         ctx: &GpuContext,
@@ -383,7 +386,7 @@ impl GpuGtu {
     ) -> Result<GtuReport, GpuError> {
         let t0 = Instant::now();
         let up = self.upload(ctx, 0, id, bvh, 0)?;
-        let mut rep = self.gtu(ctx, scene, t, 0, 0, true)?;
+        let mut rep = pollster::block_on(self.gtu(ctx, scene, t, 0, 0, true))?;
         rep.upload_bytes += up.upload_bytes;
         rep.new_topology = up.new_topology;
         rep.ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -511,7 +514,7 @@ impl GpuGtu {
     /// after an upload), the refit of their nodes — and submits it. With `wait` it waits for
     /// the device and times the refit on its own; without, `ms` is the time to encode and
     /// submit (the pipelined loop overlaps the device's work with the host's).
-    pub fn gtu(
+    pub async fn gtu(
         &mut self,
         ctx: &GpuContext,
         scene: &Scene,
@@ -588,16 +591,14 @@ impl GpuGtu {
                 // The geometry stages end here, so the refit can be timed on its own.
                 let enc_done = std::mem::replace(&mut enc, dev.create_command_encoder(&Default::default()));
                 ctx.queue.submit([enc_done.finish()]);
-                dev.poll(wgpu::PollType::wait_indefinitely())
-                    .map_err(|e| GpuError::Readback { what: "gtu".into(), message: e.to_string() })?;
+                ctx.idle("gtu").await?;
                 refit_start = Some(Instant::now());
             }
             self.encode_refit(ctx, &mut enc, tree, &mut keep, &mut rep);
         }
         ctx.queue.submit([enc.finish()]);
         if wait {
-            dev.poll(wgpu::PollType::wait_indefinitely())
-                .map_err(|e| GpuError::Readback { what: "gtu".into(), message: e.to_string() })?;
+            ctx.idle("gtu").await?;
         }
         self.slots[slot].fresh = false;
         self.last = slot;
@@ -706,12 +707,14 @@ impl GpuGtu {
         &self.indices
     }
 
+    #[cfg(not(target_arch = "wasm32"))]
     /// Reads the vertex positions back (for tests): x, y, z per vertex, meshes in scene order.
     pub fn read_positions(&self, ctx: &GpuContext) -> Result<Vec<[f32; 3]>, GpuError> {
         let n: u64 = self.meshes.iter().map(|m| m.vertices as u64).sum();
         super::tni::read(ctx, &self.positions, n * 12)
     }
 
+    #[cfg(not(target_arch = "wasm32"))]
     /// Reads the tree back (for tests): nodes, primAABBs and triAccels.
     pub fn read_tree(&self, ctx: &GpuContext) -> Result<HostTree, GpuError> {
         use super::tni::read;
@@ -722,6 +725,7 @@ impl GpuGtu {
         Ok((read(ctx, &t.nodes, n * 32)?, read(ctx, &t.prims, m * 32)?, read(ctx, &t.tris, m * 32)?))
     }
 
+    #[cfg(not(target_arch = "wasm32"))]
     /// Reads the `TriVerts` back (for tests); empty when the watertight IST was not asked for.
     pub fn read_verts(&self, ctx: &GpuContext) -> Result<Vec<crate::records::TriVerts>, GpuError> {
         match self.tree().and_then(|t| t.verts.as_ref()) {

@@ -89,6 +89,10 @@ pub fn compile(
     constants: &[(&str, f64)],
 ) -> Result<wgpu::ComputePipeline, GpuError> {
     validate_wgsl(label, source)?;
+    // Natively the pipeline's errors are caught here. On the web a scope's result is a promise
+    // that cannot be waited for in this call: there they reach the device's uncaptured-error
+    // handler, which the page reports after the frame (`GpuContext::uncaptured`).
+    #[cfg(not(target_arch = "wasm32"))]
     let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
     let shader = ctx.device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some(label),
@@ -102,6 +106,7 @@ pub fn compile(
         compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
         cache: None,
     });
+    #[cfg(not(target_arch = "wasm32"))]
     if let Some(e) = pollster::block_on(scope.pop()) {
         return Err(GpuError::Validation { what: label.into(), message: e.to_string() });
     }
@@ -172,7 +177,9 @@ impl Kernel {
         pass.dispatch_workgroups(groups, 1, 1);
     }
 
-    /// Dispatches `workgroups` and returns the contents of every `ReadWrite` binding, in order.
+    /// Dispatches `workgroups` and returns the contents of every `ReadWrite` binding, in order
+    /// (the shader tests' route; it waits for the device).
+    #[cfg(not(target_arch = "wasm32"))]
     pub fn run(&self, ctx: &GpuContext, bindings: &[Binding], workgroups: [u32; 3]) -> Result<Vec<Vec<u8>>, GpuError> {
         let dev = &ctx.device;
         let buffers: Vec<(u32, wgpu::Buffer, bool)> = bindings
@@ -260,6 +267,7 @@ pub fn bind_entries<'a>(
     entries
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 fn read_back(
     ctx: &GpuContext,
     label: &str,

@@ -100,7 +100,7 @@ pub fn mirrors() -> Vec<(&'static str, String, StructLayout)> {
         ("plain", shaders::one_page(&shaders::plain()), of::<super::plain::PlainParams>()),
         ("shade", shaders::one_page(&shaders::shade()), of::<shade::Path>()),
         ("shade", shaders::one_page(&shaders::shade()), of::<shade::Emit>()),
-        ("shade", shaders::one_page(&shaders::shade()), of::<shade::ShadeMaterial>()),
+        ("shade", shaders::one_page(&shaders::shade()), of::<shade::TriShade>()),
         ("shade", shaders::one_page(&shaders::shade()), of::<super::wavefront::ShadeParams>()),
         ("raygen", shaders::one_page(&shaders::raygen()), of::<super::raygen::CameraParams>()),
         ("gtu_geometry", shaders::one_page(&shaders::gtu_geometry()), of::<super::gtu::GtuParams>()),

@@ -3,6 +3,8 @@
 
 pub mod canary;
 mod context;
+// The window's display waits for the device: native only.
+#[cfg(not(target_arch = "wasm32"))]
 pub mod display;
 pub mod gtu;
 mod harness;
@@ -15,9 +17,9 @@ pub mod slots;
 pub mod tni;
 pub mod wavefront;
 
-pub use context::{
-    choose as choose_adapter, enumerate as enumerate_adapters, AdapterSummary, GpuContext, GpuError, StageScope,
-};
+#[cfg(not(target_arch = "wasm32"))]
+pub use context::{choose as choose_adapter, enumerate as enumerate_adapters};
+pub use context::{AdapterSummary, GpuContext, GpuError, StageScope};
 pub use harness::{buffer_init, check_binding, compile, storage_buffer, validate_wgsl, Binding, Kernel};
 
 /// WGSL sources, compiled into the binary so it runs from any folder.

@@ -43,10 +43,12 @@ pub enum Role {
     Verts,
     /// Tree nodes (32 bytes) and the refit's node lists.
     Nodes,
+    /// What shading reads of a triangle (`TriShade`): 64 bytes per triangle.
+    Shading,
 }
 
 impl Role {
-    const ALL: [Role; 5] = [Role::Vertices, Role::Triangles, Role::Records, Role::Verts, Role::Nodes];
+    const ALL: [Role; 6] = [Role::Vertices, Role::Triangles, Role::Records, Role::Verts, Role::Nodes, Role::Shading];
 
     fn parse(s: &str) -> Option<Role> {
         Role::ALL.into_iter().find(|r| r.name() == s)
@@ -59,6 +61,7 @@ impl Role {
             Role::Records => "records",
             Role::Verts => "verts",
             Role::Nodes => "nodes",
+            Role::Shading => "shading",
         }
     }
 }
@@ -68,12 +71,12 @@ impl Role {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct Paging {
     pub binding_bytes: u64,
-    pub pages: [u32; 5],
+    pub pages: [u32; 6],
 }
 
 impl Paging {
     /// One page per array: what every scene that fits one binding uses.
-    pub const ONE: Paging = Paging { binding_bytes: u64::MAX, pages: [1; 5] };
+    pub const ONE: Paging = Paging { binding_bytes: u64::MAX, pages: [1; 6] };
 
     /// The pages of arrays of `role`.
     pub fn of(&self, role: Role) -> u32 {
@@ -91,7 +94,7 @@ impl Paging {
     pub fn for_arrays(ctx: &GpuContext, arrays: &[(Role, &str, u64)]) -> Result<Paging, GpuError> {
         let binding_bytes = ctx.page_bytes;
         let max_buffer = ctx.device.limits().max_buffer_size;
-        let mut pages = [1u32; 5];
+        let mut pages = [1u32; 6];
         for &(role, what, bytes) in arrays {
             // Pages hold a power of two of 16-byte words (of 4-byte words where a page is
             // smaller): every element size here divides it.
@@ -112,7 +115,7 @@ impl Paging {
             let p = &mut pages[role as usize];
             *p = (*p).max(need as u32);
         }
-        Ok(if pages == [1; 5] { Paging::ONE } else { Paging { binding_bytes, pages } })
+        Ok(if pages == [1; 6] { Paging::ONE } else { Paging { binding_bytes, pages } })
     }
 
     /// log2 of the elements of `elem_bytes` bytes one page holds.
@@ -156,6 +159,7 @@ pub fn elem_bytes(ty: &str) -> u64 {
         "u32" | "f32" => 4,
         "vec4<f32>" | "vec4<u32>" => 16,
         "PrimAabb" | "TriAccel" | "Node" => 32,
+        "TriShade" => 64,
         other => panic!("a paged array of {other}: add its size to gpu::pages::elem_bytes"),
     }
 }

@@ -1,7 +1,12 @@
 //! The host side of `shaders/plain.wgsl`, the benchmark's yardstick: a textbook traversal (one
 //! ray per invocation, a full stack) on the T&I unit's records. Twin: `golden::plain`.
 
-use super::tni::{read, GpuTree, HitRecord};
+// The web build has no benchmark: there only the layout of the parameters is used.
+#![cfg_attr(target_arch = "wasm32", allow(dead_code, unused_imports))]
+
+#[cfg(not(target_arch = "wasm32"))]
+use super::tni::read;
+use super::tni::{GpuTree, HitRecord};
 use super::{buffer_init, canary, compile, shaders, GpuContext, GpuError};
 use crate::golden::ray::{Ray, RayKind};
 
@@ -51,6 +56,7 @@ impl Plain {
     }
 
     /// Traces one wave of rays of one kind on `tree` (uploaded by `Tni::upload`).
+    #[cfg(not(target_arch = "wasm32"))]
     pub fn trace(
         &self,
         ctx: &GpuContext,
@@ -80,7 +86,7 @@ impl Plain {
         let group = super::tni::bind_in_order(ctx, "plain", &pipeline.get_bind_group_layout(0), &buffers);
         let groups = n.div_ceil(WG).max(1);
         let (x, y) = (groups.min(ROW), groups.div_ceil(ROW));
-        let t0 = std::time::Instant::now();
+        let t0 = web_time::Instant::now();
         let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("plain") });
         {
             let mut pass =

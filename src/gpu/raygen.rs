@@ -1,5 +1,8 @@
 //! Ray generation on the GPU (`shaders/raygen.wgsl`), twin of [`Pinhole::ray`].
 
+// The web build uses only the camera's parameters; the test route reads rays back, native only.
+#![cfg_attr(target_arch = "wasm32", allow(unused_imports))]
+
 use super::{shaders, Binding, GpuContext, GpuError, Kernel};
 use crate::golden::raygen::{Pinhole, RayOrder};
 use crate::golden::shade::Path;
@@ -58,6 +61,7 @@ pub struct PrimaryRays {
 
 /// The primary rays `tile` of `cam` in `order`, generated on the GPU and read back, with each
 /// one's pixel index and path.
+#[cfg(not(target_arch = "wasm32"))]
 pub fn primary_rays(
     ctx: &GpuContext,
     cam: &Pinhole,

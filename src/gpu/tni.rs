@@ -232,11 +232,31 @@ pub struct Limits {
     pub retry: bool,
     /// Workgroups of the fast kernel at most (its persistent ray slots are 64 times as many).
     pub fast_groups: u32,
+    /// The invocations one emulate workgroup (one T&I unit) may have: the adapter's limit
+    /// (WebGPU offers 256, lavapipe 1024); [`slots_per_invocation`] fits the unit's slots in it.
+    pub max_invocations: u32,
 }
 
 impl Default for Limits {
     fn default() -> Self {
-        Limits { fast_budget: FAST_BUDGET, emulate_budget: EMULATE_BUDGET, retry: true, fast_groups: FAST_GROUPS }
+        Limits {
+            fast_budget: FAST_BUDGET,
+            emulate_budget: EMULATE_BUDGET,
+            retry: true,
+            fast_groups: FAST_GROUPS,
+            max_invocations: u32::MAX,
+        }
+    }
+}
+
+impl Limits {
+    /// The defaults on `ctx`'s device.
+    pub fn of(ctx: &GpuContext) -> Limits {
+        let l = ctx.device.limits();
+        Limits {
+            max_invocations: l.max_compute_invocations_per_workgroup.min(l.max_compute_workgroup_size_x),
+            ..Limits::default()
+        }
     }
 }
 
@@ -389,17 +409,20 @@ impl CacheKey {
     }
 }
 
-/// Slots each `trace_emulate` invocation plays (its `SLOTS_PER_INVOCATION`: 1, 2 or 4). With
-/// the accumulation buffers' waits the kernel replays the caches itself and every SIMD batch of
-/// its workgroup passes through their code, so as many as leave the caches' invocations
-/// ([`CacheKey::roles`]) in the workgroup; without them, one.
-pub fn slots_per_invocation(unit: &UnitConfig) -> u32 {
-    if unit.memory_rounds == 0 {
-        return 1;
-    }
+/// Slots each `trace_emulate` invocation plays (its `SLOTS_PER_INVOCATION`: 1, 2 or 4), in a
+/// workgroup of at most `max_invocations`. With the accumulation buffers' waits the kernel
+/// replays the caches itself and every SIMD batch of its workgroup passes through their code,
+/// so as many as leave the caches' invocations ([`CacheKey::roles`]) in the workgroup; without
+/// them, one, or as few more as the adapter's workgroups need (WebGPU's 256 invocations hold
+/// the paper's 16 × 32 slots at two an invocation).
+pub fn slots_per_invocation(unit: &UnitConfig, max_invocations: u32) -> u32 {
     let n = unit.slots_per_unit();
+    let fits = |k: u32| n.is_multiple_of(k) && n / k <= max_invocations;
+    if unit.memory_rounds == 0 {
+        return [1, 2, 4].into_iter().find(|&k| fits(k)).unwrap_or(1);
+    }
     let roles = CacheKey::of(unit).roles();
-    [4, 2].into_iter().find(|&k| n.is_multiple_of(k) && n / k >= roles).unwrap_or(1)
+    [4, 2].into_iter().find(|&k| fits(k) && n / k >= roles).unwrap_or(1)
 }
 
 /// The T&I unit: pipelines (one per setting, made on first use) and the bind group layouts.
@@ -521,7 +544,7 @@ impl Tni {
         entries.extend((2..=6).map(|b| storage(b, false)));
         let (cache_layout, cache_pipeline_layout) = layout_of("tni caches", &entries);
         Ok(Tni {
-            limits: Limits::default(),
+            limits: Limits::of(ctx),
             layout,
             pipeline_layout,
             textures: RecordCache::default(),
@@ -626,8 +649,25 @@ impl Tni {
     }
 
     /// Traces one wave of host rays of one kind to the end and reads the hits back.
+    #[cfg(not(target_arch = "wasm32"))]
     #[allow(clippy::too_many_arguments)]
     pub fn trace(
+        &mut self,
+        ctx: &GpuContext,
+        tree: &GpuTree,
+        rays: &[Ray],
+        kind: RayKind,
+        cfg: &TniConfig,
+        kernel: KernelKind,
+        unit: &UnitConfig,
+        count: bool,
+    ) -> Result<TraceOutput, GpuError> {
+        pollster::block_on(self.trace_async(ctx, tree, rays, kind, cfg, kernel, unit, count))
+    }
+
+    /// [`Tni::trace`], awaited (the web's readbacks are promises).
+    #[allow(clippy::too_many_arguments)]
+    pub async fn trace_async(
         &mut self,
         ctx: &GpuContext,
         tree: &GpuTree,
@@ -645,8 +685,8 @@ impl Tni {
             usage: wgpu::BufferUsages::STORAGE,
         });
         let hits = hit_buffer(ctx, rays.len());
-        let w = self.trace_wave(ctx, tree, &ray_buf, rays.len() as u32, &hits, kind, cfg, kernel, unit, count)?;
-        let records: Vec<HitRecord> = read(ctx, &hits, rays.len() as u64 * 48)?;
+        let w = self.trace_wave(ctx, tree, &ray_buf, rays.len() as u32, &hits, kind, cfg, kernel, unit, count).await?;
+        let records: Vec<HitRecord> = read_async(ctx, &hits, rays.len() as u64 * 48).await?;
         Ok(TraceOutput {
             records,
             caches: w.caches,
@@ -660,7 +700,7 @@ impl Tni {
     /// [`hit_buffer`] of at least `count` records). If the driver cuts an emulate dispatch
     /// short, the wave is traced again from the start with half the iteration budget.
     #[allow(clippy::too_many_arguments)]
-    pub fn trace_wave(
+    pub async fn trace_wave(
         &mut self,
         ctx: &GpuContext,
         tree: &GpuTree,
@@ -676,7 +716,7 @@ impl Tni {
         let mut budget = self.limits.emulate_budget;
         loop {
             let wave = Wave { tree, rays, hits, count, kind, cfg, kernel, unit, counters };
-            match self.trace_with_budget(ctx, &wave, budget) {
+            match self.trace_with_budget(ctx, &wave, budget).await {
                 Err(GpuError::LoopCut { .. }) if self.limits.retry && budget > 2 * MIN_EMULATE_BUDGET => budget /= 2,
                 r => return r,
             }
@@ -685,7 +725,7 @@ impl Tni {
 
     /// One try at a wave: its buffers and bind groups, the dispatches until every ray is done,
     /// the loop-count check, and the caches' counters.
-    fn trace_with_budget(&mut self, ctx: &GpuContext, w: &Wave, budget: u32) -> Result<WaveOutput, GpuError> {
+    async fn trace_with_budget(&mut self, ctx: &GpuContext, w: &Wave<'_>, budget: u32) -> Result<WaveOutput, GpuError> {
         w.unit.validate().map_err(|m| GpuError::Validation { what: "unit configuration".into(), message: m })?;
         if w.kernel == KernelKind::Emulate && w.unit.memory_rounds > 0 {
             // trace_emulate replays the caches with its own invocations.
@@ -702,16 +742,30 @@ impl Tni {
                 });
             }
         }
+        if w.kernel == KernelKind::Emulate {
+            let (n, max) = (w.unit.slots_per_unit(), self.limits.max_invocations);
+            if n / slots_per_invocation(w.unit, max) > max {
+                return Err(GpuError::Validation {
+                    what: "unit configuration".into(),
+                    message: format!(
+                        "{} TRV units x {} slots: a T&I unit is one workgroup, and this adapter's workgroups hold at \
+                         most {max} invocations of up to 4 slots (2 or 4 slots an invocation need a slot count they \
+                         divide); give the unit fewer slots",
+                        w.unit.trv_units, w.unit.slots
+                    ),
+                });
+            }
+        }
         let bounds = RoundBounds::of(w.unit, budget);
         let bound = self.bind_wave(ctx, w, &bounds)?;
-        let t0 = std::time::Instant::now();
-        let (control, dispatches) = dispatch_until_done(ctx, w, &bound, budget)?;
+        let t0 = web_time::Instant::now();
+        let (control, dispatches) = dispatch_until_done(ctx, w, &bound, budget).await?;
         let gpu_ms = t0.elapsed().as_secs_f64() * 1e3;
         let loops = control[control::LOOPS as usize];
         check_loops(w, &bounds, self.limits.fast_budget, loops)?;
         let caches = match &bound.counters {
             Some(counters) => {
-                let mut c = read_cache_counters(ctx, counters, w.unit.units)?;
+                let mut c = read_cache_counters(ctx, counters, w.unit.units).await?;
                 let units = w.unit.units;
                 let sum = |section| (0..units).map(|u| control[control::word(section, units, u)] as u64).sum();
                 c.ist_stalls = sum(control::IST_STALLS);
@@ -863,7 +917,7 @@ impl Tni {
             two_pass: emulate && unit.two_pass,
             ist_cap: if emulate { unit.ist_per_round } else { 0 },
             timed,
-            slots_per_invocation: if emulate { slots_per_invocation(unit) } else { 1 },
+            slots_per_invocation: if emulate { slots_per_invocation(unit, self.limits.max_invocations) } else { 1 },
             dispatch: if emulate { unit.dispatch.code() } else { 0 },
         }
     }
@@ -1009,7 +1063,12 @@ struct BoundReplay {
 /// Dispatches a bound wave in growing batches until every ray is finished and, for emulate,
 /// every logged round replayed. Returns the final control words and the dispatches made. A
 /// dispatch the driver cut short (its guard words disagree) is an error.
-fn dispatch_until_done(ctx: &GpuContext, w: &Wave, b: &BoundWave, budget: u32) -> Result<(Vec<u32>, u32), GpuError> {
+async fn dispatch_until_done(
+    ctx: &GpuContext,
+    w: &Wave<'_>,
+    b: &BoundWave,
+    budget: u32,
+) -> Result<(Vec<u32>, u32), GpuError> {
     let unit = w.unit;
     let mut dispatches = 0u32;
     let mut replays = 0u32;
@@ -1035,7 +1094,7 @@ fn dispatch_until_done(ctx: &GpuContext, w: &Wave, b: &BoundWave, budget: u32) -
             replays += batch * REPLAYS_PER_ROUND_LOG;
         }
         ctx.queue.submit([enc.finish()]);
-        let c: Vec<u32> = read(ctx, &b.control, b.control_words * 4)?;
+        let c: Vec<u32> = read_async(ctx, &b.control, b.control_words * 4).await?;
         let mut logs_consumed = true;
         if b.counters.is_some() {
             for u in 0..unit.units {
@@ -1124,8 +1183,8 @@ fn check_loops(w: &Wave, bounds: &RoundBounds, fast_budget: u32, loops: u32) -> 
 }
 
 /// The emulated caches' counters, summed over the T&I units.
-fn read_cache_counters(ctx: &GpuContext, counters: &wgpu::Buffer, units: u32) -> Result<UnitReport, GpuError> {
-    let c: Vec<u32> = read(ctx, counters, (units as usize * counter::STRIDE * 4) as u64)?;
+async fn read_cache_counters(ctx: &GpuContext, counters: &wgpu::Buffer, units: u32) -> Result<UnitReport, GpuError> {
+    let c: Vec<u32> = read_async(ctx, counters, (units as usize * counter::STRIDE * 4) as u64).await?;
     let mut r = UnitReport::default();
     for u in c.chunks_exact(counter::STRIDE) {
         let n = |i: usize| u[i] as u64;
@@ -1203,7 +1262,28 @@ pub fn hit_buffer(ctx: &GpuContext, rays: usize) -> wgpu::Buffer {
 }
 
 /// Reads the first `bytes` of `buf` back (it needs `COPY_SRC`).
+#[cfg(not(target_arch = "wasm32"))]
 pub fn read<T: bytemuck::Pod>(ctx: &GpuContext, buf: &wgpu::Buffer, bytes: u64) -> Result<Vec<T>, GpuError> {
+    pollster::block_on(read_async(ctx, buf, bytes))
+}
+
+/// [`read`], awaited: the copy's mapping is a callback that, on the web, the browser runs when
+/// the copy is done (a blocking poll there returns at once).
+pub async fn read_async<T: bytemuck::Pod>(
+    ctx: &GpuContext,
+    buf: &wgpu::Buffer,
+    bytes: u64,
+) -> Result<Vec<T>, GpuError> {
+    read_at_async(ctx, buf, 0, bytes).await
+}
+
+/// [`read_async`] of the `bytes` from byte `offset` on (a multiple of 4).
+pub async fn read_at_async<T: bytemuck::Pod>(
+    ctx: &GpuContext,
+    buf: &wgpu::Buffer,
+    offset: u64,
+    bytes: u64,
+) -> Result<Vec<T>, GpuError> {
     if bytes == 0 {
         return Ok(Vec::new());
     }
@@ -1215,15 +1295,15 @@ pub fn read<T: bytemuck::Pod>(ctx: &GpuContext, buf: &wgpu::Buffer, bytes: u64) 
         mapped_at_creation: false,
     });
     let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
-    enc.copy_buffer_to_buffer(buf, 0, &staging, 0, bytes);
+    enc.copy_buffer_to_buffer(buf, offset, &staging, 0, bytes);
     ctx.queue.submit([enc.finish()]);
-    let (tx, rx) = std::sync::mpsc::channel();
+    let (tx, rx) = futures_channel::oneshot::channel();
     staging.slice(..).map_async(wgpu::MapMode::Read, move |r| {
         let _ = tx.send(r);
     });
     let err = |m: String| GpuError::Readback { what: "tni".into(), message: m };
-    dev.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| err(e.to_string()))?;
-    rx.recv().map_err(|e| err(e.to_string()))?.map_err(|e| err(e.to_string()))?;
+    ctx.idle("tni").await?;
+    rx.await.map_err(|e| err(e.to_string()))?.map_err(|e| err(e.to_string()))?;
     let view = staging.slice(..).get_mapped_range().map_err(|e| err(e.to_string()))?;
     let v = bytemuck::cast_slice(&view).to_vec();
     drop(view);

@@ -8,19 +8,27 @@ use super::gtu::GpuGtu;
 use super::pages::Paging;
 use super::raygen::CameraParams;
 use super::slots::{SlotRing, Stage};
-use super::tni::{hit_buffer, read, GpuTree, Tni};
+use super::tni::{hit_buffer, read_async, read_at_async, GpuTree, Tni};
 use super::{buffer_init, shaders, storage_buffer, GpuContext, GpuError, Kernel, StageScope};
-use crate::golden::shade::{Emit, Path, ShadeMaterial, Skips};
+use crate::golden::shade::{Emit, Path, ShadeMaterial, Skips, TriShade};
+const _: () = assert!(std::mem::size_of::<TriShade>() == 64);
 use crate::golden::wavefront::WaveStats;
 use crate::golden::{Ray, RayKind};
-use crate::render::{Backend, FrameImage, FrameInput, GtuStats, RenderSettings, WaveKind, WaveReport};
-use std::time::Instant;
+#[cfg(not(target_arch = "wasm32"))]
+use crate::render::Backend;
+use crate::render::{FrameImage, FrameInput, GtuStats, RenderSettings, WaveKind, WaveReport};
+use web_time::Instant;
 
 /// Rays per workgroup of the shading, compaction and counting kernels.
 const WG: u32 = 256;
 
 /// Slots each invocation of compact.wgsl's `scan_blocks` counts (its `RUN`).
 pub const COMPACT_RUN: u32 = 16;
+
+/// The shading workgroups of a tile of `tile_rays`, each with its skip counters in the image.
+fn skip_words(tile_rays: u32) -> u64 {
+    tile_rays.div_ceil(WG) as u64
+}
 
 /// `scan_blocks`' workgroups (the scan's blocks) for `count` slots in runs of `run`.
 pub fn compact_blocks(count: u32, run: u32) -> u32 {
@@ -37,7 +45,7 @@ crate::wgsl_struct! {
         has_light: u32,
         last: u32,
         forced: u32,
-        pad0: u32,
+        tile_rays: u32,
         offset: u32,
         zero: u32,
         smooth_normals: u32,
@@ -59,28 +67,30 @@ struct Queues {
     offsets: wgpu::Buffer,
     block_sums: wgpu::Buffer,
     total: wgpu::Buffer,
-    /// The tile's image, a slot per primary ray, and each primary ray's pixel.
+    /// The tile's image, a slot per primary ray, then the shading workgroups' skip counters
+    /// (two 16-byte words each, from slot `tile_rays`); and each primary ray's pixel.
     image: wgpu::Buffer,
     pixels: wgpu::Buffer,
-    skips: wgpu::Buffer,
     partials: wgpu::Buffer,
 }
 
-/// What a frame's waves read and write: the queues, the material tables, the tree, and with
-/// smooth shading the GTU's index buffer and the vertex normals.
+/// What a frame's waves read and write: the queues, the shading records, the tree, and whether
+/// the records carry vertex normals.
 #[derive(Clone, Copy)]
 struct WaveBuffers<'a> {
     q: &'a Queues,
     m: &'a Materials,
     tree: &'a GpuTree,
-    smooth: Option<(&'a wgpu::Buffer, &'a wgpu::Buffer)>,
+    smooth: bool,
 }
 
-/// The scene's material tables on the GPU.
+/// The frame's shading records on the GPU (`TriShade`, one per triangle). Flat-shaded, they
+/// hold the materials alone and stay while the scene's materials do; smooth-shaded, they carry
+/// the frame's vertex normals and are written every frame.
 struct Materials {
     host: (Vec<ShadeMaterial>, Vec<u32>),
-    materials: wgpu::Buffer,
-    tri_material: wgpu::Buffer,
+    smooth: bool,
+    tri_shade: wgpu::Buffer,
 }
 
 pub struct GpuBackend {
@@ -99,10 +109,6 @@ pub struct GpuBackend {
     gtu: Option<((usize, u64), GpuGtu)>,
     /// Fault injection: the next frame asks for a buffer larger than the adapter allows.
     fail_allocation: bool,
-    /// The frame's vertex normals under `--normals smooth` (rewritten every frame, kept while
-    /// the vertex count stays), and the placeholder bound for flat shading.
-    vertex_normals: Option<wgpu::Buffer>,
-    no_normals: wgpu::Buffer,
     /// Triple buffering of the tree (`gpu::slots`): the ring's state, each slot's GTU report
     /// until its T&I stage, and the next frame's sequence number.
     pipeline: bool,
@@ -139,7 +145,6 @@ impl GpuBackend {
     pub fn new(ctx: GpuContext) -> Result<GpuBackend, GpuError> {
         let tni = Tni::new(&ctx)?;
         let (shade, compact, stats) = (shaders::shade(), shaders::compact(), shaders::wave_stats());
-        let no_normals = storage_buffer(&ctx, "no vertex normals", 16);
         let check_slot = Kernel::new(&ctx, "check_slot", shaders::SLOT_CHECK, "check_slot", &[])?;
         Ok(GpuBackend {
             raygen: Kernel::new(&ctx, "raygen", &shaders::raygen(), "raygen", &[])?,
@@ -155,8 +160,6 @@ impl GpuBackend {
             materials: None,
             gtu: None,
             fail_allocation: false,
-            vertex_normals: None,
-            no_normals,
             pipeline: false,
             ring: SlotRing::new(1, 0),
             slot_gtu: vec![None],
@@ -210,39 +213,52 @@ impl GpuBackend {
                 offsets: storage_buffer(ctx, "compaction offsets", n * 4),
                 block_sums: storage_buffer(ctx, "compaction block sums", blocks * 4),
                 total: storage_buffer(ctx, "queue length", 16),
-                image: storage_buffer(ctx, "image", n * 16),
+                image: storage_buffer(ctx, "image", (n + 2 * skip_words(tile_rays)) * 16),
                 pixels: storage_buffer(ctx, "pixels", n * 4),
-                skips: storage_buffer(ctx, "skips", 32),
                 partials: storage_buffer(ctx, "wave counter partials", blocks * 6 * 4),
             });
         }
         self.queues.as_ref().expect("made above")
     }
 
-    fn materials(&mut self, mats: &[ShadeMaterial], tri_material: &[u32]) {
-        if self.materials.as_ref().is_none_or(|m| m.host.0 != mats || m.host.1 != tri_material) {
-            let u = wgpu::BufferUsages::STORAGE;
-            self.materials = Some(Materials {
-                materials: buffer_init(&self.ctx, "materials", bytemuck::cast_slice(mats), u),
-                tri_material: buffer_init(&self.ctx, "triangle materials", bytemuck::cast_slice(tri_material), u),
-                host: (mats.to_vec(), tri_material.to_vec()),
-            });
+    /// The frame's shading records: made for new materials, and written every frame when
+    /// smooth-shaded (the vertex normals follow the animation).
+    fn materials(&mut self, f: &FrameInput, smooth: bool) {
+        let (mats, tri_material) = (f.materials, f.tri_material);
+        let same = |m: &Materials| m.host.0 == mats && m.host.1 == tri_material && m.smooth == smooth;
+        if !smooth && self.materials.as_ref().is_some_and(same) {
+            return;
+        }
+        let normals = smooth.then(|| f.smooth_normals(crate::render::Normals::Smooth)).flatten();
+        let records = crate::golden::shade::tri_shade(mats, tri_material, normals.as_ref());
+        let bytes: &[u8] = if records.is_empty() { &[0; 64] } else { bytemuck::cast_slice(&records) };
+        match self.materials.as_ref().filter(|m| m.tri_shade.size() == bytes.len() as u64) {
+            // The frame's normals into the records of the frame before.
+            Some(m) if same(m) => self.ctx.queue.write_buffer(&m.tri_shade, 0, bytes),
+            _ => {
+                self.materials = Some(Materials {
+                    host: (mats.to_vec(), tri_material.to_vec()),
+                    smooth,
+                    tri_shade: buffer_init(
+                        &self.ctx,
+                        "shading records",
+                        bytes,
+                        wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+                    ),
+                })
+            }
         }
     }
 
     /// Submits the encoder's work and waits for it.
-    fn finish(&self, enc: wgpu::CommandEncoder) -> Result<(), GpuError> {
+    async fn finish(&self, enc: wgpu::CommandEncoder) -> Result<(), GpuError> {
         self.ctx.queue.submit([enc.finish()]);
-        self.ctx
-            .device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| GpuError::Readback { what: "wavefront".into(), message: e.to_string() })?;
-        Ok(())
+        self.ctx.idle("wavefront").await
     }
 
     /// Packs the non-empty slots of `emits` (the first `count`) into `rays`/`paths`; returns
     /// their number.
-    fn compact(
+    async fn compact(
         &self,
         q: &Queues,
         emits: &wgpu::Buffer,
@@ -272,12 +288,12 @@ impl GpuBackend {
             &[(0, p), (1, emits), (2, &q.offsets), (3, &q.block_sums), (4, rays), (5, paths)],
             count.div_ceil(WG),
         );
-        self.finish(enc)?;
-        Ok(read::<u32>(&self.ctx, &q.total, 4)?[0])
+        self.finish(enc).await?;
+        Ok(read_async::<u32>(&self.ctx, &q.total, 4).await?[0])
     }
 
     /// Counter totals of the first `count` hit records.
-    fn wave_stats(&self, q: &Queues, count: u32) -> Result<WaveStats, GpuError> {
+    async fn wave_stats(&self, q: &Queues, count: u32) -> Result<WaveStats, GpuError> {
         let blocks = count.div_ceil(WG);
         let params = buffer_init(
             &self.ctx,
@@ -287,8 +303,8 @@ impl GpuBackend {
         );
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         self.wave_stats.encode(&self.ctx, &mut enc, &[(0, &params), (1, &q.hits), (2, &q.partials)], blocks);
-        self.finish(enc)?;
-        let p: Vec<u32> = read(&self.ctx, &q.partials, blocks as u64 * 24)?;
+        self.finish(enc).await?;
+        let p: Vec<u32> = read_async(&self.ctx, &q.partials, blocks as u64 * 24).await?;
         let mut s = WaveStats { rays: count as u64, ..Default::default() };
         for c in p.chunks_exact(6) {
             s.hits += c[0] as u64;
@@ -303,7 +319,7 @@ impl GpuBackend {
 
     /// Traces one wave (`count` rays of `rays` into `q.hits`) and reports it.
     #[allow(clippy::too_many_arguments)]
-    fn trace(
+    async fn trace(
         &mut self,
         q: &Queues,
         tree: &GpuTree,
@@ -316,8 +332,9 @@ impl GpuBackend {
     ) -> Result<WaveReport, GpuError> {
         let w = self
             .tni
-            .trace_wave(&self.ctx, tree, rays, count, &q.hits, ray_kind, &s.tni, s.kernel, &s.unit, s.counters)?;
-        let stats = if s.counters { Some(self.wave_stats(q, count)?) } else { None };
+            .trace_wave(&self.ctx, tree, rays, count, &q.hits, ray_kind, &s.tni, s.kernel, &s.unit, s.counters)
+            .await?;
+        let stats = if s.counters { Some(self.wave_stats(q, count).await?) } else { None };
         Ok(WaveReport { kind, bounce, rays: count as u64, stats, caches: w.caches, trace_ms: w.gpu_ms })
     }
 
@@ -332,7 +349,7 @@ impl GpuBackend {
 
     /// The upload stage: the scene's GTU (made for a new scene), then frame `seq`'s topology
     /// into its slot.
-    fn stage_upload(&mut self, f: &FrameInput, s: &RenderSettings) -> Result<u64, GpuError> {
+    async fn stage_upload(&mut self, f: &FrameInput<'_>, s: &RenderSettings) -> Result<u64, GpuError> {
         let scope = StageScope::push(&self.ctx.device);
         // The GTU's buffers belong to one scene: a different scene (even one at the same
         // address, as a loop's scenes often are) gets new ones, and frames of the old one in
@@ -351,7 +368,7 @@ impl GpuBackend {
         let (_, gtu) = self.gtu.as_mut().expect("made above");
         gtu.set_watertight(s.tni.ist == crate::golden::Ist::Watertight);
         let rep = gtu.upload(&self.ctx, slot, f.topology.id, &f.topology.bvh, seq);
-        scope.pop("the upload stage (topology and leaf order)")?;
+        scope.pop_async("the upload stage (topology and leaf order)").await?;
         let rep = rep?;
         self.slot_gtu[slot] = Some(SlotGtu {
             seq,
@@ -363,7 +380,7 @@ impl GpuBackend {
     }
 
     /// The GTU stage of frame `seq`; without the pipeline it waits for the device.
-    fn stage_gtu(&mut self, seq: u64, f: &FrameInput) -> Result<(), GpuError> {
+    async fn stage_gtu(&mut self, seq: u64, f: &FrameInput<'_>) -> Result<(), GpuError> {
         let slot = self.ring.enter(seq, Stage::Gtu).map_err(ownership)?;
         let scope = StageScope::push(&self.ctx.device);
         if std::mem::take(&mut self.fail_allocation) {
@@ -377,8 +394,8 @@ impl GpuBackend {
         let wait = !self.pipeline;
         let (_, gtu) = self.gtu.as_mut().expect("made by the upload stage");
         let start = Instant::now();
-        let rep = gtu.gtu(&self.ctx, f.scene, f.time, slot, seq, wait);
-        scope.pop("the GTU stage (buffers, records, refit)")?;
+        let rep = gtu.gtu(&self.ctx, f.scene, f.time, slot, seq, wait).await;
+        scope.pop_async("the GTU stage (buffers, records, refit)").await?;
         let r = rep?;
         let g = self.slot_gtu[slot].as_mut().filter(|g| g.seq == seq).expect("set by the upload stage");
         g.stats = GtuStats {
@@ -403,32 +420,33 @@ impl GpuBackend {
 
     /// The T&I stage of frame `seq`: the waves on its slot's tree, with the slot check at the
     /// start and the end when it is on.
-    fn stage_tni(&mut self, seq: u64, f: &FrameInput, s: &RenderSettings) -> Result<FrameImage, GpuError> {
+    async fn stage_tni(&mut self, seq: u64, f: &FrameInput<'_>, s: &RenderSettings) -> Result<FrameImage, GpuError> {
         let tile_rays = self.check_tiles(s)?;
         let slot = self.ring.enter(seq, Stage::Tni).map_err(ownership)?;
         let scope = StageScope::push(&self.ctx.device);
-        self.materials(f.materials, f.tri_material);
+        let smooth = s.normals == crate::render::Normals::Smooth;
+        self.materials(f, smooth);
         self.queues(tile_rays);
         // Taken out of `self` for the frame, so the kernels can be borrowed beside them.
         let q = self.queues.take().expect("made above");
         let m = self.materials.take().expect("made above");
         let (key, gtu) = self.gtu.take().expect("made by the upload stage");
-        let r = (|| {
+        let r = async {
             let tree = gtu.slot_tree(slot).expect("uploaded");
             self.shade_for(tree.paging)?;
             let check = self.check_slots.then(|| self.slot_check(tree, seq));
-            let normals = (s.normals == crate::render::Normals::Smooth).then(|| self.upload_normals(f));
-            let b = WaveBuffers { q: &q, m: &m, tree, smooth: normals.as_ref().map(|n| (gtu.indices(), n)) };
-            let img = self.waves(f, s, &b)?;
+            let b = WaveBuffers { q: &q, m: &m, tree, smooth };
+            let img = self.waves(f, s, &b).await?;
             if let Some(c) = check {
-                self.slot_check_end(c, slot, seq)?;
+                self.slot_check_end(c, slot, seq).await?;
             }
-            Ok(img)
-        })();
+            Ok::<_, GpuError>(img)
+        }
+        .await;
         self.gtu = Some((key, gtu));
         self.queues = Some(q);
         self.materials = Some(m);
-        scope.pop("the T&I and shading stage (ray waves)")?;
+        scope.pop_async("the T&I and shading stage (ray waves)").await?;
         let mut img = r?;
         self.ring.release(seq).map_err(ownership)?;
         let g = self.slot_gtu[slot].take().filter(|g| g.seq == seq).expect("set by the GTU stage");
@@ -460,9 +478,9 @@ impl GpuBackend {
     }
 
     /// The slot check at the end of a T&I stage: both checks must have found the frame's stamp.
-    fn slot_check_end(&self, c: SlotCheck, slot: usize, seq: u64) -> Result<(), GpuError> {
+    async fn slot_check_end(&self, c: SlotCheck, slot: usize, seq: u64) -> Result<(), GpuError> {
         self.dispatch_check(&c);
-        let r: Vec<u32> = read(&self.ctx, &c.result, 32)?;
+        let r: Vec<u32> = read_async(&self.ctx, &c.result, 32).await?;
         if r[0] != 2 || r[1] != 0 {
             let found = r[2] as u64 | (r[3] as u64) << 32;
             return Err(GpuError::Validation {
@@ -504,50 +522,46 @@ impl GpuBackend {
         Ok(())
     }
 
-    /// Writes the frame's vertex normals (computed on the CPU, `crate::scene::normals`) and
-    /// returns their buffer (a handle to the one kept between frames).
-    fn upload_normals(&mut self, f: &FrameInput) -> wgpu::Buffer {
-        let normals = f.vertex_normals();
-        let bytes = (normals.len().max(1) * 12) as u64;
-        if self.vertex_normals.as_ref().is_none_or(|b| b.size() != bytes) {
-            self.vertex_normals = Some(storage_buffer(&self.ctx, "vertex normals", bytes));
-        }
-        let b = self.vertex_normals.as_ref().expect("made above");
-        self.ctx.queue.write_buffer(b, 0, bytemuck::cast_slice(&normals));
-        b.clone()
-    }
-
     /// The frame's waves, tile by tile ([`crate::render::tiles`]).
-    fn waves(&mut self, f: &FrameInput, s: &RenderSettings, b: &WaveBuffers) -> Result<FrameImage, GpuError> {
+    async fn waves(
+        &mut self,
+        f: &FrameInput<'_>,
+        s: &RenderSettings,
+        b: &WaveBuffers<'_>,
+    ) -> Result<FrameImage, GpuError> {
         let t0 = Instant::now();
         let q = b.q;
         let mut linear = Vec::new();
         let mut waves = Vec::new();
         let mut trace_ms = 0.0;
-        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
-        enc.clear_buffer(&q.skips, 0, None);
-        self.finish(enc)?;
+        let mut k = [0u64; 5];
         let tiles = s.tiles();
         for tile in &tiles {
             let n = tile.len() as u64;
-            trace_ms += self.tile_waves(f, s, b, tile.clone(), &mut waves)?;
-            let image: Vec<[f32; 4]> = read(&self.ctx, &q.image, n * 16)?;
+            trace_ms += self.tile_waves(f, s, b, tile.clone(), &mut waves).await?;
+            let image: Vec<[f32; 4]> = read_async(&self.ctx, &q.image, n * 16).await?;
+            let words = 2 * skip_words(q.tile_rays);
+            let counts: Vec<[u32; 8]> = read_at_async(&self.ctx, &q.image, q.tile_rays as u64 * 16, words * 16).await?;
+            for c in counts {
+                for (t, v) in k.iter_mut().zip(c) {
+                    *t += v as u64;
+                }
+            }
             if tiles.len() == 1 {
                 // The slots are the pixels.
                 linear = image;
             } else {
                 linear.resize(s.pixels(), [0.0; 4]);
-                let pixels: Vec<u32> = read(&self.ctx, &q.pixels, n * 4)?;
+                let pixels: Vec<u32> = read_async(&self.ctx, &q.pixels, n * 4).await?;
                 crate::render::tiles::scatter(&mut linear, &image, &pixels);
             }
         }
-        let k: Vec<u32> = read(&self.ctx, &q.skips, 20)?;
         let skips = Skips {
-            shadow_facing: k[0] as u64,
-            shadow_no_light: k[1] as u64,
-            shadow_zero_weight: k[2] as u64,
-            reflection_not_reflective: k[3] as u64,
-            reflection_depth: k[4] as u64,
+            shadow_facing: k[0],
+            shadow_no_light: k[1],
+            shadow_zero_weight: k[2],
+            reflection_not_reflective: k[3],
+            reflection_depth: k[4],
         };
         let total = t0.elapsed().as_secs_f64() * 1e3;
         Ok(FrameImage {
@@ -564,13 +578,13 @@ impl GpuBackend {
     }
 
     /// One tile's waves, from its primary rays to the last bounce, into `q.image` (a slot per
-    /// primary ray) and `q.pixels`; its waves added to `waves`, its skips to `q.skips`. Returns
+    /// primary ray) and `q.pixels`; its waves added to `waves`, its skips to the image's counters. Returns
     /// its trace time.
-    fn tile_waves(
+    async fn tile_waves(
         &mut self,
-        f: &FrameInput,
+        f: &FrameInput<'_>,
         s: &RenderSettings,
-        b: &WaveBuffers,
+        b: &WaveBuffers<'_>,
         tile: std::ops::Range<u32>,
         waves: &mut Vec<WaveReport>,
     ) -> Result<f64, GpuError> {
@@ -586,7 +600,7 @@ impl GpuBackend {
             &[(0, &cam_buf), (1, &q.rays[0]), (2, &q.paths[0]), (3, &q.pixels)],
             n.div_ceil(64),
         );
-        self.finish(enc)?;
+        self.finish(enc).await?;
 
         let mut trace_ms = 0.0;
         let (mut cur, mut count) = (0usize, n);
@@ -594,7 +608,7 @@ impl GpuBackend {
         for bounce in 0..=s.depth {
             let last = bounce == s.depth;
             let kind = if bounce == 0 { WaveKind::Primary } else { WaveKind::Reflection };
-            let w = self.trace(q, tree, &q.rays[cur], count, RayKind::Closest, s, kind, bounce)?;
+            let w = self.trace(q, tree, &q.rays[cur], count, RayKind::Closest, s, kind, bounce).await?;
             trace_ms += w.trace_ms;
             waves.push(w);
 
@@ -605,13 +619,11 @@ impl GpuBackend {
                 has_light: f.light.is_some() as u32,
                 last: last as u32,
                 forced: s.forced as u32,
-                pad0: 0,
+                tile_rays: q.tile_rays,
                 offset: (s.offset == crate::golden::raygen::Offset::Epsilon) as u32,
                 zero: 0,
-                smooth_normals: smooth.is_some() as u32,
+                smooth_normals: smooth as u32,
             };
-            let none = self.no_normals.clone();
-            let (tri_indices, vertex_normals) = smooth.unwrap_or((&none, &none));
             let sp_buf = buffer_init(&self.ctx, "shade params", bytemuck::bytes_of(&sp), wgpu::BufferUsages::STORAGE);
             let mut enc = self.ctx.device.create_command_encoder(&Default::default());
             self.shade_hits.encode(
@@ -624,23 +636,23 @@ impl GpuBackend {
                     (3, &q.paths[cur]),
                     (4, &tree.prims),
                     (5, &tree.tris),
-                    (6, &m.tri_material),
-                    (7, &m.materials),
+                    (6, &m.tri_shade),
                     (8, &q.image),
                     (9, &q.emit_shadow),
                     (10, &q.emit_reflection),
-                    (11, &q.skips),
-                    (12, tri_indices),
-                    (13, vertex_normals),
                 ],
                 count.div_ceil(WG),
             );
-            self.finish(enc)?;
-            let shadows = self.compact(q, &q.emit_shadow, count, &q.shadow_rays, &q.shadow_paths)?;
-            let next =
-                if last { 0 } else { self.compact(q, &q.emit_reflection, count, &q.rays[1 - cur], &q.paths[1 - cur])? };
+            self.finish(enc).await?;
+            let shadows = self.compact(q, &q.emit_shadow, count, &q.shadow_rays, &q.shadow_paths).await?;
+            let next = if last {
+                0
+            } else {
+                self.compact(q, &q.emit_reflection, count, &q.rays[1 - cur], &q.paths[1 - cur]).await?
+            };
             if shadows > 0 {
-                let w = self.trace(q, tree, &q.shadow_rays, shadows, RayKind::Shadow, s, WaveKind::Shadow, bounce)?;
+                let w =
+                    self.trace(q, tree, &q.shadow_rays, shadows, RayKind::Shadow, s, WaveKind::Shadow, bounce).await?;
                 trace_ms += w.trace_ms;
                 waves.push(w);
                 let sp = ShadeParams { ray_count: shadows, ..sp };
@@ -653,7 +665,7 @@ impl GpuBackend {
                     &[(0, &sp_buf), (2, &q.hits), (3, &q.shadow_paths), (8, &q.image)],
                     shadows.div_ceil(WG),
                 );
-                self.finish(enc)?;
+                self.finish(enc).await?;
             }
             if next == 0 {
                 break;
@@ -665,6 +677,7 @@ impl GpuBackend {
     }
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 impl Backend for GpuBackend {
     fn label(&self) -> String {
         format!("gpu ({})", self.ctx.summary)
@@ -673,8 +686,7 @@ impl Backend for GpuBackend {
     fn device_bytes(&self) -> Option<(u64, u64)> {
         let scene = self.gtu.as_ref().map_or(0, |(_, g)| g.bytes())
             + self.tni.texture_bytes()
-            + self.vertex_normals.as_ref().map_or(0, |b| b.size())
-            + self.materials.as_ref().map_or(0, |m| m.materials.size() + m.tri_material.size());
+            + self.materials.as_ref().map_or(0, |m| m.tri_shade.size());
         let q = self.queues.as_ref().map_or(0, |q| {
             [
                 &q.rays[0],
@@ -690,7 +702,6 @@ impl Backend for GpuBackend {
                 &q.block_sums,
                 &q.total,
                 &q.image,
-                &q.skips,
                 &q.partials,
             ]
             .iter()
@@ -709,25 +720,21 @@ impl Backend for GpuBackend {
     }
 
     fn set_pipeline(&mut self, on: bool) {
-        if on != self.pipeline {
-            self.pipeline = on;
-            // The next upload makes the GTU again with the slots this asks for.
-            self.gtu = None;
-        }
+        self.set_pipeline_on(on);
     }
 
     fn upload(&mut self, f: &FrameInput, s: &RenderSettings) -> anyhow::Result<u64> {
-        self.guarded(|b| b.stage_upload(f, s))
+        self.guarded(|b| pollster::block_on(b.stage_upload(f, s)))
     }
 
     fn gtu(&mut self, seq: u64, f: &FrameInput, _s: &RenderSettings) -> anyhow::Result<()> {
-        self.guarded(|b| b.stage_gtu(seq, f))
+        self.guarded(|b| pollster::block_on(b.stage_gtu(seq, f)))
     }
 
     fn tni(&mut self, seq: u64, f: &FrameInput, s: &RenderSettings) -> anyhow::Result<FrameImage> {
         // A frame's first wave starts with empty caches (warm ones then carry over its waves).
         self.tni.new_frame();
-        self.guarded(|b| b.stage_tni(seq, f, s))
+        self.guarded(|b| pollster::block_on(b.stage_tni(seq, f, s)))
     }
 
     fn drop_frame(&mut self, seq: u64) {
@@ -746,8 +753,28 @@ impl Backend for GpuBackend {
 }
 
 impl GpuBackend {
+    /// A whole frame, its stages one after the other in one tree slot, awaited: the web's
+    /// route, where nothing may block (native code goes through [`Backend::render`]).
+    pub async fn render_async(&mut self, f: &FrameInput<'_>, s: &RenderSettings) -> Result<FrameImage, GpuError> {
+        self.ctx.check_lost()?;
+        self.set_pipeline_on(false);
+        let seq = self.stage_upload(f, s).await?;
+        self.stage_gtu(seq, f).await?;
+        self.tni.new_frame();
+        self.stage_tni(seq, f, s).await
+    }
+
+    fn set_pipeline_on(&mut self, on: bool) {
+        if on != self.pipeline {
+            self.pipeline = on;
+            // The next upload makes the GTU again with the slots this asks for.
+            self.gtu = None;
+        }
+    }
+
     /// A lost device is an error: found before the stage, or, when it is lost during the stage
     /// and wgpu panics on it (its buffer helpers do), caught and reported as the loss.
+    #[cfg(not(target_arch = "wasm32"))]
     fn guarded<T>(&mut self, stage: impl FnOnce(&mut Self) -> Result<T, GpuError>) -> anyhow::Result<T> {
         self.ctx.check_lost()?;
         match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| stage(self))) {

@@ -12,7 +12,7 @@ use crate::golden::wavefront::{trace_wave, WaveStats};
 use crate::golden::{Hit, Ray, RayKind, RayStats};
 use rayon::prelude::*;
 use std::cell::RefCell;
-use std::time::Instant;
+use web_time::Instant;
 
 pub struct CpuBackend;
 

@@ -171,10 +171,17 @@ fn parse_header(data: &[u8], file: &str) -> Result<(Format, Vec<Element>, usize)
 
 /// Reads one key-frame file: PLY, or OBJ by its extension.
 pub fn read_frame(path: &Path) -> Result<PlyMesh, SceneError> {
-    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("obj")) {
-        super::obj::read(path)
+    let (data, file) = read_bytes(path)?;
+    parse_frame(&data, &file)
+}
+
+/// Parses one key frame's bytes: OBJ when `file` ends in `.obj`, else PLY (a file dropped onto
+/// the web page arrives as bytes and a name).
+pub fn parse_frame(data: &[u8], file: &str) -> Result<PlyMesh, SceneError> {
+    if Path::new(file).extension().is_some_and(|e| e.eq_ignore_ascii_case("obj")) {
+        super::obj::parse(data, file)
     } else {
-        read(path)
+        parse(data, file)
     }
 }
 
@@ -289,18 +296,26 @@ pub fn parse(data: &[u8], file: &str) -> Result<PlyMesh, SceneError> {
 /// A mesh whose key frames are the given PLY files, one per `frame_time` seconds. Every file
 /// must have the first file's topology; the error names the first that differs.
 pub fn key_frames(paths: &[&Path], frame_time: f32, material: usize) -> Result<Mesh, SceneError> {
-    let first =
-        paths.first().ok_or_else(|| SceneError::Invalid { scene: "key frames".into(), what: "no files".into() })?;
-    let base = read_frame(first)?;
+    let files = paths.iter().map(|p| p.display().to_string());
+    key_frames_of(files.zip(paths).map(|(f, p)| Ok((f, read_frame(p)?))), frame_time, material)
+}
+
+/// [`key_frames`] of frames parsed elsewhere, each with its file's name, in order.
+pub fn key_frames_of(
+    mut meshes: impl Iterator<Item = Result<(String, PlyMesh), SceneError>>,
+    frame_time: f32,
+    material: usize,
+) -> Result<Mesh, SceneError> {
+    let no_files = || SceneError::Invalid { scene: "key frames".into(), what: "no files".into() };
+    let (first, base) = meshes.next().ok_or_else(no_files)??;
     let mut frames = vec![base.positions];
-    for p in &paths[1..] {
-        let m = read_frame(p)?;
+    for m in meshes {
+        let (file, m) = m?;
         if m.indices != base.indices || m.positions.len() != frames[0].len() {
             return Err(SceneError::Invalid {
-                scene: p.display().to_string(),
+                scene: file,
                 what: format!(
-                    "topology differs from {} ({} vertices / {} triangles against {} / {})",
-                    first.display(),
+                    "topology differs from {first} ({} vertices / {} triangles against {} / {})",
                     m.positions.len(),
                     m.indices.len(),
                     frames[0].len(),
@@ -310,7 +325,7 @@ pub fn key_frames(paths: &[&Path], frame_time: f32, material: usize) -> Result<M
         }
         frames.push(m.positions);
     }
-    let name = first.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = Path::new(&first).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     Ok(Mesh {
         name,
         indices: base.indices,

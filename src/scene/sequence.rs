@@ -111,9 +111,21 @@ pub fn load(arg: &str) -> Result<Scene, SceneError> {
 
 /// The scene of key-frame files at `fps`.
 pub fn from_files(name: &str, files: &[PathBuf], fps: f32) -> Result<Scene, SceneError> {
-    let arg = name;
     let refs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
-    let mesh = ply::key_frames(&refs, 1.0 / fps, 0)?;
+    from_mesh(name, ply::key_frames(&refs, 1.0 / fps, 0)?, fps)
+}
+
+/// The scene of key-frame files already read: each file's name and bytes, in order (the files
+/// dropped onto the web page).
+pub fn from_bytes(name: &str, files: &[(String, Vec<u8>)], fps: f32) -> Result<Scene, SceneError> {
+    let meshes = files.iter().map(|(f, data)| Ok((f.clone(), ply::parse_frame(data, f)?)));
+    from_mesh(name, ply::key_frames_of(meshes, 1.0 / fps, 0)?, fps)
+}
+
+/// A one-mesh scene with a camera that frames the mesh's first key frame, a light above and
+/// behind the camera, and the default material.
+fn from_mesh(name: &str, mesh: super::Mesh, fps: f32) -> Result<Scene, SceneError> {
+    let arg = name;
     let (lo, hi) = mesh.key_frames[0].iter().fold((Vec3::MAX, Vec3::MIN), |(l, h), p| (l.min(*p), h.max(*p)));
     let (centre, size) = ((lo + hi) * 0.5, (hi - lo).length().max(1e-6));
     let fov = 45.0f32;
