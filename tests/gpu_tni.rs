@@ -421,6 +421,31 @@ fn webgpu_workgroups_play_two_slots_an_invocation() {
     assert!(e.contains("at most 256 invocations"), "{e}");
 }
 
+/// With the adapter's timestamp queries, a wave's device time is measured: more than nothing,
+/// and no more than the host's clock around the same dispatches and readbacks, which brackets it.
+#[test]
+fn timestamps_time_the_waves_within_the_hosts_clock() {
+    let Some(ctx) = common::gpu() else { return };
+    let s = scene::spec::load("dragon").unwrap();
+    let f = Frame::of(&s, 1.0, &BuildParams::default());
+    let rays = camera_rays(&s, 1.0, 160, 100);
+    let mut g = Tni::new(&ctx).unwrap();
+    let gt = g.upload(&ctx, &f.tree()).unwrap();
+    let (cfg, ucfg) = (TniConfig::default(), unit::UnitConfig::default());
+    for kernel in [KernelKind::Fast, KernelKind::Emulate] {
+        g.new_frame();
+        let out = g.trace(&ctx, &gt, &rays, RayKind::Closest, &cfg, kernel, &ucfg, true).unwrap();
+        let timed = ctx.device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        match g.frame_device_ms() {
+            Some(d) => {
+                assert!(d > 0.0 && d <= out.gpu_ms, "{kernel:?}: {d} ms on the device, {} ms", out.gpu_ms);
+                println!("{kernel:?}: {d:.2} ms on the device, {:.2} ms on the host's clock", out.gpu_ms);
+            }
+            None => assert!(!timed, "{kernel:?}: the adapter has timestamps, the wave no device time"),
+        }
+    }
+}
+
 #[test]
 fn counters_are_deterministic_across_runs() {
     let Some(ctx) = common::gpu() else { return };

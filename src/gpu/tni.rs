@@ -440,7 +440,24 @@ pub struct Tni {
     /// With `UnitConfig::warm_caches`: the cache tags the frame's last emulate wave left, and
     /// the configuration they belong to (`golden::unit::FrameCaches`' twin).
     frame_tags: Option<(UnitConfig, wgpu::Buffer)>,
+    /// With the adapter's timestamp queries: the query pair every batch of a wave's dispatches
+    /// writes, the resolved pairs, and the device time of the frame's waves so far.
+    stamps: Option<Stamps>,
+    frame_device_ms: Option<f64>,
 }
+
+/// Timestamps around each batch of a wave's dispatches (the first pass's start, the last's end):
+/// queries 2b and 2b + 1 for batch b, resolved into `resolved` and read once the wave is done.
+struct Stamps {
+    queries: wgpu::QuerySet,
+    resolved: wgpu::Buffer,
+    /// In nanoseconds per tick.
+    period: f64,
+}
+
+/// The batches whose timestamps one wave keeps (two queries each, WebGPU's most in one query
+/// set); a wave of more (past 30,000 dispatches) has no device time.
+const STAMPED_BATCHES: u64 = 2048;
 
 /// Rewrites every `override NAME: T = default;` of `src` into `const NAME: T = value;` with the
 /// given values; the others keep their defaults. Fails on a name the source does not declare.
@@ -553,6 +570,21 @@ impl Tni {
             cache_pipeline_layout,
             cache_pipelines: HashMap::new(),
             frame_tags: None,
+            stamps: ctx.device.features().contains(wgpu::Features::TIMESTAMP_QUERY).then(|| Stamps {
+                queries: ctx.device.create_query_set(&wgpu::QuerySetDescriptor {
+                    label: Some("tni timestamps"),
+                    ty: wgpu::QueryType::Timestamp,
+                    count: 2 * STAMPED_BATCHES as u32,
+                }),
+                resolved: ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("tni timestamps"),
+                    size: STAMPED_BATCHES * 16,
+                    usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+                    mapped_at_creation: false,
+                }),
+                period: ctx.queue.get_timestamp_period() as f64,
+            }),
+            frame_device_ms: None,
         })
     }
 
@@ -646,6 +678,13 @@ impl Tni {
     /// A new frame: its first emulate wave starts with empty caches, warm or not.
     pub fn new_frame(&mut self) {
         self.frame_tags = None;
+        self.frame_device_ms = None;
+    }
+
+    /// The device time of the frame's T&I waves so far, from timestamp queries (`None` where
+    /// the adapter has none): the time the device spent in them, without the host's waits.
+    pub fn frame_device_ms(&self) -> Option<f64> {
+        self.frame_device_ms
     }
 
     /// Traces one wave of host rays of one kind to the end and reads the hits back.
@@ -759,7 +798,11 @@ impl Tni {
         let bounds = RoundBounds::of(w.unit, budget);
         let bound = self.bind_wave(ctx, w, &bounds)?;
         let t0 = web_time::Instant::now();
-        let (control, dispatches) = dispatch_until_done(ctx, w, &bound, budget).await?;
+        let (control, dispatches, device_ms) =
+            dispatch_until_done(ctx, w, &bound, budget, self.stamps.as_ref()).await?;
+        if let Some(ms) = device_ms {
+            *self.frame_device_ms.get_or_insert(0.0) += ms;
+        }
         let gpu_ms = t0.elapsed().as_secs_f64() * 1e3;
         let loops = control[control::LOOPS as usize];
         check_loops(w, &bounds, self.limits.fast_budget, loops)?;
@@ -1068,16 +1111,27 @@ async fn dispatch_until_done(
     w: &Wave<'_>,
     b: &BoundWave,
     budget: u32,
-) -> Result<(Vec<u32>, u32), GpuError> {
+    stamps: Option<&Stamps>,
+) -> Result<(Vec<u32>, u32, Option<f64>), GpuError> {
     let unit = w.unit;
     let mut dispatches = 0u32;
     let mut replays = 0u32;
     let mut batch = 1u32;
+    let mut batches = 0u64;
     loop {
         let mut enc = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("tni") });
-        for _ in 0..batch {
+        let stamped = stamps.filter(|_| batches < STAMPED_BATCHES);
+        for k in 0..batch {
+            // The batch's first pass stamps its start, its last its end; the passes between
+            // carry none (a write with neither index is invalid).
+            let timestamp_writes =
+                stamped.filter(|_| k == 0 || k == batch - 1).map(|s| wgpu::ComputePassTimestampWrites {
+                    query_set: &s.queries,
+                    beginning_of_pass_write_index: (k == 0).then_some(2 * batches as u32),
+                    end_of_pass_write_index: (k == batch - 1).then_some(2 * batches as u32 + 1),
+                });
             let mut pass =
-                enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("tni"), timestamp_writes: None });
+                enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("tni"), timestamp_writes });
             pass.set_pipeline(&b.pipeline);
             pass.set_bind_group(0, &b.group, &[]);
             pass.dispatch_workgroups(b.groups, 1, 1);
@@ -1093,6 +1147,7 @@ async fn dispatch_until_done(
         if b.replay.is_some() {
             replays += batch * REPLAYS_PER_ROUND_LOG;
         }
+        batches += 1;
         ctx.queue.submit([enc.finish()]);
         let c: Vec<u32> = read_async(ctx, &b.control, b.control_words * 4).await?;
         let mut logs_consumed = true;
@@ -1110,7 +1165,18 @@ async fn dispatch_until_done(
             }
         }
         if c[control::FINISHED as usize] >= w.count && logs_consumed {
-            return Ok((c, dispatches + replays));
+            let device_ms = match stamps.filter(|_| batches <= STAMPED_BATCHES) {
+                Some(s) => {
+                    let mut enc = ctx.device.create_command_encoder(&Default::default());
+                    enc.resolve_query_set(&s.queries, 0..2 * batches as u32, &s.resolved, 0);
+                    ctx.queue.submit([enc.finish()]);
+                    let t: Vec<u64> = read_async(ctx, &s.resolved, batches * 16).await?;
+                    let ticks: u64 = t.chunks_exact(2).map(|p| p[1].saturating_sub(p[0])).sum();
+                    Some(ticks as f64 * s.period * 1e-6)
+                }
+                None => None,
+            };
+            return Ok((c, dispatches + replays, device_ms));
         }
         // A wave that makes no progress.
         if dispatches > 100_000 {

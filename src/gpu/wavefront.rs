@@ -753,6 +753,12 @@ impl Backend for GpuBackend {
 }
 
 impl GpuBackend {
+    /// The device time of the last frame's T&I waves, from timestamp queries (`None` without
+    /// them); a frame's `trace_ms` is the host's clock around the same work, waits included.
+    pub fn frame_device_trace_ms(&self) -> Option<f64> {
+        self.tni.frame_device_ms()
+    }
+
     /// A whole frame, its stages one after the other in one tree slot, awaited: the web's
     /// route, where nothing may block (native code goes through [`Backend::render`]).
     pub async fn render_async(&mut self, f: &FrameInput<'_>, s: &RenderSettings) -> Result<FrameImage, GpuError> {
