@@ -169,3 +169,28 @@ fn ply_patterns_load_as_framed_lit_scenes() {
     let e = hart::scene::spec::load(&format!("{}/nothing_*.ply", dir.display())).unwrap_err().to_string();
     assert!(e.contains("nothing_*.ply") && e.contains("no files match"), "{e}");
 }
+
+/// Files already read (the web page's drop): the same scene as from the disk, in the order of
+/// their names whatever the order given; a bad file or a mix refused with the file named.
+#[test]
+fn files_read_into_memory_load_as_from_the_disk() {
+    use hart::scene::spec::load_bytes;
+    let read = |n: &str| (n.to_string(), std::fs::read(asset(n)).unwrap());
+    let s = load_bytes(vec![read("cloth_funnel_228.ply"), read("cloth_funnel_227.ply")]).unwrap();
+    let disk = hart::scene::spec::load(&format!("{}/cloth_funnel_*.ply", common::data("ply").display())).unwrap();
+    assert_eq!(s.meshes[0].key_frames, disk.meshes[0].key_frames);
+    assert_eq!(s.meshes[0].indices, disk.meshes[0].indices);
+    let fox = common::data("gltf").join("Fox.glb");
+    let g = load_bytes(vec![("Fox.glb".into(), std::fs::read(&fox).unwrap())]).unwrap();
+    assert_eq!(g.triangle_count(), hart::scene::gltf::load(fox.to_str().unwrap(), None).unwrap().triangle_count());
+    // A face that names a vertex the file does not have.
+    let broken = b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n\
+element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n"
+        .to_vec();
+    let e = load_bytes(vec![("broken.ply".into(), broken)]).unwrap_err().to_string();
+    assert!(e.contains("broken.ply") && e.contains('7'), "{e}");
+    let e =
+        load_bytes(vec![read("cloth_funnel_227.ply"), ("notes.txt".into(), b"x".to_vec())]).unwrap_err().to_string();
+    assert!(e.contains("notes.txt"), "{e}");
+    assert!(load_bytes(vec![]).is_err());
+}

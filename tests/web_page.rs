@@ -1,7 +1,9 @@
 //! The browser build against the golden model. `tools/web_test.sh` renders frames of built-in
 //! scenes in headless Chromium (SwiftShader's WebGPU adapter) through the page's own
 //! `hartPage.frame`, and hands what the page read back from its storage buffers to this test
-//! (`HART_WEB_RESULTS`), which renders the same frames on the golden model here.
+//! (`HART_WEB_RESULTS`), which renders the same frames on the golden model here. Some cases
+//! drop files onto the page (a glTF, PLY key frames), which load here through the same loaders'
+//! file routes; others drop bad files, which the page must refuse with the loader's message.
 //!
 //! The rule is the GPU-against-twin rule of `tests/render.rs` for an adapter that is not
 //! llvmpipe: SwiftShader compiles Tint's output with its own code generator, which may fuse a
@@ -66,10 +68,30 @@ fn the_page_renders_what_the_golden_model_renders() {
     println!("web_page: the page ran on {}", doc["adapter"]);
     let results = doc["results"].as_array().expect("results");
     assert!(!results.is_empty(), "the page rendered nothing");
+    assert!(results.iter().any(|c| c["files"].is_array()), "no case loaded files dropped onto the page");
     let mut kernels = std::collections::BTreeSet::new();
     for case in results {
-        let (name, req, r) = (case["scene"].as_str().unwrap(), &case["request"], &case["result"]);
-        let scene = hart::scene::spec::load(name).unwrap();
+        let (req, r) = (&case["request"], &case["result"]);
+        // A built-in scene, or files dropped onto the page: here through the loaders' file routes.
+        let (name, scene) = match case["files"].as_array() {
+            Some(files) => {
+                let files: Vec<std::path::PathBuf> = files.iter().map(|f| f.as_str().unwrap().into()).collect();
+                let name = files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(" + ");
+                let scene = match files.as_slice() {
+                    [one] if one.extension().is_some_and(|e| e == "glb") => {
+                        hart::scene::gltf::load(one.to_str().unwrap(), None).unwrap()
+                    }
+                    _ => hart::scene::sequence::from_files(&name, &files, hart::scene::sequence::FRAME_RATE).unwrap(),
+                };
+                assert_eq!(r["triangles"].as_u64(), Some(scene.triangle_count() as u64), "{name}: triangles");
+                (name, scene)
+            }
+            None => {
+                let name = case["scene"].as_str().unwrap().to_string();
+                let scene = hart::scene::spec::load(&name).unwrap();
+                (name, scene)
+            }
+        };
         let (s, want) = golden(&scene, req);
         let what = format!("{name} frame {} {:?} {}x{} D={}", r["frame"], s.kernel, s.width, s.height, s.depth);
         kernels.insert(format!("{:?}", s.kernel));
@@ -89,6 +111,11 @@ fn the_page_renders_what_the_golden_model_renders() {
             let skips: hart::golden::shade::Skips = serde_json::from_value(r["skips"].clone()).unwrap();
             assert_eq!(skips, want.skips, "{what}: skipped rays");
         }
+        // The panel's device time, from timestamp queries where the adapter offers them.
+        if doc["limits"]["timestamps"].as_bool() == Some(true) {
+            let ms = r["device_trace_ms"].as_f64().unwrap_or(0.0);
+            assert!(ms > 0.0 && ms <= r["trace_ms"].as_f64().unwrap(), "{what}: {ms} ms on the device");
+        }
         if s.kernel == KernelKind::Emulate {
             assert!(want.caches().is_some_and(|c| c.trv_l1.accesses() > 0), "{what}: no cache counters");
         }
@@ -101,4 +128,18 @@ fn the_page_renders_what_the_golden_model_renders() {
         );
     }
     assert_eq!(kernels.len(), 2, "the page ran both kernels: {kernels:?}");
+    // Bad files dropped onto the page: refused with the message the loader gives here, naming
+    // the file.
+    let refused = doc["refused"].as_array().expect("refused");
+    assert!(!refused.is_empty(), "no bad file was dropped onto the page");
+    for f in refused {
+        let (name, text, error) =
+            (f["name"].as_str().unwrap(), f["text"].as_str().unwrap(), f["error"].as_str().unwrap());
+        let want = hart::scene::spec::load_bytes(vec![(name.to_string(), text.as_bytes().to_vec())])
+            .err()
+            .unwrap_or_else(|| panic!("{name} loads here"));
+        assert_eq!(error, want.to_string(), "{name}: the page's message");
+        assert!(error.contains(name), "{name}: the message does not name the file: {error}");
+        println!("web_page: dropping {name} refused as here: {error}");
+    }
 }

@@ -32,6 +32,9 @@ for _ in $(seq 50); do
     python3 -c "import urllib.request; urllib.request.urlopen('http://127.0.0.1:$port/index.html')" 2>/dev/null && break
     sleep 0.1
 done
+# The dropped-file cases fetch these from the page's server.
+mkdir -p "$out/tests/data"
+cp -r tests/data/gltf tests/data/ply "$out/tests/data/"
 results=$out/results.json
 rm -f "$results"
 node web/test/run.mjs "http://127.0.0.1:$port" "$results" "$chrome"

@@ -131,6 +131,24 @@ pub fn load(arg: &str) -> Result<Scene, SceneError> {
     load_with(arg, None)
 }
 
+/// The scene of files already read, each a name and its bytes (files dropped onto the web
+/// page): one glTF (`.glb`, or a `.gltf` with its buffers embedded), or PLY/OBJ key frames of
+/// one mesh in the order of their names. Errors name the file, as [`load`]'s do.
+pub fn load_bytes(mut files: Vec<(String, Vec<u8>)>) -> Result<Scene, SceneError> {
+    files.sort_by(|a, b| a.0.cmp(&b.0));
+    match files.as_slice() {
+        [] => Err(SceneError::Invalid { scene: "the dropped files".into(), what: "there are none".into() }),
+        [(name, bytes)] if super::gltf::is_gltf_arg(name) => super::gltf::load_slice(bytes, name, None),
+        fs if fs.iter().all(|(n, _)| super::sequence::is_mesh_arg(n)) => {
+            super::sequence::from_bytes(&fs[0].0, fs, super::sequence::FRAME_RATE)
+        }
+        fs => Err(SceneError::Invalid {
+            scene: fs.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>().join(", "),
+            what: "not one glTF (.glb, or .gltf with embedded buffers) nor .ply/.obj key frames".into(),
+        }),
+    }
+}
+
 /// [`load`], choosing a glTF file's animation by name or index (default: its first).
 pub fn load_with(arg: &str, animation: Option<&str>) -> Result<Scene, SceneError> {
     if super::gltf::is_gltf_arg(arg) {

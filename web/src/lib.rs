@@ -84,6 +84,8 @@ pub struct FrameResult {
     pub trace_ms: f64,
     pub shade_ms: f64,
     pub frame_ms: f64,
+    /// The T&I waves' time on the device, from timestamp queries where the adapter has them.
+    pub device_trace_ms: Option<f64>,
     pub trv_steps_per_ray: Option<f64>,
     pub ist_steps_per_ray: Option<f64>,
     pub trv_l1_hit_rate: Option<f64>,
@@ -192,27 +194,8 @@ impl Hart {
     /// Loads the dropped files as a scene: one glTF binary (`.glb`, or a `.gltf` with its
     /// buffers embedded), or PLY/OBJ key frames of one mesh in the order of their names.
     pub fn load_dropped(&self) -> Result<String, JsValue> {
-        let mut files =
-            std::mem::take(&mut self.state.try_borrow_mut().map_err(|_| js("a frame is in flight"))?.dropped);
-        files.sort_by(|a, b| a.0.cmp(&b.0));
-        let lower = |n: &str| n.to_ascii_lowercase();
-        let scene = match files.as_slice() {
-            [] => return Err(js("no files were dropped")),
-            [(name, bytes)] if lower(name).ends_with(".glb") || lower(name).ends_with(".gltf") => {
-                hart::scene::gltf::load_slice(bytes, name, None).map_err(js)?
-            }
-            fs if fs.iter().all(|(n, _)| hart::scene::sequence::is_mesh_arg(n)) => {
-                let name = fs[0].0.clone();
-                hart::scene::sequence::from_bytes(&name, fs, hart::scene::sequence::FRAME_RATE).map_err(js)?
-            }
-            fs => {
-                let names: Vec<&str> = fs.iter().map(|(n, _)| n.as_str()).collect();
-                return Err(js(format!(
-                    "{}: drop one .glb (or a .gltf with embedded buffers), or .ply/.obj key frames",
-                    names.join(", ")
-                )));
-            }
-        };
+        let files = std::mem::take(&mut self.state.try_borrow_mut().map_err(|_| js("a frame is in flight"))?.dropped);
+        let scene = hart::scene::spec::load_bytes(files).map_err(js)?;
         let name = scene.name.clone();
         self.replace_scene(scene)?;
         Ok(name)
@@ -330,5 +313,6 @@ async fn render(state: &Rc<RefCell<State>>, req: &FrameRequest) -> Result<FrameR
         trace_ms: img.trace_ms,
         shade_ms: img.shade_ms,
         frame_ms: t0.elapsed().as_secs_f64() * 1e3,
+        device_trace_ms: backend.frame_device_trace_ms(),
     })
 }

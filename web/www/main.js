@@ -46,6 +46,7 @@ function show(hart, r) {
     ["rebuild (ms)", r.rebuilt ? num(r.rebuild_ms, 1) : "refit"],
     ["GTU (ms)", num(r.gtu.ms, 1)],
     ["trace (ms)", num(r.trace_ms, 1)],
+    ["trace, device (ms)", num(r.device_trace_ms, 1)],
     ["shade (ms)", num(r.shade_ms, 1)],
     ["frame (ms)", num(r.frame_ms, 1)],
   ];
@@ -95,19 +96,29 @@ async function main() {
   for (const id of ["kernel", "depth", "kt_ki", "resolution", "rebuild", "forced", "memory_waits"]) $(id).onchange = reset;
 
   const canvas = $("image");
-  canvas.ondragover = (e) => { e.preventDefault(); canvas.classList.add("drop"); };
-  canvas.ondragleave = () => canvas.classList.remove("drop");
-  canvas.ondrop = async (e) => {
-    e.preventDefault();
-    canvas.classList.remove("drop");
+  // Files dropped onto the image: one .glb, or key frames of one mesh. Resolves to the scene's
+  // name, or rejects with the loader's message (also on the status line).
+  const load = async (files) => {
     while (busy) await busy;
     try {
-      for (const f of e.dataTransfer.files) hart.add_file(f.name, new Uint8Array(await f.arrayBuffer()));
-      status(`loaded ${hart.load_dropped()}`);
+      for (const f of files) hart.add_file(f.name, new Uint8Array(await f.arrayBuffer()));
+      const name = hart.load_dropped();
+      status(`loaded ${name}`);
       reset();
+      return name;
     } catch (err) {
       status(String(err), true);
+      throw err;
     }
+  };
+  let dropped = null;
+  canvas.ondragover = (e) => { e.preventDefault(); canvas.classList.add("drop"); };
+  canvas.ondragleave = () => canvas.classList.remove("drop");
+  canvas.ondrop = (e) => {
+    e.preventDefault();
+    canvas.classList.remove("drop");
+    dropped = load([...e.dataTransfer.files]);
+    dropped.catch(() => {});
   };
 
   window.hartPage = {
@@ -120,6 +131,17 @@ async function main() {
       return { ...r, rgba: Array.from(hart.pixels()) };
     },
     stop: () => { $("run").checked = false; },
+    // Drops files onto the image, as a user would: each a URL to fetch, or `{ name, text }`.
+    // Resolves to the scene's name, or rejects with the loader's message.
+    drop: async (files) => {
+      const dt = new DataTransfer();
+      for (const f of files) {
+        if (typeof f === "string") dt.items.add(new File([await (await fetch(f)).arrayBuffer()], f.split("/").pop()));
+        else dt.items.add(new File([f.text], f.name));
+      }
+      canvas.dispatchEvent(new DragEvent("drop", { dataTransfer: dt, cancelable: true }));
+      return await dropped;
+    },
   };
 
   const loop = async () => {
