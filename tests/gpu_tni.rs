@@ -399,7 +399,7 @@ fn other_unit_shapes_equal_the_twin() {
 
 /// On an adapter whose workgroups hold 256 invocations (WebGPU's limit, the browser build), the
 /// paper's unit of 16 × 32 slots runs without the waits at two slots an invocation, and a unit
-/// that cannot fit is refused with a message: counters equal the twin's as with one slot each.
+/// that cannot fit (in an adapter's narrower workgroups) is refused with a message: counters equal the twin's as with one slot each.
 #[test]
 fn webgpu_workgroups_play_two_slots_an_invocation() {
     let Some(ctx) = common::gpu() else { return };
@@ -415,10 +415,11 @@ fn webgpu_workgroups_play_two_slots_an_invocation() {
     let cfg = TniConfig::default();
     let (_, c) = emulate_equals_twin(&ctx, &mut g, &gt, &tree, &rays, RayKind::Closest, &cfg, &ucfg, "fairy, 256");
     assert!(c.trv_l1.accesses() > 0);
-    let wide = unit::UnitConfig { slots: 96, ..ucfg };
-    let e = g.trace(&ctx, &gt, &rays, RayKind::Closest, &cfg, KernelKind::Emulate, &wide, true).err();
-    let e = e.expect("16 x 96 slots in 256 invocations").to_string();
-    assert!(e.contains("at most 256 invocations"), "{e}");
+    // An adapter of 64 invocations a workgroup cannot hold 512 slots at 4 an invocation.
+    g.limits.max_invocations = 64;
+    let e = g.trace(&ctx, &gt, &rays, RayKind::Closest, &cfg, KernelKind::Emulate, &ucfg, true).err();
+    let e = e.expect("16 x 32 slots in 64 invocations").to_string();
+    assert!(e.contains("at most 64 invocations"), "{e}");
 }
 
 /// With the adapter's timestamp queries, a wave's device time is measured: more than nothing,
