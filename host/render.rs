@@ -113,6 +113,12 @@ pub struct Args {
     /// Emulated T&I units (workgroups of the emulate kernel).
     #[arg(long, default_value_t = 6)]
     units: u32,
+    /// With `--kernel emulate`: each frame's rate, utilisation and stalls on HART's hardware
+    /// (`hw/hart.toml`, with `--units`), from the cycle-level simulation of the T&I units
+    /// (`cycle`: the golden units trace the frame once more for it) or the timing model's
+    /// bounds (`bounds`); each frame's `timing` in the `--stats` file, and a line of the summary.
+    #[arg(long, value_enum)]
+    timing: Option<crate::tables::Timing>,
     /// Triple-buffered tree slots on the device (paper Fig. 1): frame f + 1's GTU is submitted
     /// before frame f is traced (on), or each frame's stages run one after the other (off).
     #[arg(long, default_value = "on", value_parser = crate::on_off(), action = clap::ArgAction::Set)]
@@ -289,6 +295,9 @@ impl Job {
             tile_rays: a.tile_rays,
         };
         settings.validate().map_err(|e| e.to_string())?;
+        if a.timing.is_some() && a.kernel != KernelKind::Emulate {
+            return Err("--timing needs --kernel emulate: it times the emulated units' counters".into());
+        }
         if a.rebuild_ratio.is_nan() || a.rebuild_ratio < 1.0 {
             return Err(format!("--rebuild-ratio {} must be at least 1", a.rebuild_ratio));
         }
@@ -524,6 +533,16 @@ fn render_frames(
         let mut row = FrameStats::of(f, r.planned.time, plan, img, frame_ms, diff);
         row.tree_slot = r.slot;
         row.messages.extend(messages);
+        if let Some(t) = a.timing {
+            let hw = hart::model::Hw {
+                tni: hart::model::TniHw { units: a.units, ..Default::default() },
+                ..Default::default()
+            };
+            let input = r.planned.input(&src, None);
+            let (timing, differs) = crate::tables_model::frame_timing(s, &input, &job.settings, img, &hw, t)?;
+            row.messages.extend(differs);
+            row.timing = Some(timing);
+        }
         rows.push(row);
         if let Some(p) = &a.stats {
             // After the frame's PNG: a frame with a record always has its picture.
@@ -615,6 +634,7 @@ fn stats_config(a: &Args, job: &Job, backend: String) -> StatsConfig {
         normals: a.normals,
         pipeline: a.pipeline,
         tile_rays: job.settings.tile_rays,
+        timing: a.timing.map(|t| t.name().to_string()),
     }
 }
 
@@ -666,6 +686,7 @@ fn print_summary(rows: &[FrameStats], m: &StatsSummary, emulate: bool, diffs: &[
             "  ",
         );
     }
+    print_timing(rows);
     println!(
         "{} frames in {:.1} s. Skipped: {} shadow rays facing away from the light, {} without a light, \
          {} of zero weight; {} reflection rays from non-reflective surfaces, {} at the depth limit.",
@@ -688,4 +709,44 @@ fn print_summary(rows: &[FrameStats], m: &StatsSummary, emulate: bool, diffs: &[
             diffs.len()
         );
     }
+}
+
+/// `--timing`: the frames' rate on the hardware (frames over their summed times), the units'
+/// busy shares and the TRV pipelines' idle causes, weighted by each frame's T&I cycles.
+fn print_timing(rows: &[FrameStats]) {
+    let timed: Vec<&hart::render::stats::FrameTiming> = rows.iter().filter_map(|r| r.timing.as_ref()).collect();
+    let Some(first) = timed.first() else { return };
+    let n = timed.len() as f64;
+    let fps = n / timed.iter().map(|t| 1.0 / t.fps).sum::<f64>();
+    let cycles: f64 = timed.iter().map(|t| t.tni_cycles).sum();
+    let weighted = |x: &dyn Fn(&hart::render::stats::FrameTiming) -> f64| {
+        timed.iter().map(|t| x(t) * t.tni_cycles).sum::<f64>() / cycles.max(1.0)
+    };
+    let (trv, ist) = (weighted(&|t| t.trv_utilisation), weighted(&|t| t.ist_utilisation));
+    let gtu_bound = timed.iter().filter(|t| t.bottleneck == "gtu").count();
+    print!(
+        "On the hardware ({}): {fps:.0} FPS, T&I {:.2} Mcycles a frame ({gtu_bound} of {} frames GTU-bound), TRV/IST busy {:.0}/{:.0}%",
+        first.timing,
+        cycles / n / 1e6,
+        timed.len(),
+        trv * 100.0,
+        ist * 100.0
+    );
+    let mut idle: Vec<(String, f64)> = first
+        .trv_stall_shares
+        .iter()
+        .map(|(name, _)| {
+            let share = |t: &hart::render::stats::FrameTiming| {
+                t.trv_stall_shares.iter().find(|(m, _)| m == name).map_or(0.0, |s| s.1)
+            };
+            (name.clone(), weighted(&share))
+        })
+        .filter(|(_, x)| *x >= 0.005)
+        .collect();
+    idle.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let idle: Vec<String> = idle.iter().map(|(name, x)| format!("{name} {:.0}%", x * 100.0)).collect();
+    if !idle.is_empty() {
+        print!("; TRV idle: {}", idle.join(", "));
+    }
+    println!();
 }

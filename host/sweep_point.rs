@@ -43,7 +43,7 @@ impl Measure {
     fn keys(self) -> Vec<&'static str> {
         const COMMON: [&str; 9] = ["scene", "width", "height", "depth", "stack", "kt_ki", "prim_aabb", "ist", "offset"];
         let own: &[&str] = match self {
-            Measure::Hardware => &["frame", "force_reflection"],
+            Measure::Hardware => &["frame", "force_reflection", "timing"],
             Measure::Accuracy => &["frames", "rebuild", "backend", "far"],
             Measure::Render => &[
                 "frames",
@@ -98,6 +98,11 @@ pub struct PointSettings {
     /// `hardware`: the paper's workload, a reflection ray from every hit (default true).
     #[serde(default)]
     pub force_reflection: Option<bool>,
+    /// `hardware`: the frame rate and utilisation from the timing model's bounds (`bounds`, the
+    /// default: a point costs one golden frame) or the cycle-level simulation (`cycle`, as `hart
+    /// tables` by default: some 1.5–2 times the point's time).
+    #[serde(default)]
+    pub timing: crate::tables::Timing,
     /// `accuracy`: frames rendered (the first is not timed); `render`: the range.
     #[serde(default)]
     pub frames: Option<Value>,
@@ -301,7 +306,8 @@ pub fn measure(measure: Measure, p: &PointSettings) -> anyhow::Result<Value> {
             // The rows carry the misses' classes, as Table 4's do (the fully associative curve of
             // `l1_curves.png` comes from them).
             settings.unit.classify_misses = true;
-            let row = crate::tables_model::emulated_row(&scene, &fr, &settings, &p.hw, None)?;
+            let cycles = (p.timing == crate::tables::Timing::Cycle).then(|| hart::cycle::CycleConfig::of(&p.hw));
+            let row = crate::tables_model::emulated_row(&scene, &fr, &settings, &p.hw, cycles.as_ref())?;
             let mut v = serde_json::to_value(&row)?;
             let o = v.as_object_mut().expect("a row is an object");
             o.retain(|k, _| !k.starts_with("paper_") && !matches!(k.as_str(), "scene" | "depth" | "width" | "height"));

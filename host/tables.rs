@@ -57,18 +57,29 @@ pub struct Args {
     builds: usize,
     /// Tables 4, 6, 7 and 9: frame rates and utilisation from the cycle-level simulation of the
     /// T&I units (`cycle`, `hart::cycle`) or from the timing model's bounds (`bounds`). With
-    /// `cycle` the rows keep the bounds' figures beside (`bounds_*` in the JSON).
-    #[arg(long, value_enum, default_value_t = Timing::Bounds)]
+    /// `cycle` the rows keep the bounds' figures beside (`bounds` in the JSON).
+    #[arg(long, value_enum, default_value_t = Timing::Cycle)]
     pub timing: Timing,
 }
 
-/// Where the tables' frame rates come from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+/// Where the tables' (and a hardware sweep point's) frame rates come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Timing {
     /// The analytical model's per-resource bounds (`hart::model::timing`).
+    #[default]
     Bounds,
     /// The cycle-level simulation (`hart::cycle`).
     Cycle,
+}
+
+impl Timing {
+    pub fn name(self) -> &'static str {
+        match self {
+            Timing::Bounds => "bounds",
+            Timing::Cycle => "cycle",
+        }
+    }
 }
 
 /// Table 1 of the paper: (scene, KT, avg tris per leaf, build ms, TRV steps, IST steps).

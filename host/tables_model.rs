@@ -19,6 +19,7 @@ use hart::model::{workloads, Hw};
 use hart::render::cpu::CpuBackend;
 use hart::render::cpu::SHADE_CHUNK;
 use hart::render::ray_types::{by_ray_type, RayTypeStats};
+use hart::render::stats::FrameTiming;
 use hart::render::{shade_materials, FrameInput, RenderSettings};
 use hart::scene::Scene;
 
@@ -102,6 +103,61 @@ pub(crate) fn estimate(hw: &Hw, img: &hart::render::FrameImage, g: &GtuCounters)
         })
         .collect();
     timing::frame(hw, &waves, g)
+}
+
+/// A rendered frame's time on the hardware of `hw` (`hart render --timing`): the timing model's
+/// bounds on the frame's counters, or the cycle-level simulation of the frame's waves as the
+/// golden units trace them again; the GTU's share from the timing model on the frame's tree.
+/// With `cycle`, also a message when the golden frame's waves differ from `img`'s (an adapter
+/// whose arithmetic moves a hit; the cycles are then the golden frame's).
+pub(crate) fn frame_timing(
+    s: &Scene,
+    input: &FrameInput,
+    settings: &RenderSettings,
+    img: &hart::render::FrameImage,
+    hw: &Hw,
+    t: Timing,
+) -> anyhow::Result<(FrameTiming, Option<String>)> {
+    let g = gtu_counters(s, &input.topology.bvh, hw);
+    if t == Timing::Bounds {
+        let e = estimate(hw, img, &g);
+        let timing = FrameTiming {
+            timing: "bounds".into(),
+            fps: e.fps,
+            bottleneck: e.bottleneck.into(),
+            tni_cycles: e.tni_cycles,
+            gtu_cycles: e.gtu_cycles,
+            trv_utilisation: e.trv_utilisation,
+            ist_utilisation: e.ist_utilisation,
+            ..Default::default()
+        };
+        return Ok((timing, None));
+    }
+    let c = CycleConfig { unit: settings.unit, ..CycleConfig::of(hw) };
+    let (golden, sim) = CpuBackend.render_then(input, settings, SHADE_CHUNK, true, |tree, traced| {
+        cycle::frame_waves(&traced).map(|waves| cycle::frame(&waves, tree, &settings.tni, &c).1)
+    });
+    let f = sim.map_err(|e| anyhow::anyhow!("{}: the cycle-level simulation: {e}", s.name))?;
+    let e = cycle::estimate(hw, &f, &g);
+    let key = |w: &hart::render::WaveReport| (w.kind, w.bounce, w.rays, w.stats, w.caches);
+    let same =
+        golden.waves.len() == img.waves.len() && golden.waves.iter().zip(&img.waves).all(|(a, b)| key(a) == key(b));
+    let differs = (!same).then(|| {
+        "--timing cycle: the golden units' waves differ from the backend's; the cycles are the golden frame's"
+            .to_string()
+    });
+    let timing = FrameTiming {
+        timing: "cycle".into(),
+        fps: e.fps,
+        bottleneck: e.bottleneck.into(),
+        tni_cycles: e.tni_cycles as f64,
+        gtu_cycles: e.gtu_cycles,
+        trv_utilisation: e.trv_utilisation,
+        ist_utilisation: e.ist_utilisation,
+        trv_stall_shares: stall_shares(&f.total).into_iter().map(|(n, x)| (n.to_string(), x)).collect(),
+        waves: f.waves,
+    };
+    Ok((timing, differs))
 }
 
 pub fn table4(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<Table4Row>> {
@@ -222,14 +278,33 @@ fn static_waves(a: &Args, s: &Scene, fr: &Frame) -> (Vec<Ray>, Vec<Ray>, Vec<Ray
     (primary, ao, diffuse)
 }
 
-/// One wave on the emulated units, with `reuse` on or off.
-fn emulate_wave(rays: &[Ray], kind: RayKind, fr: &Frame, a: &Args, hw: &Hw, reuse: bool) -> WaveCounters {
+/// One wave on the emulated units, with `reuse` on or off; with `cycles`, also simulated cycle
+/// by cycle on the same units (whose rays end as the golden unit's do: checked).
+fn emulate_wave(
+    rays: &[Ray],
+    kind: RayKind,
+    fr: &Frame,
+    a: &Args,
+    hw: &Hw,
+    reuse: bool,
+    cycles: Option<&CycleConfig>,
+) -> anyhow::Result<(WaveCounters, Option<cycle::CycleReport>)> {
     let tree = Tree { nodes: &fr.bvh.nodes, prims: &fr.prims, tris: &fr.accs, verts: &[] };
     let cfg = TniConfig { stack_size: a.stack, prim_aabb: true, ..Default::default() };
     let u = UnitConfig { reuse, classify_misses: true, ..hw.unit_config() };
     let (res, rep) = emulate(rays, kind, &tree, &cfg, &u);
     let (trv, ist) = res.iter().fold((0u64, 0u64), |(t, i), (_, s)| (t + s.trv_steps as u64, i + s.ist_steps as u64));
-    counters(hw, rays.len() as u64, trv, ist, rep)
+    let sim = match cycles {
+        Some(c) => {
+            let c = CycleConfig { unit: UnitConfig { reuse, ..c.unit }, ..*c };
+            let (sim, _) = cycle::simulate(&cycle::Workload::wave(rays, kind), &tree, &cfg, &c, Vec::new());
+            let same = sim.results.iter().zip(&res).all(|(a, b)| a.0 == b.0 && a.1.trv_steps == b.1.trv_steps);
+            anyhow::ensure!(same, "the cycle-level simulation's rays differ from the golden unit's");
+            Some(sim.report)
+        }
+        None => None,
+    };
+    Ok((counters(hw, rays.len() as u64, trv, ist, rep), sim))
 }
 
 /// The static experiments use all eight memory channels for the T&I units (paper §4.4).
@@ -241,18 +316,40 @@ fn static_hw(hw: &Hw, a: &Args) -> Hw {
     h
 }
 
-/// The measured half of a Table 6 or 7 row: one wave through the timing model.
-fn wave_row(hw: &Hw, w: &WaveCounters, scene: &str, ray_type: &'static str, spp: u32, reuse: Option<bool>) -> WaveRow {
+/// The measured half of a Table 6 or 7 row: one wave through the timing model, and with `sim`
+/// its cycle-level simulation, which then gives the utilisation and the rays per second.
+fn wave_row(
+    hw: &Hw,
+    (w, sim): (WaveCounters, Option<cycle::CycleReport>),
+    scene: &str,
+    ray_type: &'static str,
+    spp: u32,
+    reuse: Option<bool>,
+) -> WaveRow {
+    let w = &w;
     let e = timing::wave(hw, w);
-    let secs = e.cycles / (hw.clock_mhz * 1e6);
+    let bounds_mrays = timing::mrays_per_s(hw, std::slice::from_ref(w));
+    let bounds = WaveBounds {
+        trv_utilisation: e.trv_utilisation,
+        ist_utilisation: e.ist_utilisation,
+        mrays_per_s: bounds_mrays,
+    };
+    let (cycles, trv_u, ist_u, mrays) = match &sim {
+        Some(c) => {
+            let mrays = w.rays as f64 * hw.clock_mhz / c.cycles.max(1) as f64;
+            (c.cycles as f64, c.trv_utilisation(), c.ist_utilisation(), mrays)
+        }
+        None => (e.cycles, e.trv_utilisation, e.ist_utilisation, bounds_mrays),
+    };
+    let secs = cycles / (hw.clock_mhz * 1e6);
     WaveRow {
         scene: scene.to_string(),
         ray_type,
         spp,
         reuse,
         rays: w.rays,
-        trv_utilisation: e.trv_utilisation,
-        ist_utilisation: e.ist_utilisation,
+        trv_utilisation: trv_u,
+        ist_utilisation: ist_u,
         l1_hit_rate: w.caches.trv_l1.hit_rate(),
         l2_hit_rate: w.caches.trv_l2.hit_rate(),
         ist_hit_rate: w.caches.ist_l1.hit_rate(),
@@ -264,15 +361,19 @@ fn wave_row(hw: &Hw, w: &WaveCounters, scene: &str, ray_type: &'static str, spp:
         trv_steps_per_ray: w.trv_steps as f64 / w.rays.max(1) as f64,
         ist_steps_per_ray: w.ist_steps as f64 / w.rays.max(1) as f64,
         traffic_gb_per_s: if secs > 0.0 { e.memory_bytes / secs / 1e9 } else { 0.0 },
-        est_mrays_per_s: timing::mrays_per_s(hw, std::slice::from_ref(w)),
+        est_mrays_per_s: mrays,
         bound: e.bound,
-        area: WaveArea::of(hw, timing::mrays_per_s(hw, std::slice::from_ref(w))),
+        timing: if sim.is_some() { "cycle" } else { "bounds" },
+        bounds: sim.is_some().then_some(bounds),
+        cycle: sim.map(|c| WaveCycle { trv_stall_shares: stall_shares(&c), report: c }),
+        area: WaveArea::of(hw, mrays),
         paper: PaperWave::default(),
     }
 }
 
 pub fn table6(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<WaveRow>> {
     let hw = static_hw(hw, a);
+    let cycles = (a.timing == Timing::Cycle).then(|| CycleConfig::of(&hw));
     let pb = crate::tables::progress_bar(scenes.len() * 3);
     let mut rows = Vec::new();
     for s in scenes {
@@ -284,9 +385,10 @@ pub fn table6(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<WaveRow
             ("diffuse", &diffuse, RayKind::Closest),
         ] {
             pb.set_message(format!("{} {ray_type}", s.name));
-            let w = emulate_wave(rays, kind, &fr, a, &hw, true);
+            let w = emulate_wave(rays, kind, &fr, a, &hw, true, cycles.as_ref())
+                .map_err(|e| anyhow::anyhow!("{} {ray_type}: {e}", s.name))?;
             let spp = if ray_type == "primary" { 1 } else { a.spp };
-            let mut r = wave_row(&hw, &w, &s.name, ray_type, spp, None);
+            let mut r = wave_row(&hw, w, &s.name, ray_type, spp, None);
             let paper = (s.name == "fairy").then(|| PAPER_TABLE6_FAIRY.iter().find(|p| p.0 == ray_type)).flatten();
             if let Some(p) = paper {
                 r.paper = PaperWave {
@@ -306,6 +408,7 @@ pub fn table6(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<WaveRow
 
 pub fn table7(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<WaveRow>> {
     let hw = static_hw(hw, a);
+    let cycles = (a.timing == Timing::Cycle).then(|| CycleConfig::of(&hw));
     let pb = crate::tables::progress_bar(scenes.len() * 2);
     let mut rows = Vec::new();
     for s in scenes {
@@ -313,8 +416,9 @@ pub fn table7(a: &Args, scenes: &[Scene], hw: &Hw) -> anyhow::Result<Vec<WaveRow
         let (_, _, diffuse) = static_waves(a, s, &fr);
         for reuse in [false, true] {
             pb.set_message(format!("{} reuse {reuse}", s.name));
-            let w = emulate_wave(&diffuse, RayKind::Closest, &fr, a, &hw, reuse);
-            let mut r = wave_row(&hw, &w, &s.name, "diffuse", a.spp, Some(reuse));
+            let w = emulate_wave(&diffuse, RayKind::Closest, &fr, a, &hw, reuse, cycles.as_ref())
+                .map_err(|e| anyhow::anyhow!("{} diffuse: {e}", s.name))?;
+            let mut r = wave_row(&hw, w, &s.name, "diffuse", a.spp, Some(reuse));
             let paper = (s.name == "fairy").then(|| PAPER_TABLE7_FAIRY.iter().find(|p| p.0 == reuse)).flatten();
             if let Some(p) = paper {
                 r.paper = PaperWave::of(p.1, &p.2, p.3);
@@ -403,20 +507,7 @@ pub struct CycleRow {
 
 impl CycleRow {
     fn of(est: cycle::CycleEstimate, f: &cycle::FrameCycles) -> CycleRow {
-        let all = (f.total.cycles * f.total.trv_pipes).max(1) as f64;
-        let shares = est.trv_stalls.named().iter().map(|&(n, c)| (n, c as f64 / all)).collect();
-        CycleRow { est, secondary_order: f.order, trv_stall_shares: shares, waves: f.waves.clone() }
-    }
-
-    /// The causes' shares as text, the largest first.
-    fn stalls_line(&self) -> String {
-        let mut v = self.trv_stall_shares.clone();
-        v.sort_by(|a, b| b.1.total_cmp(&a.1));
-        v.iter()
-            .filter(|(_, x)| *x >= 0.005)
-            .map(|(n, x)| format!("{n} {:.0}%", x * 100.0))
-            .collect::<Vec<_>>()
-            .join(", ")
+        CycleRow { est, secondary_order: f.order, trv_stall_shares: stall_shares(&f.total), waves: f.waves.clone() }
     }
 }
 
@@ -449,11 +540,49 @@ pub struct WaveRow {
     ist_steps_per_ray: f64,
     traffic_gb_per_s: f64,
     est_mrays_per_s: f64,
+    /// The timing model's limiting resource.
     bound: &'static str,
+    /// Where the utilisation and the rays per second come from: `bounds` or `cycle`.
+    timing: &'static str,
+    /// With `cycle`: the timing model's figures, for comparison.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    bounds: Option<WaveBounds>,
+    /// With `cycle`: the wave's simulation.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    cycle: Option<WaveCycle>,
     #[serde(flatten)]
     area: WaveArea,
     #[serde(flatten)]
     paper: PaperWave,
+}
+
+/// The timing model's figures of a wave the cycle-level simulation timed.
+#[derive(Clone, Copy, serde::Serialize)]
+struct WaveBounds {
+    trv_utilisation: f64,
+    ist_utilisation: f64,
+    mrays_per_s: f64,
+}
+
+/// A wave's cycle-level simulation: its report (cycles, stalls by cause, its own hit rates,
+/// bank conflicts, memory blocks) and each TRV stall cause's share of the pipelines' cycles.
+#[derive(Clone, serde::Serialize)]
+struct WaveCycle {
+    report: cycle::CycleReport,
+    trv_stall_shares: Vec<(&'static str, f64)>,
+}
+
+/// Each TRV stall cause's share of a simulation's TRV pipeline cycles.
+fn stall_shares(r: &cycle::CycleReport) -> Vec<(&'static str, f64)> {
+    let all = (r.cycles * r.trv_pipes).max(1) as f64;
+    r.trv_stalls.named().iter().map(|&(n, c)| (n, c as f64 / all)).collect()
+}
+
+/// The causes' shares as text, the largest first (those under half a percent left out).
+fn stalls_line(shares: &[(&'static str, f64)]) -> String {
+    let mut v = shares.to_vec();
+    v.sort_by(|a, b| b.1.total_cmp(&a.1));
+    v.iter().filter(|(_, x)| *x >= 0.005).map(|(n, x)| format!("{n} {:.0}%", x * 100.0)).collect::<Vec<_>>().join(", ")
 }
 
 /// A static wave's rays per second against the silicon that traces them: the T&I units'
@@ -613,7 +742,7 @@ pub fn print_table4(rows: &[Table4Row], by_ray: bool) {
                 b.trv_utilisation * 100.0,
                 b.ist_utilisation * 100.0,
                 b.fps,
-                c.stalls_line()
+                stalls_line(&c.trv_stall_shares)
             );
         }
         if by_ray {
@@ -662,6 +791,17 @@ pub fn print_waves(rows: &[WaveRow], by_ray: bool) {
             format!("{}/{}", opt(p.trv_steps_per_ray, 1), opt(p.ist_steps_per_ray, 1)),
             opt(p.est_mrays_per_s, 0),
         );
+        if let (Some(c), Some(b)) = (&r.cycle, &r.bounds) {
+            println!(
+                "{:>17} cycles: {} (bounds TRV/IST busy {:.0}/{:.0}%, {:.0} Mrays/s); TRV idle: {}",
+                "",
+                c.report.cycles,
+                b.trv_utilisation * 100.0,
+                b.ist_utilisation * 100.0,
+                b.mrays_per_s,
+                stalls_line(&c.trv_stall_shares)
+            );
+        }
         if by_ray {
             // Each cache's accesses: its hits and misses.
             let line = |m: &MissClasses, c: &hart::golden::cache::CacheStats| classes_line(m, c.accesses() as f64);
@@ -674,5 +814,9 @@ pub fn print_waves(rows: &[WaveRow], by_ray: bool) {
             );
         }
     }
-    println!("Estimated on the timing model with 8 memory channels (paper §4.4). Paper values exist for fairy only (its other scenes are not built in).");
+    let how = match rows.first().map(|r| r.timing) {
+        Some("cycle") => "by the cycle-level simulation",
+        _ => "on the timing model",
+    };
+    println!("Estimated {how} with 8 memory channels (paper §4.4). Paper values exist for fairy only (its other scenes are not built in).");
 }

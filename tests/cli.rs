@@ -429,6 +429,50 @@ fn tables_4_and_7_estimate_the_hardware() {
     assert!(err.contains("no_such_hw.toml"), "{err}");
 }
 
+/// Tables 6 and 7 time each wave cycle by cycle by default: the simulated units trace the
+/// golden unit's steps, their cycles are at least the TRV issue bound (steps over pipelines),
+/// busy and idle cycles add up to all, and the rays per second follow from the cycles; with
+/// `--timing bounds` the same counters, the timing model's rates and no simulation.
+#[test]
+fn tables_6_and_7_simulate_their_waves_cycle_by_cycle() {
+    let size = ["--scene", "fairy", "--width", "48", "--height", "30", "--spp", "1", "--json"];
+    for table in ["6", "7"] {
+        let args = |more: &[&'static str]| [&["tables", "--table", table][..], &size, more].concat();
+        let cyc = json(&args(&[]));
+        let bounds = json(&args(&["--timing", "bounds"]));
+        let (rows, brows) = (cyc["rows"].as_array().unwrap(), bounds["rows"].as_array().unwrap());
+        assert_eq!(rows.len(), brows.len());
+        for (r, b) in rows.iter().zip(brows) {
+            let what = format!("table {table} {} reuse {}", r["ray_type"], r["reuse"]);
+            assert_eq!(r["timing"], "cycle", "{what}");
+            assert_eq!(b["timing"], "bounds", "{what}");
+            assert!(b["cycle"].is_null() && b["bounds"].is_null(), "{what}");
+            for k in ["rays", "trv_steps_per_ray", "ist_steps_per_ray", "l1_hit_rate", "l2_hit_rate", "ist_hit_rate"] {
+                assert_eq!(r[k], b[k], "{what}: {k}");
+            }
+            assert_eq!(r["bounds"]["trv_utilisation"], b["trv_utilisation"], "{what}");
+            let c = &r["cycle"]["report"];
+            let u = |k: &str| c[k].as_u64().unwrap();
+            let rays = r["rays"].as_u64().unwrap();
+            assert_eq!(u("rays"), rays, "{what}");
+            let steps = r["trv_steps_per_ray"].as_f64().unwrap() * rays as f64;
+            assert!((u("trv_steps") as f64 - steps).abs() < 1e-6 * steps, "{what}: {} steps, {steps}", u("trv_steps"));
+            assert_eq!(u("trv_busy"), u("trv_steps"), "{what}: a busy cycle is a step");
+            assert!(u("cycles") * u("trv_pipes") >= u("trv_steps"), "{what}: under the issue bound");
+            let idle: u64 = c["trv_stalls"].as_object().unwrap().values().map(|v| v.as_u64().unwrap()).sum();
+            assert_eq!(u("trv_busy") + idle, u("cycles") * u("trv_pipes"), "{what}: cycles by cause");
+            let util = r["trv_utilisation"].as_f64().unwrap();
+            assert!(
+                util > 0.0
+                    && util <= 1.0
+                    && (util - u("trv_busy") as f64 / (u("cycles") * u("trv_pipes")) as f64).abs() < 1e-12
+            );
+            let mrays = rays as f64 * 500.0 / u("cycles") as f64;
+            assert!((r["est_mrays_per_s"].as_f64().unwrap() - mrays).abs() < 1e-9 * mrays, "{what}");
+        }
+    }
+}
+
 /// A headless run without XDG_RUNTIME_DIR prints nothing on stderr (Mesa's window-system probe
 /// would print two lines).
 #[test]

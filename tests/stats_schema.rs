@@ -126,6 +126,45 @@ fn render_stats_validate_against_the_schema() {
     }
 }
 
+/// `--timing` on the CPU's emulated units: every frame timed, the file still valid; a frame's
+/// rate is the clock over the larger of its T&I and GTU cycles, and with `cycle` its T&I cycles
+/// are its waves' (one after another) and its TRV cycles add up by cause.
+#[test]
+fn timed_frames_validate_and_add_up() {
+    for timing in ["cycle", "bounds"] {
+        let v =
+            render(&["--backend", "cpu", "--kernel", "emulate", "--timing", timing], &format!("stats_timing_{timing}"));
+        assert_eq!(errors(&v), Vec::<String>::new(), "{timing}");
+        assert_eq!(v["config"]["timing"], timing);
+        for f in v["frames"].as_array().unwrap() {
+            let t = &f["timing"];
+            assert_eq!(t["timing"], timing);
+            let num = |k: &str| t[k].as_f64().unwrap();
+            let fps = 500e6 / num("tni_cycles").max(num("gtu_cycles"));
+            assert!((num("fps") - fps).abs() < 1e-9 * fps, "{timing}: {t}");
+            let bottleneck = if num("gtu_cycles") > num("tni_cycles") { "gtu" } else { "t&i" };
+            assert_eq!(t["bottleneck"], bottleneck);
+            if timing == "cycle" {
+                let waves = t["waves"].as_array().unwrap();
+                assert_eq!(waves.len(), f["waves"].as_array().unwrap().len());
+                let cycles: u64 = waves.iter().map(|w| w["cycles"].as_u64().unwrap()).sum();
+                assert_eq!(cycles as f64, num("tni_cycles"));
+                for (w, g) in waves.iter().zip(f["waves"].as_array().unwrap()) {
+                    assert_eq!(w["rays"], g["rays"], "a simulated wave is the frame's");
+                    assert_eq!(w["trv_steps"], g["stats"]["trv_steps"]);
+                }
+                let idle: f64 = t["trv_stall_shares"].as_array().unwrap().iter().map(|s| s[1].as_f64().unwrap()).sum();
+                assert!((idle + num("trv_utilisation") - 1.0).abs() < 1e-9, "{t}");
+            } else {
+                assert!(t.get("waves").is_none());
+            }
+        }
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_hart")).args(["render", "--timing", "cycle"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--kernel emulate"));
+}
+
 #[test]
 fn the_validator_rejects_what_the_schema_excludes() {
     let good = render(&["--backend", "cpu"], "stats_schema_bad");

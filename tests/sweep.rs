@@ -175,6 +175,41 @@ scene = ["cloth", "tests/data/no_such_mesh.ply"]
     assert!(err.contains("1 done before, 1 to run"), "{err}");
 }
 
+/// `timing = "cycle"` times a hardware point on the cycle-level simulation: the same frame's
+/// counters as with the bounds, its own frame rate and utilisation, the bounds' beside.
+#[test]
+fn hardware_points_time_their_frame_by_bounds_or_cycles() {
+    let text = r#"
+name = "timing"
+measure = "hardware"
+[settings]
+scene = "cloth"
+width = 48
+height = 30
+depth = 1
+[axes]
+timing = ["bounds", "cycle"]
+"#;
+    let (_, dir) = plan("sweep_timing", text);
+    ok(&["sweep", "run", s(&dir)]);
+    let rows: Vec<serde_json::Value> = std::fs::read_dir(dir.join("results"))
+        .unwrap()
+        .map(|e| serde_json::from_str(&std::fs::read_to_string(e.unwrap().path()).unwrap()).unwrap())
+        .collect();
+    let of =
+        |t: &str| rows.iter().find(|r| r["settings"]["timing"] == t).unwrap_or_else(|| panic!("{t}"))["result"].clone();
+    let (b, c) = (of("bounds"), of("cycle"));
+    assert_eq!((b["timing"].as_str(), c["timing"].as_str()), (Some("bounds"), Some("cycle")));
+    for k in ["rays_per_frame", "trv_steps_per_ray", "l1_hit_rate", "traffic_mb_per_frame"] {
+        assert_eq!(b[k], c[k], "{k}");
+    }
+    assert_eq!(c["bounds"]["fps"], b["est_fps"]);
+    assert!(b["cycle"].is_null());
+    assert_eq!(c["est_fps"], c["cycle"]["fps"]);
+    let u = c["trv_utilisation"].as_f64().unwrap();
+    assert!(u > 0.0 && u <= 1.0, "{u}");
+}
+
 #[test]
 fn merge_reports_duplicated_points_and_stray_results() {
     let (_, dir) = plan("sweep_dup", SWEEP);
@@ -195,8 +230,9 @@ fn merge_reports_duplicated_points_and_stray_results() {
 #[test]
 fn bad_sweep_files_are_refused_naming_the_file_and_the_setting() {
     let root = common::scratch("sweep_bad");
-    let cases: [(&str, &str); 7] = [
+    let cases: [(&str, &str); 8] = [
         ("[settings]\nscene = \"cloth\"\nstak = 8", "stak"),
+        ("[settings]\nscene = \"cloth\"\ntiming = \"fast\"", "fast"),
         ("[settings]\nscene = \"cloth\"\n[axes]\n\"hw.tni.unitz\" = [1, 2]", "hw.tni.unitz"),
         ("[settings]\nscene = \"cloth\"\n[axes]\n\"hw.tni.units\" = [0, 2]", "tni.units"),
         ("[settings]\nscene = \"cloth\"\n[axes]\nstack = 4", "axes.stack"),

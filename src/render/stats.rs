@@ -63,6 +63,9 @@ pub struct StatsConfig {
     /// The most primary rays one wavefront traces (`RenderSettings::tile_rays`).
     #[serde(default = "default_tile_rays")]
     pub tile_rays: u32,
+    /// `--timing`: each frame timed on the hardware by `cycle` or `bounds` (`None`: not timed).
+    #[serde(default)]
+    pub timing: Option<String>,
 }
 
 fn default_tile_rays() -> u32 {
@@ -110,6 +113,32 @@ pub struct FrameStats {
     /// The device tree slot of the frame and when its stages ran (`None` on the CPU backend).
     #[serde(default)]
     pub tree_slot: Option<crate::render::pipeline::SlotUse>,
+    /// With `--timing`: the frame's time on the hardware.
+    #[serde(default)]
+    pub timing: Option<FrameTiming>,
+}
+
+/// A frame's time on the hardware (`hart render --kernel emulate --timing cycle|bounds`): from
+/// the cycle-level simulation of the T&I units (`crate::cycle`) or the timing model's bounds
+/// (`crate::model::timing`), the GTU's share from the timing model either way; the frame takes
+/// the larger of the two (they overlap, paper Fig. 1).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FrameTiming {
+    /// `cycle` or `bounds`.
+    pub timing: String,
+    pub fps: f64,
+    /// `t&i` or `gtu`.
+    pub bottleneck: String,
+    pub tni_cycles: f64,
+    pub gtu_cycles: f64,
+    pub trv_utilisation: f64,
+    pub ist_utilisation: f64,
+    /// `cycle`: each TRV stall cause's share of the TRV pipelines' cycles.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub trv_stall_shares: Vec<(String, f64)>,
+    /// `cycle`: each wave's simulation, in the frame's order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub waves: Vec<crate::cycle::CycleReport>,
 }
 
 impl FrameStats {
@@ -158,6 +187,7 @@ impl FrameStats {
             cross_check_pixels_differing: diff.map(|d| d.0),
             cross_check_max_channel_difference: diff.map(|d| d.1),
             tree_slot: None,
+            timing: None,
         }
     }
 
