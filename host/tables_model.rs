@@ -209,7 +209,7 @@ pub(crate) fn emulated_row(
         Some(cycle::frame_waves(&traced).map(|waves| cycle::frame(&waves, tree, &settings.tni, c).1))
     });
     let sim = sim.transpose().map_err(|e| anyhow::anyhow!("{}: the cycle-level simulation: {e}", s.name))?;
-    let cyc = sim.as_ref().map(|f| CycleRow::of(cycle::estimate(hw, f, &g), f));
+    let cyc = sim.as_ref().map(|f| CycleRow::of(cycle::estimate(hw, f, &g), f, &img.waves));
     let est = estimate(hw, &img, &g);
     let bounds = BoundsRow { fps: est.fps, trv_utilisation: est.trv_utilisation, ist_utilisation: est.ist_utilisation };
     let (fps, bottleneck, tni_cycles, trv_u, ist_u) = match &cyc {
@@ -503,11 +503,55 @@ pub struct CycleRow {
     /// Each cause's share of the TRV pipelines' cycles.
     trv_stall_shares: Vec<(&'static str, f64)>,
     waves: Vec<cycle::CycleReport>,
+    /// With the `waves` order: the waves of each ray type (`by_ray`'s), their cycles one after
+    /// another, busy shares and TRV idle causes.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    by_ray: Vec<CycleByRay>,
+}
+
+/// A ray type's waves in the cycle-level simulation.
+#[derive(Clone, serde::Serialize)]
+struct CycleByRay {
+    ray_type: String,
+    cycles: u64,
+    trv_utilisation: f64,
+    ist_utilisation: f64,
+    trv_stall_shares: Vec<(&'static str, f64)>,
 }
 
 impl CycleRow {
-    fn of(est: cycle::CycleEstimate, f: &cycle::FrameCycles) -> CycleRow {
-        CycleRow { est, secondary_order: f.order, trv_stall_shares: stall_shares(&f.total), waves: f.waves.clone() }
+    /// `traced`: the frame's waves, in the order simulated.
+    fn of(est: cycle::CycleEstimate, f: &cycle::FrameCycles, traced: &[hart::render::WaveReport]) -> CycleRow {
+        // Under the mixed order every wave's cycles are the frame's: no split by ray type.
+        let by_ray = match f.order {
+            cycle::SecondaryOrder::Waves if f.waves.len() == traced.len() => by_ray_type(traced)
+                .iter()
+                .map(|t| {
+                    let of_type: Vec<cycle::CycleReport> = traced
+                        .iter()
+                        .zip(&f.waves)
+                        .filter(|(w, _)| w.kind == t.ray_type && w.bounce == t.bounce)
+                        .map(|(_, c)| *c)
+                        .collect();
+                    let r = cycle::CycleReport::serial(&of_type);
+                    CycleByRay {
+                        ray_type: t.label(),
+                        cycles: r.cycles,
+                        trv_utilisation: r.trv_utilisation(),
+                        ist_utilisation: r.ist_utilisation(),
+                        trv_stall_shares: stall_shares(&r),
+                    }
+                })
+                .collect(),
+            _ => Vec::new(),
+        };
+        CycleRow {
+            est,
+            secondary_order: f.order,
+            trv_stall_shares: stall_shares(&f.total),
+            waves: f.waves.clone(),
+            by_ray,
+        }
     }
 }
 
@@ -747,6 +791,17 @@ pub fn print_table4(rows: &[Table4Row], by_ray: bool) {
         }
         if by_ray {
             print_by_ray(&r.by_ray, "           ");
+            for t in r.cycle.iter().flat_map(|c| &c.by_ray) {
+                println!(
+                    "{:>11}cycles, {:<22} {:>9}: TRV/IST busy {:.0}/{:.0}%; TRV idle: {}",
+                    "",
+                    t.ray_type,
+                    t.cycles,
+                    t.trv_utilisation * 100.0,
+                    t.ist_utilisation * 100.0,
+                    stalls_line(&t.trv_stall_shares)
+                );
+            }
         }
     }
     let how = match rows.first().map(|r| r.timing) {

@@ -403,7 +403,7 @@ fn render_gltf_and_ply_sequences() {
     }
 }
 
-/// The timing model's must-show, at test sizes: an estimated FPS for every scene and depth
+/// The hardware estimates' must-show, at test sizes: an estimated FPS for every scene and depth
 /// beside the paper's (Table 4), and a higher L1 hit rate with cache-data reuse (Table 7).
 #[test]
 fn tables_4_and_7_estimate_the_hardware() {
@@ -417,6 +417,13 @@ fn tables_4_and_7_estimate_the_hardware() {
         for k in ["l1_hit_rate", "l2_hit_rate", "ist_hit_rate", "bv_refit_hit_rate"] {
             assert!((0.0..=1.0).contains(&r[k].as_f64().unwrap()), "{k}: {r}");
         }
+        // Timed cycle by cycle (the default), wave after wave: the ray types' cycles add up to
+        // the frame's, one entry for each of `by_ray`'s types.
+        assert_eq!(r["timing"], "cycle");
+        let types = r["cycle"]["by_ray"].as_array().unwrap();
+        assert_eq!(types.len(), r["by_ray"].as_array().unwrap().len());
+        let cycles: u64 = types.iter().map(|t| t["cycles"].as_u64().unwrap()).sum();
+        assert_eq!(Some(cycles), r["cycle"]["tni_cycles"].as_u64(), "{}", r["scene"]);
     }
     let v = json(&[
         "tables", "--table", "7", "--scene", "fairy", "--width", "96", "--height", "72", "--spp", "2", "--json",
