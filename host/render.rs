@@ -484,6 +484,9 @@ fn render_frames(
     let wall_s = || done.wall_s + t_run.elapsed().as_secs_f64();
     let src = FrameSource { scene: s, tables: &tables, width: a.width, height: a.height, period_s: None };
     let mut frames = FrameLoop::new(a.pipeline);
+    // `--timing`: HART's hardware file with the render's units.
+    let timing_hw =
+        hart::model::Hw { tni: hart::model::TniHw { units: a.units, ..Default::default() }, ..Default::default() };
     let mut hook = |stage: Stage, frame: u32, b: &mut dyn Backend| {
         // A device lost at the start of frame f's turn; an allocation that fails in frame f's GTU.
         if stage == Stage::Tni && lose_at == Some(frame) {
@@ -534,12 +537,8 @@ fn render_frames(
         row.tree_slot = r.slot;
         row.messages.extend(messages);
         if let Some(t) = a.timing {
-            let hw = hart::model::Hw {
-                tni: hart::model::TniHw { units: a.units, ..Default::default() },
-                ..Default::default()
-            };
             let input = r.planned.input(&src, None);
-            let (timing, differs) = crate::tables_model::frame_timing(s, &input, &job.settings, img, &hw, t)?;
+            let (timing, differs) = crate::tables_model::frame_timing(s, &input, &job.settings, img, &timing_hw, t)?;
             row.messages.extend(differs);
             row.timing = Some(timing);
         }
@@ -732,15 +731,12 @@ fn print_timing(rows: &[FrameStats]) {
         trv * 100.0,
         ist * 100.0
     );
+    // Every frame lists the same causes in the same order (`TrvStalls::named`).
     let mut idle: Vec<(String, f64)> = first
         .trv_stall_shares
         .iter()
-        .map(|(name, _)| {
-            let share = |t: &hart::render::stats::FrameTiming| {
-                t.trv_stall_shares.iter().find(|(m, _)| m == name).map_or(0.0, |s| s.1)
-            };
-            (name.clone(), weighted(&share))
-        })
+        .enumerate()
+        .map(|(i, (name, _))| (name.clone(), weighted(&|t| t.trv_stall_shares[i].1)))
         .filter(|(_, x)| *x >= 0.005)
         .collect();
     idle.sort_by(|a, b| b.1.total_cmp(&a.1));

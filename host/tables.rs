@@ -73,14 +73,7 @@ pub enum Timing {
     Cycle,
 }
 
-impl Timing {
-    pub fn name(self) -> &'static str {
-        match self {
-            Timing::Bounds => "bounds",
-            Timing::Cycle => "cycle",
-        }
-    }
-}
+hart::named_enum!(Timing { Bounds => "bounds", Cycle => "cycle" });
 
 /// Table 1 of the paper: (scene, KT, avg tris per leaf, build ms, TRV steps, IST steps).
 const PAPER_TABLE1: [(&str, f64, f64, f64, f64, f64); 16] = [

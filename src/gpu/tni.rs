@@ -443,7 +443,8 @@ pub struct Tni {
     /// With the adapter's timestamp queries: the query pair every batch of a wave's dispatches
     /// writes, the resolved pairs, and the device time of the frame's waves so far.
     stamps: Option<Stamps>,
-    frame_device_ms: Option<f64>,
+    /// `Some(None)` once a wave of the frame could not be timed: the frame then has no device time.
+    frame_device_ms: Option<Option<f64>>,
 }
 
 /// Timestamps around each batch of a wave's dispatches (the first pass's start, the last's end):
@@ -456,7 +457,7 @@ struct Stamps {
 }
 
 /// The batches whose timestamps one wave keeps (two queries each, WebGPU's most in one query
-/// set); a wave of more (past 30,000 dispatches) has no device time.
+/// set); a wave of more (past 30,000 dispatches) has no device time, nor then its frame.
 const STAMPED_BATCHES: u64 = 2048;
 
 /// Rewrites every `override NAME: T = default;` of `src` into `const NAME: T = value;` with the
@@ -684,7 +685,7 @@ impl Tni {
     /// The device time of the frame's T&I waves so far, from timestamp queries (`None` where
     /// the adapter has none): the time the device spent in them, without the host's waits.
     pub fn frame_device_ms(&self) -> Option<f64> {
-        self.frame_device_ms
+        self.frame_device_ms.flatten()
     }
 
     /// Traces one wave of host rays of one kind to the end and reads the hits back.
@@ -800,8 +801,9 @@ impl Tni {
         let t0 = web_time::Instant::now();
         let (control, dispatches, device_ms) =
             dispatch_until_done(ctx, w, &bound, budget, self.stamps.as_ref()).await?;
-        if let Some(ms) = device_ms {
-            *self.frame_device_ms.get_or_insert(0.0) += ms;
+        if self.stamps.is_some() {
+            let sum = self.frame_device_ms.get_or_insert(Some(0.0));
+            *sum = sum.zip(device_ms).map(|(a, b)| a + b);
         }
         let gpu_ms = t0.elapsed().as_secs_f64() * 1e3;
         let loops = control[control::LOOPS as usize];
