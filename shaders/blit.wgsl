@@ -3,13 +3,7 @@
 // composite to the window. When the target encodes sRGB itself, the values are decoded first
 // so that the bytes on screen are the bytes of the image.
 
-struct Blit {
-    // Source texels per target pixel.
-    scale: vec2<f32>,
-    // 1 when the target is an sRGB format.
-    decode: u32,
-    pad: u32,
-}
+// `Blit` is declared from Rust (`gpu::display::BlitParams`, see gpu::layout).
 
 @group(0) @binding(0) var src: texture_2d<f32>;
 @group(0) @binding(1) var<uniform> blit: Blit;

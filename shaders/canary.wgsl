@@ -2,12 +2,9 @@
 // advancing a hash, and writes its count and hash. The host compares them with the Rust twin
 // (src/gpu/canary.rs); a loop that llvmpipe ended early reports a short count and a wrong hash.
 
-struct Params {
-    iterations: u32,
-    seed: u32,
-}
+// `CanaryParams` is declared from Rust (`gpu::canary::CanaryParams`, see gpu::layout).
 
-@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(0) var<uniform> params: CanaryParams;
 @group(0) @binding(1) var<storage, read_write> out: array<u32>;
 
 @compute @workgroup_size(64)

@@ -12,40 +12,11 @@ fn inf() -> f32 {
     return bitcast<f32>(bits);
 }
 
-struct Ray {
-    origin: vec3<f32>,
-    tmin: f32,
-    dir: vec3<f32>,
-    tmax: f32,
-}
+// `Ray` is declared from Rust (`golden::Ray`, see gpu::layout).
 
-// Per-ray result: the hit and the counters of DESIGN §5.
-struct HitRecord {
-    t: f32,
-    prim: u32,
-    id: u32,
-    beta: f32,
-    gamma: f32,
-    trv: u32,
-    ist: u32,
-    restarts: u32,
-    node_fetches: u32,
-    prim_fetches: u32,
-    tri_fetches: u32,
-    discards: u32,
-}
+// `HitRecord` is declared from Rust (`gpu::tni::HitRecord`, see gpu::layout).
 
-// `Node` of src/bvh/node.rs: min (3), max (3), link, meta (`info`: `meta` is reserved in WGSL).
-struct Node {
-    lo_x: f32,
-    lo_y: f32,
-    lo_z: f32,
-    hi_x: f32,
-    hi_y: f32,
-    hi_z: f32,
-    link: u32,
-    info: u32,
-}
+// `Node` is declared from Rust (`bvh::Node`, see gpu::layout).
 
 fn node_lo(n: Node) -> vec3<f32> {
     return vec3<f32>(n.lo_x, n.lo_y, n.lo_z);
@@ -55,17 +26,7 @@ fn node_hi(n: Node) -> vec3<f32> {
     return vec3<f32>(n.hi_x, n.hi_y, n.hi_z);
 }
 
-// Scalar fields: a vec3 would be 16-byte aligned and break the 32-byte Rust layout.
-struct PrimAabb {
-    lo_x: f32,
-    lo_y: f32,
-    lo_z: f32,
-    hi_x: f32,
-    hi_y: f32,
-    hi_z: f32,
-    n_u: f32,
-    n_v: f32,
-}
+// `PrimAabb` is declared from Rust (`records::PrimAabb`, see gpu::layout).
 
 fn prim_lo(p: PrimAabb) -> vec3<f32> {
     return vec3<f32>(p.lo_x, p.lo_y, p.lo_z);
@@ -75,16 +36,7 @@ fn prim_hi(p: PrimAabb) -> vec3<f32> {
     return vec3<f32>(p.hi_x, p.hi_y, p.hi_z);
 }
 
-struct TriAccel {
-    n_d: f32,
-    b_nu: f32,
-    b_nv: f32,
-    b_d: f32,
-    c_nu: f32,
-    c_nv: f32,
-    c_d: f32,
-    id_k: u32,
-}
+// `TriAccel` is declared from Rust (`records::TriAccel`, see gpu::layout).
 
 // The RD unit: components under MIN_DIR become signed zeros, whose reciprocals are ±inf; the
 // slab test handles those axes by `par` without computing 0 · inf.

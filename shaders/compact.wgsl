@@ -15,12 +15,7 @@ const BLOCK: u32 = 256u;
 // host). A pipeline constant so that the tests can make blocks small.
 override RUN: u32 = 16u;
 
-struct CompactParams {
-    count: u32,
-    blocks: u32,
-    pad0: u32,
-    pad1: u32,
-}
+// `CompactParams` is declared from Rust (`gpu::wavefront::CompactParams`, see gpu::layout).
 
 // Read-only storage, not a uniform: see raygen.wgsl.
 @group(0) @binding(0) var<storage, read> cp: CompactParams;

@@ -9,21 +9,7 @@
 // xor with a uniform zero that no compiler can see through, so each is rounded on its own as in
 // Rust. Products that feed only multiplies or comparisons need no guard.
 
-struct GtuParams {
-    // interpolate: first vertex and count of the mesh; records: first leaf slot and count.
-    first: u32,
-    count: u32,
-    // Interpolation weight of the second key frame.
-    w: f32,
-    // Always 0; the host sets it, so `opaque` is not a no-op to the compiler.
-    zero: u32,
-    // records: 1 to write every triangle, 0 to skip triangles of meshes marked unchanged.
-    all: u32,
-    // records: 1 to write the watertight IST's TriVerts too.
-    verts: u32,
-    pad1: u32,
-    pad2: u32,
-}
+// `GtuParams` is declared from Rust (`gpu::gtu::GtuParams`, see gpu::layout).
 
 @group(0) @binding(0) var<uniform> gp: GtuParams;
 // Key frames k0 and k1 of every vertex, and the interpolated positions (x, y, z per vertex).

@@ -7,14 +7,7 @@
 
 const SATO_BIT: u32 = 0x80000000u;
 
-struct RefitParams {
-    // This level's entries in `level_nodes`.
-    first: u32,
-    count: u32,
-    // Always 0 (see `opaque` in gtu_geometry.wgsl).
-    zero: u32,
-    pad0: u32,
-}
+// `RefitParams` is declared from Rust (`gpu::gtu::RefitParams`, see gpu::layout).
 
 @group(0) @binding(0) var<uniform> rp: RefitParams;
 @group(0) @binding(1) var<storage, read_write> nodes: array<Node>; // paged: nodes

@@ -15,13 +15,7 @@ override BUDGET: u32 = 60000u;
 // Stack entries: the tree is at most 32 levels deep (TRAIL_WIDTH) and a visit pushes one node.
 const PLAIN_STACK: u32 = 32u;
 
-struct PlainParams {
-    ray_count: u32,
-    // Always 0 (Wald's `opaque_with`).
-    zero: u32,
-    pad0: u32,
-    pad1: u32,
-}
+// `PlainParams` is declared from Rust (`gpu::plain::PlainParams`, see gpu::layout).
 
 @group(0) @binding(0) var<uniform> params: PlainParams;
 // Nodes, primAABBs and triAccels as pairs of vec4, read by common_records.wgsl.

@@ -5,24 +5,7 @@
 // (`opaque_with` and the parameter `zero`), so the two agree bit for bit. Prepended on the host:
 // common_ray.wgsl (`Ray`, `inf`, `opaque_with`) and common_path.wgsl (`Path`).
 
-struct Camera {
-    eye: vec3<f32>,
-    width: u32,
-    fwd: vec3<f32>,
-    height: u32,
-    // Right and up, scaled by the half extents of the image plane at distance 1.
-    right: vec3<f32>,
-    // Always 0 (`opaque_with`).
-    zero: u32,
-    up: vec3<f32>,
-    // `RayOrder::word`: 0 scanline, 1 tiles, 2 morton; the tile side above bit 8.
-    order: u32,
-    // The frame's tile (render::tiles): rays first .. first + count of the order.
-    first: u32,
-    count: u32,
-    pad0: u32,
-    pad1: u32,
-}
+// `Camera` is declared from Rust (`gpu::raygen::CameraParams`, see gpu::layout).
 
 // Read-only storage, not a uniform, as every per-dispatch parameter block of the wavefront's
 // kernels (raygen, shade, compact, wave_stats, slot_check): Mesa 22.3's lavapipe compiles a shader again at

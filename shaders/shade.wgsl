@@ -10,36 +10,9 @@ const SKY_HORIZON: vec3<f32> = vec3<f32>(0.80, 0.85, 0.90);
 const SKY_ZENITH: vec3<f32> = vec3<f32>(0.25, 0.45, 0.80);
 const NO_HIT: u32 = 0xffffffffu;
 
-struct ShadeParams {
-    light: vec3<f32>,
-    intensity: f32,
-    ray_count: u32,
-    has_light: u32,
-    // The last bounce: no reflection rays, reflectivity treated as 0.
-    last: u32,
-    // The paper's workload: emit rays even when their weight is zero.
-    forced: u32,
-    // The queues' length (the tile's rays): `image` holds the tile's pixels, then two words a
-    // workgroup of the skip counters.
-    tile_rays: u32,
-    // Secondary-ray origins: 0 Wächter-Binder's offset, 1 a fixed step of OFFSET_EPSILON.
-    offset: u32,
-    // Always 0 (`opaque_with`).
-    zero: u32,
-    // Shading normals interpolated from the corners' normals of `tri_shade` (1) or the triangles' own (0).
-    smooth_normals: u32,
-}
+// `ShadeParams` is declared from Rust (`gpu::wavefront::ShadeParams`, see gpu::layout).
 
-// What shading reads of a triangle, 64 bytes (`golden::shade::TriShade`): its material and,
-// for smooth shading, the unit normals at its corners a, b, c (x y z each; zero when flat).
-// One record, not a material index, a material table, the vertex indices and the normals: a
-// binding each would pass the 10 storage buffers a WebGPU adapter may offer a stage.
-struct TriShade {
-    base: vec3<f32>,
-    reflectivity: f32,
-    normals: array<f32, 9>,
-    pad: array<f32, 3>,
-}
+// `TriShade` is declared from Rust (`golden::shade::TriShade`, see gpu::layout).
 
 // Read-only storage, not a uniform: see raygen.wgsl.
 @group(0) @binding(0) var<storage, read> sp: ShadeParams;

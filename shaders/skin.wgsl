@@ -3,16 +3,7 @@
 // `golden::skin::skin_vertex`, the same f32 operations in the same order; every product that
 // feeds an addition goes through `opaque` (see gtu_geometry.wgsl) so no FMA changes a bit.
 
-struct SkinParams {
-    // The dispatch's first vertex in `rest` and `positions`, and its vertex count.
-    first: u32,
-    count: u32,
-    // Always 0.
-    zero: u32,
-    // The dispatch's first vertex within the mesh (in `joints` and `weights`): a large mesh
-    // takes several dispatches.
-    within: u32,
-}
+// `SkinParams` is declared from Rust (`gpu::gtu::SkinParams`, see gpu::layout).
 
 @group(0) @binding(0) var<uniform> kp: SkinParams;
 // Rest positions (the mesh's key frame 0) and the output, x, y, z per vertex.

@@ -2,10 +2,7 @@
 // Dispatched at the start and at the end of a frame's T&I stage: the slot's generation word must
 // hold the stamp its GTU stage wrote, so no other frame's stage wrote the slot in between.
 
-struct CheckParams {
-    // `slots::stamp` of the frame's GTU stage: seq low, seq high, stage, 0.
-    expected: vec4<u32>,
-}
+// `CheckParams` is declared from Rust (`gpu::slots::CheckParams`, see gpu::layout).
 
 // Read-only storage, not a uniform: see raygen.wgsl.
 @group(0) @binding(0) var<storage, read> params: CheckParams;

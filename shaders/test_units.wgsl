@@ -2,27 +2,8 @@
 // (tests/shader_units.rs compares the outputs with the Rust twins). Prepended on the host:
 // common_ray.wgsl, common_trail.wgsl, cache.wgsl.
 
-struct SlabCase {
-    ray: Ray,
-    lo: vec3<f32>,
-    pad0: f32,
-    hi: vec3<f32>,
-    pad1: f32,
-}
-
-struct WaldCase {
-    ray: Ray,
-    prim: PrimAabb,
-    acc: TriAccel,
-}
-
-// A ray and a TriVerts record (src/records/tri_verts.rs): A and the index word, B, C.
-struct WatertightCase {
-    ray: Ray,
-    a: vec4<f32>,
-    b: vec4<f32>,
-    c: vec4<f32>,
-}
+// The case structs `SlabCase`, `WaldCase` and `WatertightCase` are declared from the test's
+// Rust types (tests/shader_units.rs).
 
 @group(0) @binding(0) var<storage, read> slab_in: array<SlabCase>;
 @group(0) @binding(1) var<storage, read> wald_in: array<WaldCase>;

@@ -1,7 +1,8 @@
 // The T&I unit (paper §3.4, Fig. 6; DESIGN §5-§7): RD, TRV and IST as persistent threads.
 // Twin: src/golden/tni.rs (the FSM, step for step) and src/golden/unit.rs (the emulated unit:
 // ray slots, lock-step rounds, its round log). Prepended on the host: common_ray.wgsl,
-// common_records.wgsl, common_trail.wgsl, tni_control.wgsl, cache.wgsl, tni_caches.wgsl.
+// common_records.wgsl, common_trail.wgsl, the control words (`gpu::tni::control`), cache.wgsl,
+// tni_caches.wgsl, and the structs and constants generated from Rust (`gpu::shaders`).
 //
 // Two entry points from one source:
 // - `trace_fast`: one ray slot per invocation, rays fetched dynamically from a global queue;
@@ -73,26 +74,7 @@ const ST_SHD: u32 = 6u;
 // Fast kernel only: the current leaf is finished, the next TRV iteration pops.
 const ST_POP: u32 = 7u;
 
-struct Params {
-    ray_count: u32,
-    units: u32,
-    chunk: u32,
-    reuse: u32,
-    prim_base: u32,
-    tri_base: u32,
-    unit_words: u32,
-    // A floor for the margin a round keeps below the budget.
-    round_worst: u32,
-    // The emulate kernel's iteration budget (the host lowers it when a dispatch was cut).
-    budget: u32,
-    // Always 0 (the watertight IST's `opaque_with`).
-    zero: u32,
-    // Rounds the round log holds per T&I unit: an emulate dispatch stops after as many.
-    round_cap: u32,
-    // With TIMED: where a tag's arrival round is, in words after the tag (`unit_words` is the
-    // tag words per T&I unit, for the caches this kernel then replays).
-    ready_at: u32,
-}
+// `Params` is declared from Rust (`gpu::tni::Params`, see gpu::layout).
 
 // Everything a ray slot holds; kept in `slots` between dispatches. `ray` is the ray index + 1
 // (0: the slot is empty).
@@ -146,7 +128,7 @@ struct Slot {
 @group(0) @binding(4) var<storage, read> rays: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read_write> hits: array<vec4<u32>>;
 @group(0) @binding(6) var<storage, read_write> slots: array<Slot>;
-// See tni_control.wgsl.
+// The control words: `gpu::tni::control`.
 @group(0) @binding(7) var<storage, read_write> control: array<atomic<u32>>;
 // Per T&I unit, `round_cap` rounds of one record per slot: see `log_record`.
 @group(0) @binding(8) var<storage, read_write> round_log: array<vec4<u32>>;

@@ -42,19 +42,8 @@ override MEMORY_ROUNDS: u32 = 0u;
 // unit waits for the slowest block its slots fetched in the round.
 override ACCUMULATE: bool = true;
 
-// Each cache's miss counter follows its hit counter (`replay_class`).
-const C_L1_HIT: u32 = 0u;
-const C_L1_MISS: u32 = 1u;
-const C_REUSE: u32 = 2u;
-const C_L2_HIT: u32 = 3u;
-const C_L2_MISS: u32 = 4u;
-const C_L2_CONFLICT: u32 = 5u;
-const C_IST_HIT: u32 = 6u;
-const C_IST_MISS: u32 = 7u;
-const C_ROUNDS: u32 = 8u;
-// Counters in use, and words per T&I unit. The host's copy is `gpu::tni::counter`.
-const C_COUNT: u32 = 9u;
-const C_STRIDE: u32 = 16u;
+// The counters' indices, their count and the words per T&I unit: the constants `C_*`,
+// generated from `gpu::tni::counter` (each cache's miss counter follows its hit counter).
 
 // What the phases need of the kernel's parameters.
 struct Replay {

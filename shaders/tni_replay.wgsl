@@ -4,9 +4,9 @@
 // does not decide the next round (no accumulation buffers' waits: with them `trace_emulate`
 // replays each round itself), so that `trace_emulate` runs many rounds per dispatch without its
 // 512 invocations passing through the cache code (llvmpipe runs every SIMD batch through all of
-// the code). The phases are in tni_caches.wgsl. Twin:
-// `UnitCaches` in src/golden/unit.rs. Prepended on the host: cache.wgsl, tni_control.wgsl,
-// tni_caches.wgsl.
+// the code). The phases are in tni_caches.wgsl. Twin: `UnitCaches` in src/golden/unit.rs.
+// Prepended on the host: the control words (`gpu::tni::control`), cache.wgsl, tni_caches.wgsl,
+// and the structs and constants generated from Rust (`gpu::shaders`).
 
 override TRV_UNITS: u32 = 16u;
 override SLOTS: u32 = 32u;
@@ -14,25 +14,12 @@ override CACHE_WG: u32 = 24u;
 // No arrival rounds: the waits are trace_emulate's own replay.
 const TIMED: bool = false;
 
-struct CacheParams {
-    units: u32,
-    reuse: u32,
-    // Tag words per T&I unit.
-    unit_words: u32,
-    // The iteration budget of one invocation in one dispatch, and a floor for the margin a
-    // round keeps below it.
-    budget: u32,
-    round_worst: u32,
-    // Rounds the round log holds per T&I unit.
-    round_cap: u32,
-    pad0: u32,
-    pad1: u32,
-}
+// `CacheParams` is declared from Rust (`gpu::tni::CacheParams`, see gpu::layout).
 
 @group(0) @binding(0) var<uniform> params: CacheParams;
 // Written by trace_emulate: see `log_record` in tni.wgsl.
 @group(0) @binding(1) var<storage, read> round_log: array<vec4<u32>>;
-// See tni_control.wgsl.
+// The control words: `gpu::tni::control`.
 @group(0) @binding(2) var<storage, read_write> control: array<atomic<u32>>;
 @group(0) @binding(3) var<storage, read_write> cache_tags: array<u32>;
 // Per T&I unit, C_STRIDE words: see `C_*`.

@@ -6,12 +6,7 @@
 // hits, trv steps, ist steps, restarts, node fetches, primAABB fetches.
 const FIELDS: u32 = 6u;
 
-struct StatsParams {
-    count: u32,
-    pad0: u32,
-    pad1: u32,
-    pad2: u32,
-}
+// `StatsParams` is declared from Rust (`gpu::wavefront::StatsParams`, see gpu::layout).
 
 // Read-only storage, not a uniform: see raygen.wgsl.
 @group(0) @binding(0) var<storage, read> wp: StatsParams;

@@ -1,12 +1,14 @@
-//! The contract between the WGSL kernels and the host, checked by reflecting the WGSL modules
-//! with naga (no GPU needed):
-//! - every Rust mirror of a WGSL struct (`hart::gpu::layout::mirrors`) has the struct's member
-//!   names, offsets and sizes, and its size;
-//! - the T&I control-word layout (`CTL_*` in tni_control.wgsl) equals `gpu::tni::control`;
-//! - the cache counter indices (`C_*` in tni_caches.wgsl) equal `gpu::tni::counter`;
+//! The contract between the WGSL kernels and the host, checked by reflecting WGSL with naga (no
+//! GPU needed). The shared structs and constants are generated from Rust (`hart::gpu::layout`),
+//! so these tests check the generator and what it feeds:
+//! - naga lays out every generated struct as the Rust compiler laid out its type (member names,
+//!   offsets, sizes, and the struct's size);
+//! - no WGSL file declares a generated struct or constant again;
+//! - the generated control-word constants and helpers are in the T&I kernels, and the sections
+//!   tile the control words; the cache counter indices are distinct and within their stride;
 //! - the kernel-private slot records fit the bytes the host allocates for them.
 
-use hart::gpu::layout::mirrors;
+use hart::gpu::layout::declarations;
 use hart::gpu::shaders;
 use hart::gpu::tni::{control, counter};
 use naga::{Module, TypeInner};
@@ -29,19 +31,20 @@ fn const_u32(m: &Module, name: &str) -> u32 {
 }
 
 #[test]
-fn rust_mirrors_have_the_layout_of_their_wgsl_structs() {
-    let list = mirrors();
-    assert!(list.len() >= 13);
-    for (module, src, rust) in list {
-        let m = parse(module, &src);
-        let (ty, _) =
-            m.types.iter().find(|(_, t)| t.name.as_deref() == Some(rust.wgsl)).map(|(h, t)| (t, h)).unwrap_or_else(
-                || panic!("{module}.wgsl declares no struct {} (mirrored by {})", rust.wgsl, rust.rust),
-            );
-        let TypeInner::Struct { members, span } = &ty.inner else {
-            panic!("{} in {module} is not a struct", rust.wgsl)
-        };
-        let what = format!("{} (Rust {}) in {module}", rust.wgsl, rust.rust);
+fn generated_structs_have_the_layout_of_their_rust_types() {
+    let list = shaders::shared_structs();
+    assert!(list.len() >= 20);
+    let src = declarations(&list);
+    let m = parse("the generated structs", &src);
+    for rust in list {
+        let ty = m
+            .types
+            .iter()
+            .find(|(_, t)| t.name.as_deref() == Some(rust.wgsl))
+            .map(|(_, t)| t)
+            .unwrap_or_else(|| panic!("no struct {} generated for {}", rust.wgsl, rust.rust));
+        let TypeInner::Struct { members, span } = &ty.inner else { panic!("{} is not a struct", rust.wgsl) };
+        let what = format!("{} (Rust {})", rust.wgsl, rust.rust);
         let wgsl: Vec<(String, usize, usize)> = members
             .iter()
             .map(|mb| {
@@ -50,37 +53,67 @@ fn rust_mirrors_have_the_layout_of_their_wgsl_structs() {
             })
             .collect();
         let host: Vec<(String, usize, usize)> = rust.fields.iter().flat_map(|f| f.members()).collect();
-        assert_eq!(host, wgsl, "{what}: members (name, offset, size)");
+        assert_eq!(host, wgsl, "{what}: members (name, offset, size)\n{}", rust.declaration());
         assert_eq!(rust.size, *span as usize, "{what}: size");
     }
 }
 
+/// A Rust type that WGSL would lay out differently is caught: `[f32; 3]` followed by a scalar
+/// packs in Rust but starts a 16-byte-aligned `vec3` in WGSL only when it follows a scalar.
 #[test]
-fn the_control_words_are_laid_out_alike() {
+fn a_layout_that_wgsl_cannot_mirror_is_caught() {
+    hart::wgsl_struct! {
+        #[derive(Clone, Copy)]
+        struct Misaligned {
+            a: u32,
+            b: [f32; 3],
+        }
+    }
+    use hart::gpu::layout::WgslStruct;
+    let l = Misaligned::LAYOUT;
+    let m = parse("Misaligned", &l.declaration());
+    let (_, ty) = m.types.iter().find(|(_, t)| t.name.as_deref() == Some("Misaligned")).unwrap();
+    let TypeInner::Struct { members, .. } = &ty.inner else { unreachable!() };
+    assert_eq!(l.fields[1].offset, 4);
+    assert_eq!(members[1].offset, 16, "WGSL aligns the vec3, so the layout test would fail on it");
+}
+
+/// What Rust generates is declared nowhere else: no WGSL file declares a generated struct or a
+/// generated constant block's name.
+#[test]
+fn no_wgsl_file_declares_what_rust_generates() {
+    let structs: Vec<&str> = shaders::shared_structs().iter().map(|l| l.wgsl).collect();
+    for (file, src) in shaders::FILES {
+        for line in src.lines() {
+            let t = line.trim_start();
+            for name in &structs {
+                assert!(!t.starts_with(&format!("struct {name} {{")), "{file}.wgsl declares {name} again: {line}");
+            }
+            for prefix in ["const CTL_", "const C_", "fn ctl_"] {
+                assert!(!t.starts_with(prefix), "{file}.wgsl declares a generated name: {line}");
+            }
+        }
+    }
+}
+
+#[test]
+fn the_control_words_are_generated_into_the_kernels_and_tile_the_buffer() {
+    let generated = format!("{}\n{}", control::wgsl(), control::wgsl_helpers());
+    let g = parse("the control words", &generated);
     for (module, src) in [("tni", shaders::one_page(&shaders::tni())), ("tni_caches", shaders::tni_caches())] {
         let m = parse(module, &src);
         for (name, host) in [
-            ("CTL_QUEUE", control::QUEUE),
-            ("CTL_FINISHED", control::FINISHED),
-            ("CTL_LOOPS", control::LOOPS),
             ("CTL_HEADER", control::HEADER),
-            ("CTL_CURSOR", control::CURSOR),
-            ("CTL_TRACE_GUARD", control::TRACE_GUARD),
-            ("CTL_LOG_ROUNDS", control::LOG_ROUNDS),
-            ("CTL_LOG_DONE", control::LOG_DONE),
-            ("CTL_REPLAY_GUARD", control::REPLAY_GUARD),
-            ("CTL_IST_NEXT", control::IST_NEXT),
-            ("CTL_IST_SERVED", control::IST_SERVED),
-            ("CTL_IST_STALLS", control::IST_STALLS),
-            ("CTL_REPLAYED", control::REPLAYED),
-            ("CTL_MEMORY_WAITS", control::MEMORY_WAITS),
-            ("CTL_NEXT_TRV", control::NEXT_TRV),
-            ("CTL_TRV_CURSOR", control::TRV_CURSOR),
-            ("CTL_MAX_TRV", control::MAX_TRV),
             ("CTL_SECTIONS", control::SECTIONS),
+            ("CTL_MAX_TRV", control::MAX_TRV),
             ("CTL_GUARD_WORDS", control::GUARD_WORDS),
         ] {
             assert_eq!(const_u32(&m, name), host, "{module}: {name}");
+        }
+        let helpers = control::WORDS.iter().chain(&control::GUARDS).map(|(n, _)| format!("ctl_{n}"));
+        for f in helpers.chain(["ctl_trv_cursor".to_string()]) {
+            assert!(m.functions.iter().any(|(_, x)| x.name.as_deref() == Some(&f)), "{module} lacks {f}");
+            assert!(g.functions.iter().any(|(_, x)| x.name.as_deref() == Some(&f)), "{f} is not generated");
         }
     }
     // The sections tile the words without overlap: each guard section holds GUARD_WORDS per
@@ -120,21 +153,20 @@ fn the_control_words_are_laid_out_alike() {
 fn the_cache_counters_are_indexed_alike() {
     let m = parse("tni_caches", &shaders::tni_caches());
     let counters = [
-        ("C_L1_HIT", counter::L1_HIT),
-        ("C_L1_MISS", counter::L1_MISS),
-        ("C_REUSE", counter::REUSE),
-        ("C_L2_HIT", counter::L2_HIT),
-        ("C_L2_MISS", counter::L2_MISS),
-        ("C_L2_CONFLICT", counter::L2_CONFLICT),
-        ("C_IST_HIT", counter::IST_HIT),
-        ("C_IST_MISS", counter::IST_MISS),
-        ("C_ROUNDS", counter::ROUNDS),
+        counter::L1_HIT,
+        counter::L1_MISS,
+        counter::REUSE,
+        counter::L2_HIT,
+        counter::L2_MISS,
+        counter::L2_CONFLICT,
+        counter::IST_HIT,
+        counter::IST_MISS,
+        counter::ROUNDS,
     ];
-    for (name, host) in counters.iter().chain(&[("C_COUNT", counter::COUNT), ("C_STRIDE", counter::STRIDE)]) {
-        assert_eq!(const_u32(&m, name) as usize, *host, "{name}");
-    }
+    assert_eq!(const_u32(&m, "C_COUNT") as usize, counter::COUNT);
+    assert_eq!(const_u32(&m, "C_STRIDE") as usize, counter::STRIDE);
     // Every counter below the count, each index once, and the count within the stride.
-    let mut idx: Vec<usize> = counters.iter().map(|c| c.1).collect();
+    let mut idx = counters.to_vec();
     idx.sort();
     assert_eq!(idx, (0..counter::COUNT).collect::<Vec<_>>());
     const { assert!(counter::COUNT <= counter::STRIDE) };

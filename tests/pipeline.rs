@@ -209,7 +209,7 @@ fn the_backend_refuses_a_stage_out_of_turn() {
 #[test]
 fn the_slot_check_kernel_equals_its_twin() {
     let Some(ctx) = common::gpu() else { return };
-    let k = Kernel::new(&ctx, "check_slot", hart::gpu::shaders::SLOT_CHECK, "check_slot", &[]).unwrap();
+    let k = Kernel::new(&ctx, "check_slot", &hart::gpu::shaders::slot_check(), "check_slot", &[]).unwrap();
     let cases = [
         (slots::stamp(5, Stage::Gtu), slots::stamp(5, Stage::Gtu)),
         (slots::stamp(5, Stage::Gtu), slots::stamp(8, Stage::Upload)),

@@ -37,7 +37,9 @@ fn run(
 /// `run` with the watertight cases (binding 5) as the fourth input.
 fn run6(ctx: &GpuContext, entry: &str, inputs: [&[u8]; 4], out_words: usize, tags: usize) -> Vec<u32> {
     let [slab, wald, words, watertight] = inputs;
-    let k = Kernel::new(ctx, entry, &shaders::test_units(), entry, &[]).unwrap();
+    use hart::gpu::layout::WgslStruct;
+    let cases = [SlabCase::LAYOUT, WaldCase::LAYOUT, WatertightCase::LAYOUT];
+    let k = Kernel::new(ctx, entry, &shaders::test_units(&cases), entry, &[]).unwrap();
     let out = vec![0u32; out_words];
     let tag = vec![0u32; tags.max(1)];
     let res = k
@@ -57,14 +59,15 @@ fn run6(ctx: &GpuContext, entry: &str, inputs: [&[u8]; 4], out_words: usize, tag
     bytemuck::cast_slice(&res[0]).to_vec()
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct SlabCase {
-    ray: Ray,
-    lo: [f32; 3],
-    pad0: f32,
-    hi: [f32; 3],
-    pad1: f32,
+hart::wgsl_struct! {
+    #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+    struct SlabCase {
+        ray: Ray,
+        lo: [f32; 3],
+        pad0: f32,
+        hi: [f32; 3],
+        pad1: f32,
+    }
 }
 
 /// Components that are often exactly zero (either sign), tiny, or equal to a box face.
@@ -116,19 +119,23 @@ fn slab_test_matches_its_twin_bit_for_bit() {
     assert!(hits > N / 20 && hits < N * 9 / 10, "{hits} hits: inputs too one-sided");
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct WaldCase {
-    ray: Ray,
-    prim: PrimAabb,
-    acc: TriAccel,
+hart::wgsl_struct! {
+    #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+    struct WaldCase {
+        ray: Ray,
+        prim: PrimAabb,
+        acc: TriAccel,
+    }
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct WatertightCase {
-    ray: Ray,
-    verts: TriVerts,
+hart::wgsl_struct! {
+    #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+    struct WatertightCase {
+        ray: Ray,
+        /// A `TriVerts` record: A and the index word, B, C.
+        @wgsl [a, b, c]
+        verts: [[f32; 4]; 3],
+    }
 }
 
 /// The watertight test is bit-exact with its twin: its kernel keeps every product that feeds an
@@ -154,13 +161,16 @@ fn watertight_test_matches_its_twin_bit_for_bit() {
             };
             let o = Vec3::new(rng.range(-10.0, 10.0), rng.range(-10.0, 10.0), rng.range(-10.0, 10.0));
             let tmax = if rng.f32() < 0.7 { f32::INFINITY } else { rng.range(0.0, 30.0) };
-            WatertightCase { ray: Ray::new(o, (q - o).normalize(), 0.0, tmax), verts: TriVerts::of(v, &acc) }
+            WatertightCase {
+                ray: Ray::new(o, (q - o).normalize(), 0.0, tmax),
+                verts: bytemuck::cast(TriVerts::of(v, &acc)),
+            }
         })
         .collect();
     let got = run6(&ctx, "test_watertight", [&[], &[], &[0u8; 16], bytemuck::cast_slice(&cases)], 4 * N, 0);
     let mut hits = 0;
     for (i, c) in cases.iter().enumerate() {
-        let want = ist::watertight(&c.ray, c.ray.tmax, &c.verts);
+        let want = ist::watertight(&c.ray, c.ray.tmax, &bytemuck::cast::<_, TriVerts>(c.verts));
         let g = &got[4 * i..4 * i + 4];
         let w = match want {
             Some((t, b, gm)) => [t.to_bits(), b.to_bits(), gm.to_bits(), 1f32.to_bits()],

@@ -5,7 +5,8 @@
 pub const SATO_BIT: u32 = 1 << 31;
 
 crate::wgsl_struct! {
-    /// 32 bytes: AABB (24 B) + links (8 B).
+    /// 32 bytes: AABB (24 B) + links (8 B). In WGSL each corner is three scalar members (a
+    /// `vec3` would be 16-byte aligned) and `meta`, reserved there, is `info`.
     #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
     pub struct Node {
         @wgsl [lo_x, lo_y, lo_z]

@@ -56,7 +56,7 @@ impl Emit {
 }
 
 crate::wgsl_struct! {
-    /// One material as the shader reads it: 16 bytes (`ShadeMaterial` in shade.wgsl).
+    /// One material, 16 bytes: what shading reads of it, packed into each [`TriShade`].
     #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
     pub struct ShadeMaterial {
         pub base: [f32; 3],
@@ -103,6 +103,7 @@ crate::wgsl_struct! {
         pub base: [f32; 3],
         pub reflectivity: f32,
         pub normals: [f32; 9],
+        @wgsl [pad0, pad1, pad2]
         pub pad: [f32; 3],
     }
 }

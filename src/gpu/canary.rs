@@ -48,15 +48,24 @@ impl CanaryReport {
     }
 }
 
+crate::wgsl_struct! {
+    /// `CanaryParams` of canary.wgsl.
+    #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+    pub struct CanaryParams {
+        pub iterations: u32,
+        pub seed: u32,
+    }
+}
+
 /// Runs `invocations` (a multiple of 64) copies of a loop of `iterations` steps.
 #[cfg(not(target_arch = "wasm32"))]
 pub fn run(ctx: &GpuContext, iterations: u32, invocations: u32) -> Result<CanaryReport, GpuError> {
-    let kernel = Kernel::new(ctx, "canary", shaders::CANARY, "main", &[])?;
-    let params = [iterations, 0x1234_5678];
+    let kernel = Kernel::new(ctx, "canary", &shaders::canary(), "main", &[])?;
+    let params = CanaryParams { iterations, seed: 0x1234_5678 };
     let out = vec![0u32; 2 * invocations as usize];
     let res = kernel.run(
         ctx,
-        &[Binding::Uniform(bytemuck::cast_slice(&params)), Binding::ReadWrite(bytemuck::cast_slice(&out))],
+        &[Binding::Uniform(bytemuck::bytes_of(&params)), Binding::ReadWrite(bytemuck::cast_slice(&out))],
         [invocations.div_ceil(64), 1, 1],
     )?;
     let got: &[u32] = bytemuck::cast_slice(&res[0]);
@@ -71,7 +80,7 @@ pub fn run(ctx: &GpuContext, iterations: u32, invocations: u32) -> Result<Canary
         let (count, hash) = (pair[0], pair[1]);
         rep.min_count = rep.min_count.min(count);
         rep.max_count = rep.max_count.max(count);
-        if count != iterations || hash != twin_hash(params[1] ^ i as u32, iterations) {
+        if count != iterations || hash != twin_hash(params.seed ^ i as u32, iterations) {
             rep.wrong += 1;
         }
     }

@@ -5,6 +5,19 @@
 
 use super::{shaders, GpuContext, GpuError};
 
+crate::wgsl_struct! {
+    @wgsl Blit;
+    /// `Blit` of blit.wgsl.
+    #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+    pub struct BlitParams {
+        /// Source texels per target pixel.
+        pub scale: [f32; 2],
+        /// 1 when the target is an sRGB format.
+        pub decode: u32,
+        pub pad: u32,
+    }
+}
+
 /// The composite's format: plain 8-bit values, so the image's sRGB bytes pass through as-is.
 pub const COMPOSITE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 
@@ -33,11 +46,12 @@ fn texture(ctx: &GpuContext, label: &str, w: u32, h: u32, usage: wgpu::TextureUs
 
 impl Display {
     pub fn new(ctx: &GpuContext) -> Result<Display, GpuError> {
-        super::validate_wgsl("blit.wgsl", shaders::BLIT)?;
+        let source = shaders::blit();
+        super::validate_wgsl("blit.wgsl", &source)?;
         let dev = &ctx.device;
         let module = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("blit"),
-            source: wgpu::ShaderSource::Wgsl(shaders::BLIT.into()),
+            source: wgpu::ShaderSource::Wgsl(source.into()),
         });
         let layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("blit"),
@@ -152,11 +166,8 @@ impl Display {
         size: (u32, u32),
     ) {
         let scale = [src.width() as f32 / size.0.max(1) as f32, src.height() as f32 / size.1.max(1) as f32];
-        let mut u = [0u8; 16];
-        u[0..4].copy_from_slice(&scale[0].to_le_bytes());
-        u[4..8].copy_from_slice(&scale[1].to_le_bytes());
-        u[8..12].copy_from_slice(&(format.is_srgb() as u32).to_le_bytes());
-        let ub = super::buffer_init(ctx, "blit", &u, wgpu::BufferUsages::UNIFORM);
+        let u = BlitParams { scale, decode: format.is_srgb() as u32, pad: 0 };
+        let ub = super::buffer_init(ctx, "blit", bytemuck::bytes_of(&u), wgpu::BufferUsages::UNIFORM);
         let view = src.create_view(&Default::default());
         let group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("blit"),

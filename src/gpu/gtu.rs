@@ -17,15 +17,21 @@ use std::sync::Arc;
 use web_time::Instant;
 
 crate::wgsl_struct! {
-    /// `GtuParams` in gtu_geometry.wgsl.
+    /// `GtuParams` of gtu_geometry.wgsl.
     #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
     pub(crate) struct GtuParams {
+        /// Interpolation: the mesh's first vertex and count; records: the first leaf slot and
+        /// count.
         first: u32,
         count: u32,
+        /// Interpolation weight of the second key frame.
         w: f32,
+        /// Always 0; the host sets it, so `opaque` is not a no-op to the compiler.
         zero: u32,
+        /// Records: 1 to write every triangle, 0 to skip the triangles of meshes marked
+        /// unchanged.
         all: u32,
-        /// 1: also write the watertight IST's `TriVerts`.
+        /// Records: 1 to write the watertight IST's `TriVerts` too.
         verts: u32,
         pad1: u32,
         pad2: u32,
@@ -135,7 +141,7 @@ impl KeyFrames<'_> {
             ctx.queue.write_buffer(&sb.matrices, 0, bytemuck::cast_slice(&mats));
             rep.upload_bytes += mats.len() as u64 * 64;
             for (within, count, groups) in dispatches(m.vertices, 256) {
-                let p = uniform(ctx, &[m.first_vertex + within, count, 0u32, within]);
+                let p = uniform(ctx, &SkinParams { first: m.first_vertex + within, count, zero: 0, within });
                 self.skin.encode(
                     ctx,
                     enc,
@@ -250,6 +256,34 @@ fn scene_arrays(vertices: u64, tris: u64) -> Vec<(Role, &'static str, u64)> {
         // The shading kernels' per-triangle records (`gpu::wavefront`).
         (Role::Shading, "shading records", 64 * tris),
     ]
+}
+
+crate::wgsl_struct! {
+    /// `RefitParams` of gtu_refit.wgsl: one dispatch of a level's refit.
+    #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+    pub(crate) struct RefitParams {
+        /// The dispatch's entries in `level_nodes`.
+        first: u32,
+        count: u32,
+        /// Always 0 (see `opaque` in gtu_geometry.wgsl).
+        zero: u32,
+        pad0: u32,
+    }
+}
+
+crate::wgsl_struct! {
+    /// `SkinParams` of skin.wgsl: one dispatch of a mesh's skinning.
+    #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+    pub(crate) struct SkinParams {
+        /// The dispatch's first vertex in `rest` and `positions`, and its vertex count.
+        first: u32,
+        count: u32,
+        /// Always 0.
+        zero: u32,
+        /// The dispatch's first vertex within the mesh (in `joints` and `weights`): a large
+        /// mesh takes several dispatches.
+        within: u32,
+    }
 }
 
 fn uniform<T: bytemuck::Pod>(ctx: &GpuContext, v: &T) -> wgpu::Buffer {
@@ -693,7 +727,7 @@ impl GpuGtu {
                 continue;
             }
             for (within, n, groups) in dispatches(count, 64) {
-                let p = uniform(ctx, &[first + within, n, 0u32, 0u32]);
+                let p = uniform(ctx, &RefitParams { first: first + within, count: n, zero: 0, pad0: 0 });
                 self.refit.encode(ctx, enc, &[(0, &p), (1, &tree.nodes), (2, &tree.prims), (3, ln)], groups);
                 keep.push(p);
             }

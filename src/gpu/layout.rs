@@ -1,11 +1,14 @@
-//! The layout contract between WGSL structs and their Rust mirrors. A mirror is declared through
-//! [`wgsl_struct!`](crate::wgsl_struct), which records its field names, offsets and sizes as the
-//! compiler laid them out; [`mirrors`] lists every mirror with the WGSL module that declares its
-//! struct, and `tests/layout_contract.rs` reflects those modules with naga and compares member
-//! names, offsets, sizes and the struct's size.
+//! Every struct and constant block that the host and a kernel share is defined once, in Rust,
+//! and the kernels' WGSL declarations are generated from it. A struct is declared through
+//! [`wgsl_struct!`](crate::wgsl_struct), which records its field names, types, offsets and sizes
+//! as the compiler laid them out and writes the WGSL `struct` ([`StructLayout::declaration`]);
+//! a constant block through [`wgsl_consts!`](crate::wgsl_consts), which writes WGSL `const`s.
+//! `gpu::shaders` puts the declarations before the sources that use them, and
+//! `tests/layout_contract.rs` checks the generator: naga lays out every generated struct as
+//! Rust did, and no WGSL file declares a generated name again.
 
 /// One field of a Rust mirror.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug)]
 pub struct Field {
     pub name: &'static str,
     pub offset: usize,
@@ -14,6 +17,9 @@ pub struct Field {
     /// is three scalar members in WGSL (a `vec3` would be 16-byte aligned), and some names are
     /// reserved there (`meta`).
     pub wgsl: &'static [&'static str],
+    /// The field's WGSL type, and the type of each of its members when it spans several.
+    pub ty: fn() -> String,
+    pub elem: fn() -> String,
 }
 
 impl Field {
@@ -38,15 +44,77 @@ pub struct StructLayout {
     pub fields: &'static [Field],
 }
 
-/// A `#[repr(C)]` type that mirrors a WGSL struct.
+impl StructLayout {
+    /// The WGSL declaration of the struct: one member per field, or per part of a field that
+    /// spans several members.
+    pub fn declaration(&self) -> String {
+        let mut s = format!("struct {} {{\n", self.wgsl);
+        for f in self.fields {
+            if f.wgsl.is_empty() {
+                s.push_str(&format!("    {}: {},\n", f.name, (f.ty)()));
+            } else {
+                let elem = (f.elem)();
+                for m in f.wgsl {
+                    s.push_str(&format!("    {m}: {elem},\n"));
+                }
+            }
+        }
+        s.push_str("}\n");
+        s
+    }
+}
+
+/// A `#[repr(C)]` type whose WGSL struct is generated from it.
 pub trait WgslStruct {
     const LAYOUT: StructLayout;
 }
 
-/// Declares a `#[repr(C)]` struct that mirrors a WGSL struct and implements
-/// [`WgslStruct`](crate::gpu::layout::WgslStruct) for it. `@wgsl Name;` first names the WGSL
+/// A Rust type's WGSL type: scalars as themselves, `[T; 2..=4]` as vectors (a `[f32; 3]` then
+/// starts 16-byte aligned in WGSL, which the layout test catches where Rust packs it tighter:
+/// split such a field into scalar members with `@wgsl [x, y, z]`), longer arrays as arrays, and
+/// a [`WgslStruct`] as its struct.
+pub trait WgslType {
+    fn wgsl_type() -> String;
+    /// The type of each member a field of this type spans when it is split.
+    fn wgsl_elem() -> String {
+        Self::wgsl_type()
+    }
+}
+
+macro_rules! scalar {
+    ($($t:ty => $w:literal),*) => {
+        $(impl WgslType for $t {
+            fn wgsl_type() -> String {
+                $w.into()
+            }
+        })*
+    };
+}
+scalar!(u32 => "u32", i32 => "i32", f32 => "f32");
+
+impl<T: WgslType, const N: usize> WgslType for [T; N] {
+    fn wgsl_type() -> String {
+        match N {
+            2..=4 => format!("vec{N}<{}>", T::wgsl_type()),
+            _ => format!("array<{}, {N}>", T::wgsl_type()),
+        }
+    }
+    fn wgsl_elem() -> String {
+        T::wgsl_type()
+    }
+}
+
+/// The WGSL declarations of `layouts`, in order (WGSL lets a struct name a later one).
+pub fn declarations(layouts: &[StructLayout]) -> String {
+    layouts.iter().map(StructLayout::declaration).collect::<Vec<_>>().join("\n")
+}
+
+/// Declares a `#[repr(C)]` struct shared with the kernels and implements
+/// [`WgslStruct`](crate::gpu::layout::WgslStruct) and
+/// [`WgslType`](crate::gpu::layout::WgslType) for it. `@wgsl Name;` first names the WGSL
 /// struct when it differs from the Rust one; `@wgsl [a, b, c]` before a field names the WGSL
-/// members it spans (equal parts of it) when they differ from the field.
+/// members it spans (equal parts of it, each of the array's element type) when they differ
+/// from the field.
 #[macro_export]
 macro_rules! wgsl_struct {
     (
@@ -72,37 +140,34 @@ macro_rules! wgsl_struct {
                     offset: std::mem::offset_of!($name, $field),
                     size: std::mem::size_of::<$ty>(),
                     wgsl: &[$($(stringify!($member)),+)?],
+                    ty: <$ty as $crate::gpu::layout::WgslType>::wgsl_type,
+                    elem: <$ty as $crate::gpu::layout::WgslType>::wgsl_elem,
                 }),*],
             };
+        }
+
+        impl $crate::gpu::layout::WgslType for $name {
+            fn wgsl_type() -> String {
+                <$name as $crate::gpu::layout::WgslStruct>::LAYOUT.wgsl.into()
+            }
         }
     };
     (@name $name:ident) => { stringify!($name) };
     (@name $name:ident, $wgsl:ident) => { stringify!($wgsl) };
 }
 
-/// Every Rust mirror of a WGSL struct, with the name and the source of a kernel that declares
-/// it (its shared parts included).
-pub fn mirrors() -> Vec<(&'static str, String, StructLayout)> {
-    use super::shaders;
-    use crate::golden::{ray::Ray, shade};
-    use crate::records::{PrimAabb, TriAccel};
-    fn of<T: WgslStruct>() -> StructLayout {
-        T::LAYOUT
-    }
-    vec![
-        ("tni", shaders::one_page(&shaders::tni()), of::<Ray>()),
-        ("tni", shaders::one_page(&shaders::tni()), of::<crate::bvh::Node>()),
-        ("tni", shaders::one_page(&shaders::tni()), of::<PrimAabb>()),
-        ("tni", shaders::one_page(&shaders::tni()), of::<TriAccel>()),
-        ("tni", shaders::one_page(&shaders::tni()), of::<super::tni::HitRecord>()),
-        ("tni", shaders::one_page(&shaders::tni()), of::<super::tni::Params>()),
-        ("tni_caches", shaders::one_page(&shaders::tni_caches()), of::<super::tni::CacheParams>()),
-        ("plain", shaders::one_page(&shaders::plain()), of::<super::plain::PlainParams>()),
-        ("shade", shaders::one_page(&shaders::shade()), of::<shade::Path>()),
-        ("shade", shaders::one_page(&shaders::shade()), of::<shade::Emit>()),
-        ("shade", shaders::one_page(&shaders::shade()), of::<shade::TriShade>()),
-        ("shade", shaders::one_page(&shaders::shade()), of::<super::wavefront::ShadeParams>()),
-        ("raygen", shaders::one_page(&shaders::raygen()), of::<super::raygen::CameraParams>()),
-        ("gtu_geometry", shaders::one_page(&shaders::gtu_geometry()), of::<super::gtu::GtuParams>()),
-    ]
+/// Declares `pub const`s shared with the kernels and a function `wgsl()` that writes them as
+/// WGSL `const NAME: u32` declarations, each name after `$prefix`.
+#[macro_export]
+macro_rules! wgsl_consts {
+    ($prefix:literal; $($(#[$meta:meta])* pub const $name:ident : $ty:ty = $value:expr;)*) => {
+        $($(#[$meta])* pub const $name: $ty = $value;)*
+
+        /// These constants as WGSL declarations.
+        pub fn wgsl() -> String {
+            let mut s = String::new();
+            $(s.push_str(&format!("const {}{}: u32 = {}u;\n", $prefix, stringify!($name), $name));)*
+            s
+        }
+    };
 }

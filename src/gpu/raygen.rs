@@ -18,13 +18,14 @@ crate::wgsl_struct! {
         width: u32,
         fwd: [f32; 3],
         height: u32,
+        /// Right and up, scaled by the half extents of the image plane at distance 1.
         right: [f32; 3],
         /// Always 0: the zero, unknown to the compiler, that keeps the products out of FMA contraction.
         zero: u32,
         up: [f32; 3],
-        /// `RayOrder::word`.
+        /// `RayOrder::word`: 0 scanline, 1 tiles, 2 morton; the tile side above bit 8.
         order: u32,
-        /// The tile: rays `first..first + count` of the order.
+        /// The frame's tile (`render::tiles`): rays `first..first + count` of the order.
         first: u32,
         count: u32,
         pad0: u32,

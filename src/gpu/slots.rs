@@ -22,6 +22,14 @@ pub enum Stage {
     Tni = 3,
 }
 
+crate::wgsl_struct! {
+    /// `CheckParams` of slot_check.wgsl: the [`stamp`] a slot's generation word must hold.
+    #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+    pub struct CheckParams {
+        pub expected: [u32; 4],
+    }
+}
+
 /// The generation word a stage of frame `seq` writes into its slot: (seq low, seq high,
 /// stage, 0).
 pub fn stamp(seq: u64, stage: Stage) -> [u32; 4] {

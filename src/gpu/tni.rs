@@ -16,7 +16,8 @@ use wgpu::util::DeviceExt;
 pub use crate::render::KernelKind;
 
 crate::wgsl_struct! {
-    /// Per-ray result as the kernel writes it (`HitRecord` in tni.wgsl), 48 bytes.
+    /// Per-ray result as the kernels write it (`HitRecord` of common_ray.wgsl), 48 bytes: the
+    /// hit and the counters of the design's §5.
     #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
     pub struct HitRecord {
         pub t: f32,
@@ -61,7 +62,7 @@ impl HitRecord {
 }
 
 crate::wgsl_struct! {
-    /// `Params` in tni.wgsl.
+    /// `Params` of tni.wgsl.
     #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
     pub(crate) struct Params {
         ray_count: u32,
@@ -70,11 +71,16 @@ crate::wgsl_struct! {
         reuse: u32,
         prim_base: u32,
         tri_base: u32,
+        /// Tag words per T&I unit (of the caches `trace_emulate` replays with the waits).
         unit_words: u32,
+        /// A floor for the margin a round keeps below the budget.
         round_worst: u32,
+        /// The emulate kernel's iteration budget (the host lowers it when a dispatch was cut).
         budget: u32,
-        /// Always 0: the uniform zero that keeps the IST's products out of FMA contraction.
+        /// Always 0: the uniform zero that keeps the IST's products out of FMA contraction
+        /// (the watertight IST's `opaque_with`).
         zero: u32,
+        /// Rounds the round log holds per T&I unit: an emulate dispatch stops after as many.
         round_cap: u32,
         /// With the accumulation buffers' waits: words from a tag to its arrival round.
         ready_at: u32,
@@ -104,53 +110,68 @@ impl Params {
 }
 
 crate::wgsl_struct! {
-    /// `CacheParams` in tni_caches.wgsl.
+    /// `CacheParams` of tni_replay.wgsl.
     #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
     pub(crate) struct CacheParams {
         units: u32,
         reuse: u32,
+        /// Tag words per T&I unit.
         unit_words: u32,
+        /// The iteration budget of one invocation in one dispatch, and a floor for the margin
+        /// a round keeps below it.
         budget: u32,
         round_worst: u32,
+        /// Rounds the round log holds per T&I unit.
         round_cap: u32,
         pad0: u32,
         pad1: u32,
     }
 }
 
-/// The control words the T&I kernels share with the host: `CTL_*` and `ctl_*` in
-/// `shaders/tni_control.wgsl` (tests/layout_contract.rs compares the two).
+/// The control words the T&I kernels share with the host: [0] the fast kernel's queue head,
+/// [1] finished rays, [2] the largest loop count of an invocation, [3] unused, then per T&I
+/// unit `u` of `units` the sections below. The kernels' `CTL_*` constants and `ctl_*` helpers
+/// are generated from these ([`control::wgsl`], [`control::wgsl_helpers`]).
+///
+/// Guard words (three per unit and kernel, summed over dispatches): the rounds all its
+/// invocations ran, the rounds its first invocation ran times the invocations, and how many
+/// invocations reached the end. The round loops are uniform, so the first two differ, or the
+/// third falls short of the dispatches times the invocations, only for a driver that cut a loop
+/// short (llvmpipe's loop cap) or left a batch behind at a barrier; the host then retries with
+/// a smaller budget.
 pub mod control {
-    /// Header words: the fast kernel's queue head, finished rays, the largest loop count.
-    pub const QUEUE: u32 = 0;
-    pub const FINISHED: u32 = 1;
-    pub const LOOPS: u32 = 2;
-    /// Words before the per-unit sections.
-    pub const HEADER: u32 = 4;
-    /// Where each per-unit section starts, in multiples of the unit count.
-    pub const CURSOR: u32 = 0;
-    pub const TRACE_GUARD: u32 = 1;
-    pub const LOG_ROUNDS: u32 = 4;
-    pub const LOG_DONE: u32 = 5;
-    pub const REPLAY_GUARD: u32 = 6;
-    /// The IST queue's tickets handed out, and served.
-    pub const IST_NEXT: u32 = 9;
-    pub const IST_SERVED: u32 = 10;
-    /// Slot-rounds in which a ray waited in the IST queue.
-    pub const IST_STALLS: u32 = 11;
-    /// Rounds the caches have seen (the accumulation buffers' clock).
-    pub const REPLAYED: u32 = 12;
-    /// Slot-rounds in which a ray waited for a block.
-    pub const MEMORY_WAITS: u32 = 13;
-    /// The ray dispatcher's TRV unit to start its next deal at (`first_free`).
-    pub const NEXT_TRV: u32 = 14;
-    /// Each TRV unit's next position in its own ray sequence (`trv_groups`), `MAX_TRV` words
-    /// per unit.
-    pub const TRV_CURSOR: u32 = 15;
-    pub const MAX_TRV: u32 = 64;
-    pub const SECTIONS: u32 = 79;
-    /// Words per guard: rounds run, first invocation's rounds × invocations, invocations ended.
-    pub const GUARD_WORDS: u32 = 3;
+    crate::wgsl_consts! { "CTL_";
+        /// Header words: the fast kernel's queue head, finished rays, the largest loop count.
+        pub const QUEUE: u32 = 0;
+        pub const FINISHED: u32 = 1;
+        pub const LOOPS: u32 = 2;
+        /// Words before the per-unit sections.
+        pub const HEADER: u32 = 4;
+        /// Where each per-unit section starts, in multiples of the unit count.
+        pub const CURSOR: u32 = 0;
+        pub const TRACE_GUARD: u32 = 1;
+        pub const LOG_ROUNDS: u32 = 4;
+        pub const LOG_DONE: u32 = 5;
+        pub const REPLAY_GUARD: u32 = 6;
+        /// The IST queue's tickets handed out, and served.
+        pub const IST_NEXT: u32 = 9;
+        pub const IST_SERVED: u32 = 10;
+        /// Slot-rounds in which a ray waited in the IST queue.
+        pub const IST_STALLS: u32 = 11;
+        /// Rounds the caches have seen (the accumulation buffers' clock).
+        pub const REPLAYED: u32 = 12;
+        /// Slot-rounds in which a ray waited for a block.
+        pub const MEMORY_WAITS: u32 = 13;
+        /// The ray dispatcher's TRV unit to start its next deal at (`first_free`).
+        pub const NEXT_TRV: u32 = 14;
+        /// Each TRV unit's next position in its own ray sequence (`trv_groups`), `MAX_TRV` words
+        /// per unit.
+        pub const TRV_CURSOR: u32 = 15;
+        pub const MAX_TRV: u32 = 64;
+        pub const SECTIONS: u32 = 79;
+        /// Words per guard: rounds run, first invocation's rounds × invocations, invocations ended.
+        pub const GUARD_WORDS: u32 = 3;
+    }
 
     /// Control words for `units` T&I units.
     pub fn words(units: u32) -> u32 {
@@ -172,22 +193,63 @@ pub mod control {
     pub fn word(section: u32, units: u32, u: u32) -> usize {
         (HEADER + section * units + u) as usize
     }
+
+    /// The one-word sections, by the name of their kernel helper `ctl_NAME(units, u)`.
+    pub const WORDS: [(&str, u32); 9] = [
+        ("cursor", CURSOR),
+        ("log_rounds", LOG_ROUNDS),
+        ("log_done", LOG_DONE),
+        ("ist_next", IST_NEXT),
+        ("ist_served", IST_SERVED),
+        ("ist_stalls", IST_STALLS),
+        ("replayed", REPLAYED),
+        ("memory_waits", MEMORY_WAITS),
+        ("next_trv", NEXT_TRV),
+    ];
+    /// The guard sections: `trace_emulate`'s and `replay_caches`'.
+    pub const GUARDS: [(&str, u32); 2] = [("trace_guard", TRACE_GUARD), ("replay_guard", REPLAY_GUARD)];
+
+    /// The kernels' helpers: `ctl_NAME(units, u)` for each of [`WORDS`] (the word [`word`]
+    /// gives) and [`GUARDS`] (the first word [`guard`] gives), and `ctl_trv_cursor(units, u, t)`
+    /// ([`trv_cursor`]).
+    pub fn wgsl_helpers() -> String {
+        let mut s = String::new();
+        for (name, section) in WORDS {
+            s.push_str(&format!(
+                "fn ctl_{name}(units: u32, u: u32) -> u32 {{\n    return CTL_HEADER + {section}u * units + u;\n}}\n"
+            ));
+        }
+        for (name, section) in GUARDS {
+            s.push_str(&format!(
+                "fn ctl_{name}(units: u32, u: u32) -> u32 {{\n    return CTL_HEADER + {section}u * units + \
+                 CTL_GUARD_WORDS * u;\n}}\n"
+            ));
+        }
+        s.push_str(
+            "fn ctl_trv_cursor(units: u32, u: u32, t: u32) -> u32 {\n    return CTL_HEADER + CTL_TRV_CURSOR * units + \
+             CTL_MAX_TRV * u + t;\n}\n",
+        );
+        s
+    }
 }
 
-/// The emulated caches' counters per T&I unit: `C_*` in `shaders/tni_caches.wgsl`.
+/// The emulated caches' counters per T&I unit: the kernels' `C_*` constants are generated from
+/// these (`wgsl()`). Each cache's miss counter follows its hit counter (`replay_class`).
 pub mod counter {
-    pub const L1_HIT: usize = 0;
-    pub const L1_MISS: usize = 1;
-    pub const REUSE: usize = 2;
-    pub const L2_HIT: usize = 3;
-    pub const L2_MISS: usize = 4;
-    pub const L2_CONFLICT: usize = 5;
-    pub const IST_HIT: usize = 6;
-    pub const IST_MISS: usize = 7;
-    pub const ROUNDS: usize = 8;
-    /// Counters in use, and words per unit.
-    pub const COUNT: usize = 9;
-    pub const STRIDE: usize = 16;
+    crate::wgsl_consts! { "C_";
+        pub const L1_HIT: usize = 0;
+        pub const L1_MISS: usize = 1;
+        pub const REUSE: usize = 2;
+        pub const L2_HIT: usize = 3;
+        pub const L2_MISS: usize = 4;
+        pub const L2_CONFLICT: usize = 5;
+        pub const IST_HIT: usize = 6;
+        pub const IST_MISS: usize = 7;
+        pub const ROUNDS: usize = 8;
+        /// Counters in use, and words per unit.
+        pub const COUNT: usize = 9;
+        pub const STRIDE: usize = 16;
+    }
 }
 
 /// Bytes of one round-log record (a slot's accesses in one round, `log_record` in tni.wgsl).
@@ -871,7 +933,7 @@ impl Tni {
         let uniform = uniform_of("tni params", bytemuck::bytes_of(&params));
         let slots = zeroed("slots", slot_count as u64 * SLOT_BYTES, wgpu::BufferUsages::empty());
         let stacks = zeroed("stacks", slot_count as u64 * STACK_BYTES, wgpu::BufferUsages::empty());
-        // The header, then per unit its sections (shaders/tni_control.wgsl, `control` here).
+        // The header, then per unit its sections (`control`).
         let control_words = control::words(unit.units) as u64;
         let control = zeroed("control", control_words * 4, wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST);
         let round_log =

@@ -36,19 +36,49 @@ pub fn compact_blocks(count: u32, run: u32) -> u32 {
 }
 
 crate::wgsl_struct! {
-    /// `ShadeParams` in shade.wgsl.
+    /// `ShadeParams` of shade.wgsl: one shading dispatch.
     #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
     pub(crate) struct ShadeParams {
         light: [f32; 3],
         intensity: f32,
         ray_count: u32,
         has_light: u32,
+        /// The last bounce: no reflection rays, reflectivity treated as 0.
         last: u32,
+        /// The paper's workload: emit rays even when their weight is zero.
         forced: u32,
+        /// The queues' length (the tile's rays): `image` holds the tile's pixels, then two
+        /// words a workgroup of the skip counters.
         tile_rays: u32,
+        /// Secondary-ray origins: 0 Wächter-Binder's offset, 1 a fixed step of OFFSET_EPSILON.
         offset: u32,
+        /// Always 0 (`opaque_with`).
         zero: u32,
+        /// Shading normals interpolated from the corners' normals of `tri_shade` (1) or the
+        /// triangles' own (0).
         smooth_normals: u32,
+    }
+}
+
+crate::wgsl_struct! {
+    /// `CompactParams` of compact.wgsl: the emitted slots and their scan blocks.
+    #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+    pub struct CompactParams {
+        pub count: u32,
+        pub blocks: u32,
+        pub pad0: u32,
+        pub pad1: u32,
+    }
+}
+
+crate::wgsl_struct! {
+    /// `StatsParams` of wave_stats.wgsl: the hit records to total.
+    #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+    pub(crate) struct StatsParams {
+        count: u32,
+        pad0: u32,
+        pad1: u32,
+        pad2: u32,
     }
 }
 
@@ -145,7 +175,7 @@ impl GpuBackend {
     pub fn new(ctx: GpuContext) -> Result<GpuBackend, GpuError> {
         let tni = Tni::new(&ctx)?;
         let (shade, compact, stats) = (shaders::shade(), shaders::compact(), shaders::wave_stats());
-        let check_slot = Kernel::new(&ctx, "check_slot", shaders::SLOT_CHECK, "check_slot", &[])?;
+        let check_slot = Kernel::new(&ctx, "check_slot", &shaders::slot_check(), "check_slot", &[])?;
         Ok(GpuBackend {
             raygen: Kernel::new(&ctx, "raygen", &shaders::raygen(), "raygen", &[])?,
             shade_hits: Kernel::new(&ctx, "shade_hits", &shade, "shade_hits", &[])?,
@@ -270,7 +300,7 @@ impl GpuBackend {
         let params = buffer_init(
             &self.ctx,
             "compact params",
-            bytemuck::cast_slice(&[count, blocks, 0, 0]),
+            bytemuck::bytes_of(&CompactParams { count, blocks, pad0: 0, pad1: 0 }),
             wgpu::BufferUsages::STORAGE,
         );
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
@@ -298,7 +328,7 @@ impl GpuBackend {
         let params = buffer_init(
             &self.ctx,
             "stats params",
-            bytemuck::cast_slice(&[count, 0, 0, 0]),
+            bytemuck::bytes_of(&StatsParams { count, pad0: 0, pad1: 0, pad2: 0 }),
             wgpu::BufferUsages::STORAGE,
         );
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
@@ -461,9 +491,9 @@ impl GpuBackend {
     /// Dispatches the slot check at the start of a T&I stage; returns its buffers for the end.
     fn slot_check(&self, tree: &GpuTree, seq: u64) -> SlotCheck {
         let generation = tree.generation.clone().expect("a GTU tree has a generation word");
-        let expected = crate::gpu::slots::stamp(seq, Stage::Gtu);
+        let expected = crate::gpu::slots::CheckParams { expected: crate::gpu::slots::stamp(seq, Stage::Gtu) };
         let params =
-            buffer_init(&self.ctx, "slot check params", bytemuck::cast_slice(&expected), wgpu::BufferUsages::STORAGE);
+            buffer_init(&self.ctx, "slot check params", bytemuck::bytes_of(&expected), wgpu::BufferUsages::STORAGE);
         let result = storage_buffer(&self.ctx, "slot check result", 32);
         let c = SlotCheck { params, generation, result };
         self.dispatch_check(&c);
