@@ -8,7 +8,7 @@
 use hart::bvh::{build, BuildParams};
 use hart::golden::{gtu, raygen, unit, unit::UnitConfig, wavefront, RayKind, TniConfig, Tree};
 use hart::gpu::plain::Plain;
-use hart::gpu::tni::{KernelKind, Tni};
+use hart::gpu::tni::{GpuTree, KernelKind, Tni};
 use hart::gpu::GpuContext;
 use hart::scene;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -211,8 +211,7 @@ fn trace(a: Args) -> anyhow::Result<ExitCode> {
             ctx.summary.name
         )));
     }
-    let mut tni = Tni::new(&ctx)?;
-    let plain = Plain::new(&ctx)?;
+    let (mut tni, plain) = (Tni::new(&ctx)?, Plain::new(&ctx)?);
     let hw = match a.hw.as_ref().map(|p| hart::model::Hw::load(p)).transpose() {
         Ok(hw) => hw.unwrap_or_default(),
         Err(e) => return Ok(crate::usage_error(e)),
@@ -221,6 +220,7 @@ fn trace(a: Args) -> anyhow::Result<ExitCode> {
     let ccfg = hart::cycle::CycleConfig { unit: ucfg, ..hart::cycle::CycleConfig::of(&hw) };
     let cfg = TniConfig { stack_size: a.stack, prim_aabb: true, ..Default::default() };
     let mut rows = Vec::new();
+    let mut runner = Runner { ctx: &ctx, tni: &mut tni, plain: &plain, cfg, ucfg, ccfg };
     let pb = ProgressBar::new((names.len() * 3 * kernels.len()) as u64);
     pb.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").unwrap());
     for name in &names {
@@ -232,11 +232,11 @@ fn trace(a: Args) -> anyhow::Result<ExitCode> {
         let tris = s.triangles_at(t);
         let (bvh, prims, accs) = records(&tris, BuildParams::default());
         let tree = Tree { nodes: &bvh.nodes, prims: &prims, tris: &accs, verts: &[] };
-        let gtree = tni.upload(&ctx, &tree)?;
+        let gtree = runner.tni.upload(&ctx, &tree)?;
         // The yardstick's own tree: 1:1, no primAABB tests, as a textbook builder makes it.
         let (bvh1, prims1, accs1) = records(&tris, BuildParams::ratio(1.0));
         let plain_view = Tree { nodes: &bvh1.nodes, prims: &prims1, tris: &accs1, verts: &[] };
-        let plain_tree = tni.upload(&ctx, &plain_view)?;
+        let plain_tree = runner.tni.upload(&ctx, &plain_view)?;
         let (eye, target, up, fov) = s.camera_at(t);
         let primary = raygen::Pinhole::new(eye, target, up, fov, width, height).rays();
         let hits = wavefront::trace_wave(&primary, RayKind::Closest, &tree, &cfg);
@@ -259,26 +259,9 @@ fn trace(a: Args) -> anyhow::Result<ExitCode> {
                 pb.set_message(format!("{} {ray_type} {}", s.name, kernel.name()));
                 let (trv_steps_per_ray, ist_steps_per_ray) =
                     if kernel == TraceKernel::Plain { plain_steps } else { hart_steps };
-                // One run: the kernel's time in ms.
                 let mut run = |rays: &[hart::golden::Ray]| -> anyhow::Result<f64> {
-                    let t0 = Instant::now();
-                    Ok(match kernel {
-                        TraceKernel::Plain => plain.trace(&ctx, &plain_tree, rays, kind)?.gpu_ms,
-                        TraceKernel::Tni(k) => tni.trace(&ctx, &gtree, rays, kind, &cfg, k, &ucfg, false)?.gpu_ms,
-                        TraceKernel::Golden => {
-                            let _ = wavefront::trace_wave(rays, kind, &tree, &cfg);
-                            t0.elapsed().as_secs_f64() * 1e3
-                        }
-                        TraceKernel::GoldenEmulate => {
-                            let _ = unit::emulate(rays, kind, &tree, &cfg, &ucfg);
-                            t0.elapsed().as_secs_f64() * 1e3
-                        }
-                        TraceKernel::GoldenCycle => {
-                            let work = hart::cycle::Workload::wave(rays, kind);
-                            let _ = hart::cycle::simulate(&work, &tree, &cfg, &ccfg, Vec::new());
-                            t0.elapsed().as_secs_f64() * 1e3
-                        }
-                    })
+                    let trees = Trees { golden: &tree, gpu: &gtree, plain: &plain_tree };
+                    runner.run(kernel, rays, kind, &trees)
                 };
                 // Warm-up on a few rays: compiles the pipeline.
                 if !kernel.on_cpu() {
@@ -314,6 +297,55 @@ fn trace(a: Args) -> anyhow::Result<ExitCode> {
         print_trace(&ctx, &rows, a.repeat);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The trees one scene's rays are traced on: the golden model's view of HART's tree, the same
+/// tree on the device, and the yardstick's 1:1 tree on the device.
+struct Trees<'t> {
+    golden: &'t Tree<'t>,
+    gpu: &'t GpuTree,
+    plain: &'t GpuTree,
+}
+
+/// The device, the kernels and the configurations every timed run uses.
+struct Runner<'a> {
+    ctx: &'a GpuContext,
+    tni: &'a mut Tni,
+    plain: &'a Plain,
+    cfg: TniConfig,
+    ucfg: UnitConfig,
+    ccfg: hart::cycle::CycleConfig,
+}
+
+impl Runner<'_> {
+    /// One run of `kernel` on `rays`: the kernel's time in ms (the twins' whole wave).
+    fn run(
+        &mut self,
+        kernel: TraceKernel,
+        rays: &[hart::golden::Ray],
+        kind: RayKind,
+        t: &Trees,
+    ) -> anyhow::Result<f64> {
+        let (ctx, cfg, ucfg) = (self.ctx, &self.cfg, &self.ucfg);
+        let t0 = Instant::now();
+        Ok(match kernel {
+            TraceKernel::Plain => self.plain.trace(ctx, t.plain, rays, kind)?.gpu_ms,
+            TraceKernel::Tni(k) => self.tni.trace(ctx, t.gpu, rays, kind, cfg, k, ucfg, false)?.gpu_ms,
+            TraceKernel::Golden => {
+                let _ = wavefront::trace_wave(rays, kind, t.golden, cfg);
+                t0.elapsed().as_secs_f64() * 1e3
+            }
+            TraceKernel::GoldenEmulate => {
+                let _ = unit::emulate(rays, kind, t.golden, cfg, ucfg);
+                t0.elapsed().as_secs_f64() * 1e3
+            }
+            TraceKernel::GoldenCycle => {
+                let work = hart::cycle::Workload::wave(rays, kind);
+                let _ = hart::cycle::simulate(&work, t.golden, cfg, &self.ccfg, Vec::new());
+                t0.elapsed().as_secs_f64() * 1e3
+            }
+        })
+    }
 }
 
 /// A tree built with `params` (in parallel) over `tris`, refitted, with its records.

@@ -453,19 +453,9 @@ fn render_frames(
     interrupt: &Interrupt,
 ) -> anyhow::Result<Rendered> {
     let s = &job.scene;
-    let params = BuildParams { parallel: true, prim_aabb: !a.no_prim_aabb, ..BuildParams::ratio(job.kt) };
-    let mut sched = Scheduler::new(SchedulerConfig { policy: a.rebuild, params, heuristic_ratio: a.rebuild_ratio });
     let tables = shade_materials(s);
     let start = a.frames.start + done.frames.len() as u32;
-    // The scheduler's state at the first frame to render: the frames before it scheduled again,
-    // without rendering, so that a range or a resumed render rebuilds where a whole render does
-    // (an async builder's timing is not reproducible, so it starts afresh).
-    if a.rebuild != Rebuild::Async {
-        for f in 0..start {
-            let time = frame_time(f);
-            sched.frame(f, &s.triangles_at(time), &s.signature(time));
-        }
-    }
+    let mut sched = scheduler_at(a, job, start);
     let pb = ProgressBar::new(a.frames.len() as u64);
     pb.set_style(ProgressStyle::with_template("{bar:30} frame {pos}/{len} {msg} [{elapsed} < {eta}]").unwrap());
     pb.set_position((start - a.frames.start) as u64);
@@ -567,6 +557,22 @@ fn render_frames(
     pb.finish_and_clear();
     let summary = StatsSummary::of(&rows, wall_s());
     Ok(Rendered { rows, diffs, summary, stopped })
+}
+
+/// The frame scheduler in its state at frame `start`: the frames before it scheduled again,
+/// without rendering, so that a range or a resumed render rebuilds where a whole render does
+/// (an async builder's timing is not reproducible, so it starts afresh).
+fn scheduler_at(a: &Args, job: &Job, start: u32) -> Scheduler {
+    let s = &job.scene;
+    let params = BuildParams { parallel: true, prim_aabb: !a.no_prim_aabb, ..BuildParams::ratio(job.kt) };
+    let mut sched = Scheduler::new(SchedulerConfig { policy: a.rebuild, params, heuristic_ratio: a.rebuild_ratio });
+    if a.rebuild != Rebuild::Async {
+        for f in 0..start {
+            let time = frame_time(f);
+            sched.frame(f, &s.triangles_at(time), &s.signature(time));
+        }
+    }
+    sched
 }
 
 /// The error a full disk gives (`HART_FAIL_WRITE_AT_FRAME` fakes one).

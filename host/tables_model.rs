@@ -135,7 +135,7 @@ pub(crate) fn frame_timing(
     }
     let c = CycleConfig { unit: settings.unit, ..CycleConfig::of(hw) };
     let (golden, sim) = CpuBackend.render_then(input, settings, SHADE_CHUNK, true, |tree, traced| {
-        cycle::frame_waves(&traced).map(|waves| cycle::frame(&waves, tree, &settings.tni, &c).1)
+        hart::render::cpu::cycle_waves(&traced).map(|waves| cycle::frame(&waves, tree, &settings.tni, &c).1)
     });
     let f = sim.map_err(|e| anyhow::anyhow!("{}: the cycle-level simulation: {e}", s.name))?;
     let e = cycle::estimate(hw, &f, &g);
@@ -206,7 +206,7 @@ pub(crate) fn emulated_row(
     let input = FrameInput::new(s, fr.time, &fr.tris, &fr.topology, &tables, w, h);
     let (img, sim) = CpuBackend.render_then(&input, settings, SHADE_CHUNK, cycles.is_some(), |tree, traced| {
         let c = cycles?;
-        Some(cycle::frame_waves(&traced).map(|waves| cycle::frame(&waves, tree, &settings.tni, c).1))
+        Some(hart::render::cpu::cycle_waves(&traced).map(|waves| cycle::frame(&waves, tree, &settings.tni, c).1))
     });
     let sim = sim.transpose().map_err(|e| anyhow::anyhow!("{}: the cycle-level simulation: {e}", s.name))?;
     let cyc = sim.as_ref().map(|f| CycleRow::of(cycle::estimate(hw, f, &g), f, &img.waves));

@@ -207,7 +207,7 @@ fn both_secondary_orders_end_every_ray_of_a_frame_as_the_renderer_traced_it() {
         let input = hart::render::FrameInput::new(&scene, time, &tris, &plan.topology, &tables, s.width, s.height);
         let hw = Hw::default();
         let (img, checked) = CpuBackend.render_then(&input, &s, SHADE_CHUNK, true, |tree, traced| {
-            let waves = cycle::frame_waves(&traced).unwrap();
+            let waves = hart::render::cpu::cycle_waves(&traced).unwrap();
             assert!(waves.len() >= 3, "{name}: a frame with reflections has at least three waves");
             let mut totals = Vec::new();
             for order in [cycle::SecondaryOrder::Waves, cycle::SecondaryOrder::Mixed] {

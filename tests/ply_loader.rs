@@ -17,7 +17,7 @@ fn asset(name: &str) -> PathBuf {
 /// key frames, and interpolates between them.
 fn check_pair(pa: PathBuf, pb: PathBuf, tris: usize, verts: usize) {
     let a = pa.display().to_string();
-    let m = ply::key_frames(&[&pa, &pb], 1.0 / 30.0, 0).unwrap();
+    let m = hart::scene::key_frames::key_frames(&[&pa, &pb], 1.0 / 30.0, 0).unwrap();
     assert_eq!((m.triangle_count(), m.vertex_count()), (tris, verts), "{a}");
     assert_eq!(m.key_frames.len(), 2);
     assert_ne!(m.key_frames[0], m.key_frames[1], "{a}: the two frames are identical");
@@ -65,7 +65,7 @@ fn topology_mismatch_names_the_file() {
     other.extend(&full[header_end..full.len() - 13]); // one face: a count byte and three i32
     let b = d.join("cloth_funnel_short.ply");
     std::fs::write(&b, other).unwrap();
-    let e = ply::key_frames(&[&asset("cloth_funnel_227.ply"), &b], 0.1, 0).unwrap_err().to_string();
+    let e = hart::scene::key_frames::key_frames(&[&asset("cloth_funnel_227.ply"), &b], 0.1, 0).unwrap_err().to_string();
     assert!(e.contains("cloth_funnel_short.ply") && e.contains("topology"), "{e}");
 }
 

@@ -170,7 +170,7 @@ pub fn build(tris: &[[Vec3; 3]], p: &BuildParams) -> Bvh {
     assert!(!tris.is_empty(), "build: no triangles");
     assert!(p.max_depth <= TRAIL_WIDTH && p.max_leaf >= 1 && p.bins >= 2);
     // The kernels' short stack keeps a leaf's count and its depth in one word.
-    assert!(p.max_leaf < 1 << crate::golden::trail::STACK_DEPTH_SHIFT, "max_leaf {} too large", p.max_leaf);
+    assert!(p.max_leaf < 1 << super::node::STACK_DEPTH_SHIFT, "max_leaf {} too large", p.max_leaf);
     let make = |(i, t): (usize, &[Vec3; 3])| {
         let (a, b, c) = (Vec3A::from(t[0]), Vec3A::from(t[1]), Vec3A::from(t[2]));
         PrimRef::new(a.min(b).min(c), a.max(b).max(c), i as u32)

@@ -8,7 +8,7 @@ mod refit;
 mod report;
 
 pub use build::{build, BuildParams, Preset};
-pub use node::{half_area, sato_bit, Node, SATO_BIT};
+pub use node::{half_area, sato_bit, Node, SATO_BIT, STACK_DEPTH_SHIFT};
 pub use refit::refit;
 pub use report::TreeReport;
 

@@ -4,6 +4,12 @@
 /// Bit of `meta` that holds the SATO order: set when the right child comes first for shadow rays.
 pub const SATO_BIT: u32 = 1 << 31;
 
+/// Where the kernels keep a short-stack entry's depth: in its meta word from this bit on (bits
+/// 25..30), below the SATO bit (`shaders/common_trail.wgsl`: an entry in two words instead of
+/// three). A leaf's count, the rest of meta, must stay below `1 << STACK_DEPTH_SHIFT`, which
+/// the builder's `max_leaf` bounds.
+pub const STACK_DEPTH_SHIFT: u32 = 25;
+
 crate::wgsl_struct! {
     /// 32 bytes: AABB (24 B) + links (8 B). In WGSL each corner is three scalar members (a
     /// `vec3` would be 16-byte aligned) and `meta`, reserved there, is `info`.

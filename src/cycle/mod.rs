@@ -27,33 +27,8 @@ use memory::Channels;
 pub use report::{CycleCaches, CycleReport, IstStalls, TrvStalls};
 use unit::{UnitCachesState, UnitSim};
 
-/// When a frame's secondary rays enter the units.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SecondaryOrder {
-    /// Whole waves, one ray type after another (primary rays, their shadow rays, the first
-    /// reflection, …).
-    #[default]
-    Waves,
-    /// A ray's children join its unit's queue when it returns, ahead of the rays not yet dealt.
-    Mixed,
-}
-
-crate::named_enum!(SecondaryOrder { Waves => "waves", Mixed => "mixed" });
-
-/// How the units' memory channels are simulated.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum MemorySharing {
-    /// Each unit gets `channels / units` of the bandwidth as a channel of its own, so the units
-    /// run on parallel threads: an approximation whose error `docs/results.md` measures.
-    #[default]
-    Split,
-    /// Every unit's requests on the same channels, the units simulated in lock step.
-    Shared,
-}
-
-crate::named_enum!(MemorySharing { Split => "split", Shared => "shared" });
+/// The simulation's settings in the hardware file.
+pub use crate::model::{MemorySharing, SecondaryOrder};
 
 /// The simulated hardware: the emulated units' configuration and the latencies in cycles.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -320,47 +295,6 @@ pub fn frame(
             (hits, FrameCycles { order: cfg.order, waves, total: sim.report })
         }
     }
-}
-
-/// The waves a frame traced, each ray of a secondary wave tied to its parent by pixel (one ray
-/// a pixel in every wave: one primary ray, one reflection and one shadow ray per hit): a shadow
-/// wave's parents are the closest-hit wave traced just before it, a reflection wave's the
-/// closest-hit wave before it, within each tile (a primary wave starts a tile).
-pub fn frame_waves(traced: &[crate::render::cpu::TracedWave]) -> Result<Vec<WaveRays<'_>>, String> {
-    use crate::render::WaveKind;
-    let mut out = Vec::with_capacity(traced.len());
-    let mut closest: Option<usize> = None;
-    let mut index: Vec<u32> = Vec::new();
-    for (i, w) in traced.iter().enumerate() {
-        let parent = match (w.wave, closest) {
-            (WaveKind::Primary, _) => None,
-            (_, None) => return Err(format!("wave {i} ({:?}) has no closest-hit wave before it", w.wave)),
-            (_, Some(p)) => {
-                let parents = w
-                    .pixels
-                    .iter()
-                    .map(|&px| match index.get(px as usize) {
-                        Some(&j) if j != u32::MAX => Ok(j),
-                        _ => Err(format!("wave {i}: pixel {px} has no ray in wave {p}")),
-                    })
-                    .collect::<Result<Vec<u32>, String>>()?;
-                Some((p, parents))
-            }
-        };
-        if w.wave != WaveKind::Shadow {
-            closest = Some(i);
-            index.clear();
-            let len = w.pixels.iter().max().map_or(0, |&m| m as usize + 1);
-            index.resize(len, u32::MAX);
-            for (j, &px) in w.pixels.iter().enumerate() {
-                if std::mem::replace(&mut index[px as usize], j as u32) != u32::MAX {
-                    return Err(format!("wave {i}: pixel {px} has two rays; the mixed order needs one a pixel"));
-                }
-            }
-        }
-        out.push(WaveRays { kind: w.wave.ray_kind(), rays: &w.rays, parent });
-    }
-    Ok(out)
 }
 
 /// A frame's rate from the simulated T&I cycles and the GTU's bound (`model::timing::gtu`: the

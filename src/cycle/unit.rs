@@ -197,7 +197,7 @@ impl<'a> UnitSim<'a> {
             ist_replay: VecDeque::new(),
             ist_pipes,
             events: Events::new(),
-            rd: RayDispatcher::new(uc.dispatch, u, uc),
+            rd: RayDispatcher::new(uc.dispatch, u, uc.shape()),
             children: (0..if uc.dispatch == Dispatch::TrvGroups { uc.trv_units } else { 1 })
                 .map(|_| VecDeque::new())
                 .collect(),
@@ -598,7 +598,7 @@ impl<'a> UnitSim<'a> {
         self.drained = 0;
         for t in 0..self.trv.len() {
             let q = if self.children.len() > 1 { t } else { 0 };
-            if self.children[q].is_empty() && self.rd.exhausted(&self.cfg.unit, t as u32, self.work.roots) {
+            if self.children[q].is_empty() && self.rd.exhausted(t as u32, self.work.roots) {
                 self.drained |= 1 << t;
             }
         }
@@ -623,13 +623,13 @@ impl<'a> UnitSim<'a> {
                 return child;
             }
         } else if !self.children[0].is_empty() {
-            return self.rd.pick(&self.cfg.unit, &self.free, self.work.roots).map(|k| (k, Some(0)));
+            return self.rd.pick(&self.free, self.work.roots).map(|k| (k, Some(0)));
         }
         let uc = &self.cfg.unit;
-        if (0..uc.trv_units).all(|t| self.rd.exhausted(uc, t, self.work.roots)) {
+        if (0..uc.trv_units).all(|t| self.rd.exhausted(t, self.work.roots)) {
             return None;
         }
-        self.rd.pick(uc, &self.free, self.work.roots).map(|k| (k, None))
+        self.rd.pick(&self.free, self.work.roots).map(|k| (k, None))
     }
 
     fn deal(&mut self) {
@@ -637,10 +637,10 @@ impl<'a> UnitSim<'a> {
             let Some((k, child)) = self.next_deal() else { return };
             let ray = match child {
                 Some(q) => {
-                    self.rd.served(&self.cfg.unit, k);
+                    self.rd.served(k);
                     self.children[q].pop_front()
                 }
-                None => self.rd.take(&self.cfg.unit, k, self.work.roots),
+                None => self.rd.take(k, self.work.roots),
             };
             self.drained_dirty = true;
             if let Some(r) = ray {

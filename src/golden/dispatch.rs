@@ -8,7 +8,25 @@
 //! Every free slot takes a position in the sequence it draws from, also past the last ray, so a
 //! slot's ray is a function of the free slots alone, equal on every adapter.
 
-use super::unit::UnitConfig;
+/// What the RD needs of its unit's configuration (`UnitConfig::shape`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct UnitShape {
+    pub units: u32,
+    pub trv_units: u32,
+    /// Ray slots per TRV unit.
+    pub slots: u32,
+    /// Rays per chunk dealt round-robin to the units.
+    pub chunk: u32,
+}
+
+impl UnitShape {
+    /// The j-th ray of unit u, or `None` past the end.
+    pub fn unit_ray(&self, u: u32, j: u32, count: u32) -> Option<u32> {
+        let c = u + (j / self.chunk) * self.units;
+        let r = c * self.chunk + j % self.chunk;
+        (r < count).then_some(r)
+    }
+}
 
 /// How the RD fills the free slots of a round.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -58,6 +76,7 @@ impl Dispatch {
 pub struct RayDispatcher {
     policy: Dispatch,
     unit: u32,
+    shape: UnitShape,
     /// The next position in the unit's sequence (`SlotOrder`, `FirstFree`).
     cursor: u32,
     /// Per TRV unit, the next position in its own sequence (`TrvGroups`).
@@ -67,39 +86,37 @@ pub struct RayDispatcher {
 }
 
 impl RayDispatcher {
-    pub fn new(policy: Dispatch, unit: u32, ucfg: &UnitConfig) -> Self {
-        RayDispatcher { policy, unit, cursor: 0, trv_cursor: vec![0; ucfg.trv_units as usize], next_trv: 0 }
+    pub fn new(policy: Dispatch, unit: u32, shape: UnitShape) -> Self {
+        RayDispatcher { policy, unit, shape, cursor: 0, trv_cursor: vec![0; shape.trv_units as usize], next_trv: 0 }
     }
 
     /// The j-th ray of TRV unit t of this unit under `TrvGroups`, or `None` past the end.
-    fn trv_ray(&self, ucfg: &UnitConfig, t: u32, j: u32, count: u32) -> Option<u32> {
-        let (per_unit, slots) = (ucfg.trv_units, ucfg.slots);
-        let c = self.unit * per_unit + t + (j / slots) * ucfg.units * per_unit;
+    fn trv_ray(&self, t: u32, j: u32, count: u32) -> Option<u32> {
+        let (per_unit, slots) = (self.shape.trv_units, self.shape.slots);
+        let c = self.unit * per_unit + t + (j / slots) * self.shape.units * per_unit;
         let r = c * slots + j % slots;
         (r < count).then_some(r)
     }
 
     /// Whether the RD has no ray left for TRV unit `t` (for every TRV unit but under
     /// `TrvGroups`, whether the unit's sequence is used up).
-    pub fn exhausted(&self, ucfg: &UnitConfig, t: u32, count: u32) -> bool {
+    pub fn exhausted(&self, t: u32, count: u32) -> bool {
         match self.policy {
-            Dispatch::TrvGroups => self.trv_ray(ucfg, t, self.trv_cursor[t as usize], count).is_none(),
-            _ => ucfg.unit_ray(self.unit, self.cursor, count).is_none(),
+            Dispatch::TrvGroups => self.trv_ray(t, self.trv_cursor[t as usize], count).is_none(),
+            _ => self.shape.unit_ray(self.unit, self.cursor, count).is_none(),
         }
     }
 
     /// The free slot the policy serves next (`None`: no free slot with a ray to come), without
     /// taking a ray: the lowest free slot (`SlotOrder`, and `TrvGroups` among the TRV units with
     /// rays left), or the first free slot of the next TRV unit in turn (`FirstFree`).
-    pub fn pick(&self, ucfg: &UnitConfig, free: &[bool], count: u32) -> Option<usize> {
-        let slots = ucfg.slots as usize;
+    pub fn pick(&self, free: &[bool], count: u32) -> Option<usize> {
+        let slots = self.shape.slots as usize;
         match self.policy {
             Dispatch::SlotOrder => free.iter().position(|&f| f),
-            Dispatch::TrvGroups => {
-                (0..free.len()).find(|&k| free[k] && !self.exhausted(ucfg, (k / slots) as u32, count))
-            }
+            Dispatch::TrvGroups => (0..free.len()).find(|&k| free[k] && !self.exhausted((k / slots) as u32, count)),
             Dispatch::FirstFree => {
-                let trvs = ucfg.trv_units as usize;
+                let trvs = self.shape.trv_units as usize;
                 (0..trvs)
                     .map(|s| (self.next_trv as usize + s) % trvs)
                     .find_map(|t| (t * slots..(t + 1) * slots).find(|&k| free[k]))
@@ -109,40 +126,40 @@ impl RayDispatcher {
 
     /// Slot `k` was given a ray from elsewhere (the cycle-level simulation's rays whose parent
     /// has returned): under `FirstFree` the next turn goes to the TRV unit after its.
-    pub fn served(&mut self, ucfg: &UnitConfig, k: usize) {
+    pub fn served(&mut self, k: usize) {
         if self.policy == Dispatch::FirstFree {
-            self.next_trv = (k as u32 / ucfg.slots + 1) % ucfg.trv_units;
+            self.next_trv = (k as u32 / self.shape.slots + 1) % self.shape.trv_units;
         }
     }
 
     /// One ray for slot `k` (a slot [`RayDispatcher::pick`] chose): the next of its sequence,
     /// `None` past the end. The cycle-level simulation deals a ray a cycle this way; repeated
     /// over the free slots of a round it gives what one [`RayDispatcher::deal`] gives.
-    pub fn take(&mut self, ucfg: &UnitConfig, k: usize, count: u32) -> Option<u32> {
-        let t = k as u32 / ucfg.slots;
+    pub fn take(&mut self, k: usize, count: u32) -> Option<u32> {
+        let t = k as u32 / self.shape.slots;
         match self.policy {
             Dispatch::TrvGroups => {
                 let j = &mut self.trv_cursor[t as usize];
                 let at = *j;
                 *j += 1;
-                self.trv_ray(ucfg, t, at, count)
+                self.trv_ray(t, at, count)
             }
             _ => {
-                self.served(ucfg, k);
+                self.served(k);
                 self.cursor += 1;
-                ucfg.unit_ray(self.unit, self.cursor - 1, count)
+                self.shape.unit_ray(self.unit, self.cursor - 1, count)
             }
         }
     }
 
     /// Rays for the free slots (`free[k]`: slot k has no ray), as (slot, ray) pairs.
-    pub fn deal(&mut self, ucfg: &UnitConfig, free: &[bool], count: u32) -> Vec<(usize, u32)> {
+    pub fn deal(&mut self, free: &[bool], count: u32) -> Vec<(usize, u32)> {
         let free_slots = free.iter().enumerate().filter(|(_, &f)| f).map(|(k, _)| k);
         let mut out = Vec::new();
         match self.policy {
             Dispatch::SlotOrder => {
                 for (rank, k) in free_slots.enumerate() {
-                    if let Some(r) = ucfg.unit_ray(self.unit, self.cursor + rank as u32, count) {
+                    if let Some(r) = self.shape.unit_ray(self.unit, self.cursor + rank as u32, count) {
                         out.push((k, r));
                     }
                 }
@@ -150,17 +167,17 @@ impl RayDispatcher {
             }
             Dispatch::TrvGroups => {
                 for k in free_slots {
-                    let t = k as u32 / ucfg.slots;
+                    let t = k as u32 / self.shape.slots;
                     let j = &mut self.trv_cursor[t as usize];
                     let at = *j;
                     *j += 1;
-                    if let Some(r) = self.trv_ray(ucfg, t, at, count) {
+                    if let Some(r) = self.trv_ray(t, at, count) {
                         out.push((k, r));
                     }
                 }
             }
             Dispatch::FirstFree => {
-                let (trvs, slots) = (ucfg.trv_units as usize, ucfg.slots as usize);
+                let (trvs, slots) = (self.shape.trv_units as usize, self.shape.slots as usize);
                 let lists: Vec<Vec<usize>> =
                     (0..trvs).map(|t| (t * slots..(t + 1) * slots).filter(|&k| free[k]).collect()).collect();
                 let most = lists.iter().map(Vec::len).max().unwrap_or(0);
@@ -171,7 +188,7 @@ impl RayDispatcher {
                     for s in 0..trvs {
                         let t = (start + s) % trvs;
                         if let Some(&k) = lists[t].get(i) {
-                            if let Some(r) = ucfg.unit_ray(self.unit, self.cursor + rank, count) {
+                            if let Some(r) = self.shape.unit_ray(self.unit, self.cursor + rank, count) {
                                 out.push((k, r));
                             }
                             rank += 1;
@@ -193,8 +210,8 @@ impl RayDispatcher {
 mod tests {
     use super::*;
 
-    fn cfg() -> UnitConfig {
-        UnitConfig { units: 2, trv_units: 3, slots: 2, chunk: 4, ..Default::default() }
+    fn cfg() -> UnitShape {
+        UnitShape { units: 2, trv_units: 3, slots: 2, chunk: 4 }
     }
 
     /// Hand-worked deals of 2 units of 3 TRV units × 2 slots, chunks of 4 (unit 0's sequence:
@@ -202,23 +219,23 @@ mod tests {
     #[test]
     fn each_policy_deals_as_worked_by_hand() {
         let all = [true; 6];
-        let mut rd = RayDispatcher::new(Dispatch::SlotOrder, 0, &cfg());
-        assert_eq!(rd.deal(&cfg(), &all, 100), [(0, 0), (1, 1), (2, 2), (3, 3), (4, 8), (5, 9)]);
-        assert_eq!(rd.deal(&cfg(), &[false, true, false, false, false, true], 100), [(1, 10), (5, 11)]);
+        let mut rd = RayDispatcher::new(Dispatch::SlotOrder, 0, cfg());
+        assert_eq!(rd.deal(&all, 100), [(0, 0), (1, 1), (2, 2), (3, 3), (4, 8), (5, 9)]);
+        assert_eq!(rd.deal(&[false, true, false, false, false, true], 100), [(1, 10), (5, 11)]);
         // TRV unit t of unit 0 is group 0·3 + t, then + 6 per group: TRV 0 rays 0, 1, 12, 13.
-        let mut rd = RayDispatcher::new(Dispatch::TrvGroups, 0, &cfg());
-        assert_eq!(rd.deal(&cfg(), &all, 100), [(0, 0), (1, 1), (2, 2), (3, 3), (4, 4), (5, 5)]);
-        assert_eq!(rd.deal(&cfg(), &[true, false, false, false, false, true], 100), [(0, 12), (5, 16)]);
+        let mut rd = RayDispatcher::new(Dispatch::TrvGroups, 0, cfg());
+        assert_eq!(rd.deal(&all, 100), [(0, 0), (1, 1), (2, 2), (3, 3), (4, 4), (5, 5)]);
+        assert_eq!(rd.deal(&[true, false, false, false, false, true], 100), [(0, 12), (5, 16)]);
         // One ray per TRV unit in turn, from TRV 0; the next deal starts after the last served.
-        let mut rd = RayDispatcher::new(Dispatch::FirstFree, 0, &cfg());
-        assert_eq!(rd.deal(&cfg(), &all, 100), [(0, 0), (2, 1), (4, 2), (1, 3), (3, 8), (5, 9)]);
+        let mut rd = RayDispatcher::new(Dispatch::FirstFree, 0, cfg());
+        assert_eq!(rd.deal(&all, 100), [(0, 0), (2, 1), (4, 2), (1, 3), (3, 8), (5, 9)]);
         assert_eq!(rd.next_trv, 0);
-        assert_eq!(rd.deal(&cfg(), &[false, true, false, false, true, true], 100), [(1, 10), (4, 11), (5, 16)]);
+        assert_eq!(rd.deal(&[false, true, false, false, true, true], 100), [(1, 10), (4, 11), (5, 16)]);
         assert_eq!(rd.next_trv, 0);
-        assert_eq!(rd.deal(&cfg(), &[false, false, true, false, false, false], 100), [(2, 17)]);
+        assert_eq!(rd.deal(&[false, false, true, false, false, false], 100), [(2, 17)]);
         assert_eq!(rd.next_trv, 2);
         // Past the last ray a slot stays empty.
-        assert_eq!(rd.deal(&cfg(), &[true, false, false, false, false, false], 18), []);
+        assert_eq!(rd.deal(&[true, false, false, false, false, false], 18), []);
     }
 
     /// A ray at a time (`pick`, then `take`) over the free slots of a round gives the slots and
@@ -228,15 +245,15 @@ mod tests {
         let c = cfg();
         let mut rng = crate::scene::rng::Rng::new(7);
         for policy in Dispatch::ALL {
-            let (mut a, mut b) = (RayDispatcher::new(policy, 1, &c), RayDispatcher::new(policy, 1, &c));
+            let (mut a, mut b) = (RayDispatcher::new(policy, 1, c), RayDispatcher::new(policy, 1, c));
             for _ in 0..12 {
                 let free: Vec<bool> = (0..6).map(|_| rng.f32() < 0.5).collect();
-                let whole = a.deal(&c, &free, 40);
+                let whole = a.deal(&free, 40);
                 let mut f = free.clone();
                 let mut one = Vec::new();
-                while let Some(k) = b.pick(&c, &f, 40) {
+                while let Some(k) = b.pick(&f, 40) {
                     f[k] = false;
-                    if let Some(r) = b.take(&c, k, 40) {
+                    if let Some(r) = b.take(k, 40) {
                         one.push((k, r));
                     }
                 }

@@ -44,11 +44,8 @@ impl RestartTrail {
 /// The maximum short-stack size (DESIGN: 0..=16 entries).
 pub const MAX_STACK: usize = 16;
 
-/// Where the kernels keep an entry's depth: in its meta word from this bit on (bits 25..30),
-/// below the SATO bit (`shaders/common_trail.wgsl`: an entry in two words instead of three).
-/// A leaf's count, the rest of meta, must stay below `1 << STACK_DEPTH_SHIFT`, which the
-/// builder's `max_leaf` bounds.
-pub const STACK_DEPTH_SHIFT: u32 = 25;
+/// Where the kernels keep an entry's depth in a node's meta word (the tree's layout sets it).
+pub use crate::bvh::STACK_DEPTH_SHIFT;
 
 /// A stacked far child: its node record's links and its depth.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

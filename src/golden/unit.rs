@@ -14,7 +14,7 @@
 use super::anatomy::{MissAnatomy, Shadow};
 use super::cache::{Cache, CacheConfig, CacheStats};
 pub use super::dispatch::Dispatch;
-use super::dispatch::RayDispatcher;
+use super::dispatch::{RayDispatcher, UnitShape};
 use super::ray::{Hit, Ray, RayKind};
 use super::tni::{Fetch, FetchSink, FetchUnit, RayState, RayStats, TniConfig, Tree};
 use rayon::prelude::*;
@@ -124,9 +124,12 @@ impl UnitConfig {
 
     /// The j-th ray of unit u, or `None` past the end.
     pub fn unit_ray(&self, u: u32, j: u32, count: u32) -> Option<u32> {
-        let c = u + (j / self.chunk) * self.units;
-        let r = c * self.chunk + j % self.chunk;
-        (r < count).then_some(r)
+        self.shape().unit_ray(u, j, count)
+    }
+
+    /// What the ray dispatcher needs of it.
+    pub fn shape(&self) -> UnitShape {
+        UnitShape { units: self.units, trv_units: self.trv_units, slots: self.slots, chunk: self.chunk }
     }
 }
 
@@ -533,11 +536,11 @@ fn run_unit(
     };
     let mut queue = IstQueue::new(ucfg.ist_per_round, n);
     let mut out = Vec::new();
-    let mut rd = RayDispatcher::new(ucfg.dispatch, u, ucfg);
+    let mut rd = RayDispatcher::new(ucfg.dispatch, u, ucfg.shape());
     let count = rays.len() as u32;
     loop {
         let free: Vec<bool> = slots.iter().map(Option::is_none).collect();
-        for (k, r) in rd.deal(ucfg, &free, count) {
+        for (k, r) in rd.deal(&free, count) {
             let mut st = RayState::new(rays[r as usize], kind, tree, cfg);
             st.two_pass = ucfg.two_pass;
             slots[k] = Some((r, st));

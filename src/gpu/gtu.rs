@@ -8,7 +8,7 @@
 use super::pages::{Paging, Role};
 use super::slots::Stage;
 use super::tni::GpuTree;
-use super::{buffer_init, shaders, storage_buffer, GpuContext, GpuError, Kernel};
+use super::{shaders, storage_buffer, Dispatches, GpuContext, GpuError, Kernel};
 use crate::bvh::{Bvh, Node};
 use crate::golden::gtu::refit_lists;
 use crate::golden::unit::AddressLayout;
@@ -78,6 +78,8 @@ struct MeshSlot {
     /// A skinned mesh's joints, weights and joint matrices.
     skin: Option<SkinBuffers>,
     sample: Option<KeySample>,
+    /// Its interpolation's or skinning's dispatches, made at its first pass.
+    passes: Option<Dispatches>,
 }
 
 /// A tree read back: nodes, primAABBs and triAccels.
@@ -99,6 +101,10 @@ struct TreeSlot {
     /// (frame sequence number, stage) of the last stage that wrote the slot, as the device sees
     /// it (`gpu::slots`): written in queue order before the stage's own writes.
     generation: wgpu::Buffer,
+    /// The records stage's dispatches on this slot's tree, and the refit's with the version of
+    /// the node lists they were made for; made at the first pass on a tree.
+    records: Option<Dispatches>,
+    refit: Option<(u64, Dispatches)>,
 }
 
 /// The GTU's key frames and position passes, borrowed apart from its meshes.
@@ -122,7 +128,6 @@ impl KeyFrames<'_> {
         mesh: &crate::scene::Mesh,
         s: KeySample,
         t: f32,
-        keep: &mut Vec<wgpu::Buffer>,
         rep: &mut GtuReport,
     ) {
         let vo = m.first_vertex as u64 * 12;
@@ -140,23 +145,18 @@ impl KeyFrames<'_> {
             let mats = skin.matrices_at(t);
             ctx.queue.write_buffer(&sb.matrices, 0, bytemuck::cast_slice(&mats));
             rep.upload_bytes += mats.len() as u64 * 64;
-            for (within, count, groups) in dispatches(m.vertices, 256) {
-                let p = uniform(ctx, &SkinParams { first: m.first_vertex + within, count, zero: 0, within });
-                self.skin.encode(
-                    ctx,
-                    enc,
-                    &[
-                        (0, &p),
-                        (1, self.key0),
-                        (2, self.positions),
-                        (3, &sb.joints),
-                        (4, &sb.weights),
-                        (5, &sb.matrices),
-                    ],
-                    groups,
-                );
-                keep.push(p);
-            }
+            let (skin, first, vertices) = (self.skin, m.first_vertex, m.vertices);
+            let passes = m.passes.get_or_insert_with(|| {
+                let each: Vec<_> = dispatches(vertices, 256)
+                    .map(|(within, count, groups)| {
+                        (SkinParams { first: first + within, count, zero: 0, within }, groups)
+                    })
+                    .collect();
+                let buffers =
+                    [(1, self.key0), (2, self.positions), (3, &sb.joints), (4, &sb.weights), (5, &sb.matrices)];
+                Dispatches::new(ctx, skin, 0, &each, &buffers)
+            });
+            passes.encode(skin, enc);
             rep.interpolated_meshes += 1;
         } else {
             if m.k0 != Some(s.k0) {
@@ -173,28 +173,34 @@ impl KeyFrames<'_> {
                 // Holding a key frame: the positions are the key, copied, not interpolated.
                 enc.copy_buffer_to_buffer(self.key0, vo, self.positions, vo, m.vertices as u64 * 12);
             } else {
-                for (within, count, groups) in dispatches(m.vertices, 256) {
-                    let p = uniform(
-                        ctx,
-                        &GtuParams {
-                            first: m.first_vertex + within,
-                            count,
-                            w: s.w,
-                            zero: 0,
-                            all: 0,
-                            verts: 0,
-                            pad1: 0,
-                            pad2: 0,
-                        },
-                    );
-                    self.interpolate.encode(
-                        ctx,
-                        enc,
-                        &[(0, &p), (1, self.key0), (2, self.key1), (3, self.positions)],
-                        groups,
-                    );
-                    keep.push(p);
+                let (first, vertices) = (m.first_vertex, m.vertices);
+                let params = |within: u32, count: u32| GtuParams {
+                    first: first + within,
+                    count,
+                    w: s.w,
+                    zero: 0,
+                    all: 0,
+                    verts: 0,
+                    pad1: 0,
+                    pad2: 0,
+                };
+                let interpolate = self.interpolate;
+                let mut made = false;
+                let passes = m.passes.get_or_insert_with(|| {
+                    made = true;
+                    let each: Vec<_> = dispatches(vertices, 256)
+                        .map(|(within, count, groups)| (params(within, count), groups))
+                        .collect();
+                    let buffers = [(1, self.key0), (2, self.key1), (3, self.positions)];
+                    Dispatches::new(ctx, interpolate, 0, &each, &buffers)
+                });
+                if !made {
+                    // The weight is the frame's.
+                    for (i, (within, count, _)) in dispatches(vertices, 256).enumerate() {
+                        passes.write(ctx, i, &params(within, count));
+                    }
                 }
+                passes.encode(interpolate, enc);
                 rep.interpolated_meshes += 1;
             }
         }
@@ -217,6 +223,8 @@ pub struct GpuGtu {
     /// The levels' ranges in `level_nodes`, and the (topology id, all nodes) they were made for.
     level_ranges: Vec<(u32, u32)>,
     lists_for: Option<(u64, bool)>,
+    /// Counts the node lists made, so a slot knows whether its refit dispatches are current.
+    lists_version: u64,
     slots: Vec<TreeSlot>,
     /// The slot the last GTU pass wrote.
     last: usize,
@@ -286,8 +294,9 @@ crate::wgsl_struct! {
     }
 }
 
-fn uniform<T: bytemuck::Pod>(ctx: &GpuContext, v: &T) -> wgpu::Buffer {
-    buffer_init(ctx, "gtu params", bytemuck::bytes_of(v), wgpu::BufferUsages::UNIFORM)
+/// The records stage's parameters for triangles `first..first + count` of leaf order.
+fn records_params(first: u32, count: u32, all: bool, verts: u32) -> GtuParams {
+    GtuParams { first, count, w: 0.0, zero: 0, all: all as u32, verts, pad1: 0, pad2: 0 }
 }
 
 impl GpuGtu {
@@ -312,6 +321,7 @@ impl GpuGtu {
                 is_static: m.is_static,
                 k0: None,
                 k1: None,
+                passes: None,
                 skin: m.skin.as_ref().map(|s| {
                     let joints = storage_buffer(ctx, "skin joints", s.joints.len() as u64 * 16);
                     ctx.queue.write_buffer(&joints, 0, bytemuck::cast_slice(&s.joints));
@@ -348,6 +358,7 @@ impl GpuGtu {
             level_nodes: None,
             level_ranges: Vec::new(),
             lists_for: None,
+            lists_version: 0,
             slots: (0..slots)
                 .map(|_| TreeSlot {
                     topology: None,
@@ -356,6 +367,8 @@ impl GpuGtu {
                     fresh: false,
                     samples: vec![None; meshes.len()],
                     generation: storage_buffer(ctx, "tree slot generation", 16),
+                    records: None,
+                    refit: None,
                 })
                 .collect(),
             last: 0,
@@ -501,6 +514,7 @@ impl GpuGtu {
             records: Default::default(),
         });
         s.perm = Some(perm);
+        (s.records, s.refit) = (None, None);
         s.topology = Some((id, bvh.clone()));
         s.fresh = true;
         rep.new_topology = true;
@@ -537,6 +551,7 @@ impl GpuGtu {
         let d = &mut self.slots[to];
         d.tree = Some(tree);
         d.perm = perm;
+        (d.records, d.refit) = (None, None);
         d.topology = topology;
         d.samples = samples;
         d.fresh = false;
@@ -577,7 +592,6 @@ impl GpuGtu {
         // Key frames and interpolation, mesh by mesh.
         let mut enc = dev.create_command_encoder(&Default::default());
         let mut moved_changed = false;
-        let mut keep = Vec::new(); // uniform buffers live until the submit
         let kf = KeyFrames {
             interpolate: &self.interpolate,
             skin: &self.skin,
@@ -594,7 +608,7 @@ impl GpuGtu {
             let moved = had.is_none() || (!m.is_static && had != Some(s));
             self.slots[slot].samples[mi] = Some(s);
             if interpolate {
-                kf.encode(ctx, &mut enc, m, mesh, s, t, &mut keep, &mut rep);
+                kf.encode(ctx, &mut enc, m, mesh, s, t, &mut rep);
                 m.sample = Some(s);
             }
             let flag = moved as u32;
@@ -613,13 +627,14 @@ impl GpuGtu {
         if moved_changed || self.lists_for != Some((id, fresh)) {
             rep.upload_bytes += self.update_refit_lists(ctx, &bvh, id, fresh);
         }
-        let ts = &self.slots[slot];
-        let tree = ts.tree.as_ref().expect("uploaded with the topology");
         let mut refit_start = None;
         let moved_tris = self.moved_host.iter().filter(|&&m| m != 0).count() as u32;
         if fresh || moved_tris > 0 {
+            self.make_slot_passes(ctx, slot);
+            let ts = &self.slots[slot];
+            let tree = ts.tree.as_ref().expect("uploaded with the topology");
             tree.records.touch();
-            self.encode_records(ctx, &mut enc, ts, fresh, &mut keep);
+            self.encode_records(ctx, &mut enc, ts, fresh);
             rep.records = if fresh { tri_count as u32 } else { moved_tris };
             if wait {
                 // The geometry stages end here, so the refit can be timed on its own.
@@ -628,7 +643,7 @@ impl GpuGtu {
                 ctx.idle("gtu").await?;
                 refit_start = Some(Instant::now());
             }
-            self.encode_refit(ctx, &mut enc, tree, &mut keep, &mut rep);
+            self.encode_refit(&mut enc, ts, &mut rep);
         }
         ctx.queue.submit([enc.finish()]);
         if wait {
@@ -663,76 +678,76 @@ impl GpuGtu {
             .collect();
         self.level_nodes = Some(buf);
         self.lists_for = Some((id, fresh));
+        self.lists_version += 1;
         flat.len() as u64 * 4
+    }
+
+    /// Makes the records stage's and the refit's dispatches on `slot`'s tree where the slot
+    /// has none, or none for the current node lists.
+    fn make_slot_passes(&mut self, ctx: &GpuContext, slot: usize) {
+        let ts = &self.slots[slot];
+        let tree = ts.tree.as_ref().expect("uploaded with the topology");
+        let records = ts.records.is_none().then(|| {
+            let verts = tree.verts.is_some() as u32;
+            let each: Vec<_> = dispatches(self.moved_host.len() as u32, 256)
+                .map(|(first, count, groups)| (records_params(first, count, true, verts), groups))
+                .collect();
+            let buffers = [
+                (3, &self.positions),
+                (4, &self.indices),
+                (5, ts.perm.as_ref().expect("uploaded")),
+                (6, &self.moved),
+                (7, &tree.prims),
+                (8, &tree.tris),
+                (9, tree.verts.as_ref().unwrap_or(&self.no_verts)),
+            ];
+            Dispatches::new(ctx, &self.records, 0, &each, &buffers)
+        });
+        let current = ts.refit.as_ref().is_some_and(|(v, _)| *v == self.lists_version);
+        let refit = (!current).then(|| {
+            // Bottom-up: the deepest level first.
+            let each: Vec<_> = self
+                .level_ranges
+                .iter()
+                .rev()
+                .flat_map(|&(first, count)| {
+                    dispatches(count, 64).map(move |(within, n, groups)| {
+                        (RefitParams { first: first + within, count: n, zero: 0, pad0: 0 }, groups)
+                    })
+                })
+                .collect();
+            let ln = self.level_nodes.as_ref().expect("made by update_refit_lists");
+            Dispatches::new(ctx, &self.refit, 0, &each, &[(1, &tree.nodes), (2, &tree.prims), (3, ln)])
+        });
+        let ts = &mut self.slots[slot];
+        if records.is_some() {
+            ts.records = records;
+        }
+        if let Some(r) = refit {
+            ts.refit = Some((self.lists_version, r));
+        }
     }
 
     /// The records stage over every triangle (all of them when `fresh`, else the moved ones):
     /// primAABBs and triAccels (and TriVerts when the slot's tree has them) in leaf order.
-    fn encode_records(
-        &self,
-        ctx: &GpuContext,
-        enc: &mut wgpu::CommandEncoder,
-        ts: &TreeSlot,
-        fresh: bool,
-        keep: &mut Vec<wgpu::Buffer>,
-    ) {
-        let tree = ts.tree.as_ref().expect("uploaded with the topology");
-        let tri_count = self.moved_host.len();
-        for (first, count, groups) in dispatches(tri_count as u32, 256) {
-            let p = uniform(
-                ctx,
-                &GtuParams {
-                    first,
-                    count,
-                    w: 0.0,
-                    zero: 0,
-                    all: fresh as u32,
-                    verts: tree.verts.is_some() as u32,
-                    pad1: 0,
-                    pad2: 0,
-                },
-            );
-            self.records.encode(
-                ctx,
-                enc,
-                &[
-                    (0, &p),
-                    (3, &self.positions),
-                    (4, &self.indices),
-                    (5, ts.perm.as_ref().expect("uploaded")),
-                    (6, &self.moved),
-                    (7, &tree.prims),
-                    (8, &tree.tris),
-                    (9, tree.verts.as_ref().unwrap_or(&self.no_verts)),
-                ],
-                groups,
-            );
-            keep.push(p);
+    fn encode_records(&self, ctx: &GpuContext, enc: &mut wgpu::CommandEncoder, ts: &TreeSlot, fresh: bool) {
+        let passes = ts.records.as_ref().expect("made by make_slot_passes");
+        let verts = ts.tree.as_ref().is_some_and(|t| t.verts.is_some()) as u32;
+        for (i, (first, count, _)) in dispatches(self.moved_host.len() as u32, 256).enumerate() {
+            passes.write(ctx, i, &records_params(first, count, fresh, verts));
         }
+        passes.encode(&self.records, enc);
     }
 
-    /// The refit's passes, bottom-up from the deepest level, over `tree`.
-    fn encode_refit(
-        &self,
-        ctx: &GpuContext,
-        enc: &mut wgpu::CommandEncoder,
-        tree: &GpuTree,
-        keep: &mut Vec<wgpu::Buffer>,
-        rep: &mut GtuReport,
-    ) {
-        // Bottom-up: the deepest level first.
-        let ln = self.level_nodes.as_ref().expect("made by update_refit_lists");
-        for &(first, count) in self.level_ranges.iter().rev() {
-            if count == 0 {
-                continue;
+    /// The refit's passes, bottom-up from the deepest level, over `ts`'s tree.
+    fn encode_refit(&self, enc: &mut wgpu::CommandEncoder, ts: &TreeSlot, rep: &mut GtuReport) {
+        let (_, passes) = ts.refit.as_ref().expect("made by make_slot_passes");
+        passes.encode(&self.refit, enc);
+        for &(_, count) in &self.level_ranges {
+            if count > 0 {
+                rep.nodes_refit += count;
+                rep.levels += 1;
             }
-            for (within, n, groups) in dispatches(count, 64) {
-                let p = uniform(ctx, &RefitParams { first: first + within, count: n, zero: 0, pad0: 0 });
-                self.refit.encode(ctx, enc, &[(0, &p), (1, &tree.nodes), (2, &tree.prims), (3, ln)], groups);
-                keep.push(p);
-            }
-            rep.nodes_refit += count;
-            rep.levels += 1;
         }
     }
 

@@ -177,6 +177,32 @@ impl Kernel {
         pass.dispatch_workgroups(groups, 1, 1);
     }
 
+    /// A bind group of this kernel: `params`' range `(binding, buffer, offset, size)` and whole
+    /// buffers (paged ones split as the kernel's paging says), for dispatches recorded again and
+    /// again ([`Dispatches`]).
+    pub fn bind_group(
+        &self,
+        ctx: &GpuContext,
+        params: (u32, &wgpu::Buffer, u64, u64),
+        buffers: &[(u32, &wgpu::Buffer)],
+    ) -> wgpu::BindGroup {
+        let (binding, buffer, offset, size) = params;
+        let mut entries = bind_entries(buffers, &self.paged, &self.paging);
+        entries.push(wgpu::BindGroupEntry {
+            binding,
+            resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                buffer,
+                offset,
+                size: std::num::NonZeroU64::new(size),
+            }),
+        });
+        ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(&self.label),
+            layout: &self.pipeline.get_bind_group_layout(0),
+            entries: &entries,
+        })
+    }
+
     /// Dispatches `workgroups` and returns the contents of every `ReadWrite` binding, in order
     /// (the shader tests' route; it waits for the device).
     #[cfg(not(target_arch = "wasm32"))]
@@ -299,4 +325,75 @@ fn read_back(
         s.unmap();
     }
     Ok(out)
+}
+
+/// A kernel's dispatches with parameters of their own, made once and recorded every frame in one
+/// compute pass: one uniform buffer holds each dispatch's parameter block at the adapter's
+/// offset alignment, and each dispatch has its bind group. A frame that changes a parameter
+/// writes it in place ([`Dispatches::write`]): queue writes land between the submits before
+/// and after them, so a pass still in flight keeps the values it was submitted with.
+pub struct Dispatches {
+    params: wgpu::Buffer,
+    stride: u64,
+    /// Each dispatch's bind group and workgroups.
+    groups: Vec<(wgpu::BindGroup, u32)>,
+}
+
+impl Dispatches {
+    /// Dispatches of `kernel`, one per entry of `each` (its parameter block, bound at
+    /// `binding`, and its workgroups), all on `buffers`.
+    pub fn new<T: bytemuck::Pod>(
+        ctx: &GpuContext,
+        kernel: &Kernel,
+        binding: u32,
+        each: &[(T, u32)],
+        buffers: &[(u32, &wgpu::Buffer)],
+    ) -> Dispatches {
+        let size = std::mem::size_of::<T>() as u64;
+        let align = ctx.device.limits().min_uniform_buffer_offset_alignment as u64;
+        let stride = size.div_ceil(align) * align;
+        let mut bytes = vec![0u8; (stride * each.len().max(1) as u64) as usize];
+        for (i, (p, _)) in each.iter().enumerate() {
+            let at = i * stride as usize;
+            bytes[at..at + size as usize].copy_from_slice(bytemuck::bytes_of(p));
+        }
+        let params = buffer_init(
+            ctx,
+            &format!("{} params", kernel.label),
+            &bytes,
+            wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        );
+        let groups = (0..each.len())
+            .map(|i| (kernel.bind_group(ctx, (binding, &params, i as u64 * stride, size), buffers), each[i].1))
+            .collect();
+        Dispatches { params, stride, groups }
+    }
+
+    /// Replaces dispatch `i`'s parameter block from the next submit on.
+    pub fn write<T: bytemuck::Pod>(&self, ctx: &GpuContext, i: usize, p: &T) {
+        ctx.queue.write_buffer(&self.params, i as u64 * self.stride, bytemuck::bytes_of(p));
+    }
+
+    pub fn len(&self) -> usize {
+        self.groups.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.groups.is_empty()
+    }
+
+    /// Records every dispatch, in order, in one compute pass of `kernel` (wgpu orders the
+    /// dispatches of a pass that write what a later one reads).
+    pub fn encode(&self, kernel: &Kernel, enc: &mut wgpu::CommandEncoder) {
+        if self.groups.is_empty() {
+            return;
+        }
+        let mut pass =
+            enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(&kernel.label), timestamp_writes: None });
+        pass.set_pipeline(&kernel.pipeline);
+        for (group, workgroups) in &self.groups {
+            pass.set_bind_group(0, group, &[]);
+            pass.dispatch_workgroups(*workgroups, 1, 1);
+        }
+    }
 }

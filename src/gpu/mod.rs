@@ -21,4 +21,4 @@ pub mod wavefront;
 #[cfg(not(target_arch = "wasm32"))]
 pub use context::{choose as choose_adapter, enumerate as enumerate_adapters};
 pub use context::{AdapterSummary, GpuContext, GpuError, StageScope};
-pub use harness::{buffer_init, check_binding, compile, storage_buffer, validate_wgsl, Binding, Kernel};
+pub use harness::{buffer_init, check_binding, compile, storage_buffer, validate_wgsl, Binding, Dispatches, Kernel};

@@ -13,14 +13,8 @@
 //! word in queue order before its own writes, and a checked T&I stage reads the word at its
 //! start and its end, so a write by any other frame in between shows as a mismatch.
 
-/// A frame's stage in its tree slot.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Stage {
-    Upload = 1,
-    Gtu = 2,
-    Tni = 3,
-}
+/// A frame's stage in its tree slot (the render loop's, `render::pipeline`).
+pub use crate::render::pipeline::Stage;
 
 crate::wgsl_struct! {
     /// `CheckParams` of slot_check.wgsl: the [`stamp`] a slot's generation word must hold.

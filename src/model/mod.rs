@@ -14,6 +14,34 @@ use crate::golden::raygen::RayOrder;
 use crate::golden::unit::{Dispatch, UnitConfig};
 use serde::{Deserialize, Serialize};
 
+/// When a frame's secondary rays enter the units.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SecondaryOrder {
+    /// Whole waves, one ray type after another (primary rays, their shadow rays, the first
+    /// reflection, …).
+    #[default]
+    Waves,
+    /// A ray's children join its unit's queue when it returns, ahead of the rays not yet dealt.
+    Mixed,
+}
+
+crate::named_enum!(SecondaryOrder { Waves => "waves", Mixed => "mixed" });
+
+/// How the units' memory channels are simulated.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MemorySharing {
+    /// Each unit gets `channels / units` of the bandwidth as a channel of its own, so the units
+    /// run on parallel threads: an approximation whose error `docs/results.md` measures.
+    #[default]
+    Split,
+    /// Every unit's requests on the same channels, the units simulated in lock step.
+    Shared,
+}
+
+crate::named_enum!(MemorySharing { Split => "split", Shared => "shared" });
+
 /// The paper's configuration, compiled in; `hw/hart.toml` is the same text.
 pub const HART_TOML: &str = include_str!("../../hw/hart.toml");
 
@@ -99,7 +127,7 @@ pub struct TniHw {
     /// Rays the ray dispatcher hands out per cycle (the cycle-level simulation, `crate::cycle`).
     pub rd_rays_per_cycle: u32,
     /// When a frame's secondary rays enter the units in the cycle-level simulation: `waves` or
-    /// `mixed` (`crate::cycle::SecondaryOrder`).
+    /// `mixed` ([`SecondaryOrder`]).
     pub secondary_order: String,
 }
 
@@ -109,7 +137,7 @@ pub struct MemoryHw {
     pub channel_gb_per_s: f64,
     pub latency_ns: f64,
     /// How the cycle-level simulation models the T&I channels: `split` or `shared`
-    /// (`crate::cycle::MemorySharing`).
+    /// ([`MemorySharing`]).
     pub sharing: String,
 }
 
@@ -234,11 +262,8 @@ impl Hw {
         }
         RayOrder::named(&self.tni.ray_order, self.tni.ray_tile).map_err(|e| format!("tni.{e}"))?;
         Dispatch::parse(&self.tni.dispatch).map_err(|e| format!("tni.{e}"))?;
-        self.tni
-            .secondary_order
-            .parse::<crate::cycle::SecondaryOrder>()
-            .map_err(|e| format!("tni.secondary_order: {e}"))?;
-        self.memory.sharing.parse::<crate::cycle::MemorySharing>().map_err(|e| format!("memory.sharing: {e}"))?;
+        self.tni.secondary_order.parse::<SecondaryOrder>().map_err(|e| format!("tni.secondary_order: {e}"))?;
+        self.memory.sharing.parse::<MemorySharing>().map_err(|e| format!("memory.sharing: {e}"))?;
         self.refit_cache().validate("gtu refit cache")?;
         if !(1..=2).contains(&self.tni.node_passes) {
             return Err(format!("tni.node_passes = {}: 1 or 2", self.tni.node_passes));

@@ -3,6 +3,7 @@
 
 use super::KernelKind;
 use super::{Backend, FrameImage, FrameInput, GtuStats, RenderSettings, WaveKind, WaveReport};
+use crate::cycle::WaveRays;
 use crate::golden::gtu;
 use crate::golden::shade::{
     count_skips, shade_hit, shade_shadow, Emit, FrameNormals, Path, ShadeRules, ShadeScene, Skips,
@@ -22,12 +23,52 @@ pub type TraceFn<'t> = dyn Fn(&[Ray], &[Path], WaveKind, &ShadeScene, &RenderSet
     + 't;
 
 /// A wave as the frame traced it: its rays and each ray's pixel, in order (what the cycle-level
-/// simulation needs to let a ray's children follow it, `crate::cycle::frame_waves`).
+/// simulation needs to let a ray's children follow it, [`cycle_waves`]).
 #[derive(Clone, Debug)]
 pub struct TracedWave {
     pub wave: WaveKind,
     pub rays: Vec<Ray>,
     pub pixels: Vec<u32>,
+}
+
+/// The waves a frame traced, each ray of a secondary wave tied to its parent by pixel (one ray
+/// a pixel in every wave: one primary ray, one reflection and one shadow ray per hit): a shadow
+/// wave's parents are the closest-hit wave traced just before it, a reflection wave's the
+/// closest-hit wave before it, within each tile (a primary wave starts a tile).
+pub fn cycle_waves(traced: &[TracedWave]) -> Result<Vec<WaveRays<'_>>, String> {
+    let mut out = Vec::with_capacity(traced.len());
+    let mut closest: Option<usize> = None;
+    let mut index: Vec<u32> = Vec::new();
+    for (i, w) in traced.iter().enumerate() {
+        let parent = match (w.wave, closest) {
+            (WaveKind::Primary, _) => None,
+            (_, None) => return Err(format!("wave {i} ({:?}) has no closest-hit wave before it", w.wave)),
+            (_, Some(p)) => {
+                let parents = w
+                    .pixels
+                    .iter()
+                    .map(|&px| match index.get(px as usize) {
+                        Some(&j) if j != u32::MAX => Ok(j),
+                        _ => Err(format!("wave {i}: pixel {px} has no ray in wave {p}")),
+                    })
+                    .collect::<Result<Vec<u32>, String>>()?;
+                Some((p, parents))
+            }
+        };
+        if w.wave != WaveKind::Shadow {
+            closest = Some(i);
+            index.clear();
+            let len = w.pixels.iter().max().map_or(0, |&m| m as usize + 1);
+            index.resize(len, u32::MAX);
+            for (j, &px) in w.pixels.iter().enumerate() {
+                if std::mem::replace(&mut index[px as usize], j as u32) != u32::MAX {
+                    return Err(format!("wave {i}: pixel {px} has two rays; the mixed order needs one a pixel"));
+                }
+            }
+        }
+        out.push(WaveRays { kind: w.wave.ray_kind(), rays: &w.rays, parent });
+    }
+    Ok(out)
 }
 
 /// Traces one wave of a frame on the golden model: with `emulate`, on the emulated units (cache

@@ -15,10 +15,19 @@ use super::{Backend, FrameImage, FrameInput, RenderSettings};
 use crate::frame::{frame_time, FramePlan, Scheduler};
 use crate::golden::raygen::Pinhole;
 use crate::golden::shade::ShadeMaterial;
-use crate::gpu::slots::Stage;
 use crate::scene::Scene;
 use glam::Vec3;
 use std::collections::VecDeque;
+
+/// A frame's stage in its tree slot (paper Fig. 1): the upload of a new topology, the GTU, the
+/// T&I unit's tracing and the shading after it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Stage {
+    Upload = 1,
+    Gtu = 2,
+    Tni = 3,
+}
 
 /// What the loop needs to make a frame's input.
 pub struct FrameSource<'a> {

@@ -5,6 +5,7 @@
 mod error;
 pub mod gltf;
 pub mod hash;
+pub mod key_frames;
 pub mod normals;
 pub mod obj;
 pub mod ply;

@@ -1,9 +1,8 @@
 //! PLY meshes (ascii, binary little and big endian; any numeric property type; extra vertex
-//! properties and extra elements ignored; polygon faces triangulated as fans), and key-frame
-//! sequences of PLY files with identical topology — the form of the paper's benchmark scenes.
-//! Every error names the file and the element.
+//! properties and extra elements ignored; polygon faces triangulated as fans). Every error
+//! names the file and the element. Sequences of them are `scene::key_frames`.
 
-use super::{Mesh, SceneError};
+use super::SceneError;
 use glam::Vec3;
 use std::path::Path;
 
@@ -169,22 +168,6 @@ fn parse_header(data: &[u8], file: &str) -> Result<(Format, Vec<Element>, usize)
     Ok((format.ok_or_else(|| err("PLY header has no format line".into()))?, elements, body))
 }
 
-/// Reads one key-frame file: PLY, or OBJ by its extension.
-pub fn read_frame(path: &Path) -> Result<PlyMesh, SceneError> {
-    let (data, file) = read_bytes(path)?;
-    parse_frame(&data, &file)
-}
-
-/// Parses one key frame's bytes: OBJ when `file` ends in `.obj`, else PLY (a file dropped onto
-/// the web page arrives as bytes and a name).
-pub fn parse_frame(data: &[u8], file: &str) -> Result<PlyMesh, SceneError> {
-    if Path::new(file).extension().is_some_and(|e| e.eq_ignore_ascii_case("obj")) {
-        super::obj::parse(data, file)
-    } else {
-        parse(data, file)
-    }
-}
-
 /// A file's bytes and its name for errors.
 pub fn read_bytes(path: &Path) -> Result<(Vec<u8>, String), SceneError> {
     let file = path.display().to_string();
@@ -291,49 +274,4 @@ pub fn parse(data: &[u8], file: &str) -> Result<PlyMesh, SceneError> {
         });
     }
     Ok(PlyMesh { positions, indices })
-}
-
-/// A mesh whose key frames are the given PLY files, one per `frame_time` seconds. Every file
-/// must have the first file's topology; the error names the first that differs.
-pub fn key_frames(paths: &[&Path], frame_time: f32, material: usize) -> Result<Mesh, SceneError> {
-    let files = paths.iter().map(|p| p.display().to_string());
-    key_frames_of(files.zip(paths).map(|(f, p)| Ok((f, read_frame(p)?))), frame_time, material)
-}
-
-/// [`key_frames`] of frames parsed elsewhere, each with its file's name, in order.
-pub fn key_frames_of(
-    mut meshes: impl Iterator<Item = Result<(String, PlyMesh), SceneError>>,
-    frame_time: f32,
-    material: usize,
-) -> Result<Mesh, SceneError> {
-    let no_files = || SceneError::Invalid { scene: "key frames".into(), what: "no files".into() };
-    let (first, base) = meshes.next().ok_or_else(no_files)??;
-    let mut frames = vec![base.positions];
-    for m in meshes {
-        let (file, m) = m?;
-        if m.indices != base.indices || m.positions.len() != frames[0].len() {
-            return Err(SceneError::Invalid {
-                scene: file,
-                what: format!(
-                    "topology differs from {first} ({} vertices / {} triangles against {} / {})",
-                    m.positions.len(),
-                    m.indices.len(),
-                    frames[0].len(),
-                    base.indices.len()
-                ),
-            });
-        }
-        frames.push(m.positions);
-    }
-    let name = Path::new(&first).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    Ok(Mesh {
-        name,
-        indices: base.indices,
-        times: (0..frames.len()).map(|k| k as f32 * frame_time).collect(),
-        is_static: frames.len() == 1,
-        skin: None,
-        normals: Vec::new(),
-        key_frames: frames,
-        material,
-    })
 }

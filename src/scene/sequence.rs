@@ -11,7 +11,7 @@
 //! The scene gets a camera that frames the first key frame, a light above and behind the camera,
 //! and a default material (a sequence TOML may give `camera`, `light` and `material`).
 
-use super::{ply, Camera, Material, PointLight, Scene, SceneError};
+use super::{key_frames, Camera, Material, PointLight, Scene, SceneError};
 use glam::Vec3;
 use std::path::{Path, PathBuf};
 
@@ -112,14 +112,14 @@ pub fn load(arg: &str) -> Result<Scene, SceneError> {
 /// The scene of key-frame files at `fps`.
 pub fn from_files(name: &str, files: &[PathBuf], fps: f32) -> Result<Scene, SceneError> {
     let refs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
-    from_mesh(name, ply::key_frames(&refs, 1.0 / fps, 0)?, fps)
+    from_mesh(name, key_frames::key_frames(&refs, 1.0 / fps, 0)?, fps)
 }
 
 /// The scene of key-frame files already read: each file's name and bytes, in order (the files
 /// dropped onto the web page).
 pub fn from_bytes(name: &str, files: &[(String, Vec<u8>)], fps: f32) -> Result<Scene, SceneError> {
-    let meshes = files.iter().map(|(f, data)| Ok((f.clone(), ply::parse_frame(data, f)?)));
-    from_mesh(name, ply::key_frames_of(meshes, 1.0 / fps, 0)?, fps)
+    let meshes = files.iter().map(|(f, data)| Ok((f.clone(), key_frames::parse_frame(data, f)?)));
+    from_mesh(name, key_frames::key_frames_of(meshes, 1.0 / fps, 0)?, fps)
 }
 
 /// A one-mesh scene with a camera that frames the mesh's first key frame, a light above and
