@@ -4,9 +4,8 @@
 //! against an oracle-shaded reference (`accuracy::image_error`). The sweep varies one setting
 //! at a time around HART's configuration (5:1, primAABB tests, stack 8, async rebuilds, Wald's
 //! IST, the robust offset). Output: a table, the Pareto front of frame time against image
-//! error, `bench.csv`, `bench.png` (`bench_plot`) and, with `--json`, the rows on stdout.
+//! error, `bench.csv`, `bench.png` (`plot`) and, with `--json`, the rows on stdout.
 
-use crate::bench_plot;
 use hart::accuracy::{hit_accuracy, image_error, HitAccuracy, ImageError, OracleBackend};
 use hart::bvh::BuildParams;
 use hart::frame::{Rebuild, Scheduler, SchedulerConfig};
@@ -23,6 +22,8 @@ use rayon::prelude::*;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
+
+mod plot;
 
 /// What `hart bench` without `--trace` was asked for (flags in `bench::Args`).
 pub struct Args {
@@ -271,8 +272,8 @@ pub(crate) fn measure(
             let hw = hart::model::Hw::default();
             let em = RenderSettings { kernel: KernelKind::Emulate, counters: true, unit: hw.unit_config(), ..st };
             let counted = hart::render::cpu::CpuBackend.render(&input, &em)?;
-            let g = crate::tables_model::gtu_counters(s, &plan.topology.bvh, &hw);
-            let est = crate::tables_model::estimate(&hw, &counted, &g);
+            let g = hart::measure::tables::gtu_counters(s, &plan.topology.bvh, &hw);
+            let est = hart::measure::tables::estimate(&hw, &counted, &g);
             last = Some((acc, img_err, trv, ist, est));
         }
     }
@@ -363,7 +364,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     mark_pareto(&mut rows);
 
     let csv = to_csv(&rows)?;
-    let png = bench_plot::plot(&rows, &format!("{} {}x{}, {adapter}", s.name, a.width, a.height))
+    let png = plot::plot(&rows, &format!("{} {}x{}, {adapter}", s.name, a.width, a.height))
         .map_err(|e| anyhow::anyhow!("bench.png: {e}"))?;
     for (name, bytes) in [("bench.csv", &csv[..]), ("bench.png", &png[..])] {
         if let Err(e) = output::write_atomic(&a.out.join(name), bytes) {

@@ -7,37 +7,9 @@
 //! almost the same at both depths, bound by the geometry and tree update. `checks` states both
 //! for our figures.
 
-use crate::tables_model::Table4Row;
+use hart::measure::tables::Fig9Row;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
-
-/// One bar pair of Fig. 9.
-#[derive(serde::Serialize)]
-pub struct Fig9Row {
-    scene: String,
-    depth: u32,
-    /// Cycles per frame of the GTUs (BV update) and of the T&I units (ray tracing); the frame
-    /// takes the larger, as the two overlap (paper Fig. 1).
-    bv_update_cycles: f64,
-    ray_tracing_cycles: f64,
-    bottleneck: &'static str,
-    est_fps: f64,
-    paper_est_fps: Option<f64>,
-}
-
-impl From<&Table4Row> for Fig9Row {
-    fn from(r: &Table4Row) -> Self {
-        Fig9Row {
-            scene: r.scene.clone(),
-            depth: r.depth,
-            bv_update_cycles: r.gtu_cycles,
-            ray_tracing_cycles: r.tni_cycles,
-            bottleneck: r.bottleneck,
-            est_fps: r.est_fps,
-            paper_est_fps: r.paper_est_fps,
-        }
-    }
-}
 
 pub fn print(rows: &[Fig9Row]) {
     println!(
@@ -53,7 +25,7 @@ pub fn print(rows: &[Fig9Row]) {
             r.ray_tracing_cycles / 1e6,
             r.bottleneck,
             r.est_fps,
-            crate::tables::opt(r.paper_est_fps, 0)
+            crate::table_text::opt(r.paper_est_fps, 0)
         );
     }
     for c in checks(rows) {

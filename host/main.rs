@@ -2,7 +2,6 @@
 
 mod bench;
 mod bench_fps;
-mod bench_plot;
 mod bench_sweep;
 mod demo;
 mod fig9;
@@ -15,9 +14,11 @@ mod scenes;
 mod slurm;
 mod sweep;
 mod sweep_curves;
+mod sweep_files;
 mod sweep_merge;
 mod sweep_point;
 mod sweep_run;
+mod table_text;
 mod tables;
 mod tables_area;
 mod tables_model;

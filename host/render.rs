@@ -118,7 +118,7 @@ pub struct Args {
     /// (`cycle`: the golden units trace the frame once more for it) or the timing model's
     /// bounds (`bounds`); each frame's `timing` in the `--stats` file, and a line of the summary.
     #[arg(long, value_enum)]
-    timing: Option<crate::tables::Timing>,
+    timing: Option<hart::measure::Timing>,
     /// Triple-buffered tree slots on the device (paper Fig. 1): frame f + 1's GTU is submitted
     /// before frame f is traced (on), or each frame's stages run one after the other (off).
     #[arg(long, default_value = "on", value_parser = crate::on_off(), action = clap::ArgAction::Set)]
@@ -528,7 +528,8 @@ fn render_frames(
         row.messages.extend(messages);
         if let Some(t) = a.timing {
             let input = r.planned.input(&src, None);
-            let (timing, differs) = crate::tables_model::frame_timing(s, &input, &job.settings, img, &timing_hw, t)?;
+            let (timing, differs) = hart::measure::tables::frame_timing(s, &input, &job.settings, img, &timing_hw, t)
+                .map_err(anyhow::Error::msg)?;
             row.messages.extend(differs);
             row.timing = Some(timing);
         }

@@ -3,8 +3,7 @@
 //! (`--dependency=afterany`, so that it also reports the tasks that failed). The job scripts are
 //! `tools/slurm/*.sbatch`, written into the sweep folder; `sbatch` copies them when it submits.
 
-use crate::sweep::{read_manifest, read_points, usage, SweepResult};
-use crate::sweep_run::read_result;
+use crate::sweep_files::{read_manifest, read_points, read_result, usage, SweepResult};
 use std::path::PathBuf;
 use std::process::{Command, ExitCode};
 
@@ -83,7 +82,7 @@ pub fn submit(a: &SubmitArgs) -> SweepResult<ExitCode> {
     std::fs::create_dir_all(&slurm_dir).or_else(|e| usage(format!("{}: cannot create: {e}", slurm_dir.display())))?;
     let write = |name: &str, text: &str| -> SweepResult<PathBuf> {
         let p = slurm_dir.join(name);
-        hart::render::output::write_atomic(&p, text.as_bytes()).map_err(crate::sweep::SweepError::Usage)?;
+        hart::render::output::write_atomic(&p, text.as_bytes()).map_err(crate::sweep_files::SweepError::Usage)?;
         Ok(p)
     };
     let array_script = write("sweep_array.sbatch", ARRAY_SCRIPT)?;

@@ -4,9 +4,8 @@
 //! settings determine are the same however the sweep was split; the timing columns carry the
 //! host that measured them.
 
-use crate::sweep::{read_manifest, read_points, Manifest, Point, SweepResult};
+use crate::sweep_files::{read_manifest, read_points, read_result, Manifest, Point, PointResult, SweepResult};
 use crate::sweep_point::Measure;
-use crate::sweep_run::{read_result, PointResult};
 use hart::render::stats::StatsRecord;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
@@ -83,7 +82,7 @@ pub fn merge(dir: &Path) -> SweepResult<ExitCode> {
     let (mut report, mut rows) = collect(dir, &m, &points);
     if m.measure == Measure::Render {
         if let Err(e) = merge_render(dir, &m, &rows, &mut report) {
-            return crate::sweep::usage(e);
+            return crate::sweep_files::usage(e);
         }
     } else {
         mark_pareto(m.measure, &mut rows);
@@ -277,10 +276,10 @@ fn merge_render(dir: &Path, m: &Manifest, rows: &[Row], report: &mut Report) -> 
 pub fn merge_stats_files(files: &[PathBuf], out: &Path) -> SweepResult<ExitCode> {
     let mut parts = Vec::new();
     for f in files {
-        parts.push((f.display().to_string(), StatsRecord::read(f).map_err(crate::sweep::SweepError::Usage)?));
+        parts.push((f.display().to_string(), StatsRecord::read(f).map_err(crate::sweep_files::SweepError::Usage)?));
     }
-    let merged = StatsRecord::merge(parts).map_err(crate::sweep::SweepError::Usage)?;
-    merged.write(out).map_err(crate::sweep::SweepError::Usage)?;
+    let merged = StatsRecord::merge(parts).map_err(crate::sweep_files::SweepError::Usage)?;
+    merged.write(out).map_err(crate::sweep_files::SweepError::Usage)?;
     println!(
         "merged {} files: frames {}..{} ({} frames) into {}",
         files.len(),

@@ -102,7 +102,7 @@ pub struct PointSettings {
     /// default: a point costs one golden frame) or the cycle-level simulation (`cycle`, as `hart
     /// tables` by default: some 1.5–2 times the point's time).
     #[serde(default)]
-    pub timing: crate::tables::Timing,
+    pub timing: hart::measure::Timing,
     /// `accuracy`: frames rendered (the first is not timed); `render`: the range.
     #[serde(default)]
     pub frames: Option<Value>,
@@ -298,7 +298,7 @@ pub fn measure(measure: Measure, p: &PointSettings) -> anyhow::Result<Value> {
     match measure {
         Measure::Hardware => {
             let time = p.frame.map_or(0.5 * scene.duration_s, frame_time);
-            let fr = crate::tables_model::frame_at(&scene, time, p.params().map_err(anyhow::Error::msg)?);
+            let fr = hart::measure::tables::frame_at(&scene, time, p.params().map_err(anyhow::Error::msg)?);
             let mut settings = RenderSettings {
                 forced: p.force_reflection.unwrap_or(true),
                 ..p.render_settings(KernelKind::Emulate, true)
@@ -306,8 +306,9 @@ pub fn measure(measure: Measure, p: &PointSettings) -> anyhow::Result<Value> {
             // The rows carry the misses' classes, as Table 4's do (the fully associative curve of
             // `l1_curves.png` comes from them).
             settings.unit.classify_misses = true;
-            let cycles = (p.timing == crate::tables::Timing::Cycle).then(|| hart::cycle::CycleConfig::of(&p.hw));
-            let row = crate::tables_model::emulated_row(&scene, &fr, &settings, &p.hw, cycles.as_ref())?;
+            let cycles = (p.timing == hart::measure::Timing::Cycle).then(|| hart::cycle::CycleConfig::of(&p.hw));
+            let row = hart::measure::tables::emulated_row(&scene, &fr, &settings, &p.hw, cycles.as_ref())
+                .map_err(anyhow::Error::msg)?;
             let mut v = serde_json::to_value(&row)?;
             let o = v.as_object_mut().expect("a row is an object");
             o.retain(|k, _| !k.starts_with("paper_") && !matches!(k.as_str(), "scene" | "depth" | "width" | "height"));

@@ -6,47 +6,24 @@
 //! its frame in flight (its statistics let the rerun resume), and the finished points are kept.
 
 use crate::interrupt::{fault_at, Interrupt, Signal};
-use crate::sweep::{host_name, read_manifest, read_points, result_path, Manifest, Point, Shard, SweepResult};
+use crate::sweep_files::{
+    host_name, read_manifest, read_points, read_result, result_path, Manifest, Point, PointResult, Shard, SweepResult,
+};
 use crate::sweep_point::{self, Measure, PointSettings};
 use indicatif::{ProgressBar, ProgressStyle};
-use serde::{Deserialize, Serialize};
-use serde_json::{Map, Value};
+use serde_json::Value;
 use std::path::Path;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
-/// `results/<id>.json`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct PointResult {
-    pub id: String,
-    pub index: usize,
-    pub settings: Map<String, Value>,
-    pub ok: bool,
-    /// The measured columns (`ok`), or what went wrong.
-    #[serde(default)]
-    pub result: Option<Value>,
-    #[serde(default)]
-    pub error: Option<String>,
-    /// The host that ran the point, which its timing columns belong to, and how long it took.
-    pub host: String,
-    pub seconds: f64,
-}
-
-/// A point's finished result, if it has one for exactly its settings.
-pub fn read_result(dir: &Path, p: &Point) -> Option<PointResult> {
-    let text = std::fs::read_to_string(result_path(dir, &p.id)).ok()?;
-    let r: PointResult = serde_json::from_str(&text).ok()?;
-    (r.id == p.id && r.settings == p.settings).then_some(r)
-}
-
 pub fn run(dir: &Path, shard: Shard, jobs: usize) -> SweepResult<ExitCode> {
     let interrupt = Interrupt::install().map_err(anyhow::Error::from)?;
     let manifest = read_manifest(dir)?;
     let points = read_points(dir)?;
     if jobs == 0 {
-        return crate::sweep::usage("--jobs must be at least 1");
+        return crate::sweep_files::usage("--jobs must be at least 1");
     }
     let mine: Vec<&Point> = points.iter().filter(|p| shard.holds(p.index)).collect();
     let pending: Vec<&Point> = mine.iter().copied().filter(|p| read_result(dir, p).is_none_or(|r| !r.ok)).collect();

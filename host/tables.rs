@@ -2,12 +2,13 @@
 //! tris per leaf, build time, TRV/IST steps per ray for KT:KI = 1, 2, 5, 10) and Fig. 8 (tree
 //! sizes, `--table 8`).
 
-use hart::bvh::{self, BuildParams, TreeReport};
-use hart::golden::{gtu, raygen::Pinhole, wavefront, TniConfig, Tree};
-use hart::scene::{self, Scene};
+use crate::table_text::opt;
+use hart::measure::tables::{self as measured, TableSettings};
+use hart::measure::trees::{table1, table8, Table1Row, Table1Settings, Table8Row};
+use hart::measure::Timing;
+use hart::scene;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::process::ExitCode;
-use std::time::Instant;
 
 #[derive(clap::Args)]
 #[command(after_help = "Examples:
@@ -58,47 +59,57 @@ pub struct Args {
     /// Tables 4, 6, 7 and 9: frame rates and utilisation from the cycle-level simulation of the
     /// T&I units (`cycle`, `hart::cycle`) or from the timing model's bounds (`bounds`). With
     /// `cycle` the rows keep the bounds' figures beside (`bounds` in the JSON).
-    #[arg(long, value_enum, default_value_t = Timing::Cycle)]
+    #[arg(long, value_parser = crate::named::<Timing>(), default_value = "cycle")]
     pub timing: Timing,
 }
-
-/// Where the tables' (and a hardware sweep point's) frame rates come from.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Timing {
-    /// The analytical model's per-resource bounds (`hart::model::timing`).
-    #[default]
-    Bounds,
-    /// The cycle-level simulation (`hart::cycle`).
-    Cycle,
-}
-
-hart::named_enum!(Timing { Bounds => "bounds", Cycle => "cycle" });
-
-/// Table 1 of the paper: (scene, KT, avg tris per leaf, build ms, TRV steps, IST steps).
-const PAPER_TABLE1: [(&str, f64, f64, f64, f64, f64); 16] = [
-    ("cloth", 1.0, 1.75, 65.0, 33.46, 1.93),
-    ("cloth", 2.0, 2.84, 52.0, 33.00, 1.37),
-    ("cloth", 5.0, 7.45, 36.0, 34.87, 1.38),
-    ("cloth", 10.0, 14.49, 33.0, 40.04, 1.38),
-    ("fairy", 1.0, 2.06, 120.0, 64.99, 6.82),
-    ("fairy", 2.0, 3.17, 100.0, 63.73, 5.68),
-    ("fairy", 5.0, 7.35, 77.0, 66.40, 5.72),
-    ("fairy", 10.0, 14.50, 65.0, 78.90, 5.74),
-    ("dragon", 1.0, 1.72, 178.0, 51.63, 1.36),
-    ("dragon", 2.0, 2.80, 142.0, 51.31, 0.98),
-    ("dragon", 5.0, 6.47, 105.0, 52.63, 0.99),
-    ("dragon", 10.0, 12.24, 88.0, 57.04, 1.00),
-    ("lion", 1.0, 1.80, 474.0, 85.39, 11.68),
-    ("lion", 2.0, 2.82, 390.0, 84.97, 8.86),
-    ("lion", 5.0, 7.30, 287.0, 91.27, 8.90),
-    ("lion", 10.0, 14.40, 246.0, 108.17, 8.94),
-];
 
 impl Args {
     /// The image size, with the table's default.
     pub fn size(&self, default: (u32, u32)) -> (u32, u32) {
         (self.width.unwrap_or(default.0), self.height.unwrap_or(default.1))
+    }
+
+    /// What the library's tables are measured with.
+    fn settings(&self) -> TableSettings {
+        TableSettings {
+            width: self.width,
+            height: self.height,
+            stack: self.stack,
+            spp: self.spp,
+            timing: self.timing,
+            hw_file: self.hw.is_some(),
+        }
+    }
+}
+
+/// The progress bar of a measurement (`hart::measure::Progress`): a step's name while it runs.
+pub struct Bar {
+    bar: ProgressBar,
+    steps: u64,
+}
+
+impl Bar {
+    pub fn new() -> Bar {
+        Bar { bar: progress(0), steps: 0 }
+    }
+}
+
+impl hart::measure::Progress for Bar {
+    fn begin(&mut self, steps: u64) {
+        self.bar.set_length(steps);
+    }
+    fn step(&mut self, what: &str) {
+        if self.steps > 0 {
+            self.bar.inc(1);
+        }
+        self.steps += 1;
+        self.bar.set_message(what.to_string());
+    }
+}
+
+impl Drop for Bar {
+    fn drop(&mut self) {
+        self.bar.finish_and_clear();
     }
 }
 
@@ -134,14 +145,27 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         }
     }
     let rows = match a.table {
-        1 => TableRows::Table1(table1(&a, &scenes)),
+        1 => {
+            let (width, height) = a.size((480, 300));
+            let t1 = Table1Settings { width, height, depth: a.depth, stack: a.stack, builds: a.builds };
+            TableRows::Table1(table1(&t1, &scenes, &mut Bar::new()))
+        }
         2 => TableRows::Table2(hart::model::area::table2(&hw)),
         3 => TableRows::Table3(Box::new(hart::model::area::area(&hw))),
         8 => TableRows::Table8(table8(&scenes)),
-        4 => TableRows::Table4(crate::tables_model::table4(&a, &scenes, &hw)?),
-        6 => TableRows::Waves(crate::tables_model::table6(&a, &scenes, &hw)?),
-        7 => TableRows::Waves(crate::tables_model::table7(&a, &scenes, &hw)?),
-        9 => TableRows::Fig9(crate::tables_model::table4(&a, &scenes, &hw)?.iter().map(Into::into).collect()),
+        4 => TableRows::Table4(
+            measured::table4(&a.settings(), &scenes, &hw, &mut Bar::new()).map_err(anyhow::Error::msg)?,
+        ),
+        6 => TableRows::Waves(
+            measured::table6(&a.settings(), &scenes, &hw, &mut Bar::new()).map_err(anyhow::Error::msg)?,
+        ),
+        7 => TableRows::Waves(
+            measured::table7(&a.settings(), &scenes, &hw, &mut Bar::new()).map_err(anyhow::Error::msg)?,
+        ),
+        9 => {
+            let t4 = measured::table4(&a.settings(), &scenes, &hw, &mut Bar::new()).map_err(anyhow::Error::msg)?;
+            TableRows::Fig9(t4.iter().map(Into::into).collect())
+        }
         t => return Ok(crate::usage_error(format!("no table {t}: choose 1, 2, 3, 4, 6, 7, 8 or 9"))),
     };
     if let (TableRows::Fig9(rows), Some(path)) = (&rows, &a.chart) {
@@ -181,160 +205,16 @@ enum TableRows {
     Table1(Vec<Table1Row>),
     Table2(Vec<hart::model::area::Component>),
     Table3(Box<hart::model::area::AreaReport>),
-    Table4(Vec<crate::tables_model::Table4Row>),
-    Waves(Vec<crate::tables_model::WaveRow>),
+    Table4(Vec<measured::Table4Row>),
+    Waves(Vec<measured::WaveRow>),
     Table8(Vec<Table8Row>),
-    Fig9(Vec<crate::fig9::Fig9Row>),
-}
-
-/// One row of Table 1: a scene at one KT:KI ratio, its ratios to the 1:1 row, and the paper's.
-#[derive(serde::Serialize)]
-pub struct Table1Row {
-    scene: String,
-    kt_ki: f32,
-    prim_aabb: bool,
-    avg_tris_per_leaf: f64,
-    build_ms: f64,
-    build_threads: usize,
-    trv_steps_per_ray: f64,
-    ist_steps_per_ray: f64,
-    rays: u64,
-    ratio_tris_per_leaf: f64,
-    ratio_build_ms: f64,
-    ratio_trv_steps: f64,
-    ratio_ist_steps: f64,
-    /// The paper's values (`None` for a scene the paper does not have).
-    paper_avg_tris_per_leaf: Option<f64>,
-    paper_build_ms: Option<f64>,
-    paper_trv_steps_per_ray: Option<f64>,
-    paper_ist_steps_per_ray: Option<f64>,
-    paper_ratio_build_ms: Option<f64>,
-    paper_ratio_trv_steps: Option<f64>,
-    paper_ratio_ist_steps: Option<f64>,
-}
-
-/// One row of Fig. 8: a scene's tree at one KT:KI ratio.
-#[derive(serde::Serialize)]
-pub struct Table8Row {
-    scene: String,
-    kt_ki: f32,
-    prim_aabb: bool,
-    nodes: usize,
-    leaves: usize,
-    node_bytes: u64,
-    prim_aabb_bytes: u64,
-    index_bytes: u64,
-    tree_bytes: u64,
-    tree_mb: f64,
-}
-
-pub fn progress_bar(len: usize) -> ProgressBar {
-    progress(len)
+    Fig9(Vec<measured::Fig9Row>),
 }
 
 fn progress(len: usize) -> ProgressBar {
     let pb = ProgressBar::new(len as u64);
     pb.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").unwrap());
     pb
-}
-
-fn median_build_ms(tris: &[[glam::Vec3; 3]], p: &BuildParams, n: usize) -> (bvh::Bvh, f64) {
-    let mut times = Vec::with_capacity(n);
-    // One untimed build first: page faults and a cold cache are not the builder's speed.
-    let mut out = Some(bvh::build(tris, p));
-    for _ in 0..n {
-        let t0 = Instant::now();
-        out = Some(bvh::build(tris, p));
-        times.push(t0.elapsed().as_secs_f64() * 1e3);
-    }
-    times.sort_by(f64::total_cmp);
-    (out.unwrap(), times[times.len() / 2])
-}
-
-fn table1(a: &Args, scenes: &[Scene]) -> Vec<Table1Row> {
-    let mut rows = Vec::new();
-    let pb = progress(scenes.len() * 4);
-    for s in scenes {
-        let t = 0.5 * s.duration_s; // the middle frame, as in the paper
-        let tris = s.triangles_at(t);
-        let (eye, target, up, fov) = s.camera_at(t);
-        let (w, h) = a.size((480, 300));
-        let cam = Pinhole::new(eye, target, up, fov, w, h);
-        let light = s.light.map(|l| glam::Vec3::from(l.position));
-        let mut base: Option<(f64, f64, f64, f64)> = None;
-        for kt in [1.0f32, 2.0, 5.0, 10.0] {
-            pb.set_message(format!("{} {kt}:1", s.name));
-            let mut p = BuildParams::ratio(kt);
-            // One thread, as in the paper; the 1.6M-triangle scene on all threads.
-            p.parallel = s.triangle_count() > 1_000_000;
-            let (mut tree, build_ms) = median_build_ms(&tris, &p, a.builds);
-            let rep = TreeReport::of(&tree, &p);
-            let (prims, accs) = gtu::update(&mut tree, &tris);
-            let view = Tree { nodes: &tree.nodes, prims: &prims, tris: &accs, verts: &[] };
-            let cfg = TniConfig { stack_size: a.stack, prim_aabb: p.prim_aabb, ..Default::default() };
-            let st = wavefront::frame(&view, &cfg, &cam, light, a.depth, wavefront::Reflect::Forced).total();
-            let (trv, ist) = (st.trv_per_ray(), st.ist_per_ray());
-            let b = *base.get_or_insert((rep.avg_tris_per_leaf, build_ms, trv, ist));
-            let paper = PAPER_TABLE1.iter().find(|r| r.0 == s.name && r.1 == kt as f64);
-            let pbase = PAPER_TABLE1.iter().find(|r| r.0 == s.name && r.1 == 1.0);
-            let ratio = |x: f64, y: f64| x / y;
-            rows.push(Table1Row {
-                scene: s.name.clone(),
-                kt_ki: kt,
-                prim_aabb: p.prim_aabb,
-                avg_tris_per_leaf: rep.avg_tris_per_leaf,
-                build_ms,
-                build_threads: if p.parallel { rayon::current_num_threads() } else { 1 },
-                trv_steps_per_ray: trv,
-                ist_steps_per_ray: ist,
-                rays: st.rays,
-                ratio_tris_per_leaf: ratio(rep.avg_tris_per_leaf, b.0),
-                ratio_build_ms: ratio(build_ms, b.1),
-                ratio_trv_steps: ratio(trv, b.2),
-                ratio_ist_steps: ratio(ist, b.3),
-                paper_avg_tris_per_leaf: paper.map(|r| r.2),
-                paper_build_ms: paper.map(|r| r.3),
-                paper_trv_steps_per_ray: paper.map(|r| r.4),
-                paper_ist_steps_per_ray: paper.map(|r| r.5),
-                paper_ratio_build_ms: paper.zip(pbase).map(|(r, b)| r.3 / b.3),
-                paper_ratio_trv_steps: paper.zip(pbase).map(|(r, b)| r.4 / b.4),
-                paper_ratio_ist_steps: paper.zip(pbase).map(|(r, b)| r.5 / b.5),
-            });
-            pb.inc(1);
-        }
-    }
-    pb.finish_and_clear();
-    rows
-}
-
-fn table8(scenes: &[Scene]) -> Vec<Table8Row> {
-    let mut rows = Vec::new();
-    for s in scenes {
-        let tris = s.triangles_at(0.5 * s.duration_s);
-        for kt in [1.0f32, 5.0] {
-            let mut p = BuildParams::ratio(kt);
-            p.parallel = true;
-            let rep = TreeReport::of(&bvh::build(&tris, &p), &p);
-            rows.push(Table8Row {
-                scene: s.name.clone(),
-                kt_ki: kt,
-                prim_aabb: p.prim_aabb,
-                nodes: rep.nodes,
-                leaves: rep.leaves,
-                node_bytes: rep.node_bytes,
-                prim_aabb_bytes: rep.prim_aabb_bytes,
-                index_bytes: rep.index_bytes,
-                tree_bytes: rep.tree_bytes,
-                tree_mb: rep.tree_bytes as f64 / (1 << 20) as f64,
-            });
-        }
-    }
-    rows
-}
-
-/// An optional figure, or "-" where the paper has none.
-pub fn opt(x: Option<f64>, decimals: usize) -> String {
-    x.map_or("-".to_string(), |x| format!("{x:.decimals$}"))
 }
 
 fn on_off(b: bool) -> &'static str {

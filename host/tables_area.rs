@@ -3,9 +3,7 @@
 
 use hart::model::area::{AreaItem, AreaReport, Basis, Component, UnitArea};
 
-fn opt(v: Option<f64>, p: usize) -> String {
-    v.map_or("-".into(), |x| format!("{x:.p$}"))
-}
+use crate::table_text::opt;
 
 pub fn print_table2(rows: &[Component]) {
     println!("Table 2: complexity in floating-point units and on-chip memory (ours / paper's)");

@@ -42,6 +42,7 @@ pub mod frame;
 pub mod fuzzing;
 pub mod golden;
 pub mod gpu;
+pub mod measure;
 pub mod model;
 pub mod names;
 pub mod records;

@@ -3,7 +3,7 @@
 //! with its Pareto front drawn and its points in red), and trace time against the primary rays'
 //! disagreements with the oracle.
 
-use crate::bench_sweep::Row;
+use super::Row;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
