@@ -1,40 +1,13 @@
 //! `hart bench --fps`: frames per second on the GPU backend with the pipeline off and on
-//! (paper Fig. 1, `render::pipeline`), alternated in one run on one adapter, per scene; the
-//! sequential runs' GTU and T&I times give the two bounds of the timing model's overlap
-//! assumption (a frame costs max(GTU, T&I) when they overlap, their sum when they do not),
-//! which the pipelined frame time is set against. Writes `fps.json` and `fps.png`.
+//! (`hart::measure::bench::fps`), the pipelined frame time set against the two bounds of the
+//! timing model's overlap assumption. Writes `fps.json` and `fps.png`.
 
-use crate::bench_sweep::median;
-use hart::bvh::BuildParams;
-use hart::frame::{Rebuild, Scheduler, SchedulerConfig};
 use hart::gpu::wavefront::GpuBackend;
 use hart::gpu::GpuContext;
-use hart::render::pipeline::{FrameLoop, FrameSource};
-use hart::render::{shade_materials, RenderSettings};
-use indicatif::{ProgressBar, ProgressStyle};
+use hart::measure::bench::{fps, FpsRow, FpsSettings, WARM_UP};
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 use std::process::ExitCode;
-use std::time::Instant;
-
-/// Frames at the start of a run that are not timed: the first compiles the kernels, and the
-/// pipeline's first three frames give each tree slot its first, full GTU pass.
-const WARM_UP: u32 = 3;
-
-/// One scene with the pipeline off or on: the fastest of the repeats (by median frame time).
-#[derive(Clone, serde::Serialize)]
-pub struct FpsRow {
-    scene: String,
-    pipeline: bool,
-    frames: u32,
-    /// The median time from one frame's image to the next.
-    frame_ms: f64,
-    fps: f64,
-    /// Medians of the frames' GTU stage and of their T&I stage (tracing and shading); pipelined,
-    /// the GTU's is the time from its submit until the device was seen to finish it.
-    gtu_ms: f64,
-    tni_ms: f64,
-}
 
 pub struct Args {
     pub scenes: Vec<String>,
@@ -45,42 +18,6 @@ pub struct Args {
     pub repeat: u32,
     pub out: std::path::PathBuf,
     pub json: bool,
-}
-
-/// One run of `a.frames` frames of `scene` through the frame loop.
-fn run_once(backend: &mut GpuBackend, scene: &hart::scene::Scene, a: &Args, pipeline: bool) -> anyhow::Result<FpsRow> {
-    let settings = RenderSettings::new(a.width, a.height, a.depth);
-    let params = BuildParams { parallel: true, ..BuildParams::default() };
-    // Refit only: the frames' work is the GTU's and the T&I's, not the builder thread's.
-    let mut sched = Scheduler::new(SchedulerConfig { policy: Rebuild::Refit, params, heuristic_ratio: 1.2 });
-    let tables = shade_materials(scene);
-    let src = FrameSource { scene, tables: &tables, width: a.width, height: a.height, period_s: None };
-    let mut frames = FrameLoop::new(pipeline);
-    let (mut frame_ms, mut gtu_ms, mut tni_ms) = (Vec::new(), Vec::new(), Vec::new());
-    let mut t0 = Instant::now();
-    for f in 0..a.frames {
-        let upcoming: Vec<u32> = (f..a.frames.min(f + 3)).collect();
-        let r = frames
-            .next(backend, &mut sched, &src, &settings, &upcoming, None, &mut |_, _, _| {})
-            .map_err(|e| e.error.context(format!("{}: frame {}", scene.name, e.frame)))?;
-        let ms = t0.elapsed().as_secs_f64() * 1e3;
-        t0 = Instant::now();
-        if f >= WARM_UP {
-            frame_ms.push(ms);
-            gtu_ms.push(r.image.gtu.ms);
-            tni_ms.push(r.image.trace_ms + r.image.shade_ms);
-        }
-    }
-    let frame_ms = median(frame_ms);
-    Ok(FpsRow {
-        scene: scene.name.clone(),
-        pipeline,
-        frames: a.frames - WARM_UP,
-        frame_ms,
-        fps: 1e3 / frame_ms,
-        gtu_ms: median(gtu_ms),
-        tni_ms: median(tni_ms),
-    })
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
@@ -98,25 +35,8 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             Err(e) => return Ok(crate::usage_error(e)),
         }
     }
-    let pb = ProgressBar::new((scenes.len() as u32 * 2 * a.repeat) as u64);
-    pb.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} {msg} [{elapsed} < {eta}]").unwrap());
-    let mut rows: Vec<FpsRow> = Vec::new();
-    for s in &scenes {
-        let mut best: [Option<FpsRow>; 2] = [None, None];
-        // Off and on alternated, so that a drift of the machine's speed falls on both.
-        for _ in 0..a.repeat {
-            for (i, pipeline) in [false, true].into_iter().enumerate() {
-                pb.set_message(format!("{} pipeline {}", s.name, if pipeline { "on" } else { "off" }));
-                let r = run_once(&mut backend, s, &a, pipeline)?;
-                if best[i].as_ref().is_none_or(|b| r.frame_ms < b.frame_ms) {
-                    best[i] = Some(r);
-                }
-                pb.inc(1);
-            }
-        }
-        rows.extend(best.into_iter().flatten());
-    }
-    pb.finish_and_clear();
+    let settings = FpsSettings { width: a.width, height: a.height, depth: a.depth, frames: a.frames, repeat: a.repeat };
+    let rows = fps(&settings, &scenes, &mut backend, &mut crate::tables::Bar::new())?;
     let adapter = backend.ctx.summary.to_string();
     std::fs::create_dir_all(&a.out)?;
     let json = serde_json::json!({

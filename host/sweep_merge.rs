@@ -160,7 +160,7 @@ fn mark_pareto(m: Measure, rows: &mut [Row]) {
         let idx: Vec<usize> =
             (0..rows.len()).filter(|&i| cell(rows[i].result.settings.get("scene")) == scene).collect();
         let pts: Vec<(f64, f64)> = idx.iter().map(|&i| objectives(m, &rows[i].result)).collect();
-        for (&i, on) in idx.iter().zip(crate::bench_sweep::pareto(&pts)) {
+        for (&i, on) in idx.iter().zip(hart::measure::bench::pareto(&pts)) {
             rows[i].pareto = on;
         }
     }

@@ -8,12 +8,12 @@
 //! - `render`: a frame range of one `hart render`, run as its own process (so it resumes through
 //!   `--resume` when its job was killed).
 
-use crate::bench_sweep::{self, Config};
 use hart::bvh::BuildParams;
 use hart::frame::{frame_time, Rebuild};
 use hart::golden::raygen::Offset;
 use hart::golden::{Ist, TniConfig};
 use hart::gpu::tni::KernelKind;
+use hart::measure::bench::{self, BenchSettings, Config};
 use hart::model::Hw;
 use hart::render::{Backend, RenderSettings};
 use serde::{Deserialize, Serialize};
@@ -316,17 +316,11 @@ pub fn measure(measure: Measure, p: &PointSettings) -> anyhow::Result<Value> {
             Ok(v)
         }
         Measure::Accuracy => {
-            let a = bench_sweep::Args {
-                scene: p.scene.clone(),
-                out: std::env::temp_dir(),
-                json: false,
+            let a = BenchSettings {
                 width: p.width,
                 height: p.height,
                 frames: p.frame_count().map_err(anyhow::Error::msg)?,
                 depth: p.depth,
-                ist: Some(p.ist),
-                far: p.far,
-                full: false,
                 pipeline: true,
             };
             let c = Config {
@@ -343,7 +337,7 @@ pub fn measure(measure: Measure, p: &PointSettings) -> anyhow::Result<Value> {
                 Box::new(hart::render::cpu::CpuBackend)
             };
             let scene = if p.far != 0.0 { scene.translated(glam::Vec3::splat(p.far))? } else { scene };
-            let m = bench_sweep::measure(&a, &scene, &c, backend.as_mut(), &mut None)?;
+            let m = bench::measure(&a, &scene, &c, backend.as_mut(), &mut None)?;
             Ok(serde_json::json!({
                 "trv_steps_per_ray": m.trv,
                 "ist_steps_per_ray": m.ist,

@@ -111,7 +111,7 @@ fn bench_trace_json_has_every_kernel_and_ray_type() {
     assert_eq!(code, 2, "{err}");
 }
 
-/// Issue 7's must-show: `hart bench --scene cloth --json` lists every configuration with its
+/// `hart bench --scene cloth --json` lists every configuration with its
 /// frame time and error fields (and writes bench.csv and bench.png); with `--ist watertight` no
 /// configuration disagrees with the oracle away from an edge on primary rays. Moved 1e5 from the
 /// origin, where Wald's test does disagree, so the second half can fail.

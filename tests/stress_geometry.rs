@@ -1,4 +1,4 @@
-//! Stress catalogue, geometry (issue 7): generated scenes with a stated expected outcome, each run
+//! Stress catalogue, geometry: generated scenes with a stated expected outcome, each run
 //! on the golden model and on the GPU (emulate and fast), against the f64 watertight oracle.
 
 mod common;

@@ -1,4 +1,4 @@
-//! Stress catalogue, limits and bad input (issue 7):
+//! Stress catalogue, limits and bad input:
 //! - a mesh of more than 4M triangles, whose triAccels pass the 128 MiB storage binding limit:
 //!   accepted, its arrays split across bindings;
 //! - input files with NaN, infinities and out-of-range indices, in every format the loaders

@@ -1,4 +1,4 @@
-//! Stress catalogue, animation (issue 7): key frames that collapse a mesh to a point and that
+//! Stress catalogue, animation: key frames that collapse a mesh to a point and that
 //! explode it to 1e6 times its size. The topology is built once at t = 0 and refitted to every
 //! frame, as the async and refit policies do. Expected: the GTU's records stay finite (a
 //! collapsed mesh gives point boxes and degenerate triangles, no NaN), the GPU GTU equals its

@@ -1,4 +1,4 @@
-//! Stress catalogue, rays that start on a surface (issue 7): a mirror sphere (convex, so no
+//! Stress catalogue, rays that start on a surface: a mirror sphere (convex, so no
 //! reflection ray and no shadow ray towards a light it faces can meet it again: any hit is a
 //! self-intersection, the cause of acne) at radii 1e-4, 1, 1e4 and 1e6 and far from the origin.
 //! Expected: with the robust origin offset (Wächter and Binder) no secondary ray hits the

@@ -1,4 +1,4 @@
-//! Stress catalogue, leaks (issue 7): rays through the shared edges and vertices of closed
+//! Stress catalogue, leaks: rays through the shared edges and vertices of closed
 //! meshes. A ray from outside aimed at a point of a closed surface must hit it (at that point
 //! or before), and so must a ray from inside; a miss is a leak. Expected: the watertight IST
 //! leaks nowhere (golden model and GPU); Wald's test leaks where rounding opens a gap between

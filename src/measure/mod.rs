@@ -1,7 +1,8 @@
-//! The measurements behind `hart tables` and `hart bench --trace`, as library functions with typed results: a caller
+//! The measurements behind `hart tables` and `hart bench`, as library functions with typed results: a caller
 //! gets the rows the command prints (and serialises with `--json`), for its own scenes and
 //! hardware files. The command line adds the arguments, the progress bar and the text.
 
+pub mod bench;
 pub mod tables;
 // Traced on a device and timed on the host: native only, as the blocking readbacks are.
 #[cfg(not(target_arch = "wasm32"))]
