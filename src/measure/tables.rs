@@ -192,6 +192,8 @@ pub fn frame_timing(
     Ok((timing, differs))
 }
 
+/// Table 4: each scene's middle frame at reflection depths 0 and 2 on the emulated units, forced
+/// reflection as in the paper, timed as `a.timing` says, with the paper's row beside it.
 pub fn table4(
     a: &TableSettings,
     scenes: &[Scene],
@@ -408,6 +410,8 @@ fn wave_row(
     }
 }
 
+/// Table 6: each scene's static waves (primary rays, then `a.spp` ambient-occlusion and diffuse
+/// rays per primary hit) on the emulated units with cache-data reuse, with the paper's rows (fairy).
 pub fn table6(
     a: &TableSettings,
     scenes: &[Scene],
@@ -446,6 +450,8 @@ pub fn table6(
     Ok(rows)
 }
 
+/// Table 7: each scene's diffuse rays with cache-data reuse off and on, with the paper's rows
+/// (fairy).
 pub fn table7(
     a: &TableSettings,
     scenes: &[Scene],
