@@ -21,7 +21,7 @@ mod sweep_run;
 mod table_text;
 mod tables;
 mod tables_area;
-mod tables_model;
+mod tables_print;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

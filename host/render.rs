@@ -687,7 +687,7 @@ fn print_summary(rows: &[FrameStats], m: &StatsSummary, emulate: bool, diffs: &[
     line("mean".into(), m.rays_per_frame, m.trv_steps_per_ray, m.ist_steps_per_ray, m.hit_rates(), m.stage_ms(), age);
     if emulate {
         println!("By ray type, all frames (the emulated units' caches):");
-        crate::tables_model::print_by_ray(
+        crate::tables_print::print_by_ray(
             &hart::render::ray_types::by_ray_type(rows.iter().flat_map(|r| &r.waves)),
             "  ",
         );

@@ -181,8 +181,8 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         match &rows {
             TableRows::Table1(r) => print_table1(r),
             TableRows::Table8(r) => print_table8(r),
-            TableRows::Table4(r) => crate::tables_model::print_table4(r, a.by_ray),
-            TableRows::Waves(r) => crate::tables_model::print_waves(r, a.by_ray),
+            TableRows::Table4(r) => crate::tables_print::print_table4(r, a.by_ray),
+            TableRows::Waves(r) => crate::tables_print::print_waves(r, a.by_ray),
             TableRows::Fig9(r) => crate::fig9::print(r),
             TableRows::Table2(r) => crate::tables_area::print_table2(r),
             TableRows::Table3(r) => crate::tables_area::print_table3(r),
