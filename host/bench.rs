@@ -160,7 +160,7 @@ fn trace(a: Args) -> anyhow::Result<ExitCode> {
         }
     }
     let settings = TraceSettings { width, height, stack: a.stack, units: a.units, repeat: a.repeat, hw, kernels };
-    let rows = hart::measure::trace::trace(&ctx, &scenes, &settings, &mut crate::tables::Bar::new())?;
+    let rows = hart::measure::trace::trace(&ctx, &scenes, &settings, &mut crate::progress::Bar::new())?;
     if a.json {
         let v = TraceJson { adapter: ctx.summary.to_string(), width, height, stack: a.stack, repeat: a.repeat, rows };
         println!("{}", serde_json::to_string_pretty(&v)?);

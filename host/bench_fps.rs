@@ -36,7 +36,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         }
     }
     let settings = FpsSettings { width: a.width, height: a.height, depth: a.depth, frames: a.frames, repeat: a.repeat };
-    let rows = fps(&settings, &scenes, &mut backend, &mut crate::tables::Bar::new())?;
+    let rows = fps(&settings, &scenes, &mut backend, &mut crate::progress::Bar::new())?;
     let adapter = backend.ctx.summary.to_string();
     std::fs::create_dir_all(&a.out)?;
     let json = serde_json::json!({

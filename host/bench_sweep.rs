@@ -69,7 +69,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         configs.len()
     );
     let b = BenchSettings { width: a.width, height: a.height, frames: a.frames, depth: a.depth, pipeline: a.pipeline };
-    let rows = bench(&b, &s, &configs, &mut gpu, &mut crate::tables::Bar::new())?;
+    let rows = bench(&b, &s, &configs, &mut gpu, &mut crate::progress::Bar::new())?;
 
     let csv = to_csv(&rows)?;
     let png = plot::plot(&rows, &format!("{} {}x{}, {adapter}", s.name, a.width, a.height))

@@ -9,6 +9,7 @@ mod info;
 mod interrupt;
 mod memory;
 mod probe;
+mod progress;
 mod render;
 mod scenes;
 mod slurm;

@@ -2,12 +2,12 @@
 //! tris per leaf, build time, TRV/IST steps per ray for KT:KI = 1, 2, 5, 10) and Fig. 8 (tree
 //! sizes, `--table 8`).
 
+use crate::progress::Bar;
 use crate::table_text::opt;
 use hart::measure::tables::{self as measured, TableSettings};
 use hart::measure::trees::{table1, table8, Table1Row, Table1Settings, Table8Row};
 use hart::measure::Timing;
 use hart::scene;
-use indicatif::{ProgressBar, ProgressStyle};
 use std::process::ExitCode;
 
 #[derive(clap::Args)]
@@ -64,11 +64,6 @@ pub struct Args {
 }
 
 impl Args {
-    /// The image size, with the table's default.
-    pub fn size(&self, default: (u32, u32)) -> (u32, u32) {
-        (self.width.unwrap_or(default.0), self.height.unwrap_or(default.1))
-    }
-
     /// What the library's tables are measured with.
     fn settings(&self) -> TableSettings {
         TableSettings {
@@ -82,39 +77,8 @@ impl Args {
     }
 }
 
-/// The progress bar of a measurement (`hart::measure::Progress`): a step's name while it runs.
-pub struct Bar {
-    bar: ProgressBar,
-    steps: u64,
-}
-
-impl Bar {
-    pub fn new() -> Bar {
-        Bar { bar: progress(0), steps: 0 }
-    }
-}
-
-impl hart::measure::Progress for Bar {
-    fn begin(&mut self, steps: u64) {
-        self.bar.set_length(steps);
-    }
-    fn step(&mut self, what: &str) {
-        if self.steps > 0 {
-            self.bar.inc(1);
-        }
-        self.steps += 1;
-        self.bar.set_message(what.to_string());
-    }
-}
-
-impl Drop for Bar {
-    fn drop(&mut self) {
-        self.bar.finish_and_clear();
-    }
-}
-
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
-    let (w, h) = a.size((1, 1));
+    let (w, h) = a.settings().size((1, 1));
     if w == 0 || h == 0 || w > 16384 || h > 16384 {
         return Ok(crate::usage_error(format!("resolution {w}x{h} out of range (1..=16384)")));
     }
@@ -146,7 +110,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     }
     let rows = match a.table {
         1 => {
-            let (width, height) = a.size((480, 300));
+            let (width, height) = a.settings().size((480, 300));
             let t1 = Table1Settings { width, height, depth: a.depth, stack: a.stack, builds: a.builds };
             TableRows::Table1(table1(&t1, &scenes, &mut Bar::new()))
         }
@@ -209,12 +173,6 @@ enum TableRows {
     Waves(Vec<measured::WaveRow>),
     Table8(Vec<Table8Row>),
     Fig9(Vec<measured::Fig9Row>),
-}
-
-fn progress(len: usize) -> ProgressBar {
-    let pb = ProgressBar::new(len as u64);
-    pb.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").unwrap());
-    pb
 }
 
 fn on_off(b: bool) -> &'static str {

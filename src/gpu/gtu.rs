@@ -185,20 +185,16 @@ impl KeyFrames<'_> {
                     pad2: 0,
                 };
                 let interpolate = self.interpolate;
-                let mut made = false;
                 let passes = m.passes.get_or_insert_with(|| {
-                    made = true;
                     let each: Vec<_> = dispatches(vertices, 256)
                         .map(|(within, count, groups)| (params(within, count), groups))
                         .collect();
                     let buffers = [(1, self.key0), (2, self.key1), (3, self.positions)];
                     Dispatches::new(ctx, interpolate, 0, &each, &buffers)
                 });
-                if !made {
-                    // The weight is the frame's.
-                    for (i, (within, count, _)) in dispatches(vertices, 256).enumerate() {
-                        passes.write(ctx, i, &params(within, count));
-                    }
+                // The weight is the frame's.
+                for (i, (within, count, _)) in dispatches(vertices, 256).enumerate() {
+                    passes.write(ctx, i, &params(within, count));
                 }
                 passes.encode(interpolate, enc);
                 rep.interpolated_meshes += 1;
@@ -720,8 +716,8 @@ impl GpuGtu {
             Dispatches::new(ctx, &self.refit, 0, &each, &[(1, &tree.nodes), (2, &tree.prims), (3, ln)])
         });
         let ts = &mut self.slots[slot];
-        if records.is_some() {
-            ts.records = records;
+        if let Some(r) = records {
+            ts.records = Some(r);
         }
         if let Some(r) = refit {
             ts.refit = Some((self.lists_version, r));

@@ -163,13 +163,7 @@ impl Kernel {
         buffers: &[(u32, &wgpu::Buffer)],
         groups: u32,
     ) {
-        let layout = self.pipeline.get_bind_group_layout(0);
-        let entries = bind_entries(buffers, &self.paged, &self.paging);
-        let group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some(&self.label),
-            layout: &layout,
-            entries: &entries,
-        });
+        let group = self.group(ctx, &bind_entries(buffers, &self.paged, &self.paging));
         let mut pass =
             enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(&self.label), timestamp_writes: None });
         pass.set_pipeline(&self.pipeline);
@@ -196,10 +190,14 @@ impl Kernel {
                 size: std::num::NonZeroU64::new(size),
             }),
         });
+        self.group(ctx, &entries)
+    }
+
+    fn group(&self, ctx: &GpuContext, entries: &[wgpu::BindGroupEntry]) -> wgpu::BindGroup {
         ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some(&self.label),
             layout: &self.pipeline.get_bind_group_layout(0),
-            entries: &entries,
+            entries,
         })
     }
 
@@ -372,14 +370,6 @@ impl Dispatches {
     /// Replaces dispatch `i`'s parameter block from the next submit on.
     pub fn write<T: bytemuck::Pod>(&self, ctx: &GpuContext, i: usize, p: &T) {
         ctx.queue.write_buffer(&self.params, i as u64 * self.stride, bytemuck::bytes_of(p));
-    }
-
-    pub fn len(&self) -> usize {
-        self.groups.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.groups.is_empty()
     }
 
     /// Records every dispatch, in order, in one compute pass of `kernel` (wgpu orders the
